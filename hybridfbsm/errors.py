@@ -1,0 +1,37 @@
+"""Exception and warning hierarchy.
+
+Every error subclasses a builtin so callers can catch it either way; every
+message names the file, dataset, DOF or frequency at fault and what was
+expected.
+"""
+
+
+class HybridFBSMError(Exception):
+    """Base class of all hybridfbsm errors."""
+
+
+class FormatError(HybridFBSMError, ValueError):
+    """A file or dataset does not follow its format, or holds bad values."""
+
+
+class DofMismatchError(HybridFBSMError, KeyError):
+    """A DOF that is needed is missing, ambiguous or duplicated."""
+
+    def __str__(self):  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class GridError(HybridFBSMError, ValueError):
+    """Frequency axes that are not increasing, do not match or do not cover."""
+
+
+class KindError(HybridFBSMError, ValueError):
+    """An FRF kind or unit that is unknown or inconsistent."""
+
+
+class ConfigError(HybridFBSMError, ValueError):
+    """A configuration or job file that is incomplete or inconsistent."""
+
+
+class IllConditionedWarning(UserWarning):
+    """An interface problem whose matrix is nearly singular on some lines."""
