@@ -1,0 +1,137 @@
+"""A validation report: one self-contained HTML file plus PNG, CSV and JSON.
+
+The report is assembled in memory from sections and written in one go to a
+temporary folder beside the target, which is then renamed into place: a
+failed run never leaves a half-written report.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1em;color:#222;line-height:1.45}
+h1{font-size:1.6em;border-bottom:2px solid #2a6;padding-bottom:.2em}h2{font-size:1.25em;margin-top:1.8em;
+color:#264}table{border-collapse:collapse;font-size:.85em;margin:.6em 0}td,th{border:1px solid #ccc;
+padding:.25em .6em;text-align:right}th{background:#eef5ee}td:first-child,th:first-child{text-align:left}
+img{max-width:100%;border:1px solid #ddd;margin:.4em 0}.note{color:#555;font-size:.9em}
+.warn{background:#fff4e0;border-left:4px solid #e90;padding:.4em .8em}nav a{margin-right:1em}
+"""
+
+
+@dataclass
+class Report:
+    """Collects sections, then writes them.
+
+    Parameters
+    ----------
+    title : str
+    """
+
+    title: str
+    _blocks: list = field(default_factory=list)
+    _figures: dict = field(default_factory=dict)
+    _tables: dict = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+
+    def heading(self, text: str):
+        self._blocks.append(("h2", text))
+
+    def text(self, text: str, css: str = ""):
+        self._blocks.append(("p", (text, css)))
+
+    def figure(self, name: str, fig, caption: str = ""):
+        """Add a matplotlib figure (saved as ``name``.png and embedded)."""
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        plt.close(fig)
+        self._figures[name] = buf.getvalue()
+        self._blocks.append(("img", (name, caption)))
+
+    def table(self, name: str, frame: pd.DataFrame, caption: str = "", float_format="{:.4g}"):
+        """Add a table (saved as ``name``.csv and shown)."""
+        self._tables[name] = frame
+        self._blocks.append(("table", (name, caption, float_format)))
+
+    def _html(self) -> str:
+        parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
+                 f"<style>{_CSS}</style></head><body><h1>{html.escape(self.title)}</h1>"]
+        heads = [b[1] for b in self._blocks if b[0] == "h2"]
+        if heads:
+            parts.append("<nav>" + "".join(f"<a href='#s{i}'>{html.escape(h)}</a>" for i, h in enumerate(heads))
+                         + "</nav>")
+        n_head = 0
+        for kind, payload in self._blocks:
+            if kind == "h2":
+                parts.append(f"<h2 id='s{n_head}'>{html.escape(payload)}</h2>")
+                n_head += 1
+            elif kind == "p":
+                text, css = payload
+                parts.append(f"<p class='{css}'>{html.escape(text)}</p>")
+            elif kind == "img":
+                name, caption = payload
+                b64 = base64.b64encode(self._figures[name]).decode()
+                parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
+                             f"<figcaption class='note'>{html.escape(caption)}</figcaption></figure>")
+            elif kind == "table":
+                name, caption, ffmt = payload
+                table = self._tables[name].to_html(index=False, float_format=ffmt.format, na_rep="",
+                                                   border=0)
+                parts.append(f"{table}<p class='note'>{html.escape(caption)} ({name}.csv)</p>")
+        parts.append("</body></html>")
+        return "\n".join(parts)
+
+    def write(self, out_dir: str | os.PathLike) -> Path:
+        """Write report.html, figures/*.png, tables/*.csv and summary.json.
+
+        The folder is built under a temporary name and renamed at the end;
+        an existing folder of the same name is replaced only then.
+        """
+        out = Path(out_dir).resolve()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+        tmp.chmod(0o755)
+        try:
+            (tmp / "figures").mkdir()
+            (tmp / "tables").mkdir()
+            for name, png in self._figures.items():
+                (tmp / "figures" / f"{name}.png").write_bytes(png)
+            for name, frame in self._tables.items():
+                frame.to_csv(tmp / "tables" / f"{name}.csv", index=False)
+            (tmp / "summary.json").write_text(json.dumps(self.summary, indent=2, default=_plain))
+            (tmp / "report.html").write_text(self._html(), encoding="utf-8")
+            if out.exists():
+                old = out.with_name(f".{out.name}.old")
+                shutil.rmtree(old, ignore_errors=True)
+                out.rename(old)
+                tmp.rename(out)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                tmp.rename(out)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return out / "report.html"
+
+
+def _plain(obj):
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"cannot write {type(obj).__name__} to JSON")
