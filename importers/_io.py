@@ -1,0 +1,201 @@
+"""Helpers shared by the importers: atomic writes, text decoding, DOF collection, checks.
+
+Nothing here knows a file format.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from hybridfbsm.dofs import Dof, DofTable
+from hybridfbsm.errors import DofMismatchError, FormatError
+
+
+# ------------------------------------------------------------------ writing
+def _file_mode(path: Path) -> int:
+    """Permissions for a new file: those of the file it replaces, else 0o666 minus the umask."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
+
+    The temporary file lives in the same folder, so :func:`os.replace` is an
+    atomic rename. On any exception the temporary file is removed and
+    ``path`` is left as it was (absent or with its old content).
+
+    Parameters
+    ----------
+    path : path-like
+        The final file name.
+
+    Yields
+    ------
+    pathlib.Path
+        Where the writer must write.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"cannot write {path}: folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    tmp = Path(tmp)
+    os.chmod(tmp, _file_mode(path))
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs):
+    """Open a temporary file beside ``path`` and rename it onto ``path`` on success.
+
+    Parameters
+    ----------
+    path : path-like
+        The final file name.
+    mode : {"w", "wb"}
+        Text or binary mode.
+    **kwargs
+        Passed to :func:`open` (``encoding``, ``newline``).
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_write mode must be 'w' or 'wb', got {mode!r}")
+    if mode == "w":
+        kwargs.setdefault("encoding", "utf-8")
+    with atomic_path(path) as tmp:
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+# ------------------------------------------------------------------ reading
+def decode(raw: bytes) -> str:
+    """Decode header text: UTF-8 if valid, else latin-1 (never fails).
+
+    Lab systems write unit strings such as ``m/s²`` in latin-1; latin-1 maps
+    every byte, so a header never fails to decode and byte positions stay
+    column positions.
+    """
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+def check_file(path: str | os.PathLike) -> Path:
+    """Return ``path`` as a Path after checking that it is a non-empty file."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if not path.is_file():
+        raise FormatError(f"{path}: is not a file")
+    if path.stat().st_size == 0:
+        raise FormatError(f"{path}: the file is empty")
+    return path
+
+
+def check_values(data: np.ndarray, where: str, allow_nan: bool = False) -> None:
+    """Refuse NaN (unless ``allow_nan``) and infinite values.
+
+    Parameters
+    ----------
+    data : ndarray
+        Values to check.
+    where : str
+        Text naming the file and record, used in the message.
+    allow_nan : bool
+        Accept NaN (missing values); infinities are always refused.
+    """
+    bad = ~np.isfinite(data)
+    if allow_nan:
+        bad &= ~np.isnan(data)
+    if bad.any():
+        k = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), data.shape)
+        what = data[k]
+        raise FormatError(f"{where}: value {what} at index {tuple(int(i) for i in k)} is not finite"
+                          + ("" if allow_nan else " (NaN or infinite values are refused)"))
+
+
+class DofCollector:
+    """Build a DOF table from DOFs met one by one, keeping the first sign seen.
+
+    A DOF met again with the opposite sign maps to the same table position
+    with sign -1, so data stored for ``1:-X`` lands in the ``1:+X`` row
+    negated.
+    """
+
+    def __init__(self):
+        self._dofs: list[Dof] = []
+        self._index: dict[tuple, int] = {}
+
+    def add(self, dof: Dof) -> tuple[int, int]:
+        """Position and sign (+1/-1) of ``dof`` in the table, adding it if new."""
+        i = self._index.get(dof.key)
+        if i is None:
+            i = len(self._dofs)
+            self._index[dof.key] = i
+            self._dofs.append(dof)
+            return i, 1
+        return i, dof.sign * self._dofs[i].sign
+
+    def __len__(self):
+        return len(self._dofs)
+
+    def table(self) -> DofTable:
+        """The DOFs met so far, in order of first appearance."""
+        return DofTable(self._dofs)
+
+
+def pair_label(out: Dof, inp: Dof) -> str:
+    """``"1:+X/2:-Y"`` style label of an output/input pair."""
+    return f"{out.full_label} / {inp.full_label}"
+
+
+def missing_pairs_error(source: str, outputs: DofTable, inputs: DofTable, have: np.ndarray) -> DofMismatchError:
+    """Error naming the output/input pairs that a matrix lacks."""
+    miss = np.argwhere(~have)
+    names = ", ".join(pair_label(outputs[i], inputs[j]) for i, j in miss[:6])
+    more = f" and {len(miss) - 6} more" if len(miss) > 6 else ""
+    return DofMismatchError(
+        f"{source}: the FRF matrix {len(outputs)} outputs x {len(inputs)} inputs lacks {len(miss)} "
+        f"output/input pair(s): {names}{more}; pass allow_missing=True to fill them with NaN")
+
+
+def band_slice(freq: np.ndarray, band, source: str = "") -> slice:
+    """Index range of the lines with band[0] <= f <= band[1] (Hz); None means open."""
+    from hybridfbsm.errors import GridError
+
+    if band is None:
+        return slice(0, len(freq))
+    try:
+        lo, hi = band
+    except (TypeError, ValueError):
+        raise GridError(f"band must be (f_min_hz, f_max_hz), got {band!r}") from None
+    lo = -np.inf if lo is None else float(lo)
+    hi = np.inf if hi is None else float(hi)
+    if lo > hi:
+        raise GridError(f"band ({lo:g}, {hi:g}) Hz is empty: f_min is above f_max")
+    i0 = int(np.searchsorted(freq, lo, side="left"))
+    i1 = int(np.searchsorted(freq, hi, side="right"))
+    if i1 <= i0:
+        at = f" of {source}" if source else ""
+        raise GridError(f"no line{at} ({freq[0]:g}-{freq[-1]:g} Hz) lies in the band {lo:g}-{hi:g} Hz")
+    return slice(i0, i1)
