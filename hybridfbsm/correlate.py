@@ -1,0 +1,441 @@
+"""Correlation of test and model: shapes, FRFs and mode pairing.
+
+Shape sets are (n_dof, n_modes) arrays, one mode per column (a 1-D array is
+one mode); FRFs are frequency first. Everything is complex safe: shapes and
+FRFs may be complex, and every criterion below is unchanged when a mode, or
+an FRF, is multiplied by a complex constant (except CSF, which compares
+amplitudes on purpose).
+
+Definitions (``^H`` is the conjugate transpose)
+-----------------------------------------------
+* MAC ``(a, b) = |a^H b|^2 / ((a^H a)(b^H b))`` for every pair of columns.
+* COMAC, per DOF i, over paired modes r (column r of both sets): each test
+  column is scaled to unit norm and each model column by its modal scale
+  factor ``MSF = (b^H a) / (b^H b)`` onto it, then
+  ``COMAC_i = |sum_r a_ir conj(b_ir)|^2 / (sum_r |a_ir|^2 sum_r |b_ir|^2)``.
+* FRAC, per FRF (channel), over frequency lines k:
+  ``|sum_k a_k conj(b_k)|^2 / (sum_k |a_k|^2 sum_k |b_k|^2)``.
+* CSAC, per frequency line, over the output DOFs of one input (the MAC of
+  the two deflection shapes at that line):
+  ``|a^H b|^2 / ((a^H a)(b^H b))``.
+* CSF, per frequency line, the same vectors: ``2 |a^H b| / (a^H a + b^H b)``;
+  1 only when the shapes and the amplitudes agree.
+
+All of them lie in [0, 1].
+"""
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import linear_sum_assignment
+
+from .errors import GridError, HybridFBSMError, KindError
+from .frf import FRF
+
+
+class CorrelationError(HybridFBSMError, ValueError):
+    """Inputs to a correlation that do not fit together (shapes, zero vectors)."""
+
+
+# ---------------------------------------------------------------------------
+# shapes
+# ---------------------------------------------------------------------------
+def _shapes(phi, name: str) -> np.ndarray:
+    a = np.asarray(phi)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.size == 0:
+        raise CorrelationError(f"{name} must be (n_dof, n_modes) or one mode (n_dof,), got shape {np.shape(phi)}")
+    if not np.all(np.isfinite(a)):
+        raise CorrelationError(f"{name} holds non-finite values")
+    return a.astype(np.complex128)
+
+
+def _norms(a: np.ndarray, name: str) -> np.ndarray:
+    n = np.sum(np.abs(a) ** 2, axis=0)
+    if np.any(n == 0):
+        raise CorrelationError(f"{name} mode {int(np.flatnonzero(n == 0)[0])} is zero at every DOF")
+    return n
+
+
+def _same_dofs(a: np.ndarray, b: np.ndarray, na: str, nb: str):
+    if a.shape[0] != b.shape[0]:
+        raise CorrelationError(f"{na} has {a.shape[0]} DOFs but {nb} has {b.shape[0]}: "
+                               "shapes must be given at the same DOFs in the same order")
+
+
+def mac(phi_a, phi_b) -> np.ndarray:
+    """Modal assurance criterion between every mode of two sets.
+
+    Parameters
+    ----------
+    phi_a : (n_dof, n_a) or (n_dof,) array, real or complex
+    phi_b : (n_dof, n_b) or (n_dof,) array, real or complex
+        Shapes at the same DOFs, same order.
+
+    Returns
+    -------
+    (n_a, n_b) float array
+        Values in [0, 1]; 1 for shapes equal up to a complex factor.
+
+    Raises
+    ------
+    CorrelationError
+        Different DOF counts, or a mode that is zero everywhere.
+    """
+    a, b = _shapes(phi_a, "phi_a"), _shapes(phi_b, "phi_b")
+    _same_dofs(a, b, "phi_a", "phi_b")
+    cross = np.abs(a.conj().T @ b) ** 2
+    return np.clip(cross / np.outer(_norms(a, "phi_a"), _norms(b, "phi_b")), 0.0, 1.0)
+
+
+def automac(phi) -> np.ndarray:
+    """MAC of a shape set with itself, (n_modes, n_modes), symmetric, unit diagonal."""
+    return mac(phi, phi)
+
+
+def comac(phi_a, phi_b) -> np.ndarray:
+    """Coordinate modal assurance criterion per DOF of paired shape sets.
+
+    Parameters
+    ----------
+    phi_a, phi_b : (n_dof, n_modes) arrays
+        Paired shapes: column r of ``phi_a`` goes with column r of
+        ``phi_b`` (select the pairs first, e.g. with :func:`pair_modes`).
+
+    Returns
+    -------
+    (n_dof,) float array
+        Values in [0, 1]; low values point at DOFs where the sets disagree.
+        NaN at a DOF that is zero in every mode of either set.
+    """
+    a, b = _shapes(phi_a, "phi_a"), _shapes(phi_b, "phi_b")
+    _same_dofs(a, b, "phi_a", "phi_b")
+    if a.shape[1] != b.shape[1]:
+        raise CorrelationError(f"comac needs paired sets: {a.shape[1]} modes in phi_a, {b.shape[1]} in phi_b")
+    a = a / np.sqrt(_norms(a, "phi_a"))
+    msf = np.sum(b.conj() * a, axis=0) / _norms(b, "phi_b")  # modal scale factor of b onto a
+    b = b * msf
+    num = np.abs(np.sum(a * b.conj(), axis=1)) ** 2
+    den = np.sum(np.abs(a) ** 2, axis=1) * np.sum(np.abs(b) ** 2, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, np.clip(num / np.where(den > 0, den, 1.0), 0.0, 1.0), np.nan)
+
+
+# ---------------------------------------------------------------------------
+# FRFs
+# ---------------------------------------------------------------------------
+def _frf_pair(h_a, h_b) -> tuple[np.ndarray, np.ndarray]:
+    a, b = np.asarray(h_a, np.complex128), np.asarray(h_b, np.complex128)
+    if a.shape != b.shape or a.ndim == 0:
+        raise CorrelationError(f"FRFs to compare must have the same shape, got {a.shape} and {b.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise CorrelationError("FRFs to compare hold non-finite values")
+    return a, b
+
+
+def frac(h_a, h_b) -> np.ndarray | float:
+    """Frequency response assurance criterion of each FRF, over frequency.
+
+    Parameters
+    ----------
+    h_a, h_b : (n_f,) or (n_f, ...) complex arrays
+        FRFs on the same lines, frequency first, e.g. (n_f, n_out, n_in).
+
+    Returns
+    -------
+    float or array of shape ``h_a.shape[1:]``
+        Values in [0, 1]; 1 for FRFs equal up to a complex factor. NaN for
+        a channel that is zero on every line in either set.
+    """
+    a, b = _frf_pair(h_a, h_b)
+    num = np.abs(np.sum(a * b.conj(), axis=0)) ** 2
+    den = np.sum(np.abs(a) ** 2, axis=0) * np.sum(np.abs(b) ** 2, axis=0)
+    out = _ratio(num, den)
+    return float(out) if out.ndim == 0 else out
+
+
+def _ratio(num, den) -> np.ndarray:
+    num, den = np.asarray(num, float), np.asarray(den, float)
+    safe = np.where(den > 0, den, 1.0)
+    return np.where(den > 0, np.clip(num / safe, 0.0, 1.0), np.nan)
+
+
+def _line_vectors(h, input_index, name) -> np.ndarray:
+    if h.ndim == 2:
+        return h
+    if h.ndim == 3:
+        if input_index is None:
+            if h.shape[2] != 1:
+                raise CorrelationError(f"{name} has {h.shape[2]} inputs: give input_index")
+            input_index = 0
+        if not -h.shape[2] <= input_index < h.shape[2]:
+            raise CorrelationError(f"input_index {input_index} out of range for {h.shape[2]} inputs")
+        return h[:, :, input_index]
+    raise CorrelationError(f"{name} must be (n_f, n_dof) or (n_f, n_out, n_in), got shape {h.shape}")
+
+
+def _line_products(h_a, h_b, input_index):
+    a, b = _frf_pair(h_a, h_b)
+    a, b = _line_vectors(a, input_index, "h_a"), _line_vectors(b, input_index, "h_b")
+    cross = np.abs(np.sum(a.conj() * b, axis=1))
+    return cross, np.sum(np.abs(a) ** 2, axis=1), np.sum(np.abs(b) ** 2, axis=1)
+
+
+def csac(h_a, h_b, input_index: int | None = None) -> np.ndarray:
+    """Cross signature assurance criterion at each line (shape agreement).
+
+    Parameters
+    ----------
+    h_a, h_b : (n_f, n_dof) or (n_f, n_out, n_in) complex arrays
+        FRFs on the same lines; the vector at a line is the column of one
+        input across the outputs.
+    input_index : int, optional
+        The input; needed when there are several.
+
+    Returns
+    -------
+    (n_f,) float array
+        ``|a^H b|^2 / ((a^H a)(b^H b))`` per line, in [0, 1]; NaN where a
+        vector is zero.
+    """
+    cross, na, nb = _line_products(h_a, h_b, input_index)
+    return _ratio(cross ** 2, na * nb)
+
+
+def csf(h_a, h_b, input_index: int | None = None) -> np.ndarray:
+    """Cross signature scale factor at each line (shape and amplitude agreement).
+
+    Same arguments as :func:`csac`. Returns ``2 |a^H b| / (a^H a + b^H b)``
+    per line, (n_f,), in [0, 1]; 1 only for equal vectors up to a phase;
+    NaN where both vectors are zero.
+    """
+    cross, na, nb = _line_products(h_a, h_b, input_index)
+    return _ratio(2 * cross, na + nb)
+
+
+# ---------------------------------------------------------------------------
+# pairing
+# ---------------------------------------------------------------------------
+def _freqs(f, name) -> np.ndarray:
+    f = np.atleast_1d(np.asarray(f, float))
+    if f.ndim != 1:
+        raise CorrelationError(f"{name} must be 1-D, got shape {f.shape}")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise CorrelationError(f"{name} must hold finite frequencies > 0 Hz")
+    return f
+
+
+def _in_window(f_test, f_model, freq_window) -> np.ndarray:
+    if not freq_window > 0:
+        raise CorrelationError(f"freq_window must be > 0 (a fraction of the test frequency), got {freq_window!r}")
+    return np.abs(f_model[None, :] - f_test[:, None]) <= freq_window * f_test[:, None]
+
+
+def _greedy(score: np.ndarray, allowed: np.ndarray, tie: np.ndarray) -> np.ndarray:
+    """One-to-one pairs taking the best ``score`` first (ties: smaller ``tie``)."""
+    cand = np.argwhere(allowed)
+    order = np.lexsort((tie[allowed], -score[allowed]))
+    used_t, used_m, pairs = set(), set(), []
+    for i, j in cand[order]:
+        if i not in used_t and j not in used_m:
+            used_t.add(i)
+            used_m.add(j)
+            pairs.append((i, j))
+    return _as_pairs(pairs)
+
+
+def _as_pairs(pairs) -> np.ndarray:
+    out = np.array(sorted(pairs), dtype=int).reshape(-1, 2)
+    return out
+
+
+def pair_modes(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, freq_window: float = 0.2,
+               method: str = "greedy") -> np.ndarray:
+    """Pair test and model modes one-to-one by MAC within a frequency window.
+
+    A pair is admissible when ``MAC >= mac_min`` and
+    ``|f_model - f_test| <= freq_window * f_test``.
+
+    Parameters
+    ----------
+    f_test : (n_t,) array
+        Test natural frequencies, Hz.
+    phi_test : (n_dof, n_t) array
+        Test shapes.
+    f_model : (n_m,) array
+        Model natural frequencies, Hz.
+    phi_model : (n_dof, n_m) array
+        Model shapes at the same DOFs.
+    mac_min : float
+        Least MAC of a pair.
+    freq_window : float
+        Largest relative frequency difference (0.2 = 20 %).
+    method : {"greedy", "hungarian"}
+        "greedy": repeatedly take the admissible pair of highest MAC (ties:
+        smaller frequency error). "hungarian": the admissible pairs of
+        greatest total MAC (``scipy.optimize.linear_sum_assignment``).
+        Both give the same pairs whatever the order of either set.
+
+    Returns
+    -------
+    (n_pairs, 2) int array
+        Rows ``(test_index, model_index)``, sorted by test index.
+    """
+    ft, fm = _freqs(f_test, "f_test"), _freqs(f_model, "f_model")
+    m = mac(phi_test, phi_model)
+    if m.shape != (len(ft), len(fm)):
+        raise CorrelationError(f"{len(ft)} test and {len(fm)} model frequencies but shapes give "
+                               f"{m.shape[0]} and {m.shape[1]} modes")
+    if not 0 <= mac_min <= 1:
+        raise CorrelationError(f"mac_min must lie in [0, 1], got {mac_min!r}")
+    allowed = _in_window(ft, fm, freq_window) & (m >= mac_min)
+    rel = np.abs(fm[None, :] - ft[:, None]) / ft[:, None]
+    if method == "greedy":
+        return _greedy(m, allowed, rel)
+    if method == "hungarian":
+        rows, cols = linear_sum_assignment(np.where(allowed, -m, 0.0))
+        return _as_pairs([(i, j) for i, j in zip(rows, cols) if allowed[i, j]])
+    raise CorrelationError(f"method must be 'greedy' or 'hungarian', got {method!r}")
+
+
+def pair_frequencies(f_test, f_model, *, freq_window: float = 0.2) -> np.ndarray:
+    """Pair test and model modes one-to-one by frequency alone.
+
+    For peaks found before shapes exist. Repeatedly takes the closest
+    remaining pair (relative difference) within ``freq_window``.
+
+    Returns
+    -------
+    (n_pairs, 2) int array
+        Rows ``(test_index, model_index)``, sorted by test index.
+    """
+    ft, fm = _freqs(f_test, "f_test"), _freqs(f_model, "f_model")
+    rel = np.abs(fm[None, :] - ft[:, None]) / ft[:, None]
+    return _greedy(-rel, _in_window(ft, fm, freq_window), np.abs(fm[None, :] - ft[:, None]))
+
+
+def frequency_error(f_model, f_test) -> np.ndarray | float:
+    """Relative frequency error in percent, ``100 (f_model - f_test) / f_test``."""
+    fm, ft = np.asarray(f_model, float), np.asarray(f_test, float)
+    if np.any(ft <= 0):
+        raise CorrelationError("test frequencies must be > 0 Hz to give a relative error")
+    err = 100.0 * (fm - ft) / ft
+    return float(err) if err.ndim == 0 else err
+
+
+# ---------------------------------------------------------------------------
+# tables
+# ---------------------------------------------------------------------------
+TABLE_COLUMNS = ["tag", "test_mode", "test_freq_hz", "test_damping", "model_mode", "model_freq_hz",
+                 "error_percent", "mac"]
+
+
+def _tag(tags, i: int) -> str:
+    if tags is None:
+        return f"T{i}"
+    if isinstance(tags, Mapping):
+        return str(tags.get(i, f"T{i}"))
+    return str(tags[i])
+
+
+def paired_table(test_freq, test_damping, model_freq, pairs, mac_matrix=None,
+                 tags: Sequence[str] | Mapping[int, str] | None = None) -> pd.DataFrame:
+    """Table of paired modes.
+
+    Parameters
+    ----------
+    test_freq : (n_t,) array
+        Test frequencies, Hz.
+    test_damping : (n_t,) array or None
+        Test damping ratios (fractions); None gives NaN.
+    model_freq : (n_m,) array
+        Model frequencies, Hz.
+    pairs : (n_pairs, 2) int array
+        ``(test_index, model_index)`` rows, as from :func:`pair_modes`.
+    mac_matrix : (n_t, n_m) array, optional
+        MAC of test against model; None gives NaN.
+    tags : sequence (one per test mode) or mapping {test_index: tag}, optional
+        Names of the test modes; default ``"T<test_index>"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns tag, test_mode, test_freq_hz, test_damping, model_mode,
+        model_freq_hz, error_percent, mac; one row per pair, by test
+        frequency. ``test_mode`` and ``model_mode`` are 0-based indices
+        into the inputs.
+    """
+    ft = np.atleast_1d(np.asarray(test_freq, float))
+    fm = np.atleast_1d(np.asarray(model_freq, float))
+    zt = np.full(len(ft), np.nan) if test_damping is None else np.atleast_1d(np.asarray(test_damping, float))
+    if len(zt) != len(ft):
+        raise CorrelationError(f"{len(ft)} test frequencies but {len(zt)} damping values")
+    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    if len(pairs) and (pairs[:, 0].max() >= len(ft) or pairs[:, 1].max() >= len(fm) or pairs.min() < 0):
+        raise CorrelationError("a pair indexes past the test or model modes")
+    if tags is not None and not isinstance(tags, Mapping) and len(tags) != len(ft):
+        raise CorrelationError(f"tags must give one name per test mode ({len(ft)}), got {len(tags)}")
+    m = None if mac_matrix is None else np.asarray(mac_matrix, float)
+    if m is not None and m.shape != (len(ft), len(fm)):
+        raise CorrelationError(f"mac_matrix has shape {m.shape}, expected ({len(ft)}, {len(fm)})")
+    rows = []
+    for i, j in pairs:
+        rows.append({"tag": _tag(tags, i), "test_mode": int(i), "test_freq_hz": ft[i], "test_damping": zt[i],
+                     "model_mode": int(j), "model_freq_hz": fm[j], "error_percent": frequency_error(fm[j], ft[i]),
+                     "mac": np.nan if m is None else m[i, j]})
+    table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
+    return table.sort_values("test_freq_hz", kind="stable").reset_index(drop=True)
+
+
+def correlate_modes(f_test, phi_test, f_model, phi_model, *, test_damping=None, tags=None,
+                    mac_min: float = 0.6, freq_window: float = 0.2, method: str = "greedy") -> pd.DataFrame:
+    """MAC, pairing and paired table in one call (see :func:`pair_modes`, :func:`paired_table`)."""
+    pairs = pair_modes(f_test, phi_test, f_model, phi_model, mac_min=mac_min, freq_window=freq_window,
+                       method=method)
+    return paired_table(f_test, test_damping, f_model, pairs, mac(phi_test, phi_model), tags)
+
+
+# ---------------------------------------------------------------------------
+# FRF wrappers
+# ---------------------------------------------------------------------------
+def _aligned(test: FRF, model: FRF, units: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Data of both FRFs on the DOFs of ``test`` (model selected and sign-corrected)."""
+    if not isinstance(test, FRF) or not isinstance(model, FRF):
+        raise CorrelationError("expected two FRF objects")
+    if test.kind != model.kind:
+        raise KindError(f"cannot compare a {test.kind} with a {model.kind}: convert one with to_kind()")
+    if units and test.units != model.units:
+        raise KindError(f"cannot compare amplitudes of FRFs in {test.units} and {model.units} units")
+    if not test.same_grid(model):
+        raise GridError(f"frequency grids differ ({test!r} against {model!r}): resample one explicitly")
+    return test.data, model.sel(test.outputs, test.inputs).data
+
+
+def frac_frf(test: FRF, model: FRF) -> pd.DataFrame:
+    """FRAC of every channel of ``test`` against the same DOFs of ``model``.
+
+    Returns a DataFrame, outputs by inputs (labels of ``test``).
+    """
+    a, b = _aligned(test, model)
+    return pd.DataFrame(frac(a, b), index=test.outputs.labels, columns=test.inputs.labels)
+
+
+def csac_frf(test: FRF, model: FRF, input=0) -> np.ndarray:
+    """CSAC per line (n_f,) over the outputs of ``test`` for one input (label or index)."""
+    a, b = _aligned(test, model)
+    return csac(a, b, _input_index(test, input))
+
+
+def csf_frf(test: FRF, model: FRF, input=0) -> np.ndarray:
+    """CSF per line (n_f,) over the outputs of ``test`` for one input (label or index)."""
+    a, b = _aligned(test, model, units=True)
+    return csf(a, b, _input_index(test, input))
+
+
+def _input_index(frf: FRF, which) -> int:
+    if isinstance(which, (int, np.integer)):
+        return int(which)
+    return int(frf.inputs.locate([which])[0][0])
