@@ -1,0 +1,799 @@
+"""Assembly of beams, lumped items, connectors and superelements; modes; FRFs.
+
+:class:`Assembly` collects nodes and elements, each a small local matrix plus
+its DOF map; :meth:`Assembly.build` returns an :class:`FEModel` with sparse
+M, K (and viscous C, hysteretic H when present), a DOF table for the FRF
+container, the node coordinates and the element list (used to split the
+strain energy of a mode into bending / axial / torsion / ... parts).
+
+Constraints are applied by one sparse map ``q_full = T q``: fixed DOFs are
+dropped, a rigid link writes a slave node's DOFs from its master, and DOFs
+that no element touches (e.g. the rotations of a point mass without
+inertia) are dropped. Massless DOFs that carry stiffness are condensed
+statically for the eigenproblem (exact for the finite eigenvalues).
+
+Damping: discrete dampers (C) and complex springs (H = imaginary stiffness),
+plus one model-wide spec (:class:`Damping`): modal ratios, Rayleigh
+``C = alpha M + beta K`` or a hysteretic loss factor ``K (1 + j eta)``.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Iterable, Literal
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..dofs import Dof, DofLike, DofTable
+from ..errors import ConfigError, DofMismatchError, GridError
+from ..frf import FRF, check_grid, check_kind
+from ..modal import ModalModel
+from . import beam as _beam
+from . import lumped as _lumped
+
+DENSE_LIMIT = 3000
+DampingKind = Literal["none", "modal", "rayleigh", "hysteretic"]
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Model-wide damping.
+
+    Parameters
+    ----------
+    kind : {"none", "modal", "rayleigh", "hysteretic"}
+    ratio : float or array
+        Modal viscous damping ratio(s) for ``"modal"`` (one value, or one per
+        mode from the lowest).
+    alpha, beta : float
+        Rayleigh coefficients: ``C = alpha M + beta K`` (1/s and s).
+    eta : float
+        Loss factor for ``"hysteretic"``: ``K -> K (1 + j eta)``.
+    """
+
+    kind: DampingKind = "none"
+    ratio: float | tuple = 0.0
+    alpha: float = 0.0
+    beta: float = 0.0
+    eta: float = 0.0
+
+    def __post_init__(self):
+        if self.kind not in ("none", "modal", "rayleigh", "hysteretic"):
+            raise ConfigError(f"damping kind {self.kind!r} is not one of none, modal, rayleigh, hysteretic")
+        for name in ("alpha", "beta", "eta"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"damping {name} must be >= 0, got {getattr(self, name)!r}")
+        if np.any(np.asarray(self.ratio, float) < 0):
+            raise ConfigError(f"damping ratio must be >= 0, got {self.ratio!r}")
+
+    def ratios(self, wn: np.ndarray) -> np.ndarray:
+        """Equivalent viscous ratio of each mode (hysteretic: eta/2 at resonance)."""
+        wn = np.asarray(wn, float)
+        if self.kind == "modal":
+            r = np.asarray(self.ratio, float)
+            if r.ndim == 0:
+                return np.full(wn.shape, float(r))
+            out = np.full(wn.shape, float(r[-1]))
+            out[: min(len(r), len(wn))] = r[: len(wn)]
+            return out
+        if self.kind == "rayleigh":
+            with np.errstate(divide="ignore"):
+                z = np.where(wn > 0, self.alpha / (2 * np.where(wn > 0, wn, 1)) + self.beta * wn / 2, 0.0)
+            return z
+        if self.kind == "hysteretic":
+            return np.full(wn.shape, self.eta / 2)
+        return np.zeros(wn.shape)
+
+    def modal_term(self, wn: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Imaginary part added to ``wn^2 - w^2`` in the modal denominator, (n_f, n_m)."""
+        wn = np.asarray(wn, float)[None, :]
+        w = np.asarray(w, float)[:, None]
+        if self.kind == "hysteretic":
+            return np.broadcast_to(self.eta * wn**2, (w.shape[0], wn.shape[1]))
+        if self.kind == "rayleigh":
+            return (self.alpha + self.beta * wn**2) * w
+        return 2 * self.ratios(wn[0])[None, :] * wn * w
+
+
+@dataclass
+class Element:
+    """One assembled item: its matrices and the global DOF keys they act on.
+
+    ``category`` decides how the strain energy of a mode is attributed:
+    ``"beam"`` (split into axial / torsion / bending with ``T`` the
+    global-to-local transform), ``"directional"`` (a connector: by global
+    direction) or any other string (all energy to that category).
+    """
+
+    name: str
+    kind: str
+    keys: list
+    M: np.ndarray | None = None
+    K: np.ndarray | None = None
+    C: np.ndarray | None = None
+    H: np.ndarray | None = None
+    category: str = "beam"
+    T: np.ndarray | None = None
+    k6: np.ndarray | None = None          # connector stiffness at its point (real part)
+    offsets: tuple = (None, None)
+
+
+@dataclass
+class _Node:
+    id: int
+    xyz: np.ndarray
+    name: str | None = None
+    virtual: bool = False
+
+
+class Assembly:
+    """Collects nodes and elements and builds an :class:`FEModel`.
+
+    Parameters
+    ----------
+    axial_axis : int
+        Global axis (0, 1, 2) of the structure's long direction; connector
+        energy along it counts as ``"axial"``, about it as ``"torsion"``,
+        the rest as ``"bending"``.
+    """
+
+    def __init__(self, axial_axis: int = 0):
+        self.nodes: dict[int, _Node] = {}
+        self.elements: list[Element] = []
+        self.fixed: set = set()
+        self.links: list[tuple[int, int]] = []
+        self.dof_names: dict[tuple, str] = {}
+        self.axial_axis = axial_axis
+        self._virtual_base = 1000
+
+    # ------------------------------------------------------------------ nodes
+    def add_node(self, node: int, xyz, name: str | None = None) -> int:
+        """Add a node with coordinates (m); returns its id."""
+        node = int(node)
+        if node in self.nodes:
+            raise ConfigError(f"node {node} is defined twice")
+        self.nodes[node] = _Node(node, np.asarray(xyz, float).reshape(3), name)
+        self._virtual_base = max(self._virtual_base, (node // 1000 + 1) * 1000)
+        return node
+
+    def _check(self, *nodes):
+        for n in nodes:
+            if n not in self.nodes:
+                raise ConfigError(f"element refers to node {n}, which is not defined")
+
+    @staticmethod
+    def _keys(*nodes):
+        return [(n, a) for n in nodes for a in range(6)]
+
+    # --------------------------------------------------------------- elements
+    def add_beam(self, n1: int, n2: int, section: _beam.Section, ref=None, name: str = "",
+                 shear: bool = True, rotary_inertia: bool = True) -> Element:
+        """Timoshenko beam between two nodes."""
+        self._check(n1, n2)
+        M, K, T = _beam.beam_global(self.nodes[n1].xyz, self.nodes[n2].xyz, section, ref, shear, rotary_inertia)
+        el = Element(name or f"beam {n1}-{n2}", "beam", self._keys(n1, n2), M=M, K=K, category="beam", T=T)
+        self.elements.append(el)
+        return el
+
+    def add_mass(self, node: int, m: float, inertia=(0.0, 0.0, 0.0), offset=None, name: str = "") -> Element:
+        """Rigid body (mass, inertia about its centre) at a node, optionally off it."""
+        self._check(node)
+        M = _lumped.point_mass(m, inertia, offset)
+        el = Element(name or f"mass @{node}", "mass", self._keys(node), M=M, category="mass")
+        self.elements.append(el)
+        return el
+
+    def add_spring(self, node_a: int, node_b: int | None = None, stiffness=None, damping=None,
+                   offset_a=None, offset_b=None, name: str = "", category: str = "directional") -> Element:
+        """Spring and/or damper between two nodes, or from ``node_a`` to ground.
+
+        Parameters
+        ----------
+        stiffness : dict, 6 values or (6, 6) array
+            Per-direction values such as ``{"y": 1.1e7}`` (N/m, N m/rad) or a
+            full matrix; a complex value ``k (1 + j eta)`` is a hysteretic
+            spring (its imaginary part goes to H).
+        damping : dict, 6 values or (6, 6) array
+            Viscous damping (N s/m, N m s/rad).
+        offset_a, offset_b : (3,) arrays
+            Connection point relative to each node (rigid offsets).
+        """
+        nodes = (node_a,) if node_b is None else (node_a, node_b)
+        self._check(*nodes)
+        grounded = node_b is None
+        mats = {}
+        for key, val in (("K", stiffness), ("C", damping)):
+            if val is None:
+                continue
+            k6 = _lumped.diagonal6(val, what=f"{name or 'spring'} {key}")
+            mats[key] = _lumped.connector_matrix(k6, offset_a, offset_b, grounded)
+        K = mats.get("K")
+        k6 = None if stiffness is None else _lumped.diagonal6(stiffness).real
+        el = Element(name or f"spring {nodes}", "spring", self._keys(*nodes),
+                     K=None if K is None else K.real.copy(),
+                     H=None if K is None or not np.any(K.imag) else K.imag.copy(),
+                     C=None if "C" not in mats else mats["C"].real.copy(), category=category,
+                     k6=k6, offsets=(offset_a, offset_b))
+        self.elements.append(el)
+        return el
+
+    def add_superelement(self, M, K, dofs: list, name: str = "super", category: str = "super",
+                         virtual_xyz=None) -> Element:
+        """Matrices on a mix of node DOFs and internal DOFs.
+
+        Parameters
+        ----------
+        M, K : (n, n) arrays
+        dofs : list
+            One entry per row: ``(node, axis)`` for a DOF of an existing node,
+            or a string naming an internal DOF. Internal DOFs get virtual
+            nodes (ids from 1000 up, six axes each) so that they have DOF
+            labels; their names are kept in ``FEModel.dof_names``.
+        virtual_xyz : (3,) array, optional
+            Coordinates given to the virtual nodes (default: the first real
+            node of ``dofs``).
+        """
+        M, K = np.asarray(M, float), np.asarray(K, float)
+        if M.shape != K.shape or M.shape != (len(dofs), len(dofs)):
+            raise ConfigError(f"superelement {name!r}: M {M.shape}, K {K.shape} and {len(dofs)} DOFs disagree")
+        real = [d for d in dofs if not isinstance(d, str)]
+        self._check(*{d[0] for d in real})
+        xyz = virtual_xyz if virtual_xyz is not None else (self.nodes[real[0][0]].xyz if real else np.zeros(3))
+        keys, n_int = [], 0
+        base = self._virtual_base
+        for d in dofs:
+            if isinstance(d, str):
+                vnode = base + n_int // 6
+                if vnode not in self.nodes:
+                    self.nodes[vnode] = _Node(vnode, np.asarray(xyz, float), None, virtual=True)
+                key = (vnode, n_int % 6)
+                self.dof_names[key] = f"{name}/{d}"
+                keys.append(key)
+                n_int += 1
+            else:
+                keys.append((int(d[0]), int(d[1])))
+        self._virtual_base = base + ((n_int + 5) // 6 // 1000 + 1) * 1000
+        el = Element(name, "super", keys, M=M, K=K, category=category)
+        self.elements.append(el)
+        return el
+
+    def add_rigid_link(self, master: int, slave: int):
+        """Make ``slave`` follow ``master`` rigidly (slave DOFs are eliminated)."""
+        self._check(master, slave)
+        if any(s == slave for _, s in self.links):
+            raise ConfigError(f"node {slave} is the slave of two rigid links")
+        self.links.append((master, slave))
+
+    def fix(self, node: int, axes: Iterable[int] = range(6)):
+        """Clamp DOFs of a node (boundary conditions)."""
+        self._check(node)
+        for a in axes:
+            self.fixed.add((node, int(a)))
+
+    # ------------------------------------------------------------------ build
+    def build(self, group: str = "", damping: Damping | None = None, named_nodes: dict | None = None,
+              name: str = "") -> "FEModel":
+        """Assemble into an :class:`FEModel` (sparse matrices, DOF table)."""
+        touched = sorted({k for el in self.elements for k in el.keys})
+        # full key list: every axis of every touched node, in node order
+        full = sorted({(n, a) for n, _ in touched for a in range(6)} | set(touched))
+        pos = {k: i for i, k in enumerate(full)}
+        nf = len(full)
+
+        def assemble(attr):
+            rows, cols, vals = [], [], []
+            for el in self.elements:
+                A = getattr(el, attr)
+                if A is None:
+                    continue
+                idx = np.array([pos[k] for k in el.keys])
+                r, c = np.nonzero(A)
+                rows.append(idx[r]); cols.append(idx[c]); vals.append(A[r, c])
+            if not rows:
+                return None
+            return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                 shape=(nf, nf)).tocsr()
+
+        Mf, Kf, Cf, Hf = (assemble(a) for a in ("M", "K", "C", "H"))
+        if Mf is None or Kf is None:
+            raise ConfigError("the assembly has no mass or no stiffness")
+        # constraint map q_full = T q_red
+        slaves = {s: m for m, s in self.links}
+        for s, m in slaves.items():
+            if m in slaves:
+                raise ConfigError(f"rigid link chains are not supported (node {m} is itself a slave)")
+        active = np.zeros(nf, bool)
+        for A in (Mf, Kf, Cf, Hf):
+            if A is not None:
+                active |= np.asarray(abs(A).sum(axis=1)).ravel() > 0
+        # DOFs of a slave are active if anything touches them; then their master's DOFs are needed
+        for s, m in slaves.items():
+            if any(active[pos[(s, a)]] for a in range(6) if (s, a) in pos):
+                for a in range(6):
+                    if (m, a) not in pos:
+                        raise ConfigError(f"rigid link master node {m} carries no element")
+                    active[pos[(m, a)]] = True
+        red = [k for k in full if active[pos[k]] and k not in self.fixed and k[0] not in slaves]
+        rpos = {k: i for i, k in enumerate(red)}
+        rows, cols, vals = [], [], []
+        for k in red:
+            rows.append(pos[k]); cols.append(rpos[k]); vals.append(1.0)
+        for s, m in slaves.items():
+            r = self.nodes[s].xyz - self.nodes[m].xyz
+            Tl = _lumped.offset_transform(r)
+            for a in range(6):
+                if (s, a) not in pos or (s, a) in self.fixed:
+                    continue
+                for b in range(6):
+                    if Tl[a, b] != 0 and (m, b) in rpos:
+                        rows.append(pos[(s, a)]); cols.append(rpos[(m, b)]); vals.append(Tl[a, b])
+        T = sp.coo_matrix((vals, (rows, cols)), shape=(nf, len(red))).tocsr()
+        red_mats = [None if A is None else (T.T @ A @ T).tocsr() for A in (Mf, Kf, Cf, Hf)]
+        red_mats = [None if A is None else ((A + A.T) * 0.5).tocsr() for A in red_mats]   # exact symmetry
+        for A in red_mats:
+            if A is not None:
+                A.eliminate_zeros()
+        dof_objs = [Dof(n, a, 1, group, coord=tuple(self.nodes[n].xyz)) for n, a in red]
+        names = {Dof(n, a, 1, group).key: nm for (n, a), nm in self.dof_names.items() if (n, a) in rpos}
+        named = dict(named_nodes or {})
+        for nd in self.nodes.values():
+            if nd.name:
+                named.setdefault(nd.name, nd.id)
+        return FEModel(M=red_mats[0], K=red_mats[1], C=red_mats[2], H=red_mats[3], dofs=DofTable(dof_objs),
+                       nodes={i: nd.xyz.copy() for i, nd in self.nodes.items()}, elements=list(self.elements),
+                       T=T, full_keys=full, damping=damping or Damping(), named_nodes=named, dof_names=names,
+                       axial_axis=self.axial_axis, name=name,
+                       virtual_nodes={i for i, nd in self.nodes.items() if nd.virtual})
+
+
+@dataclass
+class Eigen:
+    """Eigen solution of a model: frequencies (Hz), mass-normalised shapes."""
+
+    freq_hz: np.ndarray
+    shapes: np.ndarray
+    complete: bool
+    n_rigid: int
+
+
+@dataclass(eq=False)
+class FEModel:
+    """An assembled linear FE model.
+
+    Attributes
+    ----------
+    M, K : scipy.sparse (n, n)
+        Mass (kg) and stiffness (N/m) on the free DOFs.
+    C, H : scipy.sparse or None
+        Discrete viscous damping and hysteretic (imaginary) stiffness.
+    dofs : DofTable
+        One DOF per row, with coordinates and the model's group.
+    nodes : dict
+        Node id -> (3,) coordinates (m), virtual nodes included.
+    named_nodes : dict
+        Name -> node id (e.g. ``{"propeller": 1, "stern_bearing": 3}``).
+    dof_names : dict
+        (group, node, axis) -> name, for internal DOFs of superelements.
+    damping : Damping
+    """
+
+    M: sp.spmatrix
+    K: sp.spmatrix
+    C: sp.spmatrix | None
+    H: sp.spmatrix | None
+    dofs: DofTable
+    nodes: dict
+    elements: list
+    T: sp.spmatrix
+    full_keys: list
+    damping: Damping = field(default_factory=Damping)
+    named_nodes: dict = field(default_factory=dict)
+    dof_names: dict = field(default_factory=dict)
+    axial_axis: int = 0
+    name: str = ""
+    virtual_nodes: set = field(default_factory=set)
+    dense_limit: int = DENSE_LIMIT
+    rigid_tol: float = 1e-12
+    eig_shift: float = (2 * np.pi) ** 2
+    _eig: Eigen | None = field(default=None, repr=False)
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+    @property
+    def group(self) -> str:
+        return self.dofs[0].group if len(self.dofs) else ""
+
+    def __repr__(self):
+        return f"FEModel({self.name or 'unnamed'}: {self.n_dof} DOFs, {len(self.elements)} elements)"
+
+    def dof(self, label: DofLike) -> Dof:
+        """A DOF from a label; the node may be a name, e.g. ``"stern_bearing:+Y"``."""
+        if isinstance(label, Dof):
+            return label
+        text = str(label)
+        grp, _, rest = text.rpartition("/")
+        node, sep, direction = rest.rpartition(":")
+        if sep and node.strip() in self.named_nodes:
+            text = f"{grp + '/' if grp else ''}{self.named_nodes[node.strip()]}:{direction}"
+        d = Dof.parse(text, group=self.group)
+        if not self.dofs.contains(d):
+            near = [x.label for x in self.dofs if x.node == d.node]
+            hint = f"; node {d.node} has {', '.join(near)}" if near else f"; node {d.node} has no free DOF"
+            raise DofMismatchError(f"DOF {label!r} is not a free DOF of {self.name or 'the model'}{hint}")
+        return d
+
+    def table(self, labels: Iterable[DofLike] | None) -> DofTable:
+        """DOF table of the requested labels (all DOFs when None)."""
+        if labels is None:
+            return self.dofs
+        if isinstance(labels, (str, Dof)):
+            labels = [labels]
+        return DofTable([self.dof(x) for x in labels])
+
+    def dense(self):
+        """Dense (M, K) arrays."""
+        return self.M.toarray(), self.K.toarray()
+
+    def rigid_body_modes(self, ref=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """(n, 6) rigid-body displacement fields about the point ``ref``.
+
+        Columns: translations x, y, z and rotations about x, y, z through
+        ``ref``. Internal (virtual-node) DOFs are relative coordinates and
+        stay zero.
+        """
+        R = np.zeros((self.n_dof, 6))
+        ref = np.asarray(ref, float)
+        for i, d in enumerate(self.dofs):
+            if d.node in self.virtual_nodes:
+                continue
+            if d.axis < 3:
+                R[i, d.axis] = 1.0
+                r = self.nodes[d.node] - ref
+                # u = theta x r  -> column for theta_b: e_b x r
+                for b in range(3):
+                    R[i, 3 + b] = np.cross(np.eye(3)[b], r)[d.axis]
+            else:
+                R[i, d.axis] = 1.0
+        return R
+
+    # ------------------------------------------------------------------- modes
+    def _condensation(self):
+        """Massless DOFs (zero mass row) and the static map from the massive ones."""
+        Md = np.asarray(abs(self.M).sum(axis=1)).ravel()
+        s = np.flatnonzero(Md == 0)
+        return s
+
+    def eigen(self, n: int | None = None, fmax: float | None = None, sparse: bool | None = None) -> Eigen:
+        """Natural frequencies and mass-normalised shapes (cached when complete).
+
+        Dense symmetric solve up to ``dense_limit`` DOFs, shift-invert Lanczos
+        beyond. Rigid-body modes (eigenvalue below ``rigid_tol`` times the
+        largest K_ii/M_ii) are set to exactly 0 Hz.
+        """
+        use_sparse = self.n_dof > self.dense_limit if sparse is None else sparse
+        if not use_sparse:
+            if self._eig is None:
+                self._eig = self._dense_eigen()
+            e = self._eig
+        else:
+            e = self._sparse_eigen(n, fmax)
+        keep = np.ones(len(e.freq_hz), bool)
+        if n is not None:
+            keep &= np.arange(len(e.freq_hz)) < n
+        if fmax is not None:
+            keep &= e.freq_hz <= fmax
+        return Eigen(e.freq_hz[keep], e.shapes[:, keep], e.complete and keep.all(), int((e.freq_hz[keep] == 0).sum()))
+
+    def _lam_tol(self):
+        Md, Kd = self.M.diagonal(), self.K.diagonal()
+        ok = Md > 0
+        scale = np.max(np.abs(Kd[ok]) / Md[ok]) if ok.any() else 1.0
+        return self.rigid_tol * scale
+
+    def _finish(self, lam, phi, complete):
+        tol = self._lam_tol()
+        lam = np.where(lam < tol, 0.0, lam)
+        order = np.argsort(lam, kind="stable")
+        lam, phi = lam[order], phi[:, order]
+        return Eigen(np.sqrt(lam) / (2 * np.pi), phi, complete, int((lam == 0).sum()))
+
+    def _dense_eigen(self) -> Eigen:
+        M, K = self.dense()
+        s = self._condensation()
+        if len(s) == 0:
+            lam, phi = _eigh_inverse(K, M, self.eig_shift)
+            return self._finish(lam, phi, True)
+        m = np.setdiff1d(np.arange(self.n_dof), s)
+        Kss = K[np.ix_(s, s)]
+        try:
+            G = -np.linalg.solve(Kss, K[np.ix_(s, m)])
+        except np.linalg.LinAlgError:
+            bad = ", ".join(self.dofs[i].label for i in s[:8])
+            raise ConfigError(f"{self.name or 'model'}: DOFs without mass are not held by any stiffness: {bad}")
+        Kc = K[np.ix_(m, m)] + K[np.ix_(m, s)] @ G
+        lam, pm = _eigh_inverse(Kc, M[np.ix_(m, m)], self.eig_shift)
+        phi = np.zeros((self.n_dof, len(lam)))
+        phi[m] = pm
+        phi[s] = G @ pm
+        return self._finish(lam, phi, False)   # the infinite modes of the massless DOFs are left out
+
+    def _sparse_eigen(self, n, fmax) -> Eigen:
+        if n is None and fmax is None:
+            raise ConfigError(f"{self.name or 'model'} has {self.n_dof} DOFs: give n or fmax for the sparse solver")
+        # a negative shift keeps K - sigma M positive definite with rigid-body modes; its size (a small
+        # fraction of the largest K_ii / M_ii) keeps the factorisation well conditioned
+        sigma = -1e-6 * self._lam_tol() / self.rigid_tol
+        k = n if n is not None else min(20, self.n_dof - 2)
+        while True:
+            k = min(k, self.n_dof - 2)
+            lam, phi = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
+            lam = np.sort(lam)
+            done = n is not None or lam.max() >= (2 * np.pi * fmax) ** 2 or k >= self.n_dof - 2
+            if done:
+                lam, phi = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
+                return self._finish(lam, phi, False)
+            k *= 2
+
+    def modes(self, n: int | None = None, fmax: float | None = None, sparse: bool | None = None) -> ModalModel:
+        """Modes as a :class:`~hybridfbsm.modal.ModalModel` over all DOFs.
+
+        The damping ratios are the equivalent viscous ratios of the model's
+        :class:`Damping` (hysteretic: eta/2). Discrete dampers are not in
+        them; use :meth:`frf` (direct) for non-proportional damping.
+        """
+        e = self.eigen(n, fmax, sparse)
+        z = self.damping.ratios(2 * np.pi * e.freq_hz)
+        return ModalModel(e.freq_hz, z, e.shapes, self.dofs, source=self.name)
+
+    # ---------------------------------------------------------------- energies
+    def expand(self, phi: np.ndarray) -> np.ndarray:
+        """Shapes on the full (unconstrained) DOF list, (n_full, n_m)."""
+        return self.T @ np.asarray(phi)
+
+    def strain_energy(self, phi: np.ndarray) -> dict[str, np.ndarray]:
+        """Strain energy of each mode by category (axial, torsion, bending, ...).
+
+        Beams split exactly by deformation family (their local matrices are
+        block-diagonal); connectors by global direction relative to
+        ``axial_axis``; superelements give all to their category.
+        """
+        phi = np.atleast_2d(np.asarray(phi, float).T).T
+        full = self.expand(phi)
+        pos = {k: i for i, k in enumerate(self.full_keys)}
+        out: dict[str, np.ndarray] = {}
+
+        def add(cat, e):
+            out[cat] = out.get(cat, 0.0) + e
+
+        ax = self.axial_axis
+        fam = {"axial": _beam.AXIAL, "torsion": _beam.TORSION,
+               "bending": _beam.BENDING_XY + _beam.BENDING_XZ}
+        for el in self.elements:
+            if el.K is None:
+                continue
+            q = full[[pos[k] for k in el.keys]]
+            if el.category == "beam":
+                ql = el.T @ q
+                Kl = el.T @ el.K @ el.T.T
+                for cat, idx in fam.items():
+                    i = np.array(idx)
+                    add(cat, 0.5 * np.einsum("im,ij,jm->m", ql[i], Kl[np.ix_(i, i)], ql[i]))
+            elif el.category == "directional":
+                oa, ob = el.offsets
+                Ta = _lumped.offset_transform(oa) if oa is not None else np.eye(6)
+                rel = Ta @ q[:6]
+                if len(el.keys) == 12:
+                    Tb = _lumped.offset_transform(ob) if ob is not None else np.eye(6)
+                    rel = rel - Tb @ q[6:]
+                f = el.k6 @ rel
+                for a in range(6):
+                    cat = "axial" if a == ax else "torsion" if a == ax + 3 else "bending"
+                    add(cat, 0.5 * rel[a] * f[a])
+            else:
+                add(el.category, 0.5 * np.einsum("im,ij,jm->m", q, el.K, q))
+        return out
+
+    def energy_fractions(self, phi: np.ndarray) -> dict[str, np.ndarray]:
+        """Strain-energy fractions per category (sum 1 per flexible mode)."""
+        e = self.strain_energy(phi)
+        tot = sum(e.values())
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return {k: np.where(tot > 0, v / np.where(tot > 0, tot, 1), 0.0) for k, v in e.items()}
+
+    def kinetic_fractions(self, phi: np.ndarray, nodes: Iterable[int]) -> np.ndarray:
+        """Share of each mode's kinetic energy carried by the DOFs of ``nodes``.
+
+        Exact for nodes with a block-diagonal mass (lumped items); otherwise
+        an apportioning of phi^T M phi by rows.
+        """
+        phi = np.atleast_2d(np.asarray(phi, float).T).T
+        Mp = self.M @ phi
+        rows = [i for i, d in enumerate(self.dofs) if d.node in set(nodes)]
+        tot = np.einsum("im,im->m", phi, Mp)
+        return np.einsum("im,im->m", phi[rows], Mp[rows]) / tot
+
+    # --------------------------------------------------------------------- FRF
+    def _damping_C(self, w_needed=True):
+        """Model-wide damping as matrices for the direct solve: (C_extra, H_extra)."""
+        d = self.damping
+        if d.kind == "rayleigh":
+            return d.alpha * self.M + d.beta * self.K, None
+        if d.kind == "hysteretic":
+            return None, d.eta * self.K
+        if d.kind == "modal" and np.any(np.asarray(d.ratio) > 0):
+            e = self.eigen(sparse=False)
+            if not e.complete:
+                raise ConfigError("modal damping in a direct solve needs every mode of a model without "
+                                  "massless DOFs; use method='modal' or Rayleigh/hysteretic damping")
+            MP = self.M @ e.shapes
+            z = d.ratios(2 * np.pi * e.freq_hz)
+            return sp.csr_matrix((MP * (2 * z * 2 * np.pi * e.freq_hz)) @ MP.T), None
+        return None, None
+
+    def _check_grid(self, freq):
+        freq = check_grid(np.asarray(freq, float), where=f"{self.name or 'model'} FRF grid")
+        if freq[0] == 0:
+            e = self.eigen(n=12)
+            if e.n_rigid:
+                raise GridError(f"{self.name or 'model'} has {e.n_rigid} rigid-body mode(s): the receptance at "
+                                "0 Hz is infinite; start the grid above 0 Hz")
+        return freq
+
+    def frf(self, freq, outputs: Iterable[DofLike] | None = None, inputs: Iterable[DofLike] | None = None,
+            kind: str = "receptance", method: Literal["auto", "direct", "modal"] = "auto",
+            n_modes: int | None = None, fmax_modes: float | None = None, residuals: bool = True) -> FRF:
+        """FRFs at the requested DOFs only.
+
+        Parameters
+        ----------
+        freq : (n_f,) array
+            Hz.
+        outputs, inputs : labels, optional
+            DOFs (node ids or node names, e.g. ``"stern_bearing:+Y"``);
+            default all.
+        kind : {"receptance", "mobility", "accelerance"}
+        method : {"auto", "direct", "modal"}
+            ``direct``: solve ``(K - w^2 M + j w C + j H) X = B`` per line for
+            the input columns only. ``modal``: superposition of the modes
+            (all of them, or ``n_modes`` / those up to ``fmax_modes`` plus a
+            static upper residual); discrete damping is then handled by a
+            per-line solve in modal coordinates. ``auto``: modal when all
+            damping is proportional, direct otherwise.
+        """
+        check_kind(kind)
+        freq = self._check_grid(freq)
+        outs, ins = self.table(outputs), self.table(inputs)
+        io, so = self.dofs.locate(outs)
+        ii, si = self.dofs.locate(ins)
+        nonprop = self.C is not None or self.H is not None
+        if method == "auto":
+            method = "direct" if nonprop and n_modes is None and fmax_modes is None else "modal"
+        if method == "direct":
+            data = self._frf_direct(freq, io, ii)
+        elif method == "modal":
+            data = self._frf_modal(freq, io, ii, n_modes, fmax_modes, residuals)
+        else:
+            raise ConfigError(f"FRF method {method!r} is not one of auto, direct, modal")
+        data = data * so[None, :, None] * si[None, None, :]
+        return FRF(freq, data, outs, ins, "receptance", source=self.name).to_kind(kind)
+
+    def _frf_direct(self, freq, io, ii):
+        Cx, Hx = self._damping_C()
+        C = _add(self.C, Cx)
+        H = _add(self.H, Hx)
+        n = self.n_dof
+        B = np.zeros((n, len(ii)))
+        B[ii, np.arange(len(ii))] = 1.0
+        w = 2 * np.pi * freq
+        out = np.empty((len(freq), len(io), len(ii)), complex)
+        dense = n <= self.dense_limit
+        if dense:
+            M, K = self.dense()
+            Cd = None if C is None else C.toarray()
+            Hd = None if H is None else H.toarray()
+        for k, wk in enumerate(w):
+            if dense:
+                Z = K - wk**2 * M + 0j
+                if Cd is not None:
+                    Z = Z + 1j * wk * Cd
+                if Hd is not None:
+                    Z = Z + 1j * Hd
+                X = np.linalg.solve(Z, B)
+            else:
+                Z = (self.K - wk**2 * self.M).astype(complex)
+                if C is not None:
+                    Z = Z + 1j * wk * C
+                if H is not None:
+                    Z = Z + 1j * H
+                X = spla.splu(Z.tocsc()).solve(B.astype(complex))
+            out[k] = X[io]
+        return out
+
+    def _frf_modal(self, freq, io, ii, n_modes, fmax_modes, residuals):
+        e = self.eigen(n_modes, fmax_modes)
+        truncated = not e.complete
+        wn = 2 * np.pi * e.freq_hz
+        w = 2 * np.pi * freq
+        po, pi = e.shapes[io], e.shapes[ii]
+        nonprop = self.C is not None or self.H is not None
+        if not nonprop:
+            d = (wn[None, :] ** 2 - w[:, None] ** 2) + 1j * self.damping.modal_term(wn, w)
+            R = (po[:, None, :] * pi[None, :, :]).reshape(-1, len(wn))        # (n_o*n_i, n_m)
+            data = ((1.0 / d) @ R.T).reshape(len(freq), len(io), len(ii))
+        else:
+            Cm = _proj(self.C, e.shapes)
+            Hm = _proj(self.H, e.shapes)
+            data = np.empty((len(freq), len(io), len(ii)), complex)
+            base = np.diag(wn**2)
+            for k, wk in enumerate(w):
+                D = base - wk**2 * np.eye(len(wn)) + 0j
+                D += np.diag(1j * self.damping.modal_term(wn, w[k:k + 1])[0])
+                if Cm is not None:
+                    D += 1j * wk * Cm
+                if Hm is not None:
+                    D += 1j * Hm
+                data[k] = po @ np.linalg.solve(D, pi.T)
+        if truncated and residuals:
+            data = data + self._upper_residual(e, io, ii)[None]
+        return data
+
+    def _upper_residual(self, e: Eigen, io, ii):
+        """Static flexibility of the flexible modes left out, at (io, ii).
+
+        The elastic flexibility ``sum_flexible phi phi^T / w_n^2`` is obtained
+        exactly by a bordered solve that removes the rigid-body modes
+        ``Phi_r`` (inertia relief): ``[K, M Phi_r; (M Phi_r)^T, 0] [x; l] =
+        [(I - M Phi_r Phi_r^T) b; 0]``; the kept flexible modes are then
+        subtracted.
+        """
+        rigid = e.freq_hz == 0
+        B = np.zeros((self.n_dof, len(ii)))
+        B[ii, np.arange(len(ii))] = 1.0
+        if rigid.any():
+            MR = self.M @ e.shapes[:, rigid]
+            A = sp.bmat([[self.K, sp.csr_matrix(MR)], [sp.csr_matrix(MR.T), None]]).tocsc()
+            rhs = np.vstack([B - MR @ (e.shapes[:, rigid].T @ B), np.zeros((MR.shape[1], len(ii)))])
+            X = spla.splu(A).solve(rhs)[: self.n_dof]
+        else:
+            X = spla.splu(self.K.tocsc()).solve(B)
+        flex = ~rigid
+        wn2 = (2 * np.pi * e.freq_hz[flex]) ** 2
+        kept = (e.shapes[io][:, flex] / wn2[None, :]) @ e.shapes[ii][:, flex].T
+        return X[io] - kept
+
+
+def _eigh_inverse(K, M, shift):
+    """Dense symmetric eigen solve in inverse form, accurate for the low modes.
+
+    ``eigh(K, M)`` has an absolute eigenvalue error of about eps * lambda_max,
+    which a model with stiff, light DOFs (blade tips) makes large relative to
+    its first modes. Solving ``M phi = mu (K + s M) phi`` (``mu = 1 / (lambda
+    + s)``, ``s`` > 0 so that rigid-body modes are fine) puts the low modes at
+    the top of the spectrum; the shapes are then mass-normalised and the
+    eigenvalues taken as Rayleigh quotients.
+    """
+    mu, phi = sla.eigh(M, K + shift * M)
+    phi = phi / np.sqrt(np.einsum("im,im->m", phi, M @ phi))[None, :]
+    lam = np.einsum("im,im->m", phi, K @ phi)
+    return lam, phi
+
+
+def _add(a, b):
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return a + b
+
+
+def _proj(A, phi):
+    if A is None:
+        return None
+    P = phi.T @ (A @ phi)
+    return P if np.any(P) else None

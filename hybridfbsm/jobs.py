@@ -1,0 +1,395 @@
+"""A job file (TOML) run end to end: measured hull + modelled shaft -> report.
+
+Steps: read the hull's measured FRFs, reduce the seat channels to virtual
+points, build the propeller-shaft model, couple through the bearings,
+pick peaks, pair them with the test of the assembly, sweep bearing
+stiffnesses, and write the validation report. Every input is read and
+checked before any output is written; the report folder appears whole or
+not at all. The job format is documented in ``docs/job.md``.
+"""
+from __future__ import annotations
+
+import hashlib
+import sys
+import time
+import tomllib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .coupling import Assembly, Connector, Substructure
+from .dofs import Dof, DofTable
+from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning
+from .frf import FRF
+from .interface import Channel, Frame, VirtualPoint, apply_virtual_points
+
+_TOP_KEYS = {"title", "output", "band", "hull", "shaft", "connection", "test", "peaks", "sweep"}
+
+
+# ----------------------------------------------------------------------------- job file
+@dataclass
+class Job:
+    """A parsed, path-resolved job file (see ``docs/job.md``)."""
+
+    path: Path
+    spec: dict
+    base: Path = field(init=False)
+
+    def __post_init__(self):
+        self.base = self.path.parent
+        unknown = set(self.spec) - _TOP_KEYS
+        if unknown:
+            raise ConfigError(f"{self.path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_TOP_KEYS)}")
+        for key in ("hull", "shaft", "connection", "band"):
+            if key not in self.spec:
+                raise ConfigError(f"{self.path}: the job has no [{key}] table (see docs/job.md)")
+
+    def table(self, key: str, default=None) -> dict:
+        return self.spec.get(key, {} if default is None else default)
+
+    def file(self, table: str, key: str, required: bool = True) -> Path | None:
+        """Path of a file named in the job, relative to the job file; checked to exist."""
+        name = self.table(table).get(key)
+        if name is None:
+            if required:
+                raise ConfigError(f"{self.path}: [{table}] needs '{key}' (a file name)")
+            return None
+        p = (self.base / name).resolve()
+        if not p.is_file():
+            raise ConfigError(f"{self.path}: [{table}] {key} = {name!r}: no such file ({p})")
+        return p
+
+
+def load_job(path: str | Path) -> Job:
+    """Read a job file; a ConfigError names the file and the fault."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: job file not found")
+    try:
+        spec = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return Job(path.resolve(), spec)
+
+
+# ----------------------------------------------------------------------------- progress
+class _Progress:
+    def __init__(self, enabled: bool, n_steps: int):
+        self.enabled, self.n, self.k, self.t0 = enabled, n_steps, 0, time.perf_counter()
+
+    def step(self, text: str):
+        self.k += 1
+        if self.enabled:
+            print(f"[{self.k}/{self.n}] {time.perf_counter() - self.t0:6.1f} s  {text}", file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------------------- frames and labels
+def to_global(frame: Frame, dof: Dof, group: str) -> Dof:
+    """Global DOF of a local DOF whose axis maps onto one global axis."""
+    rot = dof.axis >= 3
+    v = frame.rotation[:, dof.axis % 3] * dof.sign * (frame.handedness if rot else 1.0)
+    k = int(np.argmax(np.abs(v)))
+    if not np.isclose(abs(v[k]), 1.0, atol=1e-9):
+        raise ConfigError(f"DOF {dof.label} of {group!r} is not along a global axis in the declared frame")
+    return Dof(dof.node, k + 3 * rot, int(np.sign(v[k])), group)
+
+
+def _channels(frf: FRF, nodes, side: str, where: str) -> list[Channel]:
+    """Channels (label, position, direction) of the given nodes on one side of a measured FRF."""
+    table = frf.outputs if side == "outputs" else frf.inputs
+    chans = []
+    for node in nodes:
+        dofs = [d for d in table if d.node == int(node)]
+        if not dofs:
+            raise DofMismatchError(f"{where}: node {node} has no {side[:-1]} channel in {frf.source}")
+        for d in dofs:
+            if d.coord is None:
+                raise DofMismatchError(f"{where}: channel {d.label} in {frf.source} has no coordinates "
+                                       "(the file needs node geometry, dataset 15/2411)")
+            if d.is_rotation:
+                raise DofMismatchError(f"{where}: channel {d.label} is a rotation; virtual points take translations")
+            e = np.zeros(3)
+            e[d.axis] = d.sign
+            chans.append(Channel(d.label, d.coord, tuple(e)))
+    return chans
+
+
+# ----------------------------------------------------------------------------- inputs
+@dataclass
+class Inputs:
+    """Everything read and checked before any computation that writes."""
+
+    job: Job
+    freq: np.ndarray
+    hull_frf: FRF
+    hull_frame: Frame
+    points: list
+    shaft_cfg: dict
+    shaft_model: object
+    bearings: dict
+    test_frf: FRF | None
+    test_modal: object | None
+    files: dict
+
+
+def read_inputs(job: Job) -> Inputs:
+    """Read the hull FRFs, the shaft model and the test data; check the band and DOFs."""
+    import importers
+
+    from . import shaftline
+
+    files = {}
+    hull_t = job.table("hull")
+    hull_path = job.file("hull", "file")
+    files["hull"] = hull_path
+    hull = importers.read(hull_path)
+    if hull.units == "unknown":
+        units = hull_t.get("units")
+        if units is None:
+            raise ConfigError(f"{hull_path}: the file gives no units; declare them in [hull] units = 'g/N' ...")
+        from .frf import unit_factor
+        hull = hull.scaled(unit_factor(units, hull.kind))
+    band = job.table("band")
+    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
+    if f_min <= 0:
+        raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
+    if hull.freq[0] > f_min + 1e-9 or hull.freq[-1] < f_max - 1e-9:
+        raise GridError(f"{hull_path}: its lines {hull.freq[0]:g}-{hull.freq[-1]:g} Hz do not cover the job's band "
+                        f"{f_min:g}-{f_max:g} Hz")
+    hull = hull.band(f_min, f_max)
+    frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
+    points = []
+    for k, vp in enumerate(hull_t.get("virtual_points", [])):
+        where = f"{job.path}: [[hull.virtual_points]] #{k + 1} ({vp.get('name', '?')})"
+        for key in ("name", "node", "centre", "sensors", "impacts"):
+            if key not in vp:
+                raise ConfigError(f"{where}: missing '{key}'")
+        points.append(VirtualPoint(vp["name"], int(vp["node"]), vp["centre"],
+                                   _channels(hull, vp["sensors"], "outputs", where),
+                                   _channels(hull, vp["impacts"], "inputs", where), n_dof=int(vp.get("n_dof", 6))))
+    shaft_path = job.file("shaft", "config")
+    files["shaft"] = shaft_path
+    cfg = shaftline.load_config(shaft_path)
+    model = shaftline.build(cfg, bearings="free")
+    bearings = {b["name"]: b for b in shaftline.connectors(cfg)}
+    for k, con in enumerate(job.table("connection", [])):
+        if con.get("bearing") not in bearings:
+            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
+                              f"{shaft_path.name}; it has {sorted(bearings)}")
+    test_frf = test_modal = None
+    if "test" in job.spec:
+        tp = job.file("test", "frf")
+        files["test"] = tp
+        test_frf = importers.read(tp)
+        if test_frf.freq[0] > f_min + 1e-9 or test_frf.freq[-1] < f_max - 1e-9:
+            raise GridError(f"{tp}: its lines {test_frf.freq[0]:g}-{test_frf.freq[-1]:g} Hz do not cover the band "
+                            f"{f_min:g}-{f_max:g} Hz")
+        test_frf = test_frf.band(f_min, f_max)
+        mp = job.file("test", "modal", required=False)
+        if mp is not None:
+            files["test_modal"] = mp
+            test_modal = importers.read_modal(mp)
+    return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files)
+
+
+# ----------------------------------------------------------------------------- coupling set-up
+@dataclass
+class Setup:
+    """The assembly and the DOF lists the job uses (global labels)."""
+
+    assembly: Assembly
+    connectors: list
+    vp_result: object
+    test_outputs: list
+    test_inputs: list
+    interface_rows: dict
+
+
+def _group_of(job: Job, dof: Dof) -> str:
+    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+    return "hull" if lo <= dof.node <= hi else "shaft"
+
+
+def setup(inp: Inputs) -> Setup:
+    """Virtual points on the hull, shaft FRFs at the DOFs needed, connectors, assembly."""
+    job = inp.job
+    vp = apply_virtual_points(inp.hull_frf, inp.points, keep_others=True)
+    cons, iface_shaft, rows = [], [], {}
+    for spec in job.table("connection"):
+        b = inp.bearings[spec["bearing"]]
+        hull_node = int(spec["hull_node"])
+        if not any(d.node == hull_node for d in vp.frf.outputs):
+            raise DofMismatchError(f"{job.path}: connection {b['name']!r}: hull node {hull_node} is neither a "
+                                   "virtual point nor a measured node")
+        dirs = b["directions"]
+        dofs_hull = [f"hull/{hull_node}:+{d}" for d in dirs]
+        cons.append(Connector(b["name"], dofs_hull, b["dofs"], stiffness=np.asarray(b["stiffness"]) + 1j *
+                              np.asarray(b.get("loss", 0.0)), damping=np.asarray(b["damping"])))
+        rows[b["name"]] = dirs
+        iface_shaft += b["dofs"]
+    t_out, t_in = [], []
+    if inp.test_frf is not None:
+        for d in inp.test_frf.outputs:
+            g = _group_of(job, d)
+            t_out.append(to_global(inp.hull_frame, d, "hull") if g == "hull" else d.with_group("shaft"))
+        t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
+        if any(d.group != "shaft" for d in t_in):
+            raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
+    shaft_dofs = list(dict.fromkeys([Dof.parse(x) for x in iface_shaft] +
+                                    [d for d in t_out if d.group == "shaft"] + t_in))
+    extra = [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
+    shaft_dofs = DofTable(list(dict.fromkeys(shaft_dofs + extra)))
+    shaft_frf = inp.shaft_model.frf(inp.freq, [d.label for d in shaft_dofs], [d.label for d in shaft_dofs],
+                                    kind="receptance")
+    subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), Substructure("shaft", shaft_frf)]
+    return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows)
+
+
+# ----------------------------------------------------------------------------- analysis
+def _peaks(frf: FRF, settings: dict):
+    from .peaks import pick_peaks
+
+    return pick_peaks(frf, method="cmif", n_curves=min(2, len(frf.inputs)),
+                      prominence=float(settings.get("prominence", 6.0)))
+
+
+def _shapes(frf: FRF, peak_freqs) -> np.ndarray:
+    """First left singular vector of the FRF matrix at each peak line (n_out, n_peaks)."""
+    out = []
+    for f in peak_freqs:
+        k = int(np.argmin(np.abs(frf.freq - f)))
+        u, _, _ = np.linalg.svd(frf.data[k], full_matrices=False)
+        out.append(u[:, 0])
+    return np.array(out).T if out else np.zeros((len(frf.outputs), 0))
+
+
+def bearing_forces(st: Setup, inp: Inputs, inputs: list) -> dict:
+    """Force through each bearing direction per unit input force, (n_f, n_in) per 'bearing:dir'."""
+    outs = [d for c in st.connectors for d in c.dofs_a + c.dofs_b]
+    res = st.assembly.couple(outs, inputs, kind="receptance", diagnostics=False)
+    forces, r = {}, 0
+    for c in st.connectors:
+        z = c.impedance(res.freq)
+        n = len(c.dofs_a)
+        for j in range(n):
+            rel = res.data[:, r + j, :] - res.data[:, r + n + j, :]
+            zz = z[:, j] if z.ndim == 2 else z[:, j, j]
+            forces[f"{c.name}:{st.interface_rows[c.name][j]}"] = zz[:, None] * rel
+        r += 2 * n
+    return forces
+
+
+def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
+    """Each [[sweep]] of the job: coupled FRFs per value and peak tracks."""
+    from .peaks import pick_peaks
+
+    out = []
+    for k, sw in enumerate(job.table("sweep", [])):
+        where = f"{job.path}: [[sweep]] #{k + 1}"
+        con = next((c for c in st.connectors if c.name == sw.get("bearing")), None)
+        if con is None:
+            raise ConfigError(f"{where}: bearing {sw.get('bearing')!r} is not connected")
+        dirs = [d.upper() for d in sw.get("directions", [])]
+        rows = [st.interface_rows[con.name].index(d) for d in dirs if d in st.interface_rows[con.name]]
+        if len(rows) != len(dirs) or not rows:
+            raise ConfigError(f"{where}: directions {dirs} not all among the bearing's {st.interface_rows[con.name]}")
+        lo, hi = sw["range"]
+        values = np.unique(np.concatenate([np.geomspace(lo, hi, int(sw.get("n", 13))), sw.get("also", [])]))
+        inp_name = sw.get("input", "longitudinal")
+        if inp_name not in inputs_by_name:
+            raise ConfigError(f"{where}: input {inp_name!r} is not one of {sorted(inputs_by_name)}")
+        outputs = [Dof.parse(x) for x in sw.get("outputs", [])] or [inputs_by_name[inp_name]]
+        res = st.assembly.sweep(con.name, "stiffness", list(values), outputs, [inputs_by_name[inp_name]],
+                                kind="receptance", directions=rows)
+        peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=6.0).frequency_hz for f in res.frfs]
+        out.append({"name": sw.get("name", con.name), "bearing": con.name, "directions": dirs, "values": values,
+                    "peaks": peaks, "tracks": track_peaks(peaks), "input": inp_name, "result": res})
+    return out
+
+
+def track_peaks(peaks: list, max_jump: float = 0.2) -> list[np.ndarray]:
+    """Follow peaks from one swept value to the next by nearest frequency.
+
+    Returns one array per track (NaN where the track has no peak), started
+    from the peaks of the first value and of any value where a new one appears.
+    """
+    tracks = []
+    for v, p in enumerate(peaks):
+        used = set()
+        for t in tracks:
+            last = t[v - 1] if v else np.nan
+            if np.isnan(last) or not len(p):
+                continue
+            j = int(np.argmin(np.abs(p - last)))
+            if j not in used and abs(p[j] - last) <= max_jump * last:
+                t[v] = p[j]
+                used.add(j)
+        for j, f in enumerate(p):
+            if j not in used:
+                t = np.full(len(peaks), np.nan)
+                t[v] = f
+                tracks.append(t)
+    return tracks
+
+
+# ----------------------------------------------------------------------------- main entry
+def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool = True) -> Path:
+    """Run a job file end to end and write its report.
+
+    Parameters
+    ----------
+    path : str or Path
+        Job file (TOML), see ``docs/job.md``.
+    out_dir : str or Path, optional
+        Report folder (default: ``[output] folder`` of the job, else ``report``),
+        relative to the current directory.
+    progress : bool
+        Print progress lines on stderr.
+
+    Returns
+    -------
+    Path of ``report.html``.
+    """
+    from .validation import build_report
+
+    prog = _Progress(progress, 7)
+    job = load_job(path)
+    out = Path(out_dir or job.table("output").get("folder", "report"))
+    prog.step("reading the hull FRFs, the shaft model and the test data")
+    inp = read_inputs(job)
+    prog.step(f"virtual points and substructures ({len(inp.freq)} lines {inp.freq[0]:g}-{inp.freq[-1]:g} Hz)")
+    st = setup(inp)
+    kind = job.table("output").get("kind", "accelerance")
+    prog.step("coupling the hull and the shaft through the bearings")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IllConditionedWarning)
+        pred = st.assembly.couple(st.test_outputs, st.test_inputs, kind=kind)
+    cond_msgs = [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
+    prog.step("peaks, pairing with the test and bearing load paths")
+    names = job.table("test").get("input_names", {})
+    inputs_by_name = {names.get(d.label, d.label): d for d in st.test_inputs}
+    forces = bearing_forces(st, inp, st.test_inputs)
+    prog.step("stiffness sweeps")
+    sweeps = sweep_runs(st, job, inputs_by_name)
+    prog.step("figures and tables")
+    ctx = {"job": job, "inputs": inp, "setup": st, "pred": pred, "cond_messages": cond_msgs,
+           "forces": forces, "sweeps": sweeps, "input_names": {v.label: k for k, v in inputs_by_name.items()},
+           "version": __version__, "hashes": {k: sha256(p) for k, p in inp.files.items()}}
+    report = build_report(ctx, _peaks, _shapes)
+    prog.step(f"writing the report to {out}")
+    return report.write(out)
+
+
+def sha256(path: Path) -> str:
+    """SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+__all__ = ["load_job", "run_job", "read_inputs", "setup", "to_global", "track_peaks", "HybridFBSMError"]

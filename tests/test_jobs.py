@@ -1,0 +1,82 @@
+"""The end-to-end job on the bundled sample data, and its refusal of bad inputs.
+
+The sample "test of the assembly" is a monolithic FE model of hull + shaft
+with bearing stiffnesses off the nominal values (sample_data/assembly_truth.json),
+so the hybrid prediction is checked against an independent model.
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridfbsm import ConfigError, DofMismatchError, GridError
+from hybridfbsm.jobs import run_job, track_peaks
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+JOB = SAMPLE / "shaft_hull_job.toml"
+
+
+@pytest.fixture(scope="module")
+def summary(tmp_path_factory):
+    out = tmp_path_factory.mktemp("job") / "report"
+    html = run_job(JOB, out, progress=False)
+    assert html.is_file() and (out / "tables" / "paired_modes.csv").is_file()
+    assert html.read_text().count("data:image/png;base64") >= 8
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_prediction_pairs_with_the_test_within_10_percent(summary):
+    assert summary["n_paired"] >= 6
+    assert summary["max_abs_error_percent"] < 10.0
+    assert all(row["mac"] >= 0.6 for row in summary["paired_modes"])
+
+
+def test_thrust_bearing_carries_longitudinal_and_stern_the_lateral_load(summary):
+    assert summary["dominant_path"] == {"longitudinal": "thrust_bearing:X", "lateral": "stern_bearing:Y"}
+
+
+def test_thrust_axial_stiffness_moves_a_shaft_mode_strongly_and_hull_modes_little(summary):
+    tracks = summary["sweeps"]["thrust bearing axial stiffness"]
+    shifts = sorted(abs(t["shift_percent"]) for t in tracks)
+    assert shifts[-1] > 50.0
+    hull_2nd_bending = [t for t in tracks if abs(t["track_start_hz"] - 56.4) < 3.0]
+    assert hull_2nd_bending and abs(hull_2nd_bending[0]["shift_percent"]) < 2.0
+
+
+def test_stern_lateral_stiffness_moves_shaft_bending_modes(summary):
+    tracks = summary["sweeps"]["stern bearing lateral stiffness"]
+    assert max(t["shift_percent"] for t in tracks) > 20.0
+
+
+def test_track_peaks_follows_nearest_and_starts_new_tracks():
+    peaks = [np.array([10.0, 50.0]), np.array([11.0, 50.5]), np.array([12.0, 30.0, 51.0])]
+    tracks = track_peaks(peaks)
+    assert np.allclose(tracks[0], [10, 11, 12]) and np.allclose(tracks[1], [50, 50.5, 51])
+    assert np.isnan(tracks[2][:2]).all() and tracks[2][2] == 30.0
+
+
+def _job_variant(tmp_path, old, new):
+    text = JOB.read_text()
+    assert old in text
+    text = text.replace(old, new)
+    for name in ("hull_measured.uff", "propeller_shaft.toml", "assembly_test.uff", "assembly_modal.uff"):
+        text = text.replace(f'"{name}"', f'"{(SAMPLE / name).as_posix()}"')
+    path = tmp_path / "job.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("old,new,error,words", [
+    ('file = "hull_measured.uff"', 'file = "no_such_hull.uff"', ConfigError, "no_such_hull.uff"),
+    ("sensors = [301, 302, 303]", "sensors = [301, 302, 399]", DofMismatchError, "node 399"),
+    ("f_max = 250.0", "f_max = 300.0", GridError, "do not cover"),
+    ('bearing = "thrust_bearing"\nhull_node = 93', 'bearing = "aft_bearing"\nhull_node = 93', ConfigError,
+     "aft_bearing"),
+])
+def test_bad_inputs_stop_before_any_output(tmp_path, old, new, error, words):
+    job = _job_variant(tmp_path, old, new)
+    out = tmp_path / "report"
+    with pytest.raises(error, match=words):
+        run_job(job, out, progress=False)
+    assert not out.exists() and not any(p.name.startswith(".report") for p in tmp_path.iterdir())
