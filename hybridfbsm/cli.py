@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from .errors import HybridFBSMError
+from .errors import ConfigError, HybridFBSMError
 
 
 def _cmd_inspect(args) -> int:
@@ -58,7 +58,11 @@ def _cmd_frf(args) -> int:
     import importers
     from . import shaftline
 
-    freq = np.arange(args.fmin, args.fmax + 0.5 * args.df, args.df)
+    freq = None  # the configuration's [frf] grid unless all three are given
+    if None not in (args.fmin, args.fmax, args.df):
+        freq = np.arange(args.fmin, args.fmax + 0.5 * args.df, args.df)
+    elif (args.fmin, args.fmax, args.df) != (None, None, None):
+        raise ConfigError("give all of --fmin, --fmax and --df, or none (then [frf] of the configuration applies)")
     outputs = args.outputs.split(",") if args.outputs else None
     inputs = args.inputs.split(",") if args.inputs else None
     frf = shaftline.model_frf(args.config, outputs, inputs, freq, kind=args.kind)
@@ -130,10 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", required=True, help="output file (.uff, .csv, .h5)")
     f.add_argument("--outputs", default=None, help="comma-separated DOF labels, e.g. 1:+X,20:+Y")
     f.add_argument("--inputs", default=None, help="comma-separated DOF labels")
-    f.add_argument("--fmin", type=float, default=1.0, help="Hz")
-    f.add_argument("--fmax", type=float, default=250.0, help="Hz")
-    f.add_argument("--df", type=float, default=0.25, help="Hz")
-    f.add_argument("--kind", choices=["receptance", "mobility", "accelerance"], default="receptance")
+    f.add_argument("--fmin", type=float, default=None, help="Hz (default: [frf] of the configuration)")
+    f.add_argument("--fmax", type=float, default=None, help="Hz")
+    f.add_argument("--df", type=float, default=None, help="Hz")
+    f.add_argument("--kind", choices=["receptance", "mobility", "accelerance"], default=None)
     f.set_defaults(func=_cmd_frf)
     return p
 

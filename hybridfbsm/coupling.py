@@ -333,7 +333,7 @@ def decouple_arrays(Y_asm: np.ndarray, Y_rem: np.ndarray, interface: Sequence[in
 
 
 def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=None, dZ=None, delta=None,
-                  C=None) -> np.ndarray:
+                  C=None, out: np.ndarray | None = None) -> np.ndarray:
     """Coupled FRFs for many values of some connector rows, by low-rank updates.
 
     The base interface (z/Z/rigid) is solved once. A value changes the
@@ -360,9 +360,12 @@ def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=N
         ``C GA`` once per line, so each value costs only products; lines
         where the eigenvectors are ill-conditioned use the general form.
 
+    out : (n_f, n_v, n_o, n_i) complex array, optional
+        Where to write the result (line-first layout).
+
     Returns
     -------
-    (n_v, n_f, n_o, n_i) complex (a view with the value axis first).
+    (n_v, n_f, n_o, n_i) complex: a value-first view of a line-first array.
     """
     rows = np.asarray(rows, int)
     n_f, m = G.shape[0], G.shape[1]
@@ -384,25 +387,26 @@ def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=N
     if dZ is not None:
         dZ = np.asarray(dZ, complex)
         dZ = np.broadcast_to(dZ[:, None] if dZ.ndim == 3 else dZ, (dZ.shape[0], n_f, k, k))
-        return _sweep_direct(Y0, Pe, GA, R, dZ)
+        return _sweep_direct(Y0, Pe, GA, R, dZ, out)
     if delta is None or C is None:
         raise ValueError("give dZ, or delta and C")
     n_v = np.shape(delta)[0]
     d = np.broadcast_to(np.asarray(delta, complex).reshape(n_v, -1), (n_v, n_f))
     Cf = np.broadcast_to(np.asarray(C, complex), (n_f, k, k))
-    return _sweep_eig(Y0, Pe, GA, R, d, Cf)
+    return _sweep_eig(Y0, Pe, GA, R, d, Cf, out)
 
 
-def _sweep_direct(Y0, Pe, GA, R, dZ):
+def _sweep_direct(Y0, Pe, GA, R, dZ, out=None):
     n_v, n_f, k = dZ.shape[0], dZ.shape[1], dZ.shape[2]
-    out = np.empty((n_v,) + Y0.shape, complex)
+    out = np.empty((n_f, n_v) + Y0.shape[1:], complex) if out is None else out
+    out = np.moveaxis(out, 1, 0)
     eye = np.eye(k)
     for v in range(n_v):
         out[v] = Y0 - Pe @ np.linalg.solve(eye + dZ[v] @ GA, dZ[v] @ R)
     return out
 
 
-def _sweep_eig(Y0, Pe, GA, R, delta, C, max_cond: float = 1e6):
+def _sweep_eig(Y0, Pe, GA, R, delta, C, out=None, max_cond: float = 1e6):
     """dZ_v = delta_v C: diagonalise H = C GA = V L V^-1 once per line."""
     n_f, n_o, n_i = Y0.shape
     k = GA.shape[1]
@@ -415,9 +419,11 @@ def _sweep_eig(Y0, Pe, GA, R, delta, C, max_cond: float = 1e6):
     W = Pe @ V  # (n_f, n_o, k)
     U = np.linalg.solve(V, C @ R)  # (n_f, k, n_i)
     O = np.ascontiguousarray((W.transpose(0, 2, 1)[:, :, :, None] * U[:, :, None, :]).reshape(n_f, k, n_o * n_i))
-    dT = np.ascontiguousarray(delta.T)[:, :, None]  # (n_f, n_v, 1)
-    w = dT / (1.0 + dT * lam[:, None, :])  # (n_f, n_v, k), contiguous so that @ uses BLAS
-    upd = w @ O  # (n_f, n_v, n_o * n_i)
+    dT = np.ascontiguousarray(delta.T)[:, None, :]  # (n_f, 1, n_v)
+    w = dT / (1.0 + dT * lam[:, :, None])  # (n_f, k, n_v)
+    upd = np.empty((n_f, n_v, n_o * n_i), complex) if out is None else out.reshape(n_f, n_v, n_o * n_i)
+    # einsum's own loop rather than thousands of tiny (threaded) GEMMs, which stall on a busy machine
+    np.einsum("fkv,fkn->fvn", w, O, out=upd)
     np.subtract(Y0.reshape(n_f, 1, n_o * n_i), upd, out=upd)
     out = np.moveaxis(upd.reshape(n_f, n_v, n_o, n_i), 1, 0)
     if np.any(bad):
@@ -1370,22 +1376,25 @@ class Assembly:
             raise ConfigError(f"sweep: each value must be a scalar or (for stiffness/damping) {k} numbers")
         n_v = len(vals)
         data = np.empty((len(f), n_v, len(plan.outputs), len(plan.inputs)), complex)  # line first: chunks contiguous
+        indicator = np.empty((len(f), n_v))
         per_line = self._per_line_bytes(plan) + 16 * n_v * len(plan.outputs) * len(plan.inputs) * 2
         for sl in _chunks(len(f), per_line, memory_mb):
             Y_oi, P, G, Q = self._blocks(plan, sl)
             zs, Zs = _part(plan.z, sl), _part(plan.Z, sl)
             if scalar:
-                res = sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, delta=np.array(vals), C=C[sl])
+                sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, delta=np.array(vals), C=C[sl],
+                              out=data[sl])
             else:
                 dZ = np.stack([C[sl] * v[None, :, None] for v in vals])
-                res = sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, dZ=dZ)
-            data[sl] = np.moveaxis(res, 0, 1)
+                sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, dZ=dZ, out=data[sl])
+            indicator[sl] = np.abs(data[sl]).sum(axis=(2, 3))  # summed magnitude, while the chunk is in cache
         outs, ins = _table(plan.outputs), _table(plan.inputs)
+        indicator *= (2 * np.pi * f[:, None]) ** _KIND_POWER[kind]  # peaks of the kind asked for
         frfs, peaks = [], []
         for v in range(n_v):
-            frf = FRF(f, data[:, v], outs, ins, "receptance", source=f"sweep {parameter}={values[v]!r}").to_kind(kind)
-            frfs.append(frf)
-            peaks.append(_local_maxima(f, np.abs(frf.data).sum(axis=(1, 2))))
+            frfs.append(FRF(f, data[:, v], outs, ins, "receptance",
+                            source=f"sweep {parameter}={values[v]!r}").to_kind(kind))
+            peaks.append(_local_maxima(f, indicator[:, v]))
         return SweepResult(values, frfs, peaks, names, parameter)
 
 

@@ -33,10 +33,9 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
     for label, freq, values in curves:
         ax.semilogy(freq, np.abs(values), lw=1.1, label=label)
     if peaks:
-        top = ax.get_ylim()[1]
         for f, tag in peaks:
             ax.axvline(f, color="0.6", lw=0.6, ls=":")
-            ax.text(f, top, tag, ha="center", va="bottom", fontsize=8)
+            ax.text(f, 0.98, tag, ha="center", va="top", fontsize=8, transform=ax.get_xaxis_transform())
     if logx:
         ax.set_xscale("log")
     ax.set_xlabel("frequency (Hz)")

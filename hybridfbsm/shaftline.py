@@ -316,8 +316,8 @@ def propeller_split(cfg: dict) -> dict:
     how = c.get("diametral_inertia", "mean", str, p, "propeller.")
     if how not in ("mean", "as_printed"):
         raise c.err("propeller.diametral_inertia", f"must be 'mean' or 'as_printed', got {how!r}")
-    Jy, Jz = (J[1], J[2]) if how == "as_printed" else ((J[1] + J[2]) / 2,) * 2
-    out = {"whole": {"mass": m, "Jx": J[0], "Jy": Jy, "Jz": Jz}}
+    Jy, Jz = (float(J[1]), float(J[2])) if how == "as_printed" else (float(J[1] + J[2]) / 2,) * 2
+    out = {"whole": {"mass": m, "Jx": float(J[0]), "Jy": Jy, "Jz": Jz}}
     if c.get("model", "rigid", str, p, "propeller.") == "rigid":
         out["blades"] = {"mass": 0.0, "Jx": 0.0, "Jd": 0.0}
         out["hub"] = dict(out["whole"])
@@ -327,7 +327,7 @@ def propeller_split(cfg: dict) -> dict:
     mb = N * arr.blade_mass()
     jx = arr.polar_moment()
     out["blades"] = {"mass": mb, "Jx": jx, "Jd": jx / 2, "one_blade_mass": arr.blade_mass()}
-    hub = {"mass": m - mb, "Jx": J[0] - jx, "Jy": Jy - jx / 2, "Jz": Jz - jx / 2}
+    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jx / 2, "Jz": Jz - jx / 2}
     for k, v in hub.items():
         if v <= 0:
             raise c.err("propeller.mass" if k == "mass" else "propeller.inertia",

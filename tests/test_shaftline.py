@@ -122,7 +122,6 @@ def test_matrices_symmetric_and_only_torsion_free(model):
     assert np.allclose(M, M.T, atol=0) and np.allclose(K, K.T, atol=0)
     e = model.eigen()
     assert e.n_rigid == 1          # k1 and k2 are translational: the shaft line is free in torsion
-    fr = model.energy_fractions(e.shapes[:, :1])
     rows = shaftline.mode_table(model, n=1)
     assert rows[0]["label"] == "torsion" and rows[0]["rigid"]
 

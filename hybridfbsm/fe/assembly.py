@@ -18,7 +18,6 @@ plus one model-wide spec (:class:`Damping`): modal ratios, Rayleigh
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Iterable, Literal
 
@@ -464,7 +463,7 @@ class FEModel:
 
     # ------------------------------------------------------------------- modes
     def _condensation(self):
-        """Massless DOFs (zero mass row) and the static map from the massive ones."""
+        """Indices of the massless DOFs (zero mass row), condensed statically by the eigen solve."""
         Md = np.asarray(abs(self.M).sum(axis=1)).ravel()
         s = np.flatnonzero(Md == 0)
         return s
@@ -533,10 +532,7 @@ class FEModel:
         while True:
             k = min(k, self.n_dof - 2)
             lam, phi = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
-            lam = np.sort(lam)
-            done = n is not None or lam.max() >= (2 * np.pi * fmax) ** 2 or k >= self.n_dof - 2
-            if done:
-                lam, phi = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
+            if n is not None or lam.max() >= (2 * np.pi * fmax) ** 2 or k >= self.n_dof - 2:
                 return self._finish(lam, phi, False)
             k *= 2
 
@@ -619,7 +615,7 @@ class FEModel:
         return np.einsum("im,im->m", phi[rows], Mp[rows]) / tot
 
     # --------------------------------------------------------------------- FRF
-    def _damping_C(self, w_needed=True):
+    def _damping_C(self):
         """Model-wide damping as matrices for the direct solve: (C_extra, H_extra)."""
         d = self.damping
         if d.kind == "rayleigh":
