@@ -126,6 +126,17 @@ def pyfbs_recipe(YA, YB, B, rows, cols):
     return Yc[:, rows][:, :, cols]
 
 
+def gather_floor(job):
+    """Just reading the needed entries of both full matrices (the memory-access floor of the job)."""
+    (oa, ob), (ia, ib) = job["outs"], job["ins"]
+    out = []
+    for Y, o, i in ((job["YA"], oa, ia), (job["YB"], ob, ib)):
+        rows, cols = np.r_[o, job["iface"]], np.r_[job["iface"], i]
+        flat = Y.reshape(Y.shape[0], -1)
+        out.append(np.take(flat, (rows[:, None] * Y.shape[2] + cols[None, :]).ravel(), axis=1))
+    return out
+
+
 def timed(fn, repeat=1):
     best, out = np.inf, None
     for _ in range(repeat):
@@ -221,7 +232,7 @@ def main(argv=None):
     n_v = args.values
     values = list(np.logspace(6, 9, n_v))
     easm = assembly(job, stiffness=1e7)
-    t_sw, sw = timed(lambda: easm.sweep("bearing0", "stiffness", values, outs, ins))
+    t_sw, sw = timed(lambda: easm.sweep("bearing0", "stiffness", values, outs, ins), repeat=2)
     mem_sw, _, _ = peak_mb(lambda: easm.sweep("bearing0", "stiffness", values, outs, ins))
 
     def independent():
@@ -245,11 +256,17 @@ def main(argv=None):
     A, rhs = interface_system(G, Q)
     t_floor, _ = timed(lambda: np.linalg.solve(A, rhs), repeat=5)
     t_kernel, _ = timed(lambda: couple_reduced(Yoi, P, G, Q), repeat=5)
+    t_gather, _ = timed(lambda: gather_floor(job), repeat=5)
+    t_sub2, _ = timed(subset, repeat=3)
+    t_sub = min(t_sub, t_sub2)
     print(f"\n(d) floor, one batched numpy.linalg.solve ({n_f} x {N_IFACE}x{N_IFACE}, {N_IN} rhs): "
           f"{t_floor * 1e3:.1f} ms")
-    print(f"    subset job / floor = {t_sub / t_floor:.2f}x   (aim 2x); kernel alone (blocks given) / floor = "
-          f"{t_kernel / t_floor:.2f}x")
-    print(f"\ntotal benchmark time {time.perf_counter() - t0:.0f} s")
+    print(f"    subset job / floor = {t_sub / t_floor:.2f}x   (aim 2x)")
+    print(f"    of which: reading the {2 * (N_IFACE + N_OUT // 2) * (N_IFACE + N_IN // 2)} needed entries per line "
+          f"out of the two full matrices (one np.take each) {t_gather * 1e3:.1f} ms = {t_gather / t_floor:.2f}x "
+          f"the solve; the kernel alone (blocks given) / floor = {t_kernel / t_floor:.2f}x")
+    print(f"\ntotal benchmark time {time.perf_counter() - t0:.0f} s; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} CPUs (other jobs share the machine: ratios are from the same run)")
 
 
 if __name__ == "__main__":
