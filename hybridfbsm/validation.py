@@ -98,6 +98,7 @@ def _coupled_section(rep: Report, ctx: dict, peaks_fn, shapes_fn) -> dict:
                                             ylabel="|A| ((m/s^2)/N)", peaks=tags)
             rep.figure(f"coupled_{name}_{o_label.replace(':', '_').replace('+', 'p').replace('-', 'm')}", fig,
                        "Peak tags mark the predicted peaks (table below).")
+        _bearing_responses(rep, ctx, test, pred, j, d_in, name)
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz,
                           freq_window=float(settings.get("freq_window", 0.1)))
     table = paired_table(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf,
@@ -107,6 +108,25 @@ def _coupled_section(rep: Report, ctx: dict, peaks_fn, shapes_fn) -> dict:
     out["frf_peak_pairs"] = table.to_dict(orient="records")
     out.update(_modal_section(rep, ctx, pred, p_pred, shapes_fn, settings))
     return out
+
+
+def _bearing_responses(rep: Report, ctx: dict, test, pred, j: int, d_in, name: str):
+    """Test and prediction at the shaft node of each bearing, side by side, in the input's direction."""
+    import matplotlib.pyplot as plt
+
+    nodes = [(c.name, c.dofs_b[0].node) for c in ctx["setup"].connectors]
+    labels = test.outputs.labels
+    shown = [(n, f"{node}:{d_in.direction}") for n, node in nodes if f"{node}:{d_in.direction}" in labels]
+    if not shown:
+        return
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.0 * len(shown), 3.4), sharey=True, layout="constrained")
+    for ax, (bearing, label) in zip(np.atleast_1d(axes), shown):
+        io = labels.index(label)
+        plots.plot_frf_magnitudes([("test", test.freq, test.data[:, io, j]),
+                                   ("prediction", pred.freq, pred.data[:, io, j])],
+                                  title=f"{bearing} ({label})", ylabel="|A| ((m/s^2)/N)", ax=ax)
+    fig.suptitle(f"{name} excitation at the propeller ({d_in.label}): response at the three bearings", fontsize=10)
+    rep.figure(f"bearings_{name}", fig, "Shaft-side response at each bearing node, in the excitation's direction.")
 
 
 def _show_outputs(test, d_in) -> list[str]:
