@@ -26,6 +26,7 @@ from __future__ import annotations
 import datetime
 import math
 import mmap
+import os
 import re
 import warnings
 from dataclasses import dataclass, field, replace
@@ -1276,8 +1277,16 @@ def _fmt_line(text: str) -> str:
     return f"{text[:80]:<80}\n"
 
 
+def _now() -> datetime.datetime:
+    """Time stamp of written files; SOURCE_DATE_EPOCH (seconds, UTC) fixes it for reproducible files."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch:
+        return datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc)
+    return datetime.datetime.now()
+
+
 def _header_151(name: str, description: str) -> str:
-    now = datetime.datetime.now()
+    now = _now()
     d, t = now.strftime("%d-%b-%y"), now.strftime("%H:%M:%S")
     from hybridfbsm import __version__
     prog = f"hybridfbsm {__version__}"
@@ -1436,7 +1445,7 @@ def _missing(y: np.ndarray, frf: FRF, o: Dof, r: Dof) -> bool:
 def _rec_fields(o: Dof, r: Dof, ftype, ord_type, axes, frf, even, x0, dx) -> dict:
     cplx, double = ORD_TYPES[ord_type]
     ids = [f"{FUNCTION_TYPES[ftype]} {o.full_label} / {r.full_label}", frf.source[-80:] or "NONE",
-           datetime.datetime.now().strftime("%d-%b-%y %H:%M:%S"), "hybridfbsm", "NONE"]
+           _now().strftime("%d-%b-%y %H:%M:%S"), "hybridfbsm", "NONE"]
     return dict(ids=ids, type=ftype, rsp_ent=o.group or "NONE", rsp_node=o.node, rsp_dir=o.uff_code,
                 ref_ent=r.group or "NONE", ref_node=r.node, ref_dir=r.uff_code, ord_type=ord_type,
                 n_pts=len(frf.freq), even=even, x_min=x0, dx=dx, axes=axes, widths=_WIDTHS[(cplx, double, even)])

@@ -26,6 +26,7 @@ files. The functions are importable (``monolithic``, ``hull_channels``,
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -376,6 +377,7 @@ def main(out_dir: Path = HERE) -> dict:
     import pandas as pd
 
     t0 = time.time()
+    os.environ.setdefault("SOURCE_DATE_EPOCH", "1544140800")  # fixed UFF time stamps: identical files every run
     rng = np.random.default_rng(SEED)
     out_dir = Path(out_dir)
     H = hull.build(HULL_TOML)
