@@ -22,8 +22,8 @@ import numpy as np
 from . import __version__
 from .coupling import Assembly, Connector, Substructure
 from .dofs import Dof, DofTable
-from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning
-from .frf import FRF
+from .errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
+from .frf import FRF, unit_factor
 from .interface import Channel, Frame, VirtualPoint, apply_virtual_points
 
 _TOP_KEYS = {"title", "output", "band", "hull", "shaft", "connection", "test", "peaks", "sweep"}
@@ -150,7 +150,6 @@ def read_inputs(job: Job) -> Inputs:
         units = hull_t.get("units")
         if units is None:
             raise ConfigError(f"{hull_path}: the file gives no units; declare them in [hull] units = 'g/N' ...")
-        from .frf import unit_factor
         hull = hull.scaled(unit_factor(units, hull.kind))
     band = job.table("band")
     f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
@@ -392,4 +391,4 @@ def sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-__all__ = ["load_job", "run_job", "read_inputs", "setup", "to_global", "track_peaks", "HybridFBSMError"]
+__all__ = ["load_job", "run_job", "read_inputs", "setup", "to_global", "track_peaks"]

@@ -220,7 +220,6 @@ def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
     """Node x positions: every key point is a node; spans share the elements."""
     c = _Cfg(cfg, cfg["_source"])
     sh = cfg["shaft"]
-    x0, L = pts["propeller"], sh["length"]
     keys = set(np.round(list(pts.values()), 12))
     for i, seg in enumerate(sh.get("segment", [])):
         for k in ("from", "to"):

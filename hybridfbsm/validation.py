@@ -10,9 +10,11 @@ import string
 
 import numpy as np
 import pandas as pd
+import scipy
 
 from . import plots
 from .correlate import mac, pair_frequencies, pair_modes, paired_table
+from .dofs import Dof
 from .report import Report
 
 
@@ -35,9 +37,8 @@ def _inputs_section(rep: Report, ctx: dict):
                          "hull DOF": c.dofs_a[st.interface_rows[c.name].index(d)].full_label,
                          "shaft DOF": c.dofs_b[st.interface_rows[c.name].index(d)].full_label})
     rep.table("connectors", pd.DataFrame(cons), "Bearing connectors (nominal stiffness of the shaft configuration)")
-    import numpy, scipy  # noqa: E401
     rep.text(f"Band {inp.freq[0]:g}-{inp.freq[-1]:g} Hz, {len(inp.freq)} lines; result kind "
-             f"{ctx['pred'].frf.kind}. hybridfbsm {ctx['version']}, numpy {numpy.__version__}, scipy "
+             f"{ctx['pred'].frf.kind}. hybridfbsm {ctx['version']}, numpy {np.__version__}, scipy "
              f"{scipy.__version__}, Python {platform.python_version()}. Job: {job.path}.", "note")
 
 
@@ -65,7 +66,6 @@ def _substructure_section(rep: Report, ctx: dict):
         curves.append((f"hull seat {d.full_label} (measured, VP)", freq, w2 * y))
     shaft = st.assembly.subs["shaft"]
     for lab in ("shaft/1:+X", "shaft/1:+Y"):
-        from .dofs import Dof
         d = Dof.parse(lab)
         y = shaft.receptance(freq, None, [d], [d])[:, 0, 0]
         curves.append((f"shaft {lab} (model, free)", freq, w2 * y))
