@@ -103,6 +103,7 @@ def _json_default(obj):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="hybridfbsm", description="Hybrid FRF-based substructuring")
     sub = p.add_subparsers(dest="command", required=True)
 

@@ -102,6 +102,7 @@ class Dof:
         return (self.group, self.node, self.axis)
 
     def with_group(self, group: str) -> "Dof":
+        """The same DOF in another group (substructure)."""
         return replace(self, group=group)
 
     def __str__(self):
@@ -178,6 +179,7 @@ class DofTable(Sequence):
         return out
 
     def with_group(self, group: str) -> "DofTable":
+        """Every DOF moved to ``group``."""
         return DofTable([d.with_group(group) for d in self._dofs])
 
     def _find(self, dof: Dof) -> int:
@@ -210,6 +212,7 @@ class DofTable(Sequence):
         return idx, sign
 
     def contains(self, dof: DofLike) -> bool:
+        """True when the table holds the physical coordinate of ``dof`` (any sign)."""
         try:
             self._find(Dof.parse(dof))
         except DofMismatchError:

@@ -48,6 +48,7 @@ class Job:
                 raise ConfigError(f"{self.path}: the job has no [{key}] table (see docs/job.md)")
 
     def table(self, key: str, default=None) -> dict:
+        """A table of the job (``{}`` or ``default`` when absent)."""
         return self.spec.get(key, {} if default is None else default)
 
     def file(self, table: str, key: str, required: bool = True) -> Path | None:

@@ -46,9 +46,11 @@ class Report:
     summary: dict = field(default_factory=dict)
 
     def heading(self, text: str):
+        """Start a section (listed in the page's navigation bar)."""
         self._blocks.append(("h2", text))
 
     def text(self, text: str, css: str = ""):
+        """A paragraph; ``css`` "note" or "warn" styles it."""
         self._blocks.append(("p", (text, css)))
 
     def figure(self, name: str, fig, caption: str = ""):
