@@ -36,7 +36,6 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hybridfbsm.coupling import Assembly, Connector, Substructure, couple_reduced, interface_system  # noqa: E402
-from hybridfbsm.dofs import Dof  # noqa: E402
 from hybridfbsm.frf import FRF  # noqa: E402
 
 N_DOF, N_IFACE, N_OUT, N_IN = 200, 40, 20, 6

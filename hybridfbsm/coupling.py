@@ -31,21 +31,21 @@ Objects (validate, align DOFs, frames, kinds and grids, warn):
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
+from dataclasses import dataclass, replace
+from typing import Sequence
 
 import numpy as np
 
-from .dofs import Dof, DofLike, DofTable
+from .dofs import AXES, Dof, DofTable
 from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning, KindError
-from .frf import FRF, _KIND_POWER, check_grid, check_kind, unit_factor
-from .interface import Frame, dofs_at, frame_map, parse_directions
+from .frf import FRF, KIND_POWER, check_grid, check_kind, unit_factor
+from .interface import Frame, dofs_at, frame_map
 from .modal import ModalModel
 
-__all__ = ["SingularInterfaceError", "interface_system", "solve_interface", "interface_condition", "weak_connector_rows",
-           "couple_reduced", "couple_subset", "couple", "elastic_couple", "lmfbs", "decouple_arrays",
+__all__ = ["SingularInterfaceError", "interface_system", "solve_interface", "interface_condition",
+           "weak_connector_rows", "couple_reduced", "couple_subset", "couple", "elastic_couple", "lmfbs", "decouple_arrays",
            "sweep_reduced", "Substructure", "Connector", "Assembly", "CoupledResult", "SweepResult",
-           "decouple"]
+           "decouple", "grid_from_config", "couple_options", "sweep_options", "assembly_from_config"]
 
 
 class SingularInterfaceError(HybridFBSMError, np.linalg.LinAlgError):
@@ -369,7 +369,7 @@ def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=N
     """
     rows = np.asarray(rows, int)
     n_f, m = G.shape[0], G.shape[1]
-    n_o, n_i = P.shape[1], Q.shape[2]
+    n_i = Q.shape[2]
     k = len(rows)
     mask = _rigid_mask(m, rigid, z is not None or Z is not None)
     if np.any(mask[rows]):
@@ -470,7 +470,7 @@ class _FrfSource:
     def __init__(self, frf: FRF, factor: float):
         self.frf = frf
         self.factor = factor
-        self.power = _KIND_POWER[frf.kind]
+        self.power = KIND_POWER[frf.kind]
         self.freq = frf.freq
         self.outputs, self.inputs = frf.outputs, frf.inputs
 
@@ -790,7 +790,23 @@ class Connector:
 
     @property
     def size(self) -> int:
+        """Number of rows (joined directions)."""
         return len(self.dofs_a)
+
+    def rows_of(self, directions) -> list[int]:
+        """Row numbers for row numbers or direction names (``"Y"``, ``"+RZ"``, matched on side a)."""
+        out = []
+        for d in directions:
+            if isinstance(d, str):
+                name = d.strip().upper().lstrip("+-")
+                hits = [r for r, x in enumerate(self.dofs_a) if AXES[x.axis] == name]
+                if not hits:
+                    raise ConfigError(f"connector {self.name!r} has no row in direction {d!r}; its rows are "
+                                      f"{[x.direction for x in self.dofs_a]}")
+                out += hits
+            else:
+                out.append(int(d))
+        return out
 
     @property
     def is_diagonal(self) -> bool:
@@ -943,10 +959,12 @@ class CoupledResult:
 
     @property
     def freq(self) -> np.ndarray:
+        """Frequency lines (Hz)."""
         return self.frf.freq
 
     @property
     def data(self) -> np.ndarray:
+        """Coupled FRF values (n_f, n_out, n_in), SI units of the kind asked for."""
         return self.frf.data
 
 
@@ -975,6 +993,7 @@ class SweepResult:
 
     @property
     def freq(self) -> np.ndarray:
+        """Frequency lines (Hz)."""
         return self.frfs[0].freq
 
     @property
@@ -1125,7 +1144,7 @@ class Assembly:
         cdofs = {n: [] for n in self.subs}
         why = {n: [] for n in self.subs}
         entries = {n: {"a": [], "b": []} for n in self.subs}
-        row_names, z_blocks, rig = [], [], []
+        row_names = []
         r = 0
         for con in self.connectors:
             for da, db in zip(con.dofs_a, con.dofs_b):
@@ -1160,12 +1179,11 @@ class Assembly:
         overrides = overrides or {}
         blocks, rigid = [], []
         for con in self.connectors:
-            zc = overrides.get(con.name)
-            if zc is None:
-                zc = con.impedance(freq, resample)
-                rigid.append(con.rigid_rows())
+            if con.name in overrides:
+                zc, rig = overrides[con.name]
             else:
-                rigid.append(np.zeros(con.size, bool))
+                zc, rig = con.impedance(freq, resample), con.rigid_rows()
+            rigid.append(rig)
             blocks.append(zc)
         rigid = np.concatenate(rigid)
         n_f = len(freq)
@@ -1309,9 +1327,10 @@ class Assembly:
             multiplied by each value (any form).
         values : sequence
         outputs, inputs, kind, freq, resample, memory_mb : as in :meth:`couple`
-        directions : sequence of int, optional
-            Rows of each connector (0-based, in its own row order) that vary;
-            default all.
+        directions : sequence of int or str, optional
+            Rows of each connector that vary: 0-based row numbers, or global
+            directions such as ``["Y", "Z"]`` (matched with the rows' axes on
+            side a); default all.
 
         Returns
         -------
@@ -1336,13 +1355,15 @@ class Assembly:
         rows, overrides, Cblocks = [], {}, []
         for n in names:
             con = cons[n]
-            dirs = np.arange(con.size) if directions is None else np.asarray(directions, int)
+            dirs = np.arange(con.size) if directions is None else np.asarray(con.rows_of(directions), int)
+            if len(dirs) == 0 or dirs.min() < 0 or dirs.max() >= con.size or len(set(dirs.tolist())) < len(dirs):
+                raise ConfigError(f"sweep: directions {list(dirs)} do not fit connector {n!r} with {con.size} rows")
             if parameter == "scale":
                 if con.rigid or np.any(con.rigid_rows()):
                     raise ConfigError(f"sweep: connector {n!r} has rigid rows; 'scale' needs an elastic connector")
                 dirs = np.arange(con.size)
                 Cblocks.append(_full(con.impedance(f, resample)))
-                overrides[n] = np.zeros((len(f), con.size), complex)
+                overrides[n] = (np.zeros((len(f), con.size), complex), np.zeros(con.size, bool))
             else:
                 if not con.is_diagonal or con.rigid:
                     raise ConfigError(f"sweep: connector {n!r} is not in the per-direction form; sweep "
@@ -1357,10 +1378,8 @@ class Assembly:
                         raise ConfigError(f"sweep: connector {n!r} has rigid directions among those swept")
                     Cd[:, dirs] = 0.0  # the swept damping enters as delta * j w I
                     Cblocks.append(1j * w[:, None, None] * np.eye(len(dirs))[None])
-                if np.any(np.isinf(Kd.real)):
-                    raise ConfigError(f"sweep: connector {n!r} keeps rigid (infinite) directions; sweep them "
-                                      "too or make them a separate rigid connector")
-                overrides[n] = Kd + 1j * w[:, None] * Cd
+                keep_rigid = np.isinf(Kd.real).all(axis=0)  # rigid rows that are not swept stay rigid
+                overrides[n] = (np.where(np.isinf(Kd.real), 0.0, Kd) + 1j * w[:, None] * Cd, keep_rigid)
             rows += [start[n] + int(d) for d in dirs]
         plan = self._plan(outputs, inputs, freq, resample, overrides)
         k = len(rows)
@@ -1389,7 +1408,7 @@ class Assembly:
                 sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, dZ=dZ, out=data[sl])
             indicator[sl] = np.abs(data[sl]).sum(axis=(2, 3))  # summed magnitude, while the chunk is in cache
         outs, ins = _table(plan.outputs), _table(plan.inputs)
-        indicator *= (2 * np.pi * f[:, None]) ** _KIND_POWER[kind]  # peaks of the kind asked for
+        indicator *= (2 * np.pi * f[:, None]) ** KIND_POWER[kind]  # peaks of the kind asked for
         frfs, peaks = [], []
         for v in range(n_v):
             frfs.append(FRF(f, data[:, v], outs, ins, "receptance",
@@ -1496,6 +1515,63 @@ def _condition_messages(freq, cond, weak: dict, row_names: list, limit: float, s
                     for n, fs in culprits.items())
     return [f"interface matrix ill-conditioned (cond > {limit:.3g}) at {lines} Hz; worst {cond[worst]:.3g} at "
             f"{freq[worst]:g} Hz; connectors involved: {who}. Consider regularise=1e-6 or check these lines."]
+
+
+# ------------------------------------------------------------- job tables
+_COUPLE_KEYS = {"outputs", "inputs", "kind", "freq", "resample", "memory_mb", "regularise", "diagnostics",
+                "cond_warn"}
+_SWEEP_KEYS = {"connector", "parameter", "values", "directions", "outputs", "inputs", "kind", "freq", "resample",
+               "memory_mb"}
+
+
+def grid_from_config(spec) -> np.ndarray:
+    """Frequency grid (Hz) from a list, ``{start, stop, step}`` or ``{start, stop, n}``."""
+    if isinstance(spec, dict):
+        keys = set(spec)
+        if keys == {"start", "stop", "step"}:
+            return np.arange(spec["start"], spec["stop"] + 0.5 * spec["step"], spec["step"], dtype=float)
+        if keys == {"start", "stop", "n"}:
+            return np.linspace(spec["start"], spec["stop"], int(spec["n"]))
+        raise ConfigError(f"freq table {spec!r}: expected keys start, stop and step (or n)")
+    return check_grid(np.asarray(spec, float), where="job freq")
+
+
+def couple_options(table: dict) -> dict:
+    """Keyword arguments of :meth:`Assembly.couple` from a job file's ``[coupling]`` table."""
+    unknown = set(table) - _COUPLE_KEYS
+    if unknown:
+        raise ConfigError(f"[coupling]: unknown keys {sorted(unknown)}; expected {sorted(_COUPLE_KEYS)}")
+    for key in ("outputs", "inputs"):
+        if key not in table:
+            raise ConfigError(f"[coupling]: '{key}' is required")
+    out = dict(table)
+    if "freq" in out:
+        out["freq"] = grid_from_config(out["freq"])
+    return out
+
+
+def sweep_options(table: dict, coupling: dict | None = None) -> dict:
+    """Keyword arguments of :meth:`Assembly.sweep` from a ``[[sweep]]`` table.
+
+    ``outputs``, ``inputs``, ``kind``, ``freq``, ``resample`` and ``memory_mb``
+    default to those of the ``[coupling]`` table.
+    """
+    unknown = set(table) - _SWEEP_KEYS
+    if unknown:
+        raise ConfigError(f"[[sweep]]: unknown keys {sorted(unknown)}; expected {sorted(_SWEEP_KEYS)}")
+    out = {k: v for k, v in (coupling or {}).items() if k in _SWEEP_KEYS}
+    out.update(table)
+    for key in ("connector", "parameter", "values", "outputs", "inputs"):
+        if key not in out:
+            raise ConfigError(f"[[sweep]]: '{key}' is required (outputs/inputs may come from [coupling])")
+    if "freq" in out and not isinstance(out["freq"], np.ndarray):
+        out["freq"] = grid_from_config(out["freq"])
+    return out
+
+
+def assembly_from_config(substructures: Sequence[Substructure], connectors: Sequence[dict]) -> Assembly:
+    """An :class:`Assembly` from substructures and the ``[[connector]]`` tables of a job file."""
+    return Assembly(substructures, [Connector.from_dict(c) for c in connectors])
 
 
 # ---------------------------------------------------------------- decoupling

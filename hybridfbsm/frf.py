@@ -20,7 +20,7 @@ from .errors import DofMismatchError, GridError, KindError
 Kind = Literal["receptance", "mobility", "accelerance"]
 KINDS: tuple[str, ...] = get_args(Kind)
 #: power of (j omega) that turns a receptance into each kind
-_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 SI_UNITS = {"receptance": "m/N", "mobility": "(m/s)/N", "accelerance": "(m/s^2)/N"}
 G0 = 9.80665  # standard gravity, m/s^2
 
@@ -79,7 +79,7 @@ def unit_factor(unit: str, kind: str) -> float:
             raise KindError(f"unit {unit!r}: cannot read the response unit {num!r}")
         f_len = _LEN[m[1]]
         power = 0 if "/s" not in num else (2 if m[2] else 1)
-    if power != _KIND_POWER[kind]:
+    if power != KIND_POWER[kind]:
         raise KindError(f"unit {unit!r} is a {KINDS[power]} unit, but the FRF is declared {kind}")
     return f_len / f_force
 
@@ -203,7 +203,7 @@ class FRF:
         (``at_zero="error"``) unless the line is dropped (``at_zero="drop"``).
         """
         check_kind(kind)
-        p = _KIND_POWER[kind] - _KIND_POWER[self.kind]
+        p = KIND_POWER[kind] - KIND_POWER[self.kind]
         if p == 0:
             return self
         frf = self

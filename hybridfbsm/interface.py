@@ -105,6 +105,7 @@ class Frame:
 
     @property
     def is_identity(self) -> bool:
+        """True when the local axes are the global ones (the origin may differ)."""
         return bool(np.array_equal(self.rotation, np.eye(3)))
 
     @property
@@ -113,12 +114,15 @@ class Frame:
         return float(np.sign(np.linalg.det(self.rotation)))
 
     def point_to_global(self, p) -> np.ndarray:
+        """Global position (m) of local point(s) ``p`` (..., 3)."""
         return np.asarray(p, float) @ self.rotation.T + self.origin
 
     def point_to_local(self, x) -> np.ndarray:
+        """Local position (m) of global point(s) ``x`` (..., 3)."""
         return (np.asarray(x, float) - self.origin) @ self.rotation
 
     def vector_to_global(self, v) -> np.ndarray:
+        """Global components of local vector(s) ``v`` (..., 3)."""
         return np.asarray(v, float) @ self.rotation.T
 
 
@@ -230,6 +234,7 @@ class Channel:
 
     @classmethod
     def make(cls, spec) -> "Channel":
+        """From a Channel, a (label, position, direction) tuple or a dict with those keys."""
         if isinstance(spec, Channel):
             return spec
         if isinstance(spec, dict):
@@ -339,6 +344,37 @@ class VirtualPoint:
         if unknown:
             raise ConfigError(f"virtual point: unknown keys {sorted(unknown)}; expected {sorted(allowed)}")
         return cls(**{k: v for k, v in spec.items() if k in allowed})
+
+    @classmethod
+    def from_nodes(cls, name: str, node: int, centre, frf: FRF, sensors: Sequence[int] = (),
+                   impacts: Sequence[int] = (), n_dof: int = 6, **kw) -> "VirtualPoint":
+        """Virtual point whose channels are all translational DOFs of the given nodes of an FRF.
+
+        Positions come from the DOF coordinates of ``frf.outputs`` (sensors)
+        and ``frf.inputs`` (impacts); a channel's direction is its axis times
+        its sign. Rotational channels at those nodes are ignored.
+
+        Raises
+        ------
+        DofMismatchError
+            A node has no translational channel, or a channel has no coordinates.
+        """
+        def channels(table: DofTable, nodes, side):
+            out = []
+            for n in nodes:
+                found = [d for d in table if d.node == int(n) and d.axis < 3]
+                if not found:
+                    raise DofMismatchError(f"virtual point {name!r}: node {n} has no translational {side} channel "
+                                           f"in {frf.source or 'the FRF'}")
+                for d in found:
+                    if d.coord is None:
+                        raise DofMismatchError(f"virtual point {name!r}: channel {d.full_label} has no coordinates; "
+                                               "the file must give the node geometry")
+                    out.append((d.label, d.coord, d.sign * np.eye(3)[d.axis]))
+            return out
+
+        return cls(name, node, centre, channels(frf.outputs, sensors, "output"),
+                   channels(frf.inputs, impacts, "input"), n_dof=n_dof, **kw)
 
     def dofs(self, group: str | None = None) -> DofTable:
         """The virtual point's DOFs: node ``node``, axes X, Y, Z (, RX, RY, RZ)."""

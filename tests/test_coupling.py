@@ -6,13 +6,16 @@ and a thrust bearing. Every case is checked on every frequency line:
 max |Y_fbs - Y_mono| / max |Y_mono| < 1e-9, where Y_mono inverts the
 assembled K - w^2 M + j w C of the joined model.
 """
+import pathlib
+import re
 from functools import lru_cache
 
 import numpy as np
 import pytest
 
 import fe_helpers as fe
-from hybridfbsm.coupling import Assembly, Connector, SingularInterfaceError, Substructure, decouple
+from hybridfbsm.coupling import (Assembly, Connector, SingularInterfaceError, Substructure, assembly_from_config,
+                                 couple_options, decouple, sweep_options)
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning, KindError
 from hybridfbsm.frf import FRF, G0
@@ -175,9 +178,9 @@ def test_modal_substructure():
     mm = modes_from_matrices(shaft.M, shaft.K, shaft.dofs, damping=1e-5 * 2 * np.pi * mm.freq_hz / 2)
     sb = [Substructure.from_matrices("hull", hull.M, hull.K, hull.dofs, hull.C), Substructure.from_modal("shaft", mm)]
     res = Assembly(sb, connectors()).couple(OUTPUTS, INPUTS, freq=FREQ)
-    # modes from eigh are accurate to ~1e-12 of the largest eigenvalue; allow for that
+    # modes from eigh carry round-off relative to the largest eigenvalue (4e-10 here); allow for that
     err = fe.rel_err_per_line(res.data, truth(mono(hull, shaft), [hull, shaft]))
-    assert err.max() < 1e-7
+    assert err.max() < 1e-8
 
 
 def test_zero_stiffness_gives_uncoupled():
@@ -302,6 +305,23 @@ def test_sweep_equals_direct_coupling_and_moves_axial_mode():
     assert fe.rel_err_per_line(dm.frfs[1].data, direct).max() < TOL
 
 
+def test_sweep_keeps_rigid_rows_of_the_swept_connector():
+    hull, shaft, _, _ = models()
+    rigid_axial = [b if b[0] != "thrust" else (b[0], b[1], b[2], b[3], (np.inf,) + b[4][1:], b[5]) for b in BEARINGS]
+    asm = Assembly(subs(hull, shaft), connectors(bearings=rigid_axial))
+    sw = asm.sweep("thrust", "stiffness", [1e6, 4e7], OUTPUTS, INPUTS, freq=FREQ, directions=[1, 2])
+    for v, frf in zip([1e6, 4e7], sw.frfs):
+        bear = [b if b[0] != "thrust" else (b[0], b[1], b[2], b[3], (np.inf, v, v), b[5]) for b in BEARINGS]
+        direct = Assembly(subs(hull, shaft), connectors(bearings=bear)).couple(OUTPUTS, INPUTS, freq=FREQ).data
+        assert fe.rel_err_per_line(frf.data, direct).max() < TOL
+    with pytest.raises(ConfigError, match="do not fit"):
+        asm.sweep("thrust", "stiffness", [1e6], OUTPUTS, INPUTS, freq=FREQ, directions=[3])
+    named = asm.sweep("thrust", "stiffness", [1e6, 4e7], OUTPUTS, INPUTS, freq=FREQ, directions=["Y", "Z"])
+    assert np.array_equal(named.frfs[1].data, sw.frfs[1].data)
+    with pytest.raises(ConfigError, match="no row in direction"):
+        asm.sweep("stern", "stiffness", [1e6], OUTPUTS, INPUTS, freq=FREQ, directions=["X"])
+
+
 def test_sweep_axial_mode_shifts_up_with_thrust_stiffness():
     hull, shaft, _, _ = models()
     f = np.linspace(20, 1200, 1200)
@@ -400,3 +420,56 @@ def test_config_tables():
     assert m.impedance(np.array([1.0])).shape == (1, 2, 2)
     with pytest.raises(ConfigError, match="unknown keys"):
         Connector.from_dict({"name": "x", "a": ["1:+X"], "b": ["2:+X"], "stifness": 1.0})
+    hull, shaft, _, _ = models()
+    at = Connector.from_dict({"name": "stern", "at": {"a": ["hull", list(hull.nodes[6])],
+                                                      "b": ["shaft", list(shaft.nodes[103])]},
+                              "directions": "YZ", "stiffness": [1.1e7, 1.1e7], "damping": 20.0})
+    asm = Assembly(subs(hull, shaft), [at])
+    assert [d.full_label for d in asm.connectors[0].dofs_b] == ["shaft/103:+Y", "shaft/103:+Z"]
+
+
+def test_job_tables_drive_the_api():
+    import tomllib
+    hull, shaft, _, _ = models()
+    job = tomllib.loads("""
+[coupling]
+outputs = ["hull/3:+Z", "shaft/101:+Y"]
+inputs = ["shaft/101:+Y"]
+kind = "mobility"
+freq = { start = 2.0, stop = 300.0, step = 2.0 }
+
+[[connector]]
+name = "thrust"
+a = ["hull/8:+X", "hull/8:+Y", "hull/8:+Z"]
+b = ["shaft/109:+X", "shaft/109:+Y", "shaft/109:+Z"]
+stiffness = [1.2e8, 2.5e7, 2.5e7]
+damping = 50.0
+
+[[connector]]
+name = "stern"
+a = ["hull/6:+Y", "hull/6:+Z"]
+b = ["shaft/103:+Y", "shaft/103:+Z"]
+stiffness = [inf, 1.1e7]
+
+[[sweep]]
+connector = "thrust"
+parameter = "stiffness"
+values = [1e7, 1e9]
+directions = [0]
+""")
+    asm = assembly_from_config(subs(hull, shaft), job["connector"])
+    res = asm.couple(**couple_options(job["coupling"]))
+    assert res.frf.kind == "mobility" and len(res.freq) == 150
+    assert asm.connectors[1].rigid_rows().tolist() == [True, False]
+    sw = asm.sweep(**sweep_options(job["sweep"][0], job["coupling"]))
+    assert len(sw.frfs) == 2 and sw.frfs[0].kind == "mobility"
+    with pytest.raises(ConfigError, match="unknown keys"):
+        couple_options({**job["coupling"], "kindd": "x"})
+
+
+def test_docs_example_runs(capsys):
+    text = (pathlib.Path(__file__).parents[1] / "docs" / "coupling.md").read_text()
+    code = re.search(r"## 1\. A worked example.*?```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "docs/coupling.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "FRF(accelerance, 396 lines" in out and "86.5" in out

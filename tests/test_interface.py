@@ -121,6 +121,31 @@ def test_three_dof_point_and_kept_channels():
     assert np.allclose(res.frf.data[:, 3, :], data[:, 4, :])
 
 
+def test_virtual_point_from_dict():
+    vp = seat()
+    spec = {"name": "s", "node": 901, "centre": list(vp.centre), "n_dof": 6, "substructure": "hull",
+            "sensors": [{"label": c.label, "position": list(c.position), "direction": list(c.direction)}
+                        for c in vp.sensors]}
+    got = VirtualPoint.from_dict(spec)
+    assert np.allclose(got.T_u, vp.T_u) and not got.impacts
+    with pytest.raises(ConfigError, match="unknown keys"):
+        VirtualPoint.from_dict({**spec, "centr": [0, 0, 0]})
+
+
+def test_virtual_point_from_nodes_uses_file_geometry():
+    vp = seat()
+    Y_vp = np.random.default_rng(5).standard_normal((4, 6, 6)) + 0j
+    frf = _measured(vp, Y_vp, 0.0, np.random.default_rng(0))
+    outs = [Dof(Dof.parse(c.label).node, Dof.parse(c.label).axis, 1, "", c.position) for c in vp.sensors]
+    ins = [Dof(Dof.parse(c.label).node, Dof.parse(c.label).axis, 1, "", c.position) for c in vp.impacts]
+    # impacts in the file point along their axis; rebuild the data for that geometry
+    frf = FRF(frf.freq, frf.data, outs, ins)
+    got = VirtualPoint.from_nodes("seat", 900, vp.centre, frf, sensors=[10, 11, 12])
+    assert np.allclose(got.T_u, vp.T_u)
+    with pytest.raises(DofMismatchError, match="no translational"):
+        VirtualPoint.from_nodes("seat", 900, vp.centre, frf, sensors=[99])
+
+
 def test_virtual_point_errors():
     with pytest.raises(DofMismatchError, match="determine only"):
         VirtualPoint("bad", 1, (0, 0, 0), sensors=[("1:+X", (0, 0, 0), (1, 0, 0))] * 6)
