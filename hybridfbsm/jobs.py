@@ -24,7 +24,7 @@ from .coupling import Assembly, Connector, Substructure
 from .dofs import Dof, DofTable
 from .errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
 from .frf import FRF, unit_factor
-from .interface import Channel, Frame, VirtualPoint, apply_virtual_points
+from .interface import Frame, VirtualPoint, apply_virtual_points
 
 _TOP_KEYS = {"title", "output", "band", "hull", "shaft", "connection", "test", "peaks", "sweep"}
 
@@ -98,26 +98,6 @@ def to_global(frame: Frame, dof: Dof, group: str) -> Dof:
     return Dof(dof.node, k + 3 * rot, int(np.sign(v[k])), group)
 
 
-def _channels(frf: FRF, nodes, side: str, where: str) -> list[Channel]:
-    """Channels (label, position, direction) of the given nodes on one side of a measured FRF."""
-    table = frf.outputs if side == "outputs" else frf.inputs
-    chans = []
-    for node in nodes:
-        dofs = [d for d in table if d.node == int(node)]
-        if not dofs:
-            raise DofMismatchError(f"{where}: node {node} has no {side[:-1]} channel in {frf.source}")
-        for d in dofs:
-            if d.coord is None:
-                raise DofMismatchError(f"{where}: channel {d.label} in {frf.source} has no coordinates "
-                                       "(the file needs node geometry, dataset 15/2411)")
-            if d.is_rotation:
-                raise DofMismatchError(f"{where}: channel {d.label} is a rotation; virtual points take translations")
-            e = np.zeros(3)
-            e[d.axis] = d.sign
-            chans.append(Channel(d.label, d.coord, tuple(e)))
-    return chans
-
-
 # ----------------------------------------------------------------------------- inputs
 @dataclass
 class Inputs:
@@ -167,9 +147,8 @@ def read_inputs(job: Job) -> Inputs:
         for key in ("name", "node", "centre", "sensors", "impacts"):
             if key not in vp:
                 raise ConfigError(f"{where}: missing '{key}'")
-        points.append(VirtualPoint(vp["name"], int(vp["node"]), vp["centre"],
-                                   _channels(hull, vp["sensors"], "outputs", where),
-                                   _channels(hull, vp["impacts"], "inputs", where), n_dof=int(vp.get("n_dof", 6))))
+        points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
+                                              vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
     shaft_path = job.file("shaft", "config")
     files["shaft"] = shaft_path
     cfg = shaftline.load_config(shaft_path)
