@@ -21,8 +21,7 @@ def model():
 
 
 def test_table5_values_are_the_published_ones():
-    if not TABLE5.exists():
-        pytest.skip("reference table not available")
+    assert TABLE5.exists(), f"reference table missing: {TABLE5} (the shared/ folder must sit beside the repo)"
     t = pd.read_csv(TABLE5).set_index("tag")["frequency_hz"]
     for tag, f in TABLE5_TARGETS.items():
         assert t[tag] == pytest.approx(f)
@@ -170,10 +169,10 @@ def test_monolithic_test_model_equals_elastic_coupling_of_the_substructures(mode
 
 
 def test_sample_files_read_back():
-    importers = pytest.importorskip("importers")
+    import importers
+
     d = ROOT / "sample_data"
-    if not (d / "hull_measured.uff").exists():
-        pytest.skip("sample data not generated (python sample_data/make_sample_data.py)")
+    assert (d / "hull_measured.uff").exists(), "sample data missing: run python sample_data/make_sample_data.py"
     s = importers.summary(d / "hull_measured.uff")
     assert s["n_freq"] == 1001 and s["f_max_hz"] == 250.0 and s["kind"] == "accelerance"
     assert len(s["inputs"]) == 18 and len(s["outputs"]) >= 27 + 20
