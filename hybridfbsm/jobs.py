@@ -43,7 +43,7 @@ class Job:
         unknown = set(self.spec) - _TOP_KEYS
         if unknown:
             raise ConfigError(f"{self.path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_TOP_KEYS)}")
-        for key in ("hull", "shaft", "connection", "band"):
+        for key in ("hull", "shaft", "connection", "band", "test"):
             if key not in self.spec:
                 raise ConfigError(f"{self.path}: the job has no [{key}] table (see docs/job.md)")
 
@@ -111,7 +111,7 @@ class Inputs:
     shaft_cfg: dict
     shaft_model: object
     bearings: dict
-    test_frf: FRF | None
+    test_frf: FRF
     test_modal: object | None
     files: dict
 
@@ -136,10 +136,7 @@ def read_inputs(job: Job) -> Inputs:
     f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
     if f_min <= 0:
         raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
-    if hull.freq[0] > f_min + 1e-9 or hull.freq[-1] < f_max - 1e-9:
-        raise GridError(f"{hull_path}: its lines {hull.freq[0]:g}-{hull.freq[-1]:g} Hz do not cover the job's band "
-                        f"{f_min:g}-{f_max:g} Hz")
-    hull = hull.band(f_min, f_max)
+    hull = _in_band(hull, hull_path, f_min, f_max)
     frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
     points = []
     for k, vp in enumerate(hull_t.get("virtual_points", [])):
@@ -158,20 +155,22 @@ def read_inputs(job: Job) -> Inputs:
         if con.get("bearing") not in bearings:
             raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
                               f"{shaft_path.name}; it has {sorted(bearings)}")
-    test_frf = test_modal = None
-    if "test" in job.spec:
-        tp = job.file("test", "frf")
-        files["test"] = tp
-        test_frf = importers.read(tp)
-        if test_frf.freq[0] > f_min + 1e-9 or test_frf.freq[-1] < f_max - 1e-9:
-            raise GridError(f"{tp}: its lines {test_frf.freq[0]:g}-{test_frf.freq[-1]:g} Hz do not cover the band "
-                            f"{f_min:g}-{f_max:g} Hz")
-        test_frf = test_frf.band(f_min, f_max)
-        mp = job.file("test", "modal", required=False)
-        if mp is not None:
-            files["test_modal"] = mp
-            test_modal = importers.read_modal(mp)
+    files["test"] = job.file("test", "frf")
+    test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
+    test_modal = None
+    mp = job.file("test", "modal", required=False)
+    if mp is not None:
+        files["test_modal"] = mp
+        test_modal = importers.read_modal(mp)
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files)
+
+
+def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
+    """The lines of ``frf`` in the band; a GridError when the file does not cover it."""
+    if frf.freq[0] > f_min + 1e-9 or frf.freq[-1] < f_max - 1e-9:
+        raise GridError(f"{path}: its lines {frf.freq[0]:g}-{frf.freq[-1]:g} Hz do not cover the job's band "
+                        f"{f_min:g}-{f_max:g} Hz")
+    return frf.band(f_min, f_max)
 
 
 # ----------------------------------------------------------------------------- coupling set-up
@@ -209,18 +208,15 @@ def setup(inp: Inputs) -> Setup:
                               np.asarray(b.get("loss", 0.0)), damping=np.asarray(b["damping"])))
         rows[b["name"]] = dirs
         iface_shaft += b["dofs"]
-    t_out, t_in = [], []
-    if inp.test_frf is not None:
-        for d in inp.test_frf.outputs:
-            g = _group_of(job, d)
-            t_out.append(to_global(inp.hull_frame, d, "hull") if g == "hull" else d.with_group("shaft"))
-        t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
-        if any(d.group != "shaft" for d in t_in):
-            raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
-    shaft_dofs = list(dict.fromkeys([Dof.parse(x) for x in iface_shaft] +
-                                    [d for d in t_out if d.group == "shaft"] + t_in))
-    extra = [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
-    shaft_dofs = DofTable(list(dict.fromkeys(shaft_dofs + extra)))
+    t_out = [to_global(inp.hull_frame, d, "hull") if _group_of(job, d) == "hull" else d.with_group("shaft")
+             for d in inp.test_frf.outputs]
+    t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
+    if any(d.group != "shaft" for d in t_in):
+        raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
+    wanted = [Dof.parse(x) for x in iface_shaft] + t_out + t_in
+    wanted += [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
+    wanted += [Dof.parse(x) for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
+    shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
     shaft_frf = inp.shaft_model.frf(inp.freq, [d.label for d in shaft_dofs], [d.label for d in shaft_dofs],
                                     kind="receptance")
     subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), Substructure("shaft", shaft_frf)]

@@ -83,8 +83,6 @@ def _coupled_section(rep: Report, ctx: dict, peaks_fn, shapes_fn) -> dict:
     p_pred = peaks_fn(pred, settings)
     out = {"predicted_peaks_hz": p_pred.frequency_hz.tolist()}
     rep.heading("Coupled prediction against the test of the assembly")
-    if test is None:
-        return out
     p_test = peaks_fn(test, settings)
     out["test_peaks_hz"] = p_test.frequency_hz.tolist()
     names = ctx["input_names"]
