@@ -35,7 +35,6 @@ shaft coordinate x_s sits at hull z = ``shaft_origin_z + x_s``.
 from __future__ import annotations
 
 import copy
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +43,7 @@ import numpy as np
 from .errors import ConfigError
 from .fe.assembly import Assembly, Damping, FEModel
 from .fe.beam import Section, circular_section
+from .fe.config import ConfigReader, damping_from, read_toml
 
 #: hull = R @ shaft (shaft x -> hull z, shaft y -> hull x, shaft z -> hull y)
 R_SHAFT_TO_HULL = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -69,29 +69,67 @@ class Station:
 
 # ----------------------------------------------------------------------------- config
 def load_config(config_or_path) -> dict:
-    """The hull configuration as a dict (a path to a TOML file, or a dict)."""
+    """The hull configuration as a dict (a path to a TOML file, or a dict).
+
+    The result carries ``"_source"`` (the file path, or ``"<config>"`` for a
+    dict without one), which error messages name.
+    """
     if isinstance(config_or_path, dict):
-        return copy.deepcopy(config_or_path)
-    path = Path(config_or_path)
-    if not path.exists():
-        raise ConfigError(f"hull configuration {str(path)!r} does not exist")
-    with open(path, "rb") as fh:
-        try:
-            cfg = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    cfg.setdefault("_source", str(path))
+        cfg = copy.deepcopy(config_or_path)
+    else:
+        cfg = read_toml(config_or_path)
+        cfg["_source"] = str(config_or_path)
+    cfg.setdefault("_source", "<config>")
     return cfg
 
 
-def _need(cfg: dict, *keys):
-    d = cfg
-    where = cfg.get("_source", "hull configuration")
-    for k in keys:
-        if not isinstance(d, dict) or k not in d:
-            raise ConfigError(f"{where}: missing [{'.'.join(keys[:-1]) or 'top level'}] {keys[-1]!r}")
-        d = d[k]
-    return d
+def _reader(cfg: dict) -> ConfigReader:
+    return ConfigReader(cfg, cfg.get("_source", "<config>"))
+
+
+def _table(c: ConfigReader, key: str) -> dict:
+    """A required top-level table such as ``[material]``."""
+    t = c.data.get(key)
+    if not isinstance(t, dict):
+        raise c.err(key, f"the [{key}] table is required")
+    return t
+
+
+def _segments(c: ConfigReader) -> list[dict]:
+    segs = c.data.get("segment")
+    if not segs:
+        raise c.err("segment", "at least one [[segment]] is required")
+    return segs
+
+
+def _segment_geometry(c: ConfigReader, i: int, seg: dict) -> tuple[float, float, float]:
+    """Length, start and end mid-surface diameters of segment ``i`` (m)."""
+    where = f"segment[{i}]."
+    L = c.positive("length", seg, where)
+    d = c.get("diameter", None, float, seg, where)
+    d1 = c.get("d_start", d, float, seg, where)
+    d2 = c.get("d_end", d, float, seg, where)
+    for key, v in (("d_start", d1), ("d_end", d2)):
+        if v is None or v <= 0:
+            raise c.err(f"{where}{key}", f"needs 'diameter' or 'd_start'/'d_end' > 0 (m), got {v!r}")
+    return L, d1, d2
+
+
+def _seat_node(c: ConfigReader, i: int, seat: dict) -> int:
+    """Node id of a seat: its ``node`` key, else the default of its name (:data:`SEAT_NODES`)."""
+    name = c.get("name", ..., str, seat, f"seat[{i}].")
+    if "node" in seat:
+        return c.get("node", ..., int, seat, f"seat[{i}].")
+    if name not in SEAT_NODES:
+        raise c.err(f"seat[{i}].node", f"is required for a seat named {name!r} (defaults exist only for "
+                    f"{', '.join(SEAT_NODES)})")
+    return SEAT_NODES[name]
+
+
+def _shaft_line_xy(cfg: dict) -> tuple[float, float]:
+    """Hull x, y of the shaft axis (m)."""
+    sl = cfg.get("shaft_line", {})
+    return float(sl.get("x", 0.0)), float(sl.get("y", -0.25))
 
 
 def shaft_to_hull(x_shaft, cfg: dict | None = None) -> np.ndarray:
@@ -100,8 +138,8 @@ def shaft_to_hull(x_shaft, cfg: dict | None = None) -> np.ndarray:
     The shaft origin (its stern end, on its axis) sits at hull
     ``(shaft_line.x, shaft_line.y, shaft_line.origin_z)``.
     """
-    sl = (cfg or {}).get("shaft_line", {})
-    origin = np.array([sl.get("x", 0.0), sl.get("y", -0.25), sl.get("origin_z", 0.5)])
+    cfg = cfg or {}
+    origin = np.array([*_shaft_line_xy(cfg), cfg.get("shaft_line", {}).get("origin_z", 0.5)])
     return R_SHAFT_TO_HULL @ np.asarray(x_shaft, float) + origin
 
 
@@ -110,25 +148,20 @@ def stations(cfg: dict) -> list[Station]:
     """The beam elements: each segment cut into elements, with nodes forced
     at every position in ``mesh.required_z`` and at the seats, masses and
     joints."""
-    segs = _need(cfg, "segment")
+    c = _reader(cfg)
     mesh = cfg.get("mesh", {})
-    h = float(mesh.get("element_length", 0.45))
-    min_gap = float(mesh.get("min_gap", 0.12))
-    spacing = float(_need(cfg, "stiffeners", "longitudinal_spacing"))
+    h = c.positive("element_length", mesh, "mesh.", default=0.45)
+    min_gap = c.positive("min_gap", mesh, "mesh.", default=0.12, allow_zero=True)
+    spacing = c.positive("longitudinal_spacing", _table(c, "stiffeners"), "stiffeners.")
     required = set(float(z) for z in mesh.get("required_z", []))
-    for s in cfg.get("seat", []):
-        required.add(float(s["z"]))
-    for m in cfg.get("mass", []):
-        required.add(float(m["z"]))
+    for kind in ("seat", "mass"):
+        for i, item in enumerate(cfg.get(kind, [])):
+            required.add(c.get("z", ..., float, item, f"{kind}[{i}]."))
     out: list[Station] = []
     z0 = 0.0
-    for i, seg in enumerate(segs):
-        L = float(seg["length"])
-        d1 = float(seg.get("d_start", seg.get("diameter", 0)))
-        d2 = float(seg.get("d_end", seg.get("diameter", 0)))
-        t = float(seg["thickness"])
-        if L <= 0 or d1 <= 0 or d2 <= 0 or t <= 0:
-            raise ConfigError(f"hull segment {i + 1}: length, diameters and thickness must be > 0")
+    for i, seg in enumerate(_segments(c)):
+        L, d1, d2 = _segment_geometry(c, i, seg)
+        t = c.positive("thickness", seg, f"segment[{i}].")
         z1 = z0 + L
         n = max(1, int(round(L / h)))
         base = list(np.linspace(z0, z1, n + 1))
@@ -154,10 +187,12 @@ def node_positions(cfg: dict) -> np.ndarray:
 def section(st: Station, cfg: dict) -> tuple[Section, float]:
     """Beam section of a station (shell + effective stiffeners) and its
     non-structural mass per length (ineffective stiffener part), kg/m."""
-    mat = _need(cfg, "material")
-    E, rho, nu = float(mat["E"]), float(mat["rho"]), float(mat.get("nu", 0.3))
-    stf = cfg["stiffeners"]
-    a_st = float(stf["longitudinal_area"])
+    c = _reader(cfg)
+    mat = _table(c, "material")
+    E, rho = c.positive("E", mat, "material."), c.positive("rho", mat, "material.")
+    nu = c.get("nu", 0.3, float, mat, "material.")
+    stf = _table(c, "stiffeners")
+    a_st = c.positive("longitudinal_area", stf, "stiffeners.", allow_zero=True)
     eff = float(stf.get("effectiveness", 1.0))
     shear = cfg.get("beam", {}).get("shear_coefficient", "cowper")
     shear_factor = float(cfg.get("beam", {}).get("shear_factor", 1.0))
@@ -242,26 +277,27 @@ def lumped_parts(cfg: dict) -> list[dict]:
                           inertia=tuple(float(v) for v in m.get("inertia", (0.0, 0.0, 0.0))),
                           offset=tuple(float(v) for v in m.get("offset", (0.0, 0.0, 0.0))), node="beam"))
     # bearing houses on the seats
-    for s in cfg.get("seat", []):
+    c = _reader(cfg)
+    for i, s in enumerate(cfg.get("seat", [])):
         parts.append(dict(name=f"{s['name']} bearing house", kind="bearing_house", z=float(s["z"]),
-                          mass=float(s["mass"]), inertia=tuple(float(v) for v in s.get("inertia", (0, 0, 0))),
-                          offset=(0.0, 0.0, 0.0), node=int(s.get("node", SEAT_NODES.get(s["name"], 0)))))
+                          mass=c.positive("mass", s, f"seat[{i}].", allow_zero=True),
+                          inertia=tuple(float(v) for v in s.get("inertia", (0, 0, 0))),
+                          offset=(0.0, 0.0, 0.0), node=_seat_node(c, i, s)))
     return parts
 
 
 def diameter_at(cfg: dict, z: float) -> float:
     """Mid-surface diameter of the hull profile at ``z`` (the larger one at a joint), m."""
+    c = _reader(cfg)
     z0, best = 0.0, None
-    for seg in _need(cfg, "segment"):
-        L = float(seg["length"])
-        d1 = float(seg.get("d_start", seg.get("diameter", 0)))
-        d2 = float(seg.get("d_end", seg.get("diameter", 0)))
+    for i, seg in enumerate(_segments(c)):
+        L, d1, d2 = _segment_geometry(c, i, seg)
         if z0 - 1e-9 <= z <= z0 + L + 1e-9:
             d = d1 + (d2 - d1) * min(max((z - z0) / L, 0.0), 1.0)
             best = d if best is None else max(best, d)
         z0 += L
     if best is None:
-        raise ConfigError(f"z = {z} m is outside the hull (0..{z0:g} m)")
+        raise ConfigError(f"{c.source}: z = {z} m is outside the hull (0..{z0:g} m)")
     return best
 
 
@@ -305,12 +341,14 @@ def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEMo
         ``model.parts``.
     """
     cfg = load_config(config_or_path)
+    c = _reader(cfg)
     st = stations(cfg)
     zs = node_positions(cfg)
-    seat_ids = [int(s.get("node", SEAT_NODES.get(s["name"], 0))) for s in cfg.get("seat", [])]
+    seats = cfg.get("seat", [])
+    seat_ids = [_seat_node(c, i, s) for i, s in enumerate(seats)]
     if seat_ids and len(zs) >= min(seat_ids):
-        raise ConfigError(f"the hull mesh has {len(zs)} beam nodes, which would collide with the seat node "
-                          f"{min(seat_ids)}: use a longer [mesh] element_length or other seat node ids")
+        raise ConfigError(f"{c.source}: the hull mesh has {len(zs)} beam nodes, which would collide with the "
+                          f"seat node {min(seat_ids)}: use a longer [mesh] element_length or other seat node ids")
     asm = Assembly(axial_axis=2)
     names = {1: "stern_end", len(zs): "bow_end"}
     for j, z in enumerate(zs):
@@ -322,35 +360,33 @@ def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEMo
     def beam_node(z):
         j = int(np.argmin(np.abs(zs - z)))
         if abs(zs[j] - z) > 1e-6:
-            raise ConfigError(f"no hull beam node at z = {z:g} m (nearest {zs[j]:g})")
+            raise ConfigError(f"{c.source}: no hull beam node at z = {z:g} m (nearest {zs[j]:g})")
         return j + 1
 
     named = {}
     link = cfg.get("seat_link", {})
     k_lin = float(link.get("translation", 1e12))
     k_rot = float(link.get("rotation", 1e12))
-    sl = cfg.get("shaft_line", {})
-    for s in cfg.get("seat", []):
-        nid = int(s.get("node", SEAT_NODES.get(s["name"], 0)))
+    x_axis, y_axis = _shaft_line_xy(cfg)
+    for nid, s in zip(seat_ids, seats):
         z = float(s["z"])
-        xyz = np.array([float(sl.get("x", 0.0)), float(sl.get("y", -0.25)), z])
+        xyz = np.array([x_axis, y_axis, z])
         asm.add_node(nid, xyz, f"{s['name']}_seat")
         bn = beam_node(z)
         named[f"{s['name']}_beam"] = bn
         asm.add_spring(nid, bn, stiffness=[k_lin] * 3 + [k_rot] * 3, offset_b=xyz - np.array([0, 0, z]),
                        name=f"{s['name']} seat link", category="seat_link")
-    for p in lumped_parts(cfg):
+    parts = lumped_parts(cfg)
+    for p in parts:
         node = beam_node(p["z"]) if p["node"] == "beam" else p["node"]
         off = p["offset"] if np.any(p["offset"]) else None
         asm.add_mass(node, p["mass"], p["inertia"], offset=off, name=p["name"])
     if damping is None:
-        d = cfg.get("damping", {})
-        damping = Damping(kind=d.get("kind", "modal"), ratio=d.get("ratio", 0.01), alpha=d.get("alpha", 0.0),
-                          beta=d.get("beta", 0.0), eta=d.get("eta", 0.0))
+        damping = damping_from(c, kind="modal", ratio=0.01)
     group = cfg.get("model", {}).get("group", "hull")
     model = asm.build(group=group, damping=damping, named_nodes=named, name=cfg.get("model", {}).get("name", "hull"))
     model.config = cfg
-    model.parts = lumped_parts(cfg)
+    model.parts = parts
     return model
 
 

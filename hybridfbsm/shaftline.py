@@ -20,22 +20,21 @@ documented in ``docs/shaft_model.md`` and by ``sample_data/propeller_shaft.toml`
 from __future__ import annotations
 
 import copy
-import math
-import tomllib
 from pathlib import Path
-from typing import Any, Iterable, Literal
+from typing import Iterable, Literal
 
 import numpy as np
 
 from .dofs import AXES, DofLike
 from .errors import ConfigError
 from .fe import beam as _beam
-from .fe.assembly import Assembly, Damping, FEModel
+from .fe import lumped as _lumped
+from .fe.assembly import Assembly, FEModel
+from .fe.config import ConfigReader, damping_from, read_toml
 from .frf import FRF, KINDS
 
 GROUP = "shaft"
 LABELS = ("bending", "longitudinal", "torsion", "blade")
-_DIR = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 # ---------------------------------------------------------------------------- configuration schema
 # allowed keys per table (a "note" key is allowed everywhere for the reason of a choice)
@@ -61,48 +60,6 @@ _SCHEMA = {
     "reference": {"table4", "note"},
     "reference.table4": {"mode", "label", "order", "harmonic_order", "harmonic_hz", "abaqus_hz", "note"},
 }
-
-
-class _Cfg:
-    """Typed access to a config dict with messages that name the file and key."""
-
-    def __init__(self, data: dict, source: str):
-        self.data, self.source = data, source
-
-    def err(self, key: str, msg: str) -> ConfigError:
-        return ConfigError(f"{self.source}: key '{key}': {msg}")
-
-    def get(self, key: str, default: Any = ..., kind=float, table: dict | None = None, prefix: str = ""):
-        t = self.data if table is None else table
-        full = f"{prefix}{key}"
-        if key not in t:
-            if default is ...:
-                raise self.err(full, "is required but missing")
-            return default
-        v = t[key]
-        if kind is float:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise self.err(full, f"must be a number, got {v!r}")
-            return float(v)
-        if kind is int:
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise self.err(full, f"must be an integer, got {v!r}")
-            return v
-        if kind is str:
-            if not isinstance(v, str):
-                raise self.err(full, f"must be a string, got {v!r}")
-            return v
-        if kind == "vec3":
-            if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) for x in v)):
-                raise self.err(full, f"must be a list of 3 numbers, got {v!r}")
-            return np.asarray(v, float)
-        return v
-
-    def positive(self, key, table=None, prefix="", default=..., allow_zero=False):
-        v = self.get(key, default, float, table, prefix)
-        if v is not None and (v < 0 or (v == 0 and not allow_zero)):
-            raise self.err(f"{prefix}{key}", f"must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
-        return v
 
 
 def _check_keys(data: dict, source: str):
@@ -132,14 +89,7 @@ def load_config(path: str | Path) -> dict:
     ``"_dir"`` added. Raises :class:`~hybridfbsm.errors.ConfigError` naming
     the file and the key that is missing, unknown or wrong.
     """
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: configuration file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path)
     _check_keys(data, str(path))
     data["_source"] = str(path)
     _validate(data)
@@ -160,7 +110,7 @@ def _as_config(config_or_path) -> dict:
 
 def _validate(cfg: dict):
     """Build-independent checks; :func:`_layout` and :func:`build` check the rest."""
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     if "shaft" not in cfg:
         raise c.err("shaft", "the [shaft] table is required")
     sh = cfg["shaft"]
@@ -174,10 +124,7 @@ def _validate(cfg: dict):
         model = c.get("model", "rigid", str, prop, "propeller.")
         if model not in ("rigid", "harmonic"):
             raise c.err("propeller.model", f"must be 'rigid' or 'harmonic', got {model!r}")
-    d = cfg.get("damping", {})
-    kind = c.get("kind", "none", str, d, "damping.")
-    if kind not in ("none", "modal", "rayleigh", "hysteretic"):
-        raise c.err("damping.kind", f"must be none, modal, rayleigh or hysteretic; got {kind!r}")
+    damping_from(c)
     for b in cfg.get("bearing", []):
         if "name" not in b:
             raise c.err("bearing", "every [[bearing]] needs a name")
@@ -189,7 +136,7 @@ def _validate(cfg: dict):
 # ---------------------------------------------------------------------------- layout and mesh
 def _layout(cfg: dict) -> dict[str, float]:
     """Named x positions along the shaft (m)."""
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     lay = cfg.get("layout", {})
     L = c.positive("length", cfg["shaft"], "shaft.")
     x0 = c.get("propeller", 0.0, float, lay, "layout.")
@@ -218,7 +165,7 @@ def _layout(cfg: dict) -> dict[str, float]:
 
 def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
     """Node x positions: every key point is a node; spans share the elements."""
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     sh = cfg["shaft"]
     keys = set(np.round(list(pts.values()), 12))
     for i, seg in enumerate(sh.get("segment", [])):
@@ -250,7 +197,7 @@ def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
 
 
 def _section_at(cfg: dict, xm: float) -> _beam.Section:
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     sh = cfg["shaft"]
     d, di = sh["diameter"], sh.get("inner_diameter", 0.0)
     for i, seg in enumerate(sh.get("segment", [])):
@@ -263,20 +210,20 @@ def _section_at(cfg: dict, xm: float) -> _beam.Section:
     return _beam.circular_section(d, sh["youngs_modulus"], sh["density"], sh.get("poisson_ratio", 0.3), di, kappa)
 
 
-def _dir6(c: _Cfg, value, key: str) -> dict:
+def _dir6(c: ConfigReader, value, key: str) -> dict:
     if not isinstance(value, dict):
         raise c.err(key, f"must be a table of directions such as {{ y = 1.1e7, z = 1.1e7 }}, got {value!r}")
     out = {}
     for k, v in value.items():
-        if k.lower() not in _DIR:
-            raise c.err(f"{key}.{k}", f"unknown direction; expected one of {', '.join(_DIR)}")
+        if k.lower() not in _lumped.AXES:
+            raise c.err(f"{key}.{k}", f"unknown direction; expected one of {', '.join(_lumped.AXES)}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
             raise c.err(f"{key}.{k}", f"must be a number >= 0, got {v!r}")
         out[k.lower()] = float(v)
     return out
 
 
-def _matrix6(c: _Cfg, value, key: str) -> np.ndarray:
+def _matrix6(c: ConfigReader, value, key: str) -> np.ndarray:
     """A 6x6 matrix from a TOML table {re = [[..]], im = [[..]]} or a nested list."""
     if isinstance(value, dict):
         re = np.asarray(value.get("re", np.zeros((6, 6))), float)
@@ -294,7 +241,7 @@ def blade_array(cfg: dict):
     """The :class:`~hybridfbsm.fe.blade.BladeArray` of a harmonic propeller."""
     from .fe.blade import BladeArray, blade_from_table3
 
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     p = cfg["propeller"]
     n_el = c.get("n_elements", 10, int, p, "propeller.")
     sec = blade_from_table3(n_elements=n_el, radius=c.positive("tip_radius", p, "propeller."),
@@ -308,7 +255,7 @@ def blade_array(cfg: dict):
 
 def propeller_split(cfg: dict) -> dict:
     """Whole-propeller values, the blades' own share and the lumped hub remainder."""
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     p = cfg["propeller"]
     m = c.positive("mass", p, "propeller.")
     J = c.get("inertia", ..., "vec3", p, "propeller.")
@@ -346,7 +293,7 @@ def _shaft_nodes(cfg):
     return pts, xs, node_of
 
 
-def _node_ref(c: _Cfg, at, node_of: dict, xs: np.ndarray, key: str) -> int:
+def _node_ref(c: ConfigReader, at, node_of: dict, xs: np.ndarray, key: str) -> int:
     if isinstance(at, str):
         if at not in node_of:
             raise c.err(key, f"names no layout point; known: {', '.join(sorted(node_of))}")
@@ -383,7 +330,7 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") ->
     if bearings not in ("grounded", "free"):
         raise ConfigError(f"bearings must be 'grounded' or 'free', got {bearings!r}")
     cfg = _as_config(config_or_path)
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     pts, xs, node_of = _shaft_nodes(cfg)
     asm = Assembly(axial_axis=0)
     for i, x in enumerate(xs):
@@ -393,82 +340,17 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") ->
     named = dict(node_of)
     n_shaft = len(xs)
     extra = 100 * (n_shaft // 100 + 1)       # motor and off-axis points: 100, 101, ...
-
-    # lumped items
-    for i, item in enumerate(cfg.get("lumped", [])):
-        key = f"lumped[{i}]"
-        name = c.get("name", f"lumped{i}", str, item, f"{key}.")
-        node = _node_ref(c, item.get("at"), node_of, xs, f"{key}.at")
-        off = c.get("offset", None, "vec3", item, f"{key}.")
-        asm.add_mass(node, c.positive("mass", item, f"{key}.", allow_zero=True),
-                     c.get("inertia", np.zeros(3), "vec3", item, f"{key}."), offset=off, name=name)
-        named.setdefault(name, node)
-
-    # propeller
+    _add_lumped(c, asm, node_of, xs, named)
     prop_info = None
     if "propeller" in cfg:
-        p = cfg["propeller"]
-        hub_node = _node_ref(c, p.get("at", "propeller"), node_of, xs, "propeller.at")
-        off = c.get("offset", None, "vec3", p, "propeller.")
-        if off is not None and np.any(off != 0):
-            hub = extra
-            extra += 1
-            asm.add_node(hub, np.array([xs[hub_node - 1], 0, 0]) + off, name="propeller_hub")
-            asm.add_rigid_link(hub_node, hub)
-            hub_node = hub
-        prop_info = propeller_split(cfg)
-        h = prop_info["hub"]
-        asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub")
-        if c.get("model", "rigid", str, p, "propeller.") == "harmonic":
-            arr = blade_array(cfg)
-            orders = p.get("orders", [0, 1])
-            if not (isinstance(orders, list) and orders and all(isinstance(o, int) for o in orders)):
-                raise c.err("propeller.orders", f"must be a list of harmonic orders such as [0, 1], got {orders!r}")
-            if sorted(set(orders)) != sorted(orders) or not {0, 1} <= set(orders):
-                raise c.err("propeller.orders", "must contain 0 and 1 (the orders that carry the blade mass "
-                            f"into the hub) once each, got {orders!r}")
-            for o in orders:
-                M, K, names = arr.superelement(o)
-                dofs = [(hub_node, a) for a in range(6)] + names[6:]
-                asm.add_superelement(M, K, dofs, name=f"blade k{o}", category=f"blade:k{o}")
-            prop_info["array"] = arr
-        named["propeller"] = hub_node
-
-    # motor
+        prop_info, extra = _add_propeller(c, asm, node_of, xs, named, extra)
     if "motor" in cfg:
-        mo = cfg["motor"]
-        mnode = extra
-        extra += 1
-        mname = c.get("name", "motor", str, mo, "motor.")
-        pos = c.get("position", np.array([pts["shaft_end"], 0, 0]), "vec3", mo, "motor.")
-        asm.add_node(mnode, pos, name=mname)
-        named[mname] = mnode
-        asm.add_mass(mnode, c.positive("mass", mo, "motor."), c.get("inertia", np.zeros(3), "vec3", mo, "motor."),
-                     name=mname)
-        to = _node_ref(c, mo.get("coupled_to", "driven_coupling"), node_of, xs, "motor.coupled_to")
-        k1 = _dir6(c, mo.get("coupling_stiffness", {}), "motor.coupling_stiffness")
-        c1 = _dir6(c, mo.get("coupling_damping", {}), "motor.coupling_damping") if "coupling_damping" in mo else None
-        off_a = pos - asm.nodes[to].xyz
-        asm.add_spring(mnode, to, k1, c1, offset_b=off_a if np.any(off_a) else None, name="k1 flexible coupling")
-        mount = c.get("mount", "ground", str, mo, "motor.")
-        if mount not in ("ground", "connector"):
-            raise c.err("motor.mount", f"must be 'ground' or 'connector', got {mount!r}")
-        if mount == "ground" or bearings == "grounded":
-            k2 = _dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness")
-            c2 = _dir6(c, mo.get("mount_damping", {}), "motor.mount_damping") if "mount_damping" in mo else None
-            asm.add_spring(mnode, None, k2, c2, name="k2 motor mount")
-
-    # bearings
+        _add_motor(c, asm, node_of, xs, named, extra, pts, bearings)
     if bearings == "grounded":
-        for b in _bearings(cfg, node_of, xs, asm):
+        for b in _bearings(cfg, node_of, xs):
             asm.add_spring(b["node"], None, b["K"], b["C"], offset_a=b["offset"], name=b["name"])
 
-    dcfg = cfg.get("damping", {})
-    kind = dcfg.get("kind", "none")
-    ratio = dcfg.get("ratio", 0.0)
-    damping = Damping(kind=kind, ratio=tuple(ratio) if isinstance(ratio, list) else float(ratio),
-                      alpha=float(dcfg.get("alpha", 0.0)), beta=float(dcfg.get("beta", 0.0)),
-                      eta=float(dcfg.get("eta", 0.0)))
+    damping = damping_from(c)
     title = cfg.get("model", {}).get("name", Path(cfg["_source"]).stem)
     group = cfg.get("model", {}).get("group", GROUP)
     model = asm.build(group=group, damping=damping, named_nodes=named, name=f"{title} ({bearings} bearings)")
@@ -479,8 +361,82 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") ->
     return model
 
 
-def _bearings(cfg, node_of, xs, asm=None) -> list[dict]:
-    c = _Cfg(cfg, cfg["_source"])
+def _add_lumped(c: ConfigReader, asm: Assembly, node_of: dict, xs: np.ndarray, named: dict):
+    """The ``[[lumped]]`` rigid bodies (couplings, thrust plate) on their shaft nodes."""
+    for i, item in enumerate(c.data.get("lumped", [])):
+        key = f"lumped[{i}]"
+        name = c.get("name", f"lumped{i}", str, item, f"{key}.")
+        node = _node_ref(c, item.get("at"), node_of, xs, f"{key}.at")
+        off = c.get("offset", None, "vec3", item, f"{key}.")
+        asm.add_mass(node, c.positive("mass", item, f"{key}.", allow_zero=True),
+                     c.get("inertia", np.zeros(3), "vec3", item, f"{key}."), offset=off, name=name)
+        named.setdefault(name, node)
+
+
+def _propeller_orders(c: ConfigReader, p: dict) -> list[int]:
+    orders = p.get("orders", [0, 1])
+    if not (isinstance(orders, list) and orders and all(isinstance(o, int) for o in orders)):
+        raise c.err("propeller.orders", f"must be a list of harmonic orders such as [0, 1], got {orders!r}")
+    if sorted(set(orders)) != sorted(orders) or not {0, 1} <= set(orders):
+        raise c.err("propeller.orders", "must contain 0 and 1 (the orders that carry the blade mass "
+                    f"into the hub) once each, got {orders!r}")
+    return orders
+
+
+def _add_propeller(c: ConfigReader, asm: Assembly, node_of: dict, xs: np.ndarray, named: dict,
+                   extra: int) -> tuple[dict, int]:
+    """Hub mass (and blade superelements); returns the mass split and the next free node id."""
+    cfg, p = c.data, c.data["propeller"]
+    hub_node = _node_ref(c, p.get("at", "propeller"), node_of, xs, "propeller.at")
+    off = c.get("offset", None, "vec3", p, "propeller.")
+    if off is not None and np.any(off != 0):
+        hub = extra
+        extra += 1
+        asm.add_node(hub, np.array([xs[hub_node - 1], 0, 0]) + off, name="propeller_hub")
+        asm.add_rigid_link(hub_node, hub)
+        hub_node = hub
+    prop_info = propeller_split(cfg)
+    h = prop_info["hub"]
+    asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub")
+    if c.get("model", "rigid", str, p, "propeller.") == "harmonic":
+        arr = blade_array(cfg)
+        for o in _propeller_orders(c, p):
+            M, K, names = arr.superelement(o)
+            dofs = [(hub_node, a) for a in range(6)] + names[6:]
+            asm.add_superelement(M, K, dofs, name=f"blade k{o}", category=f"blade:k{o}")
+        prop_info["array"] = arr
+    named["propeller"] = hub_node
+    return prop_info, extra
+
+
+def _add_motor(c: ConfigReader, asm: Assembly, node_of: dict, xs: np.ndarray, named: dict, extra: int,
+               pts: dict, bearings: str):
+    """Motor mass on node ``extra``, the k1 coupling to the shaft and (unless a connector) the k2 mounts."""
+    mo = c.data["motor"]
+    mnode = extra
+    mname = c.get("name", "motor", str, mo, "motor.")
+    pos = c.get("position", np.array([pts["shaft_end"], 0, 0]), "vec3", mo, "motor.")
+    asm.add_node(mnode, pos, name=mname)
+    named[mname] = mnode
+    asm.add_mass(mnode, c.positive("mass", mo, "motor."), c.get("inertia", np.zeros(3), "vec3", mo, "motor."),
+                 name=mname)
+    to = _node_ref(c, mo.get("coupled_to", "driven_coupling"), node_of, xs, "motor.coupled_to")
+    k1 = _dir6(c, mo.get("coupling_stiffness", {}), "motor.coupling_stiffness")
+    c1 = _dir6(c, mo.get("coupling_damping", {}), "motor.coupling_damping") if "coupling_damping" in mo else None
+    off_a = pos - asm.nodes[to].xyz
+    asm.add_spring(mnode, to, k1, c1, offset_b=off_a if np.any(off_a) else None, name="k1 flexible coupling")
+    mount = c.get("mount", "ground", str, mo, "motor.")
+    if mount not in ("ground", "connector"):
+        raise c.err("motor.mount", f"must be 'ground' or 'connector', got {mount!r}")
+    if mount == "ground" or bearings == "grounded":
+        k2 = _dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness")
+        c2 = _dir6(c, mo.get("mount_damping", {}), "motor.mount_damping") if "mount_damping" in mo else None
+        asm.add_spring(mnode, None, k2, c2, name="k2 motor mount")
+
+
+def _bearings(cfg, node_of, xs) -> list[dict]:
+    """Each ``[[bearing]]``: name, node, spring point, offset, complex 6x6 K and viscous C (or None)."""
+    c = ConfigReader(cfg, cfg["_source"])
     out = []
     for i, b in enumerate(cfg.get("bearing", [])):
         name = c.get("name", ..., str, b, f"bearing[{i}].")
@@ -492,14 +448,8 @@ def _bearings(cfg, node_of, xs, asm=None) -> list[dict]:
         if "matrix" in b:
             K = _matrix6(c, b["matrix"], f"{key}.matrix")
         else:
-            kd = _dir6(c, b["stiffness"], f"{key}.stiffness")
-            K = np.zeros((6, 6), complex)
-            for d, v in kd.items():
-                K[_DIR[d], _DIR[d]] = v
-        cd = _dir6(c, b.get("damping", {}), f"{key}.damping")
-        C = np.zeros((6, 6))
-        for d, v in cd.items():
-            C[_DIR[d], _DIR[d]] = v
+            K = _lumped.diagonal6(_dir6(c, b["stiffness"], f"{key}.stiffness"))
+        C = _lumped.diagonal6(_dir6(c, b.get("damping", {}), f"{key}.damping")).real
         out.append({"name": name, "node": node, "position": pos, "offset": offset if np.any(offset) else None,
                     "K": K, "C": C if np.any(C) else None})
     return out
@@ -538,13 +488,13 @@ def connectors(config) -> list[dict]:
                     "matrix": None if diag else K.tolist()})
     mo = cfg.get("motor")
     if mo and mo.get("mount", "ground") == "connector":
-        c = _Cfg(cfg, cfg["_source"])
+        c = ConfigReader(cfg, cfg["_source"])
         model = build(cfg, "free")
         mname = mo.get("name", "motor")
         mnode = model.named_nodes[mname]
         k2 = _dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness")
         c2 = _dir6(c, mo.get("mount_damping", {}), "motor.mount_damping") if "mount_damping" in mo else {}
-        dirs = [d for d in _DIR if d in k2]
+        dirs = [d for d in _lumped.AXES if d in k2]
         out.append({"name": f"{mname}_mount", "node": mnode, "position": model.nodes[mnode].tolist(),
                     "offset": None, "directions": [d.upper() for d in dirs],
                     "dofs": [f"{group}/{mnode}:+{d.upper()}" for d in dirs],
@@ -624,7 +574,7 @@ _ORD = {"1st": 1, "2nd": 2, "3rd": 3}
 def _table4(cfg) -> list[dict]:
     out = []
     for i, r in enumerate(cfg.get("reference", {}).get("table4", [])):
-        c = _Cfg(cfg, cfg["_source"])
+        c = ConfigReader(cfg, cfg["_source"])
         label = c.get("label", ..., str, r, f"reference.table4[{i}].")
         if label not in LABELS:
             raise c.err(f"reference.table4[{i}].label", f"must be one of {', '.join(LABELS)}, got {label!r}")
@@ -691,7 +641,7 @@ def modes_rows(config_path, fmax: float | None = None) -> list[dict]:
 def frf_request(config) -> dict:
     """Default FRF request of a configuration (``[frf]``): outputs, inputs, freq, kind, method."""
     cfg = _as_config(config)
-    c = _Cfg(cfg, cfg["_source"])
+    c = ConfigReader(cfg, cfg["_source"])
     f = cfg.get("frf", {})
     f_min = c.get("f_min", 1.0, float, f, "frf.")
     f_max = c.get("f_max", 250.0, float, f, "frf.")

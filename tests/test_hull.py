@@ -181,3 +181,40 @@ def test_sample_files_read_back():
     assert h5.coherence is not None
     same = h5.sel(outputs=uff.outputs, inputs=uff.inputs)
     assert np.abs(same.data - uff.data).max() <= 1e-6 * np.abs(uff.data).max()
+
+
+# ----------------------------------------------------------------------------- configuration errors
+@pytest.mark.parametrize("edit, key", [
+    (lambda c: c["segment"][1].pop("thickness"), r"segment\[1\]\.thickness"),
+    (lambda c: c["segment"][0].update(d_start=-1.0), r"segment\[0\]\.d_start"),
+    (lambda c: c["material"].update(E="steel"), r"material\.E"),
+    (lambda c: c["stiffeners"].pop("longitudinal_spacing"), r"stiffeners\.longitudinal_spacing"),
+    (lambda c: (c["seat"][0].pop("node"), c["seat"][0].update(name="aft")), r"seat\[0\]\.node"),
+    (lambda c: c["damping"].update(kind="viscous") if "damping" in c else c.update(damping={"kind": "viscous"}),
+     r"damping\.kind"),
+])
+def test_config_errors_name_file_and_key(tmp_path, edit, key):
+    cfg = hull.load_config(CONFIG)
+    edit(cfg)
+    with pytest.raises(ConfigError, match=r"hull_standin\.toml: key '" + key):
+        hull.build(cfg)
+
+
+def test_missing_or_malformed_file_is_named(tmp_path):
+    with pytest.raises(ConfigError, match=r"nowhere\.toml.*not found"):
+        hull.build(tmp_path / "nowhere.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[material\nE = 1")
+    with pytest.raises(ConfigError, match=r"bad\.toml.*not valid TOML"):
+        hull.build(bad)
+
+
+def test_shell_mass_is_pi_d_t_per_length():
+    """Thin-walled tube of mid-surface diameter D and plate t: A = pi D t exactly (no stiffeners)."""
+    cfg = hull.load_config(CONFIG)
+    cfg["stiffeners"]["longitudinal_area"] = 0.0
+    rho = cfg["material"]["rho"]
+    for s in hull.stations(cfg):
+        sec, nonstructural = hull.section(s, cfg)
+        assert sec.A * sec.rho == pytest.approx(rho * np.pi * s.diameter * s.thickness, rel=1e-12)
+        assert nonstructural == 0.0

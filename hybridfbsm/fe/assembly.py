@@ -610,7 +610,8 @@ class FEModel:
         """
         phi = np.atleast_2d(np.asarray(phi, float).T).T
         Mp = self.M @ phi
-        rows = [i for i, d in enumerate(self.dofs) if d.node in set(nodes)]
+        nodes = set(nodes)
+        rows = [i for i, d in enumerate(self.dofs) if d.node in nodes]
         tot = np.einsum("im,im->m", phi, Mp)
         return np.einsum("im,im->m", phi[rows], Mp[rows]) / tot
 

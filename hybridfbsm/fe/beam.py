@@ -239,7 +239,7 @@ def timoshenko_local(L: float, s: Section, shear: bool = True, rotary_inertia: b
     # x-z plane: w, theta_y = -dw/dx  -> plane rotation t = -theta_y
     Mp, Kp = bending_plane(L, s.E * s.Iy, s.ky * s.G * s.A if shear else None, s.rho * s.A,
                            s.rho * s.Iy if rotary_inertia else 0.0)
-    i = np.array((2, 4, 8, 10))
+    i = np.array(BENDING_XZ)
     sgn = np.array([1.0, -1.0, 1.0, -1.0])
     S = np.outer(sgn, sgn)
     M[np.ix_(i, i)] = Mp * S
