@@ -408,7 +408,18 @@ def summary(path) -> dict:
             "units": None if units is None else ("unknown" if units.lower() == "unknown" else "SI"),
             "unit_label": units, "outputs": t.outputs.labels, "inputs": t.inputs.labels,
             "n_functions": int(t.have.sum()), "missing_pairs": int((~t.have).sum()),
-            "coherence": t.coherence is not None, "problem": None}
+            "coherence": t.coherence is not None, "problem": _header_problem(t)}
+
+
+def _header_problem(t: _Table) -> str | None:
+    """Why :func:`read` would refuse the declared kind or units, or None (no kind declared is no problem)."""
+    if not t.meta.get("kind"):
+        return None
+    try:
+        _kind_units(t, None, None)
+    except KindError as exc:
+        return str(exc)
+    return None
 
 
 # ==================================================================== writer

@@ -106,9 +106,13 @@ def test_unknown_or_inconsistent_units(tmp_path):
     p.write_text("# kind: mobility\n# units: parsec/N\nfreq_hz,output,input,real,imag\n1,1:+X,1:+X,1,0\n")
     with pytest.raises(KindError, match="parsec/N"):
         fcsv.read(p)
+    assert "parsec/N" in fcsv.summary(p)["problem"]  # the summary says why read refuses
     p.write_text("# kind: mobility\n# units: g/N\nfreq_hz,output,input,real,imag\n1,1:+X,1:+X,1,0\n")
     with pytest.raises(KindError, match="accelerance unit"):
         fcsv.read(p)
+    assert "accelerance unit" in fcsv.summary(p)["problem"]
+    p.write_text("# kind: mobility\n# units: mm/s/N\nfreq_hz,output,input,real,imag\n1,1:+X,1:+X,1,0\n")
+    assert fcsv.summary(p)["problem"] is None
 
 
 def test_missing_columns(tmp_path):

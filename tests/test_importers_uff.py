@@ -453,15 +453,15 @@ def test_summary_reads_headers_only(tmp_path):
 
 
 # ---------------------------------------------------------- local systems
-def _local_cs_file(tmp_path, h_local, rot):
-    """Node 1 displaces in system 5 (rotation ``rot``); node 2 is global."""
+def _local_cs_file(tmp_path, h_local, rot, ref_node=2):
+    """Node 1 displaces in system 5 (rotation ``rot``); node 2 is global; references at ``ref_node``."""
     o = np.zeros(3)
     px, pxz = rot[:, 0], rot[:, 0] + rot[:, 2]
     cs = (f"    -1\n    18\n{5:10d}{0:10d}{0:10d}{1:10d}{1:10d}\nLOCAL\n" +
           "".join("%13.5e" % v for v in np.r_[o, px]) + "\n" + "".join("%13.5e" % v for v in pxz) + "\n    -1\n")
     nodes = ("    -1\n    15\n" + f"{1:10d}{0:10d}{5:10d}{0:10d}" + "%13.5e%13.5e%13.5e\n" % (0, 0, 0) +
              f"{2:10d}{0:10d}{0:10d}{0:10d}" + "%13.5e%13.5e%13.5e\n" % (1, 0, 0) + "    -1\n")
-    recs = "".join(rec58(flat(np.array([h_local[a, b]])), n_pts=1, rsp=(1, a + 1), ref=(2, b + 1))
+    recs = "".join(rec58(flat(np.array([h_local[a, b]])), n_pts=1, rsp=(1, a + 1), ref=(ref_node, b + 1))
                    for a in range(3) for b in range(3))
     return write_text(tmp_path / "cs.uff", units164() + cs + nodes + recs)
 
@@ -595,3 +595,54 @@ def test_ragged_csv_row_is_one_line_error(tmp_path):
     with pytest.raises(FormatError) as exc:
         importers.read(p)
     assert "\n" not in str(exc.value) and str(p) in str(exc.value)
+
+
+def test_delimiters_of_mixed_indentation_in_one_file(tmp_path):
+    # a 164 closed by "-1" then a 58 with "    -1": the first delimiter must not be skipped
+    text = units164(length=1000.0).replace("    -1", "-1") + rec58(flat(np.ones(3) + 0j))
+    back = uff.read(write_text(tmp_path / "mixed.uff", text))
+    np.testing.assert_allclose(back.data.real, 1e-3)  # 164 applied: it was read as its own record
+    assert [h.record for h in uff.read_headers(tmp_path / "mixed.uff")] == [2]
+
+
+def test_geometry_from_a_file_in_other_length_units(tmp_path):
+    mm = units164(length=1000.0, desc="MM")
+    cyl = (f"    -1\n    18\n{3:10d}{1:10d}{0:10d}{1:10d}{1:10d}\nCYL\n" + "%13.5e" * 6 % (0, 0, 0, 1, 0, 0) + "\n"
+           + "%13.5e" * 3 % (1, 0, 1) + "\n    -1\n")
+    nodes = ("    -1\n    15\n" + f"{1:10d}{0:10d}{0:10d}{0:10d}" + "%13.5e%13.5e%13.5e\n" % (100, 200, 300)
+             + f"{2:10d}{3:10d}{0:10d}{0:10d}" + "%13.5e%13.5e%13.5e\n" % (500, 90, 20) + "    -1\n")
+    geo = write_text(tmp_path / "geo_mm.uff", mm + cyl + nodes)
+    p = write_text(tmp_path / "f.uff", units164() + rec58(flat(np.ones(2) + 0j), rsp=(1, 1), ref=(2, 1)))
+    back = uff.read(p, geometry=geo)
+    assert back.outputs[0].coord == pytest.approx((0.1, 0.2, 0.3))
+    assert back.inputs[0].coord == pytest.approx((0.0, 0.5, 0.02), abs=1e-12)  # r, z scaled; theta kept
+
+
+def test_single_line_frequency_kept_exactly(tmp_path):
+    frf = FRF(np.array([12.3456789]), np.ones((1, 1, 1)) + 1j, ["1:+X"], ["1:+X"], "accelerance")
+    p = tmp_path / "one.uff"
+    uff.write(frf, p, binary=True)
+    assert uff.read(p).freq[0] == 12.3456789
+    with pytest.warns(UserWarning, match="not exactly representable"):
+        uff.write(frf, tmp_path / "one_ascii.uff")
+
+
+def test_partly_missing_coherence_not_written_with_warning(tmp_path):
+    frf = make_frf(coherence=True)
+    coh = frf.coherence.copy()
+    coh[5, 0, 0] = np.nan
+    p = tmp_path / "c.uff"
+    with pytest.warns(UserWarning, match=r"coherence of 1:\+X / 1:\+X is not finite at 2.5 Hz"):
+        uff.write(frf.replace(coherence=coh), p)
+    back = uff.read(p)
+    assert np.isnan(back.coherence[:, 0, 0]).all() and np.isfinite(back.coherence[:, 1:]).all()
+
+
+def test_local_system_rotated_on_both_sides_of_a_driving_point(tmp_path):
+    c, s = np.cos(0.7), np.sin(0.7)
+    rot = np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+    h_global = np.arange(9).reshape(3, 3) + 1j * np.eye(3)
+    h_local = rot.T @ h_global @ rot  # response and reference both at node 1, in its local axes
+    g = uff.read(_local_cs_file(tmp_path, h_local, rot, ref_node=1), local_cs="global")
+    assert g.outputs.labels == g.inputs.labels == ["1:+X", "1:+Y", "1:+Z"]
+    np.testing.assert_allclose(g.data[0], h_global, atol=1e-4)
