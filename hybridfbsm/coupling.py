@@ -230,9 +230,12 @@ def couple_subset(Y_oi, Y_oc, Y_cc, Y_ci, B, z=None, Z=None, rigid=None, regular
     return couple_reduced(Y_oi, P, G, Q, z, Z, rigid, regularise, cond)
 
 
-def _chunks(n_f: int, per_line: int, memory_mb: float | None):
+def _chunks(n_f: int, per_line: int, memory_mb: float | None) -> list[slice]:
+    """Line slices whose temporaries (``per_line`` bytes a line) fit ``memory_mb``; at least one line each."""
     if memory_mb is None:
         return [slice(0, n_f)]
+    if not memory_mb > 0:
+        raise ValueError(f"memory_mb must be positive or None, got {memory_mb!r}")
     step = max(1, int(memory_mb * 2 ** 20 // max(per_line, 1)))
     return [slice(a, min(a + step, n_f)) for a in range(0, n_f, step)]
 
@@ -371,6 +374,13 @@ def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=N
     n_f, m = G.shape[0], G.shape[1]
     n_i = Q.shape[2]
     k = len(rows)
+    if dZ is None and (delta is None or C is None):
+        raise ValueError("give dZ, or delta and C")
+    n_v = len(dZ) if dZ is not None else np.shape(delta)[0]
+    want = (n_f, n_v) + Y_oi.shape[1:]
+    if out is not None and (out.shape != want or not out.flags.c_contiguous):
+        # the result is written through reshaped views of out: a copy would leave it unfilled
+        raise ValueError(f"out must be a C-contiguous {want} array, got {out.shape}")
     mask = _rigid_mask(m, rigid, z is not None or Z is not None)
     if np.any(mask[rows]):
         raise ValueError("swept rows must be elastic in the base interface")
@@ -388,9 +398,6 @@ def sweep_reduced(Y_oi, P, G, Q, rows: Sequence[int], *, z=None, Z=None, rigid=N
         dZ = np.asarray(dZ, complex)
         dZ = np.broadcast_to(dZ[:, None] if dZ.ndim == 3 else dZ, (dZ.shape[0], n_f, k, k))
         return _sweep_direct(Y0, Pe, GA, R, dZ, out)
-    if delta is None or C is None:
-        raise ValueError("give dZ, or delta and C")
-    n_v = np.shape(delta)[0]
     d = np.broadcast_to(np.asarray(delta, complex).reshape(n_v, -1), (n_v, n_f))
     Cf = np.broadcast_to(np.asarray(C, complex), (n_f, k, k))
     return _sweep_eig(Y0, Pe, GA, R, d, Cf, out)
@@ -918,6 +925,14 @@ class Connector:
             except ValueError:
                 raise ConfigError(f"connector {self.name!r}: {name} of shape {np.shape(x)} does not fit "
                                   f"{self.size} rows") from None
+        inf = np.isinf(out[0].real)
+        partly = np.flatnonzero(inf.any(axis=0) & ~inf.all(axis=0))
+        if len(partly):  # a row is rigid on every line or on none; 0 on the others would unjoin it silently
+            r = int(partly[0])
+            line = int(np.flatnonzero(~inf[:, r])[0])
+            raise ConfigError(f"connector {self.name!r}: stiffness of row {r} ({self.dofs_a[r].direction}) is "
+                              f"infinite on some lines but {out[0][line, r].real:g} N/m at {freq[line]:g} Hz; "
+                              "a row is rigid on every line or on none")
         return out[0], out[1]
 
     def _frf_impedance(self, freq, lines):
@@ -933,7 +948,9 @@ class Connector:
         try:
             return np.linalg.inv(y)
         except np.linalg.LinAlgError:
-            raise GridError(f"connector {self.name!r}: its compliance FRF is singular on some line") from None
+            bad = next(j for j in range(len(y)) if not _solvable(y[j]))
+            raise GridError(f"connector {self.name!r}: its compliance FRF is singular at {frf.freq[bad]:g} Hz "
+                            "(cannot invert it to an impedance)") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -1193,7 +1210,7 @@ class Assembly:
         r = 0
         for b in blocks:
             k = b.shape[1]
-            Z[:, r:r + k, r:r + k] = b if b.ndim == 3 else np.einsum("fk,kl->fkl", b, np.eye(k))
+            Z[:, r:r + k, r:r + k] = _full(b)
             r += k
         return None, Z, rigid
 
@@ -1338,83 +1355,112 @@ class Assembly:
         """
         check_kind(kind)
         names = [connector] if isinstance(connector, str) else list(connector)
-        cons = {c.name: c for c in self.connectors}
-        for n in names:
-            if n not in cons:
-                raise ConfigError(f"sweep: no connector named {n!r}; have {sorted(cons)}")
         if parameter not in ("stiffness", "damping", "scale"):
             raise ConfigError(f"sweep parameter {parameter!r}: expected 'stiffness', 'damping' or 'scale'")
+        if parameter == "scale" and directions is not None:
+            raise ConfigError("sweep: 'scale' multiplies whole connectors; directions apply to 'stiffness' and "
+                              "'damping' only")
         values = list(values)
         if not values:
             raise ConfigError("sweep: no values")
-        plan0 = self._plan(outputs, inputs, freq, resample)
-        f = plan0.freq
-        w = 2 * np.pi * f
-        starts = np.cumsum([0] + [c.size for c in self.connectors])
-        start = {c.name: int(s) for c, s in zip(self.connectors, starts)}
-        rows, overrides, Cblocks = [], {}, []
-        for n in names:
-            con = cons[n]
-            dirs = np.arange(con.size) if directions is None else np.asarray(con.rows_of(directions), int)
-            if len(dirs) == 0 or dirs.min() < 0 or dirs.max() >= con.size or len(set(dirs.tolist())) < len(dirs):
-                raise ConfigError(f"sweep: directions {list(dirs)} do not fit connector {n!r} with {con.size} rows")
-            if parameter == "scale":
-                if con.rigid or np.any(con.rigid_rows()):
-                    raise ConfigError(f"sweep: connector {n!r} has rigid rows; 'scale' needs an elastic connector")
-                dirs = np.arange(con.size)
-                Cblocks.append(_full(con.impedance(f, resample)))
-                overrides[n] = (np.zeros((len(f), con.size), complex), np.zeros(con.size, bool))
-            else:
-                if not con.is_diagonal or con.rigid:
-                    raise ConfigError(f"sweep: connector {n!r} is not in the per-direction form; sweep "
-                                      "'scale' instead")
-                Kd, Cd = con.per_direction(f, resample)
-                rr = np.isinf(Kd.real)
-                if parameter == "stiffness":
-                    Kd[:, dirs] = 0.0  # the swept stiffness enters as delta * I
-                    Cblocks.append(np.broadcast_to(np.eye(len(dirs)), (len(f), len(dirs), len(dirs))))
-                else:
-                    if np.any(rr[:, dirs]):
-                        raise ConfigError(f"sweep: connector {n!r} has rigid directions among those swept")
-                    Cd[:, dirs] = 0.0  # the swept damping enters as delta * j w I
-                    Cblocks.append(1j * w[:, None, None] * np.eye(len(dirs))[None])
-                keep_rigid = np.isinf(Kd.real).all(axis=0)  # rigid rows that are not swept stay rigid
-                overrides[n] = (np.where(np.isinf(Kd.real), 0.0, Kd) + 1j * w[:, None] * Cd, keep_rigid)
-            rows += [start[n] + int(d) for d in dirs]
-        plan = self._plan(outputs, inputs, freq, resample, overrides)
-        k = len(rows)
-        C = np.zeros((len(f), k, k), complex)
-        a = 0
-        for cb in Cblocks:
-            b = cb.shape[1]
-            C[:, a:a + b, a:a + b] = cb
-            a += b
+        f = self._grid(freq, resample)[0]
+        rows, overrides, C = self._sweep_rows(names, parameter, directions, f, resample)
+        plan = self._plan(outputs, inputs, f, resample, overrides)
         vals = [np.asarray(v, complex) for v in values]
         scalar = all(v.ndim == 0 for v in vals)
-        if not scalar and (parameter == "scale" or any(v.shape != (k,) for v in vals)):
-            raise ConfigError(f"sweep: each value must be a scalar or (for stiffness/damping) {k} numbers")
-        n_v = len(vals)
-        data = np.empty((len(f), n_v, len(plan.outputs), len(plan.inputs)), complex)  # line first: chunks contiguous
+        if not scalar and (parameter == "scale" or any(v.shape != (len(rows),) for v in vals)):
+            raise ConfigError(f"sweep: each value must be a scalar or (for stiffness/damping) {len(rows)} numbers")
+        n_v, n_o, n_i = len(vals), len(plan.outputs), len(plan.inputs)
+        data = np.empty((len(f), n_v, n_o, n_i), complex)  # line first: chunks contiguous
         indicator = np.empty((len(f), n_v))
-        per_line = self._per_line_bytes(plan) + 16 * n_v * len(plan.outputs) * len(plan.inputs) * 2
+        per_line = self._per_line_bytes(plan) + 16 * n_v * n_o * n_i * 2
         for sl in _chunks(len(f), per_line, memory_mb):
             Y_oi, P, G, Q = self._blocks(plan, sl)
-            zs, Zs = _part(plan.z, sl), _part(plan.Z, sl)
+            base = dict(z=_part(plan.z, sl), Z=_part(plan.Z, sl), rigid=plan.rigid, out=data[sl])
             if scalar:
-                sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, delta=np.array(vals), C=C[sl],
-                              out=data[sl])
+                sweep_reduced(Y_oi, P, G, Q, rows, delta=np.array(vals), C=C[sl], **base)
             else:
-                dZ = np.stack([C[sl] * v[None, :, None] for v in vals])
-                sweep_reduced(Y_oi, P, G, Q, rows, z=zs, Z=Zs, rigid=plan.rigid, dZ=dZ, out=data[sl])
+                sweep_reduced(Y_oi, P, G, Q, rows, dZ=np.stack([C[sl] * v[None, :, None] for v in vals]), **base)
             indicator[sl] = np.abs(data[sl]).sum(axis=(2, 3))  # summed magnitude, while the chunk is in cache
         outs, ins = _table(plan.outputs), _table(plan.inputs)
         indicator *= (2 * np.pi * f[:, None]) ** KIND_POWER[kind]  # peaks of the kind asked for
-        frfs, peaks = [], []
-        for v in range(n_v):
-            frfs.append(FRF(f, data[:, v], outs, ins, "receptance",
-                            source=f"sweep {parameter}={values[v]!r}").to_kind(kind))
-            peaks.append(_local_maxima(f, indicator[:, v]))
+        frfs = [FRF(f, data[:, v], outs, ins, "receptance", source=f"sweep {parameter}={values[v]!r}").to_kind(kind)
+                for v in range(n_v)]
+        peaks = [_local_maxima(f, indicator[:, v]) for v in range(n_v)]
         return SweepResult(values, frfs, peaks, names, parameter)
+
+    def _sweep_rows(self, names, parameter, directions, f, resample):
+        """Interface rows a sweep changes, the base impedances without them, and ``C`` with ``dZ = value * C``.
+
+        Returns
+        -------
+        rows : list of int
+            Interface rows of the swept directions (all connectors, in order).
+        overrides : dict
+            Connector name -> (base impedance (n_f, k), rigid mask (k,)) for :meth:`_plan`.
+        C : (n_f, k_swept, k_swept) complex
+            Block-diagonal change per unit value: I (stiffness, N/m), j w I
+            (damping, N s/m) or the connector's impedance (scale).
+        """
+        cons = {c.name: c for c in self.connectors}
+        start = dict(zip(cons, np.cumsum([0] + [c.size for c in self.connectors]).tolist()))
+        rows, overrides, blocks = [], {}, []
+        for n in names:
+            if n not in cons:
+                raise ConfigError(f"sweep: no connector named {n!r}; have {sorted(cons)}")
+            con = cons[n]
+            if parameter == "scale":
+                dirs = np.arange(con.size)
+                if np.any(con.rigid_rows()):
+                    raise ConfigError(f"sweep: connector {n!r} has rigid rows; 'scale' needs an elastic connector")
+                blocks.append(_full(con.impedance(f, resample)))
+                overrides[n] = (np.zeros((len(f), con.size), complex), np.zeros(con.size, bool))
+            else:
+                dirs = self._swept_directions(con, directions)
+                block, overrides[n] = _swept_per_direction(con, parameter, dirs, f, resample)
+                blocks.append(block)
+            rows += [start[n] + int(d) for d in dirs]
+        C = np.zeros((len(f), len(rows), len(rows)), complex)
+        a = 0
+        for cb in blocks:
+            b = cb.shape[1]
+            C[:, a:a + b, a:a + b] = cb
+            a += b
+        return rows, overrides, C
+
+    @staticmethod
+    def _swept_directions(con: Connector, directions) -> np.ndarray:
+        """Row numbers of ``con`` selected by ``directions`` (all rows when None), checked."""
+        dirs = np.arange(con.size) if directions is None else np.asarray(con.rows_of(directions), int)
+        if len(dirs) == 0 or dirs.min() < 0 or dirs.max() >= con.size or len(set(dirs.tolist())) < len(dirs):
+            raise ConfigError(f"sweep: directions {list(dirs)} do not fit connector {con.name!r} with {con.size} "
+                              "rows")
+        return dirs
+
+
+def _swept_per_direction(con: Connector, parameter: str, dirs: np.ndarray, f: np.ndarray, resample: bool):
+    """``C`` block and base (impedance, rigid mask) of a per-direction connector whose ``dirs`` are swept.
+
+    The swept stiffness (or damping) is taken out of the base and enters as
+    ``value * I`` (or ``value * j w I``); the rest of the impedance stays.
+    """
+    if con.rigid:
+        raise ConfigError(f"sweep: connector {con.name!r} is rigid; it has no {parameter} to sweep")
+    if not con.is_diagonal:
+        raise ConfigError(f"sweep: connector {con.name!r} is not in the per-direction form; sweep 'scale' instead")
+    w = 2 * np.pi * f
+    Kd, Cd = con.per_direction(f, resample)
+    eye = np.eye(len(dirs))
+    if parameter == "stiffness":
+        Kd[:, dirs] = 0.0
+        block = np.broadcast_to(eye, (len(f),) + eye.shape)
+    else:
+        if np.any(np.isinf(Kd[:, dirs].real)):
+            raise ConfigError(f"sweep: connector {con.name!r} has rigid directions among those swept")
+        Cd[:, dirs] = 0.0
+        block = 1j * w[:, None, None] * eye[None]
+    rigid = np.isinf(Kd.real).all(axis=0)  # rigid rows that are not swept stay rigid
+    return block, (np.where(rigid, 0.0, Kd) + 1j * w[:, None] * Cd, rigid)
 
 
 def _solvable(A: np.ndarray) -> bool:
@@ -1498,16 +1544,16 @@ def _table(dofs: list[Dof]) -> DofTable:
 
 
 def _condition_messages(freq, cond, weak: dict, row_names: list, limit: float, shown: int = 8) -> list[str]:
+    """The warning for lines with ``cond > limit``, naming the connectors in the weakest direction."""
     bad = np.flatnonzero(cond > limit)
     if not len(bad):
         return []
     worst = int(bad[np.argmax(cond[bad])])
+    names = list(dict.fromkeys(row_names))
+    owner = np.array([names.index(n) for n in row_names])
     culprits: dict[str, list] = {}
     for b in bad:
-        share = np.zeros(len(set(row_names)))
-        names = list(dict.fromkeys(row_names))
-        for r, n in enumerate(row_names):
-            share[names.index(n)] += weak[b][r]
+        share = np.bincount(owner, weights=weak[b], minlength=len(names))
         for j in np.flatnonzero(share >= max(0.25, share.max() * 0.999)):
             culprits.setdefault(names[j], []).append(freq[b])
     lines = ", ".join(f"{freq[b]:g}" for b in bad[:shown]) + (f" ... ({len(bad)} lines)" if len(bad) > shown else "")
@@ -1529,10 +1575,13 @@ def grid_from_config(spec) -> np.ndarray:
     if isinstance(spec, dict):
         keys = set(spec)
         if keys == {"start", "stop", "step"}:
-            return np.arange(spec["start"], spec["stop"] + 0.5 * spec["step"], spec["step"], dtype=float)
-        if keys == {"start", "stop", "n"}:
-            return np.linspace(spec["start"], spec["stop"], int(spec["n"]))
-        raise ConfigError(f"freq table {spec!r}: expected keys start, stop and step (or n)")
+            if not spec["step"] > 0:
+                raise ConfigError(f"freq table {spec!r}: step must be positive (Hz)")
+            spec = np.arange(spec["start"], spec["stop"] + 0.5 * spec["step"], spec["step"], dtype=float)
+        elif keys == {"start", "stop", "n"}:
+            spec = np.linspace(spec["start"], spec["stop"], int(spec["n"]))
+        else:
+            raise ConfigError(f"freq table {spec!r}: expected keys start, stop and step (or n)")
     return check_grid(np.asarray(spec, float), where="job freq")
 
 

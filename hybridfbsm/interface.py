@@ -508,6 +508,10 @@ def _side_transform(table: DofTable, points, side: str):
         except DofMismatchError as exc:
             what = "outputs" if side == "sensors" else "inputs"
             raise DofMismatchError(f"virtual point {vp.name!r}: a channel is not among the FRF {what}: {exc}") from None
+        if len(set(idx.tolist())) < len(idx):  # block[:, idx] = ... would keep only one of the repeats
+            twice = next(i for i in idx.tolist() if idx.tolist().count(i) > 1)
+            raise DofMismatchError(f"virtual point {vp.name!r} lists channel {table[twice].full_label} twice "
+                                   f"among its {side}")
         clash = used.intersection(idx.tolist())
         if clash:
             raise DofMismatchError(f"virtual point {vp.name!r} reuses channel {table[min(clash)].full_label} "

@@ -130,6 +130,32 @@ def test_frame_transform_equals_monolithic():
     check(res, truth(mono(hull, shaft_g, kinds, amap), [hull, shaft_g], outs, ins))
 
 
+def test_mirrored_frame_equals_monolithic():
+    """The round shaft is symmetric about its local x-y plane, so a frame that mirrors local z describes the
+    same physical shaft as the proper rotation; rotations (pseudovectors) must come out the same."""
+    hull, shaft_g, shaft_l, frame = models(frame_case=True)
+    mirror = Frame.from_axes(x="+Z", y="+Y", z="+X", origin=frame.origin)
+    assert mirror.handedness == -1.0
+    amap = {0: 2, 1: 1, 2: 0}
+    kinds = {"thrust": "rigid"}
+    asm = Assembly(subs(hull, shaft_l, mirror), connectors(kinds, amap))
+    outs = ["hull/3:+Z", "hull/8:RX", "shaft/101:+Y", "shaft/105:-X", "shaft/104:RY", "shaft/106:RX",
+            "shaft/109:RZ"]
+    ins = ["shaft/101:+X", "shaft/105:RY", "shaft/107:-RZ"]
+    res = asm.couple(outs, ins, freq=FREQ)
+    check(res, truth(mono(hull, shaft_g, kinds, amap), [hull, shaft_g], outs, ins))
+
+
+def test_single_line_and_one_chunk():
+    hull, shaft, _, _ = models()
+    asm = Assembly(subs(hull, shaft), connectors({"thrust": "rigid"}))
+    want = truth(mono(hull, shaft, {"thrust": "rigid"}), [hull, shaft], freq=FREQ[7:8])
+    for memory_mb in (None, 1e-6):
+        check(asm.couple(OUTPUTS, INPUTS, freq=FREQ[7:8], memory_mb=memory_mb), want)
+    with pytest.raises(ValueError, match="memory_mb"):
+        asm.couple(OUTPUTS, INPUTS, freq=FREQ[7:8], memory_mb=0)
+
+
 def test_three_substructures():
     hull, shaft, _, _ = models()
     motor = fe.chain([85.0, 40.0], [3.3e6], [30.0], group="motor", first_node=201, ground={1: (5.5e6, 10.0)})
@@ -231,8 +257,7 @@ def test_connector_forms_agree():
             b = [f"shaft/{sn}:+{AX[g]}" for g in axes]
             z = np.asarray(ks)[None, :] + 1j * w[:, None] * c
             if form == "matrix":
-                cons.append(Connector(name, a, b, matrix=np.diag(z[0].real) + 0j, stiffness=0, damping=0))
-                cons[-1] = Connector(name, a, b, matrix=np.stack([np.diag(x) for x in z]), freq=FREQ)
+                cons.append(Connector(name, a, b, matrix=np.stack([np.diag(x) for x in z]), freq=FREQ))
             elif form == "full":
                 cons.append(Connector(name, a, b, stiffness=np.diag(ks), damping=c * np.eye(len(ks))))
             elif form == "freq":
@@ -320,6 +345,62 @@ def test_sweep_keeps_rigid_rows_of_the_swept_connector():
     assert np.array_equal(named.frfs[1].data, sw.frfs[1].data)
     with pytest.raises(ConfigError, match="no row in direction"):
         asm.sweep("stern", "stiffness", [1e6], OUTPUTS, INPUTS, freq=FREQ, directions=["X"])
+
+
+def test_sweep_complex_stiffness_and_damping_equal_monolithic_per_line():
+    """Loss-factor stiffness k (1 + j eta) swept on a base with damping, one line per chunk and one chunk."""
+    hull, shaft, _, _ = models()
+    f = FREQ[::15]
+    asm = Assembly(subs(hull, shaft), connectors())
+    eta = 0.05
+    values = [2e7 * (1 + 1j * eta), 8e7 * (1 + 1j * eta)]
+    for memory_mb in (None, 1e-6):
+        sw = asm.sweep("thrust", "stiffness", values, OUTPUTS, INPUTS, freq=f, directions=["X"],
+                       memory_mb=memory_mb)
+        for v, frf in zip(values, sw.frfs):
+            # monolithic truth: on the line w the loss part k eta acts as a viscous damper k eta / w
+            for j, fj in enumerate(f):
+                c_eq = 50.0 + v.imag / (2 * np.pi * fj)
+                thrust = ([hull.index(8, a) for a in range(3)], [hull.n + shaft.index(109, a) for a in range(3)],
+                          np.diag((v.real, 2.5e7, 2.5e7)), np.diag((c_eq, 50.0, 50.0)))
+                rec = fe.monolithic([hull, shaft], [thrust] + _springs(hull, shaft, BEARINGS[:2]))[0]
+                want = truth(rec, [hull, shaft], freq=f[j:j + 1])
+                assert fe.rel_err_per_line(frf.data[j:j + 1], want).max() < TOL
+    # damping of the Y rows of two connectors at once (each keeps its stiffness and its other dampers)
+    dm = asm.sweep(["stern", "thrust"], "damping", [0.0, 3e3 + 0j], OUTPUTS, INPUTS, freq=f, directions=["Y"])
+    springs = []
+    for name, sn, hn, axes, ks, c in BEARINGS:
+        cs = [3e3 if (name != "intermediate" and g == 1) else c for g in axes]
+        springs.append(([hull.index(hn, g) for g in axes], [hull.n + shaft.index(sn, g) for g in axes],
+                        np.diag(ks), np.diag(cs)))
+    want = truth(fe.monolithic([hull, shaft], springs)[0], [hull, shaft], freq=f)
+    assert fe.rel_err_per_line(dm.frfs[1].data, want).max() < TOL
+
+
+def _springs(hull, shaft, bearings):
+    return [([hull.index(hn, g) for g in axes], [hull.n + shaft.index(sn, g) for g in axes], np.diag(ks),
+             c * np.eye(len(ks))) for name, sn, hn, axes, ks, c in bearings]
+
+
+def test_sweep_argument_errors():
+    hull, shaft, _, _ = models()
+    rigid_thrust = Assembly(subs(hull, shaft), connectors({"thrust": "rigid"}))
+    with pytest.raises(ConfigError, match="'thrust' is rigid"):
+        rigid_thrust.sweep("thrust", "stiffness", [1e7], OUTPUTS, INPUTS, freq=FREQ)
+    with pytest.raises(ConfigError, match="directions apply"):
+        rigid_thrust.sweep("stern", "scale", [2.0], OUTPUTS, INPUTS, freq=FREQ, directions=[0])
+    with pytest.raises(ConfigError, match="no connector named 'sterm'"):
+        rigid_thrust.sweep("sterm", "stiffness", [1e7], OUTPUTS, INPUTS, freq=FREQ)
+    with pytest.raises(ConfigError, match="2 numbers"):
+        rigid_thrust.sweep("stern", "stiffness", [[1e7, 1e7, 1e7]], OUTPUTS, INPUTS, freq=FREQ)
+
+
+def test_partly_infinite_stiffness_is_refused():
+    k = np.full((len(FREQ), 2), 1e7)
+    k[:10, 1] = np.inf
+    con = Connector("stern", ["hull/6:+Y", "hull/6:+Z"], ["shaft/103:+Y", "shaft/103:+Z"], stiffness=k, freq=FREQ)
+    with pytest.raises(ConfigError, match=r"'stern'.*row 1 \(\+Z\).*infinite on some lines.*Hz"):
+        con.impedance(FREQ)
 
 
 def test_sweep_axial_mode_shifts_up_with_thrust_stiffness():
@@ -473,3 +554,12 @@ def test_docs_example_runs(capsys):
     exec(compile(code, "docs/coupling.md", "exec"), {})
     out = capsys.readouterr().out
     assert "FRF(accelerance, 396 lines" in out and "86.5" in out
+
+
+def test_freq_table_checked():
+    from hybridfbsm.coupling import grid_from_config
+    assert np.allclose(grid_from_config({"start": 2.0, "stop": 6.0, "step": 2.0}), [2.0, 4.0, 6.0])
+    with pytest.raises(ConfigError, match="step must be positive"):
+        grid_from_config({"start": 2.0, "stop": 6.0, "step": 0.0})
+    with pytest.raises(GridError):
+        grid_from_config({"start": 2.0, "stop": 6.0, "n": 0})

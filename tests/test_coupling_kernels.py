@@ -239,3 +239,26 @@ def test_interface_system_rows():
     assert np.allclose(A[:, 0], 3 * G[:, 0] + np.array([1, 0]))
     assert np.allclose(A[:, 1], G[:, 1])
     assert np.allclose(rhs[:, 0], 3 * Q[:, 0]) and np.allclose(rhs[:, 1], Q[:, 1])
+
+
+def test_sweep_per_line_complex_change_on_full_base_with_rigid_row():
+    """Damping form dZ = delta j w I on a full complex base Z (cross terms) with a rigid row, eigen and direct."""
+    Y_oi, P, G, Q = _sweep_setup()
+    Z = np.zeros((len(W), 3, 3), complex)
+    Z[:, :2, :2] = np.array([[3e3, 4e2], [4e2, 6e3]]) * (1 + 0.03j) + 1j * W[:, None, None] * np.eye(2)
+    rigid = [False, False, True]
+    C = 1j * W[:, None, None] * np.eye(1)[None]
+    values = np.array([0.0, 5.0, 80.0])
+    got = sweep_reduced(Y_oi, P, G, Q, [1], Z=Z, rigid=rigid, delta=values, C=C)
+    got_d = sweep_reduced(Y_oi, P, G, Q, [1], Z=Z, rigid=rigid, dZ=values[:, None, None, None] * C[None])
+    for v, c in enumerate(values):
+        Zv = Z.copy()
+        Zv[:, 1, 1] += 1j * W * c
+        direct = couple_reduced(Y_oi, P, G, Q, Z=Zv, rigid=rigid)
+        assert rel_err_per_line(got[v], direct).max() < 1e-10
+        assert rel_err_per_line(got_d[v], direct).max() < 1e-10
+    with pytest.raises(ValueError, match="elastic"):
+        sweep_reduced(Y_oi, P, G, Q, [2], Z=Z, rigid=rigid, delta=values, C=np.eye(1))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        out = np.empty((len(W), 3) + Y_oi.shape[1:], complex, order="F")
+        sweep_reduced(Y_oi, P, G, Q, [1], Z=Z, rigid=rigid, delta=values, C=C, out=out)

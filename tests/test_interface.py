@@ -159,3 +159,12 @@ def test_interface_modes_rows():
     R = interface_modes(seat().sensors[:1], (1.0, 2.0, 3.0))
     # e = x, r = (0.1, 0, 0): r x e = 0 -> no rotation sensitivity for that channel
     assert np.allclose(R, [[1, 0, 0, 0, 0, 0]])
+
+
+def test_virtual_point_refuses_a_channel_listed_twice():
+    sensors = [("1:+X", (0, 0, 0), (1, 0, 0)), ("2:+Y", (0, 0, 0), (0, 1, 0)), ("3:+Z", (0.01, 0, 0), (0, 0, 1)),
+               ("3:-Z", (0.01, 0, 0), (0, 0, -1))]
+    vp = VirtualPoint("thrust", 950, (0, 0, 0), sensors=sensors, n_dof=3)
+    frf = FRF([1.0], np.ones((1, 3, 1), complex), ["1:+X", "2:+Y", "3:+Z"], ["1:+X"])
+    with pytest.raises(DofMismatchError, match="'thrust' lists channel 3:\\+Z twice"):
+        apply_virtual_points(frf, [vp])
