@@ -277,7 +277,11 @@ def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
         if inp_name not in inputs_by_name:
             raise ConfigError(f"{where}: input {inp_name!r} is not one of {sorted(inputs_by_name)}")
         outputs = [Dof.parse(x) for x in sw.get("outputs", [])] or [inputs_by_name[inp_name]]
-        res = st.assembly.sweep(con.name, "stiffness", list(values), outputs, [inputs_by_name[inp_name]],
+        # a swept stiffness replaces the row's complex stiffness: keep each row's loss factor
+        base = np.broadcast_to(np.asarray(con.stiffness, complex), (len(st.interface_rows[con.name]),))[rows]
+        eta = base.imag / np.where(base.real != 0, base.real, 1.0)
+        swept = [v * (1 + 1j * eta) if np.any(eta) else v for v in values]
+        res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inputs_by_name[inp_name]],
                                 kind="receptance", directions=rows)
         peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=6.0).frequency_hz for f in res.frfs]
         out.append({"name": sw.get("name", con.name), "bearing": con.name, "directions": dirs, "values": values,

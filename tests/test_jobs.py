@@ -80,3 +80,18 @@ def test_bad_inputs_stop_before_any_output(tmp_path, old, new, error, words):
     with pytest.raises(error, match=words):
         run_job(job, out, progress=False)
     assert not out.exists() and not any(p.name.startswith(".report") for p in tmp_path.iterdir())
+
+
+def test_sweep_keeps_the_bearing_loss_factor():
+    """A sweep value equal to the nominal stiffness reproduces the plain coupling of a lossy bearing."""
+    from hybridfbsm import jobs
+
+    job = jobs.load_job(JOB)
+    inp = jobs.read_inputs(job)
+    inp.bearings["thrust_bearing"]["loss"] = [0.02 * k for k in inp.bearings["thrust_bearing"]["stiffness"]]
+    st = jobs.setup(inp)
+    job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
+    sw = jobs.sweep_runs(st, job, {"longitudinal": st.test_inputs[0]})[0]
+    swept = sw["result"].frfs[0]
+    direct = st.assembly.couple(swept.outputs, [st.test_inputs[0]], diagnostics=False).frf
+    assert np.abs(swept.data - direct.data).max() < 1e-10 * np.abs(direct.data).max()
