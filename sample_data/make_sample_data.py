@@ -61,7 +61,8 @@ NOISE = {"relative": 0.015,           # std of the output noise / |H| (complex G
          "floor": 1e-4,               # noise floor / (the channel's largest |H| over all lines and inputs)
          "low_f_hz": 2.0,             # below this the floor rises ((f_lo / (f + 0.5))^2 extra)
          "n_averages": 5}             # averages behind the coherence estimate
-MODAL_FIT = {"band_hz": (2.0, 250.0), "freq_scatter": 0.005, "damping_scatter": 0.005, "shape_noise": 0.02}
+MODAL_FIT = {"band_hz": (2.0, 250.0), "freq_scatter": 0.005, "damping_scatter": 0.005, "shape_noise": 0.02,
+             "visible_share": 0.05}
 
 # seat instrumentation, offsets from the seat centre in the hull frame (m)
 SEAT_SENSORS = [(0.10, 0.06, 0.00), (-0.09, 0.07, 0.04), (0.02, 0.11, -0.08)]      # triaxial, +X +Y +Z
@@ -450,6 +451,12 @@ def main(out_dir: Path = HERE) -> dict:
     lo, hi = MODAL_FIT["band_hz"]
     sel = np.flatnonzero((f_all >= lo) & (f_all <= hi))
     zeta = np.diag(Cm)[sel] / (2 * 2 * np.pi * f_all[sel])
+    # a test identifies only the modes its excitation drives and its sensors see: keep a mode when its
+    # resonant accelerance sum_o |phi_o| sum_i |phi_i| / (2 zeta) is a visible share of the measured one
+    lines = np.abs(FREQ[:, None] - f_all[sel][None, :]).argmin(axis=0)
+    resonant = (np.abs(So_a @ phi[:, sel]).sum(axis=0) * np.abs(Si_a @ phi[:, sel]).sum(axis=0) / (2 * zeta))
+    seen = resonant > MODAL_FIT["visible_share"] * np.abs(A_a[lines]).sum(axis=(1, 2))
+    sel, zeta = sel[seen], zeta[seen]
     shapes = So_a @ phi[:, sel]                                     # mass-normalised, at the test DOFs
     scale = np.abs(shapes).max(axis=0)
     unit = shapes / scale                                           # unit-max shapes ...
