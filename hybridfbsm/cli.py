@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -22,10 +23,11 @@ def _cmd_inspect(args) -> int:
     if args.json:
         print(json.dumps(info, default=_json_default))
         return 0
-    print(f"{args.file}: {info.get('format', '?')}, {info['kind']} ({info.get('units', '?')})")
-    print(f"  {info['n_freq']} lines, {info['f_min_hz']:g} - {info['f_max_hz']:g} Hz")
-    print(f"  {len(info['outputs'])} outputs: {_short(info['outputs'])}")
-    print(f"  {len(info['inputs'])} inputs: {_short(info['inputs'])}")
+    print(f"{args.file}: {info.get('format', '?')}, {info.get('kind') or 'no FRF'} ({info.get('units') or '-'})")
+    if info.get("n_freq"):
+        print(f"  {info['n_freq']} lines, {info['f_min_hz']:g} - {info['f_max_hz']:g} Hz")
+    print(f"  {len(info.get('outputs') or [])} outputs: {_short(info.get('outputs') or [])}")
+    print(f"  {len(info.get('inputs') or [])} inputs: {_short(info.get('inputs') or [])}")
     for key, value in info.items():
         if key not in ("format", "kind", "units", "n_freq", "f_min_hz", "f_max_hz", "outputs", "inputs"):
             print(f"  {key}: {value}")
@@ -35,7 +37,14 @@ def _cmd_inspect(args) -> int:
 def _cmd_convert(args) -> int:
     import importers
 
+    from pathlib import Path
+
+    if Path(args.output).resolve() == Path(args.input).resolve():
+        raise ConfigError(f"{args.output}: the output would overwrite the input; choose another file name")
     frf = importers.read(args.input)
+    if Path(args.output).suffix.lower() == ".csv" and not np.isnan(frf.outputs.coords).all():
+        print(f"note: {args.output}: CSV carries no node coordinates; write .uff or .h5 to keep them",
+              file=sys.stderr)
     if args.kind:
         frf = frf.to_kind(args.kind, at_zero="drop")
     importers.write(frf, args.output)
@@ -155,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
             msg = f"{where}: {msg}"
         print(f"hybridfbsm {args.command}: {msg}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. head, which closed early
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except KeyboardInterrupt:
         print("hybridfbsm: interrupted", file=sys.stderr)
         return 130

@@ -22,11 +22,77 @@ import numpy as np
 from . import __version__
 from .coupling import Assembly, Connector, Substructure
 from .dofs import Dof, DofTable
-from .errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
-from .frf import FRF, unit_factor
+from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning
+from .frf import FRF, KINDS, unit_factor
 from .interface import Frame, VirtualPoint, apply_virtual_points
+from .report import check_target
 
-_TOP_KEYS = {"title", "output", "band", "hull", "shaft", "connection", "test", "peaks", "sweep"}
+#: every table of a job: key -> (type, required); arrays of tables are lists of such tables
+_NUM, _STR, _LIST, _TABLE, _INT = (int, float), str, list, dict, int
+_SCHEMA = {
+    "title": _STR,
+    "output": {"folder": (_STR, False), "kind": (_STR, False)},
+    "band": {"f_min": (_NUM, True), "f_max": (_NUM, True)},
+    "hull": {"file": (_STR, True), "units": (_STR, False), "frame": (_TABLE, False),
+             "virtual_points": (_LIST, False)},
+    "hull.virtual_points": {"name": (_STR, True), "node": (_INT, True), "centre": (_LIST, True),
+                            "sensors": (_LIST, True), "impacts": (_LIST, True), "n_dof": (_INT, False)},
+    "shaft": {"config": (_STR, True), "extra_dofs": (_LIST, False)},
+    "connection": {"bearing": (_STR, True), "hull_node": (_INT, True)},
+    "test": {"frf": (_STR, True), "modal": (_STR, False), "hull_nodes": (_LIST, False),
+             "input_names": (_TABLE, False)},
+    "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
+    "sweep": {"name": (_STR, False), "bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, True),
+              "n": (_INT, False), "also": (_LIST, False), "input": (_STR, False), "outputs": (_LIST, False)},
+}
+_ARRAYS = {"connection", "sweep", "hull.virtual_points"}
+_REQUIRED = ("band", "hull", "shaft", "connection", "test")
+
+
+def _check_table(path: Path, name: str, table, where: str):
+    """Keys and value types of one job table against :data:`_SCHEMA`."""
+    schema = _SCHEMA[name]
+    if not isinstance(table, dict):
+        raise ConfigError(f"{path}: {where} must be a table")
+    unknown = set(table) - set(schema)
+    if unknown:
+        raise ConfigError(f"{path}: {where}: unknown keys {sorted(unknown)}; expected {sorted(schema)} "
+                          "(see docs/job.md)")
+    for key, (kind, required) in schema.items():
+        if key not in table:
+            if required:
+                raise ConfigError(f"{path}: {where}: '{key}' is required (see docs/job.md)")
+            continue
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ConfigError(f"{path}: {where}: '{key}' = {value!r} has the wrong type (see docs/job.md)")
+
+
+def check_job(path: Path, spec: dict):
+    """Every table, key and value type of a job file; a ConfigError names the table and key."""
+    unknown = set(spec) - set(_SCHEMA)
+    if unknown:
+        raise ConfigError(f"{path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_SCHEMA)}")
+    for key in _REQUIRED:
+        if key not in spec:
+            raise ConfigError(f"{path}: the job has no [{key}] table (see docs/job.md)")
+    for name, value in spec.items():
+        if name == "title":
+            continue
+        items = value if name in _ARRAYS else [value]
+        if name in _ARRAYS and not isinstance(value, list):
+            raise ConfigError(f"{path}: {name} must be an array of tables, written [[{name}]]")
+        for k, table in enumerate(items):
+            where = f"[[{name}]] #{k + 1}" if name in _ARRAYS else f"[{name}]"
+            _check_table(path, name, table, where)
+            for sub in table.get("virtual_points", []) if name == "hull" else []:
+                _check_table(path, "hull.virtual_points", sub, f"[[hull.virtual_points]] ({sub.get('name', '?')})")
+        if name == "output" and value.get("kind", "accelerance") not in KINDS:
+            raise ConfigError(f"{path}: [output] kind = {value['kind']!r}: expected one of {', '.join(KINDS)}")
+        if name == "sweep":
+            for k, sw in enumerate(value):
+                if len(sw["range"]) != 2 or sw.get("n", 13) < 1:
+                    raise ConfigError(f"{path}: [[sweep]] #{k + 1}: range = [low, high] (N/m) and n >= 1")
 
 
 # ----------------------------------------------------------------------------- job file
@@ -40,12 +106,7 @@ class Job:
 
     def __post_init__(self):
         self.base = self.path.parent
-        unknown = set(self.spec) - _TOP_KEYS
-        if unknown:
-            raise ConfigError(f"{self.path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_TOP_KEYS)}")
-        for key in ("hull", "shaft", "connection", "band", "test"):
-            if key not in self.spec:
-                raise ConfigError(f"{self.path}: the job has no [{key}] table (see docs/job.md)")
+        check_job(self.path, self.spec)
 
     def table(self, key: str, default=None) -> dict:
         """A table of the job (``{}`` or ``default`` when absent)."""
@@ -69,11 +130,12 @@ def load_job(path: str | Path) -> Job:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: job file not found")
+    path = path.resolve()
     try:
         spec = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return Job(path.resolve(), spec)
+    return Job(path, spec)
 
 
 # ----------------------------------------------------------------------------- progress
@@ -127,11 +189,14 @@ def read_inputs(job: Job) -> Inputs:
     hull_path = job.file("hull", "file")
     files["hull"] = hull_path
     hull = importers.read(hull_path)
+    units = hull_t.get("units")
     if hull.units == "unknown":
-        units = hull_t.get("units")
         if units is None:
             raise ConfigError(f"{hull_path}: the file gives no units; declare them in [hull] units = 'g/N' ...")
         hull = hull.scaled(unit_factor(units, hull.kind))
+    elif units is not None:
+        raise ConfigError(f"{job.path}: [hull] units = {units!r}, but {hull_path.name} gives its own units "
+                          "(converted on import); remove the key")
     band = job.table("band")
     f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
     if f_min <= 0:
@@ -338,9 +403,15 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     job = load_job(path)
     out = Path(out_dir or job.table("output").get("folder", "report"))
     prog.step("reading the hull FRFs, the shaft model and the test data")
-    inp = read_inputs(job)
-    prog.step(f"virtual points and substructures ({len(inp.freq)} lines {inp.freq[0]:g}-{inp.freq[-1]:g} Hz)")
-    st = setup(inp)
+    try:
+        inp = read_inputs(job)
+        check_target(out, protect=[job.path, *inp.files.values()])
+        prog.step(f"virtual points and substructures ({len(inp.freq)} lines {inp.freq[0]:g}-{inp.freq[-1]:g} Hz)")
+        st = setup(inp)
+    except HybridFBSMError as exc:
+        if str(job.path) in str(exc):
+            raise
+        raise type(exc)(f"{job.path}: {exc}") from None
     kind = job.table("output").get("kind", "accelerance")
     prog.step("coupling the hull and the shaft through the bearings")
     with warnings.catch_warnings(record=True) as caught:

@@ -19,6 +19,38 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
+_REPORT_ENTRIES = {"report.html", "summary.json", "figures", "tables"}
+
+
+def check_target(out_dir, protect=()) -> Path:
+    """The report folder, checked before any work is done.
+
+    A report may replace only an earlier report: an existing file, or a
+    folder holding anything else, is refused, and so is a folder that holds
+    one of the ``protect`` paths (the job's inputs).
+
+    Raises
+    ------
+    ConfigError
+        The target is unsafe to replace.
+    """
+    from .errors import ConfigError
+
+    out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out}: exists and is not a folder; choose another report folder (--out)")
+    if out.is_dir():
+        names = {p.name for p in out.iterdir()}
+        if names and not ("report.html" in names and names <= _REPORT_ENTRIES):
+            raise ConfigError(f"{out}: the folder exists and is not a hybridfbsm report (it holds "
+                              f"{sorted(names - _REPORT_ENTRIES)[:3]}); choose another report folder (--out)")
+    for p in protect:
+        p = Path(p).resolve()
+        if out == p or out in p.parents:
+            raise ConfigError(f"{out}: the report folder would hold the input {p}; choose another (--out)")
+    return out
+
+
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
 padding:0 1em;color:#222;line-height:1.45}
@@ -100,7 +132,7 @@ class Report:
         The folder is built under a temporary name and renamed at the end;
         an existing folder of the same name is replaced only then.
         """
-        out = Path(out_dir).resolve()
+        out = check_target(out_dir)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
         tmp.chmod(0o755)
@@ -111,7 +143,8 @@ class Report:
                 (tmp / "figures" / f"{name}.png").write_bytes(png)
             for name, frame in self._tables.items():
                 frame.to_csv(tmp / "tables" / f"{name}.csv", index=False)
-            (tmp / "summary.json").write_text(json.dumps(self.summary, indent=2, default=_plain))
+            (tmp / "summary.json").write_text(json.dumps(_strict(self.summary), indent=2, default=_plain,
+                                                         allow_nan=False))
             (tmp / "report.html").write_text(self._html(), encoding="utf-8")
             if out.exists():
                 old = out.with_name(f".{out.name}.old")
@@ -137,3 +170,20 @@ def _plain(obj):
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(f"cannot write {type(obj).__name__} to JSON")
+
+
+def _strict(obj):
+    """NaN and infinities as null, so that summary.json is strict JSON."""
+    import math
+
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _strict(obj.tolist())
+    if isinstance(obj, (float, np.floating)) and not math.isfinite(obj):
+        return None
+    return obj

@@ -55,7 +55,7 @@ def detect_format(path) -> str:
     fmt = _by_suffix(path)
     if fmt:
         return fmt
-    if b"," in first or first.startswith(b"#"):
+    if b"," in first or first.startswith(b"# hybridfbsm-csv"):
         return "csv"
     raise FormatError(f"{path}: cannot tell the file format from its content or suffix {path.suffix!r}; expected "
                       "UFF (.uff/.unv), CSV (.csv) or HDF5 (.h5/.hdf5)")

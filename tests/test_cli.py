@@ -74,3 +74,16 @@ def test_frf_command_writes_the_model_frfs(tmp_path):
 def test_run_with_a_missing_job_file_fails_cleanly(tmp_path):
     r = cli("run", tmp_path / "nojob.toml", "--out", tmp_path / "rep")
     assert r.returncode == 2 and "nojob.toml" in r.stderr and not (tmp_path / "rep").exists()
+
+
+def test_convert_refuses_to_overwrite_its_input(tmp_path):
+    src = tmp_path / "a.h5"
+    src.write_bytes((SAMPLE / "hull_measured.h5").read_bytes())
+    before = src.read_bytes()
+    r = cli("convert", src, tmp_path / "." / "a.h5", "--kind", "receptance")
+    assert r.returncode == 2 and "overwrite the input" in r.stderr and src.read_bytes() == before
+
+
+def test_inspect_text_on_a_file_without_frfs():
+    r = cli("inspect", REAL / "pyuff-quirks" / "Sample_UFF58_ascii.uff")
+    assert r.returncode == 0 and "no FRF" in r.stdout and "time response" in r.stdout

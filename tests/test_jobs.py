@@ -69,6 +69,14 @@ def _job_variant(tmp_path, old, new):
 
 @pytest.mark.parametrize("old,new,error,words", [
     ('file = "hull_measured.uff"', 'file = "no_such_hull.uff"', ConfigError, "no_such_hull.uff"),
+    ("hull_node = 93", "hull_nod = 93", ConfigError, r"\[\[connection\]\] #3: unknown keys \['hull_nod'\]"),
+    ("range = [1e7, 1e9]", "rnage = [1e7, 1e9]", ConfigError, "rnage"),
+    ("prominence = 6.0", "prominance = 6.0", ConfigError, r"\[peaks\]: unknown keys \['prominance'\]"),
+    ('modal = "assembly_modal.uff"', 'modl = "assembly_modal.uff"', ConfigError, "modl"),
+    ("mac_min = 0.6", 'mac_min = "0.6"', ConfigError, "'mac_min' = '0.6' has the wrong type"),
+    ('kind = "accelerance"', 'kind = "acceleration"', ConfigError, "acceleration"),
+    ('frame = { x = "+Y", y = "+Z" }', 'frame = { x = "+Y", y = "+Z" }\nunits = "g/N"', ConfigError,
+     "gives its own units"),
     ("sensors = [301, 302, 303]", "sensors = [301, 302, 399]", DofMismatchError, "node 399"),
     ("f_max = 250.0", "f_max = 300.0", GridError, "do not cover"),
     ('bearing = "thrust_bearing"\nhull_node = 93', 'bearing = "aft_bearing"\nhull_node = 93', ConfigError,
@@ -95,3 +103,23 @@ def test_sweep_keeps_the_bearing_loss_factor():
     swept = sw["result"].frfs[0]
     direct = st.assembly.couple(swept.outputs, [st.test_inputs[0]], diagnostics=False).frf
     assert np.abs(swept.data - direct.data).max() < 1e-10 * np.abs(direct.data).max()
+
+
+def test_summary_is_strict_json(tmp_path_factory, summary):
+    out = next(tmp_path_factory.getbasetemp().glob("job*/report/summary.json"))
+    json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"summary.json holds {c}"))
+
+
+def test_report_never_replaces_a_folder_of_other_files(tmp_path):
+    job = _job_variant(tmp_path, "n = 13", "n = 13")
+    keep = tmp_path / "notes.txt"
+    keep.write_text("mine")
+    with pytest.raises(ConfigError, match="not a hybridfbsm report"):
+        run_job(job, tmp_path, progress=False)          # the folder that holds the job itself
+    with pytest.raises(ConfigError, match="is not a folder"):
+        run_job(job, keep, progress=False)
+    assert keep.read_text() == "mine" and job.is_file()
+    out = tmp_path / "report"
+    run_job(job, out, progress=False)
+    run_job(job, out, progress=False)                   # an earlier report may be replaced
+    assert (out / "report.html").is_file()
