@@ -212,7 +212,7 @@ def _dof(node: int, code: int, what: str, where: str, zero_direction, group: str
     if code == 0:
         if zero_direction is None:
             raise FormatError(f"{where}: {what} direction code 0 (a scalar, no direction) at node {node}; an FRF "
-                              "needs directions +-1..6: pass zero_direction='+Z' (for example) to read it so")
+                              "needs directions +-1..6: read it with importers.read(..., zero_direction='+Z') (for example)")
         return Dof.parse(f"{node}:{zero_direction}", group)
     if abs(code) > 6:
         raise FormatError(f"{where}: {what} direction code {code} at node {node} is not one of +-1..6")
