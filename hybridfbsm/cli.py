@@ -157,6 +157,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:  # output piped into e.g. head, which closed early (before OSError: a subclass)
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except (HybridFBSMError, OSError) as exc:
         where = getattr(exc, "filename", None)
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -164,9 +167,6 @@ def main(argv: list[str] | None = None) -> int:
             msg = f"{where}: {msg}"
         print(f"hybridfbsm {args.command}: {msg}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # output piped into e.g. head, which closed early
-        sys.stdout = open(os.devnull, "w")
-        return 0
     except KeyboardInterrupt:
         print("hybridfbsm: interrupted", file=sys.stderr)
         return 130

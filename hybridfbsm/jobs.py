@@ -85,14 +85,24 @@ def check_job(path: Path, spec: dict):
         for k, table in enumerate(items):
             where = f"[[{name}]] #{k + 1}" if name in _ARRAYS else f"[{name}]"
             _check_table(path, name, table, where)
-            for sub in table.get("virtual_points", []) if name == "hull" else []:
-                _check_table(path, "hull.virtual_points", sub, f"[[hull.virtual_points]] ({sub.get('name', '?')})")
+            for j, sub in enumerate(table.get("virtual_points", []) if name == "hull" else []):
+                _check_table(path, "hull.virtual_points", sub, f"[[hull.virtual_points]] #{j + 1}")
         if name == "output" and value.get("kind", "accelerance") not in KINDS:
             raise ConfigError(f"{path}: [output] kind = {value['kind']!r}: expected one of {', '.join(KINDS)}")
         if name == "sweep":
             for k, sw in enumerate(value):
-                if len(sw["range"]) != 2 or sw.get("n", 13) < 1:
-                    raise ConfigError(f"{path}: [[sweep]] #{k + 1}: range = [low, high] (N/m) and n >= 1")
+                _check_sweep_values(path, k, sw)
+        if name == "test" and len(value.get("hull_nodes", [0, 0])) != 2:
+            raise ConfigError(f"{path}: [test] hull_nodes = {value['hull_nodes']!r}: expected [lo, hi]")
+
+
+def _check_sweep_values(path: Path, k: int, sw: dict):
+    """Range, count and extra values of one [[sweep]]: stiffnesses (N/m) must be numbers > 0."""
+    values = [*sw["range"], *sw.get("also", [])]
+    numbers = all(isinstance(v, _NUM) and not isinstance(v, bool) for v in values)
+    if len(sw["range"]) != 2 or sw.get("n", 13) < 1 or not numbers or min(values) <= 0:
+        raise ConfigError(f"{path}: [[sweep]] #{k + 1}: range = [low, high] and also = [...] must be "
+                          "stiffnesses > 0 (N/m), and n >= 1")
 
 
 # ----------------------------------------------------------------------------- job file
@@ -204,11 +214,7 @@ def read_inputs(job: Job) -> Inputs:
     hull = _in_band(hull, hull_path, f_min, f_max)
     frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
     points = []
-    for k, vp in enumerate(hull_t.get("virtual_points", [])):
-        where = f"{job.path}: [[hull.virtual_points]] #{k + 1} ({vp.get('name', '?')})"
-        for key in ("name", "node", "centre", "sensors", "impacts"):
-            if key not in vp:
-                raise ConfigError(f"{where}: missing '{key}'")
+    for vp in hull_t.get("virtual_points", []):  # keys checked by check_job
         points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
                                               vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
     shaft_path = job.file("shaft", "config")
@@ -222,6 +228,10 @@ def read_inputs(job: Job) -> Inputs:
                               f"{shaft_path.name}; it has {sorted(bearings)}")
     files["test"] = job.file("test", "frf")
     test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
+    if test_frf.units == "unknown":
+        raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
+                          "(unit fields of the UFF, CSV or HDF5 file)")
+    test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
     test_modal = None
     mp = job.file("test", "modal", required=False)
     if mp is not None:
@@ -306,18 +316,28 @@ def _shapes(frf: FRF, peak_freqs) -> np.ndarray:
     return np.array(out).T if out else np.zeros((len(frf.outputs), 0))
 
 
-def bearing_forces(st: Setup, inp: Inputs, inputs: list) -> dict:
-    """Force through each bearing direction per unit input force, (n_f, n_in) per 'bearing:dir'."""
+def bearing_forces(st: Setup, inputs: list) -> dict:
+    """Force through each bearing direction per unit input force.
+
+    The force of a connector is ``Z (u_hull - u_shaft)``, cross terms of a
+    full impedance matrix included.
+
+    Returns
+    -------
+    dict
+        'bearing:dir' -> (n_f, n_in) complex array, N/N.
+    """
     outs = [d for c in st.connectors for d in c.dofs_a + c.dofs_b]
     res = st.assembly.couple(outs, inputs, kind="receptance", diagnostics=False)
     forces, r = {}, 0
     for c in st.connectors:
-        z = c.impedance(res.freq)
         n = len(c.dofs_a)
-        for j in range(n):
-            rel = res.data[:, r + j, :] - res.data[:, r + n + j, :]
-            zz = z[:, j] if z.ndim == 2 else z[:, j, j]
-            forces[f"{c.name}:{st.interface_rows[c.name][j]}"] = zz[:, None] * rel
+        z = c.impedance(res.freq)
+        z = z if z.ndim == 3 else z[:, :, None] * np.eye(n)  # per-direction values -> diagonal matrix
+        rel = res.data[:, r:r + n, :] - res.data[:, r + n:r + 2 * n, :]
+        force = z @ rel
+        for j, direction in enumerate(st.interface_rows[c.name]):
+            forces[f"{c.name}:{direction}"] = force[:, j, :]
         r += 2 * n
     return forces
 
@@ -326,6 +346,7 @@ def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
     """Each [[sweep]] of the job: coupled FRFs per value and peak tracks."""
     from .peaks import pick_peaks
 
+    prominence = float(job.table("peaks").get("prominence", 6.0))
     out = []
     for k, sw in enumerate(job.table("sweep", [])):
         where = f"{job.path}: [[sweep]] #{k + 1}"
@@ -348,7 +369,8 @@ def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
         swept = [v * (1 + 1j * eta) if np.any(eta) else v for v in values]
         res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inputs_by_name[inp_name]],
                                 kind="receptance", directions=rows)
-        peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=6.0).frequency_hz for f in res.frfs]
+        peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz
+                 for f in res.frfs]
         out.append({"name": sw.get("name", con.name), "bearing": con.name, "directions": dirs, "values": values,
                     "peaks": peaks, "tracks": track_peaks(peaks), "input": inp_name, "result": res})
     return out
@@ -357,25 +379,46 @@ def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
 def track_peaks(peaks: list, max_jump: float = 0.2) -> list[np.ndarray]:
     """Follow peaks from one swept value to the next by nearest frequency.
 
-    Returns one array per track (NaN where the track has no peak), started
-    from the peaks of the first value and of any value where a new one appears.
+    At each value the tracks that had a peak at the value before are paired
+    one-to-one with the new peaks, the closest pair (relative difference)
+    first; then the tracks that lost their peak earlier take the peaks left
+    over, from their last peak, so a peak missed at one value does not split
+    its track. A peak more than ``max_jump`` from every free track starts a
+    new track.
+
+    Parameters
+    ----------
+    peaks : list of (n_p,) arrays
+        Peak frequencies (Hz, > 0) at each swept value.
+    max_jump : float
+        Largest relative change of a track between two of its peaks.
+
+    Returns
+    -------
+    list of (n_values,) arrays
+        One per track, Hz, NaN where the track has no peak.
     """
-    tracks = []
+    from .correlate import pair_frequencies
+
+    tracks: list[np.ndarray] = []
+    last: list[float] = []  # last peak of each track, Hz
     for v, p in enumerate(peaks):
-        used = set()
-        for t in tracks:
-            last = t[v - 1] if v else np.nan
-            if np.isnan(last) or not len(p):
+        p = np.atleast_1d(np.asarray(p, float))
+        free = list(range(len(p)))
+        live = [t for t in range(len(tracks)) if v and np.isfinite(tracks[t][v - 1])]
+        lost = [t for t in range(len(tracks)) if t not in live]
+        for group in (live, lost):
+            if not group or not free:
                 continue
-            j = int(np.argmin(np.abs(p - last)))
-            if j not in used and abs(p[j] - last) <= max_jump * last:
-                t[v] = p[j]
-                used.add(j)
-        for j, f in enumerate(p):
-            if j not in used:
-                t = np.full(len(peaks), np.nan)
-                t[v] = f
-                tracks.append(t)
+            pairs = pair_frequencies([last[t] for t in group], p[free], freq_window=max_jump)
+            for i, j in pairs:
+                tracks[group[i]][v] = last[group[i]] = p[free[j]]
+            taken = set(pairs[:, 1].tolist())
+            free = [k for n, k in enumerate(free) if n not in taken]
+        for j in free:
+            tracks.append(np.full(len(peaks), np.nan))
+            tracks[-1][v] = p[j]
+            last.append(p[j])
     return tracks
 
 
@@ -418,10 +461,13 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
         warnings.simplefilter("always", IllConditionedWarning)
         pred = st.assembly.couple(st.test_outputs, st.test_inputs, kind=kind)
     cond_msgs = [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
+    for w in caught:  # record=True captures every warning: pass the others on
+        if not issubclass(w.category, IllConditionedWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     prog.step("peaks, pairing with the test and bearing load paths")
     names = job.table("test").get("input_names", {})
     inputs_by_name = {names.get(d.label, d.label): d for d in st.test_inputs}
-    forces = bearing_forces(st, inp, st.test_inputs)
+    forces = bearing_forces(st, st.test_inputs)
     prog.step("stiffness sweeps")
     sweeps = sweep_runs(st, job, inputs_by_name)
     prog.step("figures and tables")

@@ -69,8 +69,12 @@ class ModalModel:
             object.__setattr__(self, "modal_mass", m)
         for name in ("upper_residual", "lower_residual"):
             r = getattr(self, name)
-            if r is not None and np.shape(r) != (len(dofs), len(dofs)):
-                raise GridError(f"{name}{self._at()} must be ({len(dofs)}, {len(dofs)})")
+            if r is None:
+                continue
+            r = np.asarray(r, np.complex128 if np.iscomplexobj(r) else float)
+            if r.shape != (len(dofs), len(dofs)):
+                raise GridError(f"{name}{self._at()} has shape {r.shape}; expected ({len(dofs)}, {len(dofs)})")
+            object.__setattr__(self, name, r)
 
     def _at(self):
         return f" in {self.source}" if self.source else ""
@@ -149,11 +153,11 @@ def modes_from_matrices(M: np.ndarray, K: np.ndarray, dofs: DofTable, damping: f
     """
     from scipy.linalg import eigh
 
+    if len(dofs) != M.shape[0]:
+        raise DofMismatchError(f"{len(dofs)} DOF labels for matrices of size {M.shape[0]}")
     lam, phi = eigh(K, M)
     lam = np.clip(lam, 0.0, None)  # round-off makes rigid-body modes slightly negative
     if n_modes is not None:
         lam, phi = lam[:n_modes], phi[:, :n_modes]
     f = np.sqrt(lam) / (2 * np.pi)
-    if len(dofs) != M.shape[0]:
-        raise DofMismatchError(f"{len(dofs)} DOF labels for matrices of size {M.shape[0]}")
     return ModalModel(f, np.broadcast_to(damping, f.shape), phi, dofs)

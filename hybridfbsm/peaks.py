@@ -784,6 +784,8 @@ def pick_peaks(frf: FRF, method: str = "sum", *, output=None, input=None, n_curv
     if unknown:
         raise PeakError(f"pick_peaks got unknown options {sorted(unknown)}; search options are {sorted(options)}")
     options.update(search)
+    if len(frf.freq) < 5:
+        raise GridError(f"{frf.source or 'FRF'}: peak search needs at least 5 lines, got {len(frf.freq)}")
     freq, chans = frf.freq, frf.data.reshape(len(frf.freq), -1)
     if method == "single":
         chans = _single_channel(frf, output, input)

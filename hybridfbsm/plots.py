@@ -72,16 +72,18 @@ def plot_peak_tracks(values, tracks, *, xlabel, title="", ax=None):
     ----------
     values : (n_v,) array
         Swept values (e.g. stiffness in N/m).
-    tracks : dict label -> (n_v,) array of Hz (NaN where lost)
+    tracks : list of (label, (n_v,) array of Hz)
+        One per track, NaN where the track has no peak; labels may repeat.
     """
     fig, ax = _axes(ax, figsize=(6.5, 4.0))
-    for label, f in tracks.items():
+    for label, f in tracks:
         ax.semilogx(values, f, "o-", ms=3, lw=1, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("peak frequency (Hz)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
-    ax.legend(fontsize=7, ncol=2)
+    if tracks:
+        ax.legend(fontsize=7, ncol=2)
     return fig
 
 

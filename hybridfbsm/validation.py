@@ -15,6 +15,7 @@ import scipy
 from . import plots
 from .correlate import mac, pair_frequencies, pair_modes, paired_table
 from .dofs import Dof
+from .errors import DofMismatchError
 from .report import Report
 
 
@@ -32,10 +33,9 @@ def _inputs_section(rep: Report, ctx: dict):
     for c in st.connectors:
         z = c.impedance(np.array([inp.freq[0]]))[0]
         k = z.real if z.ndim == 1 else np.diag(z).real
-        for d, kk in zip(st.interface_rows[c.name], k):
+        for d, kk, a, b in zip(st.interface_rows[c.name], k, c.dofs_a, c.dofs_b):
             cons.append({"bearing": c.name, "direction (shaft frame)": d, "stiffness_N_per_m": kk,
-                         "hull DOF": c.dofs_a[st.interface_rows[c.name].index(d)].full_label,
-                         "shaft DOF": c.dofs_b[st.interface_rows[c.name].index(d)].full_label})
+                         "hull DOF": a.full_label, "shaft DOF": b.full_label})
     rep.table("connectors", pd.DataFrame(cons), "Bearing connectors (nominal stiffness of the shaft configuration)")
     rep.text(f"Band {inp.freq[0]:g}-{inp.freq[-1]:g} Hz, {len(inp.freq)} lines; result kind "
              f"{ctx['pred'].frf.kind}. hybridfbsm {ctx['version']}, numpy {np.__version__}, scipy "
@@ -76,6 +76,10 @@ def _substructure_section(rep: Report, ctx: dict):
                "with free bearings.")
 
 
+def _ylabel(frf) -> str:
+    return f"|H| ({frf.unit_label})"
+
+
 def _coupled_section(rep: Report, ctx: dict, peaks_fn, shapes_fn) -> dict:
     inp, pred = ctx["inputs"], ctx["pred"].frf
     test = inp.test_frf
@@ -88,19 +92,18 @@ def _coupled_section(rep: Report, ctx: dict, peaks_fn, shapes_fn) -> dict:
     names = ctx["input_names"]
     for j, d_in in enumerate(test.inputs):
         name = names.get(ctx["setup"].test_inputs[j].label, d_in.label)
-        for o_label in _show_outputs(test, d_in):
+        for o_label in _show_outputs(test, ctx["setup"].test_outputs, d_in):
             io = test.outputs.labels.index(o_label)
             curves = [("test", test.freq, test.data[:, io, j]), ("hybrid FBS prediction", pred.freq, pred.data[:, io, j])]
             tags = list(zip(p_pred.frequency_hz, _tags(len(p_pred))))
             fig = plots.plot_frf_magnitudes(curves, title=f"{name} excitation ({d_in.label}) -> {o_label}",
-                                            ylabel="|A| ((m/s^2)/N)", peaks=tags)
+                                            ylabel=_ylabel(pred), peaks=tags)
             rep.figure(f"coupled_{name}_{o_label.replace(':', '_').replace('+', 'p').replace('-', 'm')}", fig,
                        "Peak tags mark the predicted peaks (table below).")
         _bearing_responses(rep, ctx, test, pred, j, d_in, name)
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz,
                           freq_window=float(settings.get("freq_window", 0.1)))
-    table = paired_table(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf,
-                         tags={int(t): _tags(len(p_test))[int(t)] for t, _ in pf})
+    table = paired_table(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf, tags=_tags(len(p_test)))
     rep.table("peak_pairs", table, "FRF peaks of the test paired with predicted peaks by frequency "
               "(error % = 100 (model - test) / test)")
     out["frf_peak_pairs"] = table.to_dict(orient="records")
@@ -122,16 +125,20 @@ def _bearing_responses(rep: Report, ctx: dict, test, pred, j: int, d_in, name: s
         io = labels.index(label)
         plots.plot_frf_magnitudes([("test", test.freq, test.data[:, io, j]),
                                    ("prediction", pred.freq, pred.data[:, io, j])],
-                                  title=f"{bearing} ({label})", ylabel="|A| ((m/s^2)/N)", ax=ax)
-    fig.suptitle(f"{name} excitation at the propeller ({d_in.label}): response at the three bearings", fontsize=10)
+                                  title=f"{bearing} ({label})", ylabel=_ylabel(pred), ax=ax)
+    fig.suptitle(f"{name} excitation at the propeller ({d_in.label}): response at the bearings", fontsize=10)
     rep.figure(f"bearings_{name}", fig, "Shaft-side response at each bearing node, in the excitation's direction.")
 
 
-def _show_outputs(test, d_in) -> list[str]:
-    """Collocated output and one hull output in the same direction, when present."""
+def _show_outputs(test, test_outputs, d_in) -> list[str]:
+    """Collocated output and the middle hull output, when present.
+
+    ``test_outputs`` are the global DOFs of ``test.outputs`` (same order);
+    their group says which channels are on the hull.
+    """
     labels = test.outputs.labels
     picks = [d_in.label] if d_in.label in labels else []
-    hull = [d.label for d in test.outputs if d.node >= 1000]
+    hull = [d.label for d, g in zip(test.outputs, test_outputs) if g.group == "hull"]
     if hull:
         picks.append(hull[len(hull) // 2])
     return picks
@@ -142,9 +149,12 @@ def _modal_section(rep: Report, ctx: dict, pred, p_pred, shapes_fn, settings) ->
     if modal is None or len(p_pred) == 0:
         return {}
     keep = (modal.freq_hz >= pred.freq[0]) & (modal.freq_hz <= pred.freq[-1])
+    if not keep.any():
+        rep.text(f"No mode of the modal fit {ctx['inputs'].files['test_modal']} lies in the band "
+                 f"{pred.freq[0]:g}-{pred.freq[-1]:g} Hz: no mode pairing.", "warn")
+        return {"n_test_modes": 0, "n_paired": 0}
     modal = modal.select(np.flatnonzero(keep))
-    idx, sign = modal.dofs.locate(ctx["inputs"].test_frf.outputs)
-    phi_t = modal.shapes[idx] * sign[:, None]
+    phi_t = _test_shapes(modal, ctx["inputs"])
     phi_m = shapes_fn(pred, p_pred.frequency_hz)
     m = mac(phi_t, phi_m)
     pairs = pair_modes(modal.freq_hz, phi_t, p_pred.frequency_hz, phi_m,
@@ -162,6 +172,16 @@ def _modal_section(rep: Report, ctx: dict, pred, p_pred, shapes_fn, settings) ->
              f"{table['mac'].mean() if len(table) else float('nan'):.3f}.")
     return {"paired_modes": table.to_dict(orient="records"), "n_test_modes": int(modal.n_modes),
             "n_paired": int(len(pairs)), "max_abs_error_percent": float(err.max()) if len(err) else None}
+
+
+def _test_shapes(modal, inp) -> np.ndarray:
+    """Test mode shapes on the rows (and signs) of the test FRF outputs, (n_out, n_modes)."""
+    try:
+        idx, sign = modal.dofs.locate(inp.test_frf.outputs)
+    except DofMismatchError as exc:
+        raise DofMismatchError(f"{inp.files['test_modal']}: the modal fit lacks a DOF of the test FRFs "
+                               f"{inp.files['test']}: {exc}") from None
+    return modal.shapes[idx] * sign[:, None]
 
 
 def _bearing_section(rep: Report, ctx: dict) -> dict:
@@ -192,11 +212,12 @@ def _sweep_section(rep: Report, ctx: dict) -> dict:
     if not ctx["sweeps"]:
         return out
     rep.heading("Bearing stiffness sweeps")
-    for sw in ctx["sweeps"]:
+    for k, sw in enumerate(ctx["sweeps"]):
         vals = sw["values"]
+        name = f"sweep_{k + 1}_{sw['bearing']}"  # two sweeps may vary one bearing
         tracks = [t for t in sw["tracks"] if np.isfinite(t).sum() >= 0.6 * len(vals)]
-        labelled = {f"{np.nanmedian(t):.0f} Hz": t for t in tracks}
-        rep.figure(f"sweep_{sw['bearing']}", plots.plot_peak_tracks(
+        labelled = [(f"{np.nanmedian(t):.0f} Hz", t) for t in tracks]
+        rep.figure(name, plots.plot_peak_tracks(
             vals, labelled, xlabel=f"{sw['bearing']} {'/'.join(sw['directions'])} stiffness (N/m)",
             title=f"{sw['name']}: peaks of the {sw['input']} response"), "Each line follows one peak over the sweep.")
         rows = []
@@ -205,19 +226,22 @@ def _sweep_section(rep: Report, ctx: dict) -> dict:
             rows.append({"track_start_hz": lo, "track_end_hz": hi, "shift_percent": 100 * (hi - lo) / lo,
                          **{f"f_at_{v:.0e}": f for v, f in zip(vals, t) if _decade(v)}})
         table = pd.DataFrame(rows).sort_values("track_start_hz") if rows else pd.DataFrame()
-        rep.table(f"sweep_{sw['bearing']}", table, f"Peak tracks against {sw['bearing']} stiffness "
+        rep.table(name, table, f"Peak tracks against {sw['bearing']} stiffness "
                   f"({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
         if len(table):
             big = table.loc[table["shift_percent"].abs().idxmax()]
             rep.text(f"{sw['name']}: the most sensitive peak moves from {big.track_start_hz:.1f} to "
                      f"{big.track_end_hz:.1f} Hz ({big.shift_percent:+.0f} %); the median shift of all tracks is "
                      f"{table['shift_percent'].abs().median():.1f} %.")
+        else:
+            rep.text(f"{sw['name']}: no peak could be followed over 60 % of the swept values.", "warn")
         out[sw["name"]] = table.to_dict(orient="records")
     return {"sweeps": out}
 
 
 def _decade(v: float) -> bool:
-    return np.isclose(np.log10(v), np.round(np.log10(v)), atol=1e-9)
+    """True for a stiffness that is a power of ten (to round-off)."""
+    return bool(np.isclose(np.log10(v), np.round(np.log10(v)), rtol=0.0, atol=1e-9))
 
 
 def _condition_section(rep: Report, ctx: dict) -> dict:

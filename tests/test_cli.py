@@ -87,3 +87,16 @@ def test_convert_refuses_to_overwrite_its_input(tmp_path):
 def test_inspect_text_on_a_file_without_frfs():
     r = cli("inspect", REAL / "pyuff-quirks" / "Sample_UFF58_ascii.uff")
     assert r.returncode == 0 and "no FRF" in r.stdout and "time response" in r.stdout
+
+
+def test_a_closed_pipe_is_no_error(monkeypatch, capsys):
+    """``hybridfbsm inspect ... | head``: a BrokenPipeError (an OSError) exits 0 without a message."""
+    from hybridfbsm import cli as cli_module
+
+    def closed_pipe(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli_module, "_cmd_inspect", closed_pipe)
+    monkeypatch.setattr(sys, "stdout", sys.stdout)  # main() swaps stdout for devnull; restored afterwards
+    assert cli_module.main(["inspect", str(SAMPLE / "assembly_test.uff")]) == 0
+    assert capsys.readouterr().err == ""

@@ -71,6 +71,8 @@ def _job_variant(tmp_path, old, new):
     ('file = "hull_measured.uff"', 'file = "no_such_hull.uff"', ConfigError, "no_such_hull.uff"),
     ("hull_node = 93", "hull_nod = 93", ConfigError, r"\[\[connection\]\] #3: unknown keys \['hull_nod'\]"),
     ("range = [1e7, 1e9]", "rnage = [1e7, 1e9]", ConfigError, "rnage"),
+    ("range = [1e7, 1e9]", "range = [0.0, 1e9]", ConfigError, r"\[\[sweep\]\] #1: .*stiffnesses > 0"),
+    ("hull_nodes = [1000, 1999]", "hull_nodes = [1000]", ConfigError, r"hull_nodes = \[1000\]"),
     ("prominence = 6.0", "prominance = 6.0", ConfigError, r"\[peaks\]: unknown keys \['prominance'\]"),
     ('modal = "assembly_modal.uff"', 'modl = "assembly_modal.uff"', ConfigError, "modl"),
     ("mac_min = 0.6", 'mac_min = "0.6"', ConfigError, "'mac_min' = '0.6' has the wrong type"),
@@ -123,3 +125,93 @@ def test_report_never_replaces_a_folder_of_other_files(tmp_path):
     run_job(job, out, progress=False)
     run_job(job, out, progress=False)                   # an earlier report may be replaced
     assert (out / "report.html").is_file()
+
+
+def test_track_peaks_gives_a_peak_to_the_closest_track():
+    """Two tracks compete for one peak: the closer one gets it, whatever their order."""
+    tracks = track_peaks([np.array([50.0, 52.0]), np.array([51.9])])
+    assert len(tracks) == 2
+    np.testing.assert_array_equal(tracks[0], [50.0, np.nan])
+    np.testing.assert_array_equal(tracks[1], [52.0, 51.9])
+
+
+def test_track_peaks_bridges_a_missed_peak_after_the_live_tracks():
+    peaks = [np.array([10.0, 50.0]), np.array([50.5]), np.array([10.2, 51.0])]
+    tracks = track_peaks(peaks)
+    assert len(tracks) == 2
+    np.testing.assert_array_equal(tracks[0], [10.0, np.nan, 10.2])
+    # a track that lost its peak takes only what the live tracks leave
+    peaks = [np.array([105.0, 118.0]), np.array([110.6, 116.5]), np.array([111.3]), np.array([114.3])]
+    tracks = track_peaks(peaks)
+    np.testing.assert_array_equal(tracks[0], [105.0, 110.6, 111.3, 114.3])
+    np.testing.assert_array_equal(tracks[1], [118.0, 116.5, np.nan, np.nan])
+
+
+@pytest.mark.parametrize("axes", [{"x": "+Y", "y": "+Z"}, {"x": "-Z", "y": "+X", "z": "+Y"},
+                                  {"x": "+X", "y": "-Y", "z": "+Z"}])
+def test_to_global_rotations_follow_the_motion_of_points(axes):
+    """A small local rotation moves a point as the global rotation DOF says, in mirrored frames too."""
+    from hybridfbsm.dofs import Dof
+    from hybridfbsm.interface import Frame
+    from hybridfbsm.jobs import to_global
+
+    frame = Frame.from_dict(axes)
+    R = frame.rotation
+    point = np.array([0.3, -1.1, 0.7])  # local, m
+    for axis in range(6):
+        for sign in (1, -1):
+            g = to_global(frame, Dof(5, axis, sign), "hull")
+            e_local, e_global = sign * np.eye(3)[axis % 3], g.sign * np.eye(3)[g.axis % 3]
+            assert g.is_rotation == (axis >= 3) and g.node == 5 and g.group == "hull"
+            if axis < 3:
+                np.testing.assert_allclose(R @ e_local, e_global, atol=1e-12)
+            else:  # local motion e x p (right-hand rule in the local axes), seen in the global frame
+                np.testing.assert_allclose(R @ np.cross(e_local, point), np.cross(e_global, R @ point), atol=1e-12)
+
+
+def test_bearing_forces_use_the_full_impedance_matrix():
+    """Two free masses joined by a spring matrix with cross terms, against the monolithic model."""
+    from hybridfbsm import FRF
+    from hybridfbsm.coupling import Assembly, Connector, Substructure
+    from hybridfbsm.jobs import Setup, bearing_forces
+
+    freq = np.linspace(5.0, 60.0, 12)
+    w2 = (2 * np.pi * freq) ** 2
+    m_hull, m_shaft = 40.0, 10.0
+    K = np.array([[3e5, 1e5], [1e5, 2e5]])
+
+    def free_mass(m, dofs):  # receptance of a free point mass, -1 / (w^2 m)
+        return FRF(freq, -np.eye(2)[None] / (w2[:, None, None] * m), dofs, dofs)
+
+    subs = [Substructure("hull", free_mass(m_hull, ["1:+X", "1:+Y"])),
+            Substructure("shaft", free_mass(m_shaft, ["2:+X", "2:+Y"]))]
+    con = Connector("b", ["hull/1:+X", "hull/1:+Y"], ["shaft/2:+X", "shaft/2:+Y"], stiffness=K)
+    st = Setup(Assembly(subs, [con]), [con], None, [], [], {"b": ["X", "Y"]})
+    forces = bearing_forces(st, ["shaft/2:+X"])
+    M = np.diag([m_hull, m_hull, m_shaft, m_shaft])
+    Kt = np.block([[K, -K], [-K, K]])
+    for k, w in enumerate(w2):
+        u = np.linalg.solve(Kt - w * M, [0.0, 0.0, 1.0, 0.0])
+        expect = K @ (u[:2] - u[2:])
+        got = [forces["b:X"][k, 0], forces["b:Y"][k, 0]]
+        np.testing.assert_allclose(got, expect, rtol=1e-8)
+
+
+def test_decade_values_are_exact_powers_of_ten():
+    from hybridfbsm.validation import _decade
+
+    assert _decade(1e8) and _decade(np.geomspace(1e6, 1e8, 13)[6])
+    assert not _decade(1.0001e8) and not _decade(1.2e8)
+
+
+def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
+    import importers
+    from hybridfbsm import jobs
+
+    job = jobs.load_job(JOB)
+    job.spec["output"]["kind"] = "mobility"
+    inp = jobs.read_inputs(job)
+    raw = importers.read(SAMPLE / "assembly_test.uff").band(inp.freq[0], inp.freq[-1])
+    assert raw.kind == "accelerance" and inp.test_frf.kind == "mobility"
+    w = 2 * np.pi * raw.freq
+    np.testing.assert_allclose(inp.test_frf.data * (1j * w)[:, None, None], raw.data, rtol=1e-12)

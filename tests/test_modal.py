@@ -68,3 +68,20 @@ def test_modal_mass_scaling_equivalent():
     scaled = ModalModel(full.freq_hz, full.damping, full.shapes * 3.0, full.dofs, modal_mass=np.full(5, 9.0))
     freq = np.linspace(1.0, 50.0, 30)
     np.testing.assert_allclose(scaled.frf(freq).data, full.frf(freq).data, rtol=1e-12)
+
+
+def test_residual_given_as_nested_lists_and_label_count_checked():
+    from hybridfbsm import DofMismatchError
+
+    M, K = chain()
+    full = modes_from_matrices(M, K, dof_list(range(1, 6), "X"))
+    upper = np.diag(np.arange(1.0, 6.0)) * 1e-6
+    as_array = ModalModel(full.freq_hz, 0.01, full.shapes, full.dofs, upper_residual=upper)
+    as_lists = ModalModel(full.freq_hz, 0.01, full.shapes, full.dofs, upper_residual=upper.tolist())
+    freq = np.linspace(1.0, 40.0, 20)
+    np.testing.assert_array_equal(as_lists.frf(freq).data, as_array.frf(freq).data)
+    # the residual is added as it is: the difference from the plain synthesis is exactly it
+    plain = ModalModel(full.freq_hz, 0.01, full.shapes, full.dofs).frf(freq).data
+    np.testing.assert_allclose(as_array.frf(freq).data - plain, np.broadcast_to(upper, plain.shape), atol=1e-18)
+    with pytest.raises(DofMismatchError, match="4 DOF labels for matrices of size 5"):
+        modes_from_matrices(M, K, dof_list(range(1, 5), "X"))

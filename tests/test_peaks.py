@@ -330,3 +330,18 @@ def test_operating_shapes_quadrature():
     np.testing.assert_allclose(pick_shapes(mob, FN[sel]), shapes, atol=0.05)
     with pytest.raises(GridError):
         operating_shapes(FREQ, data, [1000.0])
+
+
+@pytest.mark.parametrize("n_lines", [1, 4])
+def test_pick_peaks_on_too_few_lines_names_the_source(n_lines):
+    from hybridfbsm import FRF
+
+    frf = FRF(np.arange(1.0, n_lines + 1), np.ones((n_lines, 1, 1)), ["1:+X"], ["1:+X"], source="short.uff")
+    with pytest.raises(GridError, match=f"short.uff: peak search needs at least 5 lines, got {n_lines}"):
+        pick_peaks(frf)
+
+
+def test_all_zero_signal_has_no_peak():
+    freq = np.linspace(1.0, 100.0, 200)
+    assert len(find_peaks(freq, np.zeros(200))) == 0
+    assert len(find_peaks(freq, np.zeros(200, complex))) == 0
