@@ -14,7 +14,7 @@ import sys
 import time
 import tomllib
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -371,9 +371,27 @@ def sweep_runs(st: Setup, job: Job, inputs_by_name: dict) -> list[dict]:
                                 kind="receptance", directions=rows)
         peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz
                  for f in res.frfs]
+        cond = {float(values[j]): _condition_at(st, con, rows, swept[j], outputs, inputs_by_name[inp_name])
+                for j in (0, len(values) - 1)}
         out.append({"name": sw.get("name", con.name), "bearing": con.name, "directions": dirs, "values": values,
-                    "peaks": peaks, "tracks": track_peaks(peaks), "input": inp_name, "result": res})
+                    "peaks": peaks, "tracks": track_peaks(peaks), "input": inp_name, "result": res,
+                    "condition": cond})
     return out
+
+
+def _condition_at(st: Setup, con: Connector, rows: list, value, outputs, inp: Dof) -> tuple[float, list]:
+    """Largest interface condition number, and its warnings, with ``con``'s rows set to ``value`` (N/m).
+
+    The sweep itself updates the interface solve without forming each matrix,
+    so the extreme values are coupled once more with diagnostics.
+    """
+    k = np.array(np.broadcast_to(np.asarray(con.stiffness, complex), (len(st.interface_rows[con.name]),)))
+    k[rows] = value
+    cons = [replace(c, stiffness=k) if c.name == con.name else c for c in st.connectors]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IllConditionedWarning)
+        res = Assembly(list(st.assembly.subs.values()), cons).couple(outputs, [inp], kind="receptance")
+    return float(np.nanmax(res.cond)), [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
 
 
 def track_peaks(peaks: list, max_jump: float = 0.2) -> list[np.ndarray]:

@@ -235,8 +235,18 @@ def _sweep_section(rep: Report, ctx: dict) -> dict:
                      f"{table['shift_percent'].abs().median():.1f} %.")
         else:
             rep.text(f"{sw['name']}: no peak could be followed over 60 % of the swept values.", "warn")
+        _sweep_condition(rep, sw)
         out[sw["name"]] = table.to_dict(orient="records")
-    return {"sweeps": out}
+    return {"sweeps": out, "sweep_condition": {sw["name"]: {f"{v:.3g}": c for v, (c, _) in sw["condition"].items()}
+                                               for sw in ctx["sweeps"]}}
+
+
+def _sweep_condition(rep: Report, sw: dict):
+    """Interface conditioning at the extreme values of a sweep, with any warnings."""
+    parts = [f"{c:.3g} at {v:.3g} N/m" for v, (c, _) in sw["condition"].items()]
+    msgs = [m for _, (_, ms) in sw["condition"].items() for m in ms]
+    rep.text(f"{sw['name']}: largest interface condition number " + ", ".join(parts) + "."
+             + (" " + "; ".join(msgs) if msgs else ""), "warn" if msgs else "note")
 
 
 def _decade(v: float) -> bool:

@@ -215,3 +215,15 @@ def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
     assert raw.kind == "accelerance" and inp.test_frf.kind == "mobility"
     w = 2 * np.pi * raw.freq
     np.testing.assert_allclose(inp.test_frf.data * (1j * w)[:, None, None], raw.data, rtol=1e-12)
+
+
+def test_sweep_condition_at_the_nominal_value_equals_the_plain_coupling():
+    from hybridfbsm import jobs
+
+    job = jobs.load_job(JOB)
+    st = jobs.setup(jobs.read_inputs(job))
+    job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
+    sw = jobs.sweep_runs(st, job, {"longitudinal": st.test_inputs[0]})[0]
+    cond, msgs = sw["condition"][1.2e8]
+    plain = st.assembly.couple([st.test_inputs[0]], [st.test_inputs[0]]).cond
+    assert cond == pytest.approx(np.nanmax(plain), rel=1e-9) and msgs == []
