@@ -30,8 +30,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import importers  # noqa: E402
-from importers import hdf5, uff  # noqa: E402
+from hybridfbsm import importers  # noqa: E402
+from hybridfbsm.importers import hdf5, uff  # noqa: E402
 from hybridfbsm import FRF  # noqa: E402
 
 DATA = ROOT / "benchmarks" / "_data"
@@ -120,7 +120,7 @@ def bench_inspect(target_bytes: int, pyuff_s_per_gb: float) -> float:
 # ------------------------------------------------------------- case 3
 _CHILD = r"""
 import json, sys, time, tracemalloc
-import importers
+from hybridfbsm import importers
 def status(key):
     with open("/proc/self/status") as fh:
         return next(int(l.split()[1]) * 1024 for l in fh if l.startswith(key))

@@ -17,7 +17,7 @@ from .errors import ConfigError, HybridFBSMError
 
 
 def _cmd_inspect(args) -> int:
-    import importers
+    from hybridfbsm import importers
 
     info = importers.summary(args.file)
     if args.json:
@@ -35,7 +35,7 @@ def _cmd_inspect(args) -> int:
 
 
 def _cmd_convert(args) -> int:
-    import importers
+    from hybridfbsm import importers
 
     from pathlib import Path
 
@@ -64,7 +64,7 @@ def _cmd_modes(args) -> int:
 
 
 def _cmd_frf(args) -> int:
-    import importers
+    from hybridfbsm import importers
     from . import shaftline
 
     freq = None  # the configuration's [frf] grid unless all three are given

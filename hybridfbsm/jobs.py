@@ -190,7 +190,7 @@ class Inputs:
 
 def read_inputs(job: Job) -> Inputs:
     """Read the hull FRFs, the shaft model and the test data; check the band and DOFs."""
-    import importers
+    from hybridfbsm import importers
 
     from . import shaftline
 

@@ -374,7 +374,7 @@ def _file_size(p: Path) -> str:
 
 
 def main(out_dir: Path = HERE) -> dict:
-    import importers
+    from hybridfbsm import importers
     import pandas as pd
 
     t0 = time.time()

@@ -4,7 +4,7 @@ import inspect
 import pkgutil
 
 import hybridfbsm
-import importers
+from hybridfbsm import importers
 
 
 def _public_objects():

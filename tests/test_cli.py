@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-import importers
+from hybridfbsm import importers
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"

@@ -169,7 +169,7 @@ def test_monolithic_test_model_equals_elastic_coupling_of_the_substructures(mode
 
 
 def test_sample_files_read_back():
-    import importers
+    from hybridfbsm import importers
 
     d = ROOT / "sample_data"
     assert (d / "hull_measured.uff").exists(), "sample data missing: run python sample_data/make_sample_data.py"

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import importers
-from importers import csv as fcsv
+from hybridfbsm import importers
+from hybridfbsm.importers import csv as fcsv
 from hybridfbsm import FRF
 from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
 

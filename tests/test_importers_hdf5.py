@@ -5,8 +5,8 @@ import h5py
 import numpy as np
 import pytest
 
-import importers
-from importers import hdf5
+from hybridfbsm import importers
+from hybridfbsm.importers import hdf5
 from hybridfbsm import FRF, Dof
 from hybridfbsm.errors import FormatError, GridError, KindError
 

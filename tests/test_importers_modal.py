@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import importers
-from importers import modal_fit, uff
+from hybridfbsm import importers
+from hybridfbsm.importers import modal_fit, uff
 from hybridfbsm import ModalModel
 from hybridfbsm.errors import DofMismatchError, FormatError
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import pyuff
 
-import importers
-from importers import uff
+from hybridfbsm import importers
+from hybridfbsm.importers import uff
 from hybridfbsm import FRF, Dof
 from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
 

@@ -205,7 +205,7 @@ def test_decade_values_are_exact_powers_of_ten():
 
 
 def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
-    import importers
+    from hybridfbsm import importers
     from hybridfbsm import jobs
 
     job = jobs.load_job(JOB)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import pyuff
 
-import importers
-from importers import hdf5, uff
+from hybridfbsm import importers
+from hybridfbsm.importers import hdf5, uff
 from hybridfbsm.errors import DofMismatchError, FormatError
 
 REAL = Path(__file__).resolve().parents[2] / "shared/data/real"

@@ -1,6 +1,6 @@
 """UFF writer: 151, 164, 2411 and one dataset 58/58b per output/input pair.
 
-Part of :mod:`importers.uff`.
+Part of :mod:`hybridfbsm.importers.uff`.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """UFF dataset 55 (mode shapes): reader and writer.
 
-Part of :mod:`importers.uff`.
+Part of :mod:`hybridfbsm.importers.uff`.
 """
 from __future__ import annotations
 

@@ -357,9 +357,9 @@ def _no_frf_message(path, recs: list[Record]) -> str:
             counts[h.type_name] = counts.get(h.type_name, 0) + 1
         kinds = ", ".join(f"{n} {name}" for name, n in counts.items())
         return (f"{path}: holds no FRF (no dataset 58 record of function type 4); its {len(funcs)} "
-                f"function(s): {kinds}; read them with importers.uff.read_functions")
+                f"function(s): {kinds}; read them with hybridfbsm.importers.uff.read_functions")
     sets = ", ".join(dict.fromkeys(str(r.dataset) for r in recs))
-    hint = " (geometry: read it with importers.uff.read_geometry)" if {15, 2411} & {r.dataset for r in recs} else ""
+    hint = " (geometry: read it with hybridfbsm.importers.uff.read_geometry)" if {15, 2411} & {r.dataset for r in recs} else ""
     hint = " (mode shapes: read it with importers.read_modal)" if 55 in {r.dataset for r in recs} else hint
     return f"{path}: holds no FRF (no dataset 58); it has datasets {sets}{hint}"
 

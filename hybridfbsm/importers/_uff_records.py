@@ -3,7 +3,7 @@
 Records are found by their ``    -1`` delimiters; each 58 record's 11 header
 lines are parsed and its data block located by computing its length (58b:
 the byte count, ASCII: the line count from the point count and format).
-Part of :mod:`importers.uff`; see its docstring for the conventions.
+Part of :mod:`hybridfbsm.importers.uff`; see its docstring for the conventions.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """UFF units (164), nodes (15/2411) and coordinate systems (18/2420).
 
-Part of :mod:`importers.uff`.
+Part of :mod:`hybridfbsm.importers.uff`.
 """
 from __future__ import annotations
 
