@@ -838,3 +838,52 @@ def pick_shapes(frf: FRF, peak_freqs, input=0) -> np.ndarray:
     if isinstance(peak_freqs, PeakTable):
         peak_freqs = peak_freqs.frequency_hz
     return operating_shapes(frf.freq, frf.data, peak_freqs, _index(frf.inputs, input, "input"), part)
+
+
+# ---------------------------------------------------------------------------
+# peaks over a sweep
+# ---------------------------------------------------------------------------
+def track_peaks(peaks: list, max_jump: float = 0.2) -> list[np.ndarray]:
+    """Follow peaks from one swept value to the next by nearest frequency.
+
+    At each value the tracks that had a peak at the value before are paired
+    one-to-one with the new peaks, the closest pair (relative difference)
+    first; then the tracks that lost their peak earlier take the peaks left
+    over, from their last peak, so a peak missed at one value does not split
+    its track. A peak more than ``max_jump`` from every free track starts a
+    new track.
+
+    Parameters
+    ----------
+    peaks : list of (n_p,) arrays
+        Peak frequencies (Hz, > 0) at each swept value.
+    max_jump : float
+        Largest relative change of a track between two of its peaks.
+
+    Returns
+    -------
+    list of (n_values,) arrays
+        One per track, Hz, NaN where the track has no peak.
+    """
+    from .correlate import pair_frequencies
+
+    tracks: list[np.ndarray] = []
+    last: list[float] = []  # last peak of each track, Hz
+    for v, p in enumerate(peaks):
+        p = np.atleast_1d(np.asarray(p, float))
+        free = list(range(len(p)))
+        live = [t for t in range(len(tracks)) if v and np.isfinite(tracks[t][v - 1])]
+        lost = [t for t in range(len(tracks)) if t not in live]
+        for group in (live, lost):
+            if not group or not free:
+                continue
+            pairs = pair_frequencies([last[t] for t in group], p[free], freq_window=max_jump)
+            for i, j in pairs:
+                tracks[group[i]][v] = last[group[i]] = p[free[j]]
+            taken = set(pairs[:, 1].tolist())
+            free = [k for n, k in enumerate(free) if n not in taken]
+        for j in free:
+            tracks.append(np.full(len(peaks), np.nan))
+            tracks[-1][v] = p[j]
+            last.append(p[j])
+    return tracks

@@ -1,22 +1,43 @@
 """Figures for FRFs, peaks, MAC matrices, sweeps and conditioning.
 
-Each function draws on ``ax`` when given (else a new figure) and returns the
-figure. Only matplotlib's non-interactive Agg backend is used, so plotting
-works on machines with no screen; nothing here is imported by the maths.
+Each function draws on ``ax`` when given (else on a new figure) and returns
+the figure. A new figure is a :class:`matplotlib.figure.Figure` with its
+own Agg canvas: no pyplot, no global backend setting, no figure manager, so
+plotting works on machines with no screen and leaves the caller's
+matplotlib state alone. matplotlib is imported when a figure is made,
+never by the maths modules. Layout is fixed (``subplots_adjust``), not
+constrained, and titles are placed at a fixed height: both are much cheaper
+to draw on log axes.
 """
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+#: figure margins (fractions of the figure) of a single-axes figure
+_MARGINS = dict(left=0.1, right=0.97, bottom=0.13, top=0.91)
 
 
-def _axes(ax, figsize=(8.0, 4.0)):
+def new_figure(figsize=(8.0, 4.0), ncols: int = 1, sharey: bool = False, margins: dict | None = None):
+    """A figure on its own Agg canvas with ``ncols`` axes; returns (figure, axes array)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, ncols, sharey=sharey, squeeze=False)[0]
+    fig.subplots_adjust(**(margins or _MARGINS))
+    return fig, axes
+
+
+def _axes(ax, figsize=(8.0, 4.0), margins=None):
     if ax is None:
-        fig, ax = plt.subplots(figsize=figsize, layout="constrained")
+        fig, axes = new_figure(figsize, margins=margins)
+        ax = axes[0]
     return ax.figure, ax
+
+
+def _title(ax, text: str):
+    ax.set_title(text, fontsize=10, y=1.0)  # an explicit y skips matplotlib's automatic title placement
 
 
 def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, logx=False):
@@ -40,17 +61,36 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
         ax.set_xscale("log")
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
+    _title(ax, title)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     if len(curves) > 1:
         ax.legend(fontsize=8, loc="lower right")
     return fig
 
 
+def plot_frf_panels(panels, *, suptitle="", ylabel="|H|", width=4.0, height=3.4):
+    """Side-by-side FRF magnitude plots sharing the y axis.
+
+    Parameters
+    ----------
+    panels : list of (title, curves)
+        ``curves`` as in :func:`plot_frf_magnitudes`.
+    """
+    n = len(panels)
+    fig, axes = new_figure((width * n, height), ncols=n, sharey=True,
+                           margins=dict(left=0.32 / n + 0.02, right=0.99, bottom=0.15, top=0.82, wspace=0.08))
+    for ax, (title, curves) in zip(axes, panels):
+        plot_frf_magnitudes(curves, title=title, ylabel=ylabel if ax is axes[0] else "", ax=ax)
+    fig.suptitle(suptitle, fontsize=10)
+    return fig
+
+
 def plot_mac(mac, row_labels, col_labels, *, title="MAC", ax=None):
     """MAC matrix as a heat map with the values printed."""
     mac = np.asarray(mac, float)
-    fig, ax = _axes(ax, figsize=(1.0 + 0.55 * mac.shape[1], 1.0 + 0.5 * mac.shape[0]))
+    size = (1.6 + 0.55 * mac.shape[1], 1.3 + 0.5 * mac.shape[0])
+    fig, ax = _axes(ax, figsize=size, margins=dict(left=1.0 / size[0], right=1 - 1.1 / size[0],
+                                                   bottom=0.75 / size[1], top=1 - 0.35 / size[1]))
     im = ax.imshow(mac, vmin=0, vmax=1, cmap="viridis")
     ax.set_xticks(range(mac.shape[1]), col_labels, rotation=60, fontsize=7)
     ax.set_yticks(range(mac.shape[0]), row_labels, fontsize=7)
@@ -60,7 +100,7 @@ def plot_mac(mac, row_labels, col_labels, *, title="MAC", ax=None):
                     color="black" if mac[i, j] > 0.5 else "white")
     ax.set_xlabel("model")
     ax.set_ylabel("test")
-    ax.set_title(title, fontsize=10)
+    _title(ax, title)
     fig.colorbar(im, ax=ax, shrink=0.8)
     return fig
 
@@ -75,12 +115,12 @@ def plot_peak_tracks(values, tracks, *, xlabel, title="", ax=None):
     tracks : list of (label, (n_v,) array of Hz)
         One per track, NaN where the track has no peak; labels may repeat.
     """
-    fig, ax = _axes(ax, figsize=(6.5, 4.0))
+    fig, ax = _axes(ax, figsize=(6.5, 4.0), margins=dict(left=0.11, right=0.97, bottom=0.13, top=0.91))
     for label, f in tracks:
         ax.semilogx(values, f, "o-", ms=3, lw=1, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("peak frequency (Hz)")
-    ax.set_title(title, fontsize=10)
+    _title(ax, title)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     if tracks:
         ax.legend(fontsize=7, ncol=2)
@@ -89,13 +129,13 @@ def plot_peak_tracks(values, tracks, *, xlabel, title="", ax=None):
 
 def plot_condition(freq, cond, *, threshold=None, title="Interface condition number", ax=None):
     """Condition number of the interface matrix per line."""
-    fig, ax = _axes(ax, figsize=(8.0, 3.0))
+    fig, ax = _axes(ax, figsize=(8.0, 3.0), margins=dict(left=0.1, right=0.97, bottom=0.17, top=0.88))
     ax.semilogy(freq, cond, lw=1)
     if threshold:
         ax.axhline(threshold, color="r", lw=0.8, ls="--", label=f"warning above {threshold:.0e}")
         ax.legend(fontsize=8)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("cond")
-    ax.set_title(title, fontsize=10)
+    _title(ax, title)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     return fig

@@ -1,8 +1,11 @@
 """A validation report: one self-contained HTML file plus PNG, CSV and JSON.
 
-The report is assembled in memory from sections and written in one go to a
-temporary folder beside the target, which is then renamed into place: a
-failed run never leaves a half-written report.
+:func:`render` draws a job's results (a :class:`~hybridfbsm.results.JobResult`)
+and writes them; it computes nothing. The report is assembled in memory from
+sections and written in one go to a temporary folder beside the target,
+which is then renamed into place: a failed run never leaves a half-written
+report. Figures are recorded as drawing functions with their data and drawn
+when the report is written, in a small process pool when there are several.
 """
 from __future__ import annotations
 
@@ -16,8 +19,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-import pandas as pd
+from typing import Callable
 
 _REPORT_ENTRIES = {"report.html", "summary.json", "figures", "tables"}
 
@@ -85,15 +87,31 @@ class Report:
         """A paragraph; ``css`` "note" or "warn" styles it."""
         self._blocks.append(("p", (text, css)))
 
-    def figure(self, name: str, fig, caption: str = ""):
-        """Add a matplotlib figure (saved as ``name``.png and embedded)."""
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        plt.close(fig)
-        self._figures[name] = buf.getvalue()
+    def figure(self, name: str, draw, caption: str = "", *args, **kwargs):
+        """Add a figure (saved as ``name``.png and embedded).
+
+        ``draw`` is a matplotlib figure, or a function (module level, so that
+        a worker process can run it) that makes one from ``args`` and
+        ``kwargs``; a function is called when the report is written.
+        """
+        self._figures[name] = draw if not callable(draw) else (draw, args, kwargs)
         self._blocks.append(("img", (name, caption)))
 
-    def table(self, name: str, frame: pd.DataFrame, caption: str = "", float_format="{:.4g}"):
+    def render_figures(self, workers: int | None = None) -> dict:
+        """PNG bytes of every figure; drawn in ``workers`` processes (default: up to 2)."""
+        todo = {k: v for k, v in self._figures.items() if not isinstance(v, bytes)}
+        workers = min(2, os.cpu_count() or 1, len(todo)) if workers is None else workers
+        if workers > 1 and len(todo) > 2:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
+                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1)))
+        else:
+            pngs = {k: _png(v) for k, v in todo.items()}
+        self._figures.update(pngs)
+        return dict(self._figures)
+
+    def table(self, name: str, frame, caption: str = "", float_format="{:.4g}"):
         """Add a table (saved as ``name``.csv and shown)."""
         self._tables[name] = frame
         self._blocks.append(("table", (name, caption, float_format)))
@@ -133,6 +151,7 @@ class Report:
         an existing folder of the same name is replaced only then.
         """
         out = check_target(out_dir)
+        self.render_figures()
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
         tmp.chmod(0o755)
@@ -158,6 +177,44 @@ class Report:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         return out / "report.html"
+
+
+def _context():
+    """Start method of the figure workers: fork where available (cheap, inherits the imports)."""
+    import multiprocessing
+
+    return multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+
+
+#: resolution of the PNG figures (dots per inch)
+DPI = 110
+
+
+def _png(spec) -> bytes:
+    """PNG bytes of a figure, or of ``(draw, args, kwargs)`` drawn first."""
+    fig = spec[0](*spec[1], **spec[2]) if isinstance(spec, tuple) else spec
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def render(result, out_dir: str | os.PathLike) -> Path:
+    """Draw a job's results and write the report folder.
+
+    Parameters
+    ----------
+    result : JobResult
+        Every stage run (see :func:`hybridfbsm.stages.run_stages`).
+    out_dir : str or Path
+        Report folder; checked with :func:`check_target`.
+
+    Returns
+    -------
+    Path of ``report.html``.
+    """
+    from .validation import build_report
+
+    return build_report(result).write(out_dir)
 
 
 def _plain(obj):

@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from hybridfbsm import ConfigError, DofMismatchError, GridError
-from hybridfbsm.jobs import run_job, track_peaks
+from hybridfbsm import stages
+from hybridfbsm.jobs import run_job
+from hybridfbsm.peaks import track_peaks
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
@@ -101,8 +103,8 @@ def test_sweep_keeps_the_bearing_loss_factor():
     inp.bearings["thrust_bearing"]["loss"] = [0.02 * k for k in inp.bearings["thrust_bearing"]["stiffness"]]
     st = jobs.setup(inp)
     job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
-    sw = jobs.sweep_runs(st, job, {"longitudinal": st.test_inputs[0]})[0]
-    swept = sw["result"].frfs[0]
+    sw = stages.sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
+    swept = sw.result.frfs[0]
     direct = st.assembly.couple(swept.outputs, [st.test_inputs[0]], diagnostics=False).frf
     assert np.abs(swept.data - direct.data).max() < 1e-10 * np.abs(direct.data).max()
 
@@ -112,19 +114,39 @@ def test_summary_is_strict_json(tmp_path_factory, summary):
     json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"summary.json holds {c}"))
 
 
-def test_report_never_replaces_a_folder_of_other_files(tmp_path):
-    job = _job_variant(tmp_path, "n = 13", "n = 13")
+def test_check_target_refuses_files_foreign_folders_and_input_folders(tmp_path):
+    from hybridfbsm.report import check_target
+
     keep = tmp_path / "notes.txt"
     keep.write_text("mine")
     with pytest.raises(ConfigError, match="not a hybridfbsm report"):
-        run_job(job, tmp_path, progress=False)          # the folder that holds the job itself
+        check_target(tmp_path)                          # a folder of other files
     with pytest.raises(ConfigError, match="is not a folder"):
-        run_job(job, keep, progress=False)
-    assert keep.read_text() == "mine" and job.is_file()
-    out = tmp_path / "report"
-    run_job(job, out, progress=False)
-    run_job(job, out, progress=False)                   # an earlier report may be replaced
-    assert (out / "report.html").is_file()
+        check_target(keep)
+    inputs = tmp_path / "in"
+    inputs.mkdir()
+    with pytest.raises(ConfigError, match="would hold the input"):
+        check_target(inputs, protect=[inputs / "job.toml"])
+    assert check_target(tmp_path / "new") == (tmp_path / "new").resolve()  # a new folder is fine
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "report.html").write_text("")
+    (old / "figures").mkdir()
+    assert check_target(old) == old.resolve()           # an earlier report may be replaced
+    assert keep.read_text() == "mine"
+
+
+def test_run_job_checks_the_report_folder_before_reading_any_input(tmp_path, monkeypatch):
+    from hybridfbsm import jobs
+
+    def fail(job):
+        raise AssertionError("inputs read before the report folder was checked")
+
+    monkeypatch.setattr(stages, "read_inputs", fail)
+    job = _job_variant(tmp_path, "n = 13", "n = 13")
+    with pytest.raises(ConfigError, match="not a hybridfbsm report"):
+        jobs.run_job(job, tmp_path, progress=False)     # the folder that holds the job itself
+    assert job.is_file()
 
 
 def test_track_peaks_gives_a_peak_to_the_closest_track():
@@ -223,7 +245,7 @@ def test_sweep_condition_at_the_nominal_value_equals_the_plain_coupling():
     job = jobs.load_job(JOB)
     st = jobs.setup(jobs.read_inputs(job))
     job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
-    sw = jobs.sweep_runs(st, job, {"longitudinal": st.test_inputs[0]})[0]
-    cond, msgs = sw["condition"][1.2e8]
+    sw = stages.sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
+    cond, msgs = sw.condition[1.2e8]
     plain = st.assembly.couple([st.test_inputs[0]], [st.test_inputs[0]]).cond
     assert cond == pytest.approx(np.nanmax(plain), rel=1e-9) and msgs == []

@@ -1,0 +1,182 @@
+"""The job's stages and their typed results, without rendering a report.
+
+The sample job's summary is compared with a stored copy made before the
+pipeline was split into stages (tests/data/sample_summary_reference.json);
+the correlation, load-path and sweep results are checked on small systems
+against closed-form truths.
+"""
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hybridfbsm import FRF, ModalModel
+from hybridfbsm.coupling import Assembly, Connector, Substructure
+from hybridfbsm.dofs import Dof
+from hybridfbsm.peaks import PeakTable
+from hybridfbsm.results import JobResult, PeakResult, Setup, SweepStudy, SweepTrack
+from hybridfbsm import stages
+
+ROOT = Path(__file__).resolve().parents[1]
+JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
+REFERENCE = ROOT / "tests" / "data" / "sample_summary_reference.json"
+
+
+def _compare(got, ref, where="summary"):
+    """Every number equal to 1e-9 (relative), every string, key and length equal."""
+    if isinstance(ref, dict):
+        assert isinstance(got, dict) and sorted(got) == sorted(ref), f"{where}: keys {sorted(got)} != {sorted(ref)}"
+        for k in ref:
+            _compare(got[k], ref[k], f"{where}/{k}")
+    elif isinstance(ref, list):
+        assert isinstance(got, list) and len(got) == len(ref), f"{where}: length {len(got)} != {len(ref)}"
+        for i, (g, r) in enumerate(zip(got, ref)):
+            _compare(g, r, f"{where}[{i}]")
+    elif isinstance(ref, float) or (isinstance(ref, int) and isinstance(got, float)):
+        assert math.isclose(got, ref, rel_tol=1e-9, abs_tol=0.0), f"{where}: {got!r} != {ref!r}"
+    else:
+        assert got == ref, f"{where}: {got!r} != {ref!r}"
+
+
+def test_sample_job_summary_equals_the_stored_copy():
+    from hybridfbsm import jobs
+    from hybridfbsm.report import _strict
+
+    res = jobs.run(JOB)
+    got = json.loads(json.dumps(_strict(res.summary()), default=lambda o: o.item()))
+    ref = json.loads(REFERENCE.read_text())
+    assert Path(got.pop("job")).name == Path(ref.pop("job")).name  # the folder of the checkout differs
+    _compare(got, ref)
+    assert set(res.timings) == {s.field for s in stages.STAGES}
+
+
+def test_compare_catches_a_changed_number():
+    ref = {"a": [1.0, {"b": 2.0}]}
+    _compare({"a": [1.0 + 1e-12, {"b": 2.0}]}, ref)
+    with pytest.raises(AssertionError, match=r"summary/a\[1\]/b"):
+        _compare({"a": [1.0, {"b": 2.0 + 1e-8}]}, ref)
+
+
+# ----------------------------------------------------------------------------- correlation
+class _Job:
+    """The two methods of a Job the stages call, over a plain dict."""
+
+    def __init__(self, spec):
+        self.spec, self.path = spec, Path("stub.toml")
+
+    def table(self, key, default=None):
+        return self.spec.get(key, {} if default is None else default)
+
+
+def _rank_one_frf(freq, peaks_hz, shapes):
+    """FRF whose matrix at each peak line is u v^T with u the given shape (n_out, n_peaks)."""
+    n_out = shapes.shape[0]
+    data = np.full((len(freq), n_out, 2), 1e-9, complex)
+    for f, u in zip(peaks_hz, shapes.T):
+        k = int(np.argmin(np.abs(freq - f)))
+        data[k] = np.outer(u, [1.0, 0.5])
+    return FRF(freq, data, [f"{n}:+X" for n in range(1, n_out + 1)], ["1:+X", "2:+X"])
+
+
+def test_correlation_mac_and_pairs_of_known_vectors():
+    """Model shapes at angle t to the test shapes: MAC = cos^2 t; pairs by frequency and by MAC."""
+    freq = np.linspace(1.0, 100.0, 100)
+    t = np.deg2rad([10.0, 50.0])
+    phi_test = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    phi_model = np.array([[np.cos(t[0]), 0.0], [0.0, np.cos(t[1])], [np.sin(t[0]), np.sin(t[1])]])
+    f_model = np.array([20.0, 60.0])
+    f_test = np.array([21.0, 57.0])
+    modes = ModalModel(f_test, np.array([0.01, 0.02]), phi_test, ["1:+X", "2:+X", "3:+X"])
+    res = JobResult(_Job({"peaks": {"mac_min": 0.6, "freq_window": 0.1}}))
+    res.inputs = SimpleNamespace(test_modal=modes, test_frf=SimpleNamespace(outputs=modes.dofs), files={})
+    res.prediction = SimpleNamespace(frf=_rank_one_frf(freq, f_model, phi_model))
+    res.peaks = PeakResult(PeakTable(f_model, np.full(2, np.nan), np.ones(2)),
+                           PeakTable(f_test, np.array([0.01, 0.02]), np.ones(2)))
+    cor = stages.correlate(res)
+    np.testing.assert_allclose(cor.mac, [[np.cos(t[0]) ** 2, 0.0], [0.0, np.cos(t[1]) ** 2]], atol=1e-12)
+    np.testing.assert_array_equal(cor.frf_pairs, [[0, 0], [1, 1]])
+    np.testing.assert_array_equal(cor.mode_pairs, [[0, 0]])  # MAC cos^2(50 deg) = 0.41 < 0.6
+    table = cor.to_frame()
+    assert table["error_percent"].tolist() == pytest.approx([100 * (20.0 - 21.0) / 21.0])
+    s = cor.summary()
+    assert s["n_paired"] == 1 and s["n_test_modes"] == 2
+    assert s["max_abs_error_percent"] == pytest.approx(100 / 21.0)
+    assert [r["error_percent"] for r in s["frf_peak_pairs"]] == pytest.approx([-100 / 21.0, 300 / 57.0])
+
+
+# ----------------------------------------------------------------------------- load paths
+def _two_masses(freq, m_hull, m_shaft, K):
+    w2 = (2 * np.pi * freq) ** 2
+
+    def free_mass(m, dofs):  # receptance of a free point mass, -1 / (w^2 m)
+        return FRF(freq, -np.eye(len(dofs))[None] / (w2[:, None, None] * m), dofs, dofs)
+
+    n = K.shape[0]
+    hull, shaft = [f"1:+{d}" for d in "XY"[:n]], [f"2:+{d}" for d in "XY"[:n]]
+    subs = [Substructure("hull", free_mass(m_hull, hull)), Substructure("shaft", free_mass(m_shaft, shaft))]
+    con = Connector("b", [f"hull/{d}" for d in hull], [f"shaft/{d}" for d in shaft], stiffness=K)
+    return subs, con
+
+
+def test_load_paths_of_two_masses_against_the_closed_form():
+    """Free masses joined by a spring: the spring carries F m_h / (m_h + m_s - m_h m_s w^2 / k) ... per unit F."""
+    freq = np.linspace(5.0, 60.0, 12)
+    m_h, m_s = 40.0, 10.0
+    K = np.diag([3e5, 2e5])
+    subs, con = _two_masses(freq, m_h, m_s, K)
+    st = Setup(Assembly(subs, [con]), [con], None, [], [Dof.parse("shaft/2:+X"), Dof.parse("shaft/2:+Y")],
+               {"b": ["X", "Y"]})
+    res = JobResult(_Job({"test": {"input_names": {"2:+X": "axial", "2:+Y": "lateral"}}}))
+    res.setup, res.inputs = st, SimpleNamespace(freq=freq)
+    lp = stages.load_paths(res)
+    w2 = (2 * np.pi * freq) ** 2
+    for j, k in enumerate(np.diag(K)):
+        # force in the spring per unit force on the shaft mass: k m_h / (k (m_h + m_s) - w^2 m_h m_s)
+        expect = k * m_h / (k * (m_h + m_s) - w2 * m_h * m_s)
+        np.testing.assert_allclose(np.abs(lp.forces[f"b:{'XY'[j]}"][:, j]), np.abs(expect), rtol=1e-8)
+        np.testing.assert_allclose(np.abs(lp.forces[f"b:{'XY'[1 - j]}"][:, j]), 0.0, atol=1e-12)
+    assert lp.inputs == ["axial", "lateral"]
+    assert lp.dominant() == {"axial": "b:X", "lateral": "b:Y"}
+    table = lp.to_frame()
+    assert table.groupby("excitation")["share"].sum().tolist() == pytest.approx([1.0, 1.0])
+
+
+# ----------------------------------------------------------------------------- sweeps
+def test_sweep_tracks_follow_the_closed_form_frequencies():
+    """Grounded hull oscillator + free shaft mass joined by a swept spring k: peaks at the 2-DOF eigenvalues."""
+    freq = np.linspace(2.0, 60.0, 1200)
+    w2 = (2 * np.pi * freq) ** 2
+    m1, k1, m2, eta = 50.0, 2e6, 10.0, 0.01
+    hull = FRF(freq, (1.0 / (k1 * (1 + 1j * eta) - w2 * m1))[:, None, None], ["1:+X"], ["1:+X"])
+    shaft = FRF(freq, (-1.0 / (w2 * m2))[:, None, None], ["2:+X"], ["2:+X"])
+    con = Connector("b", ["hull/1:+X"], ["shaft/2:+X"], stiffness=[5e5])
+    d_in = Dof.parse("shaft/2:+X")
+    st = Setup(Assembly([Substructure("hull", hull), Substructure("shaft", shaft)], [con]), [con], None, [], [d_in],
+               {"b": ["X"]})
+    job = _Job({"sweep": [{"name": "s", "bearing": "b", "directions": ["X"], "range": [1e5, 1e6], "n": 10,
+                           "also": [], "input": "axial", "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
+    sw = stages.sweep_study(st, job, 0, {"axial": d_in})
+    assert isinstance(sw, SweepStudy) and len(sw.values) == 10
+    for v, peaks in zip(sw.values, sw.peaks):
+        M, Kt = np.diag([m1, m2]), np.array([[k1 + v, -v], [-v, v]])
+        f_exact = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, Kt)).real)) / (2 * np.pi)
+        f_exact = f_exact[f_exact > 2.0]
+        np.testing.assert_allclose(np.sort(peaks), f_exact, rtol=5e-3)
+    assert len(sw.tracks) == 2 and all(t.coverage() == 1.0 for t in sw.tracks)
+    assert sw.tracks[0].shift_percent > 0 and sw.tracks[1].shift_percent > 0  # stiffer spring, higher modes
+
+
+def test_sweep_study_table_keeps_followed_tracks_and_decade_columns():
+    vals = np.array([1e6, 3e6, 1e7, 3e7, 1e8])
+    tracks = [SweepTrack(np.array([20.0, 21.0, 22.0, np.nan, 24.0])),  # 4 of 5 values: kept
+              SweepTrack(np.array([np.nan, np.nan, 40.0, 41.0, np.nan])),  # 2 of 5: dropped
+              SweepTrack(np.array([10.0, 10.0, 10.5, 11.0, 12.0]))]
+    sw = SweepStudy("s", "b", ["X"], "axial", vals, [], tracks, None, {})
+    table = sw.to_frame()
+    assert table["track_start_hz"].tolist() == [10.0, 20.0]
+    assert table["shift_percent"].tolist() == pytest.approx([20.0, 20.0])
+    assert [c for c in table.columns if c.startswith("f_at_")] == ["f_at_1e+06", "f_at_1e+07", "f_at_1e+08"]
+    assert table["f_at_1e+07"].tolist() == [10.5, 22.0]
