@@ -28,8 +28,6 @@ from __future__ import annotations
 from typing import Mapping, Sequence
 
 import numpy as np
-import pandas as pd
-from scipy.optimize import linear_sum_assignment
 
 from .errors import GridError, HybridFBSMError, KindError
 from .frf import FRF
@@ -284,6 +282,8 @@ def pair_modes(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, fr
     (n_pairs, 2) int array
         Rows ``(test_index, model_index)``, sorted by test index.
     """
+    from scipy.optimize import linear_sum_assignment
+
     ft, fm = _freqs(f_test, "f_test"), _freqs(f_model, "f_model")
     m = mac(phi_test, phi_model)
     if m.shape != (len(ft), len(fm)):
@@ -368,6 +368,8 @@ def paired_table(test_freq, test_damping, model_freq, pairs, mac_matrix=None,
         frequency. ``test_mode`` and ``model_mode`` are 0-based indices
         into the inputs.
     """
+    import pandas as pd
+
     ft = np.atleast_1d(np.asarray(test_freq, float))
     fm = np.atleast_1d(np.asarray(model_freq, float))
     zt = np.full(len(ft), np.nan) if test_damping is None else np.atleast_1d(np.asarray(test_damping, float))
@@ -419,6 +421,8 @@ def frac_frf(test: FRF, model: FRF) -> pd.DataFrame:
 
     Returns a DataFrame, outputs by inputs (labels of ``test``).
     """
+    import pandas as pd
+
     a, b = _aligned(test, model)
     return pd.DataFrame(frac(a, b), index=test.outputs.labels, columns=test.inputs.labels)
 

@@ -56,11 +56,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
-from scipy.ndimage import median_filter, uniform_filter1d
-from scipy.optimize import linear_sum_assignment
-from scipy.signal import find_peaks as _sp_find_peaks
-from scipy.signal import peak_prominences
 
 from .errors import GridError, HybridFBSMError
 from .frf import FRF, check_grid
@@ -132,6 +127,8 @@ class PeakTable:
 
     def to_frame(self) -> pd.DataFrame:
         """The table as a DataFrame with one row per peak."""
+        import pandas as pd
+
         return pd.DataFrame({"frequency_hz": self.frequency_hz, "damping": self.damping,
                              "amplitude": self.amplitude, "line": self.line, "snr": self.snr,
                              "method": self.method})
@@ -199,6 +196,8 @@ def cmif(data: np.ndarray, tracked: bool = False) -> np.ndarray:
 
 def _svd(data: np.ndarray, tracked: bool):
     """SVD per line, (u, s, vh), optionally reordered to track singular vectors."""
+    from scipy.optimize import linear_sum_assignment
+
     data = np.asarray(data)
     if data.ndim != 3:
         raise PeakError(f"cmif needs data of shape (n_f, n_out, n_in), got {data.shape}")
@@ -217,6 +216,8 @@ def _svd(data: np.ndarray, tracked: bool):
 # ---------------------------------------------------------------------------
 def _rolling_median(x: np.ndarray, window: int) -> np.ndarray:
     """Median over ``window`` lines, the window kept inside the data at the ends."""
+    from scipy.ndimage import median_filter
+
     w = max(1, min(int(window), len(x)))
     out = median_filter(x, size=w, mode="nearest")
     half = w // 2
@@ -287,6 +288,10 @@ def _check_signal(freq, h) -> tuple[np.ndarray, np.ndarray]:
 
 def _candidates(mag, sigma, sigma_db, prominence, smooth):
     """Lines of the significant local maxima and their significance."""
+    from scipy.ndimage import uniform_filter1d
+    from scipy.signal import find_peaks as _sp_find_peaks
+    from scipy.signal import peak_prominences
+
     sm = uniform_filter1d(mag, smooth, mode="nearest") if smooth > 1 else mag
     # the ends count as high ground: a peak must come down on both sides
     wall = 2.0 * sm.max() + 1.0
@@ -493,6 +498,8 @@ def _assign(poles, f_peaks, hb, sharp, p):
     left over lies more than one half-bandwidth from every peak -- or None
     when peak p gets no plausible pole.
     """
+    from scipy.optimize import linear_sum_assignment
+
     if len(poles) == 0:
         return None
     fn = np.abs(poles) / (2 * np.pi)
