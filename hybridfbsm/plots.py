@@ -36,6 +36,14 @@ def _axes(ax, figsize=(8.0, 4.0), margins=None):
     return ax.figure, ax
 
 
+def _log_minor(axis):
+    """Minor ticks of a log axis at 2 and 5 of each decade only, unlabelled: fewer artists to draw."""
+    from matplotlib.ticker import LogLocator, NullFormatter
+
+    axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def _title(ax, text: str):
     ax.set_title(text, fontsize=10, y=1.0)  # an explicit y skips matplotlib's automatic title placement
 
@@ -57,8 +65,10 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
         for f, tag in peaks:
             ax.axvline(f, color="0.6", lw=0.6, ls=":")
             ax.text(f, 0.98, tag, ha="center", va="top", fontsize=8, transform=ax.get_xaxis_transform())
+    _log_minor(ax.yaxis)
     if logx:
         ax.set_xscale("log")
+        _log_minor(ax.xaxis)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(ylabel)
     _title(ax, title)
@@ -86,7 +96,7 @@ def plot_frf_panels(panels, *, suptitle="", ylabel="|H|", width=4.0, height=3.4)
 
 
 def plot_mac(mac, row_labels, col_labels, *, title="MAC", ax=None):
-    """MAC matrix as a heat map with the values printed."""
+    """MAC matrix as a heat map with the values of 0.05 and above printed."""
     mac = np.asarray(mac, float)
     size = (1.6 + 0.55 * mac.shape[1], 1.3 + 0.5 * mac.shape[0])
     fig, ax = _axes(ax, figsize=size, margins=dict(left=1.0 / size[0], right=1 - 1.1 / size[0],
@@ -94,10 +104,9 @@ def plot_mac(mac, row_labels, col_labels, *, title="MAC", ax=None):
     im = ax.imshow(mac, vmin=0, vmax=1, cmap="viridis")
     ax.set_xticks(range(mac.shape[1]), col_labels, rotation=60, fontsize=7)
     ax.set_yticks(range(mac.shape[0]), row_labels, fontsize=7)
-    for i in range(mac.shape[0]):
-        for j in range(mac.shape[1]):
-            ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=6,
-                    color="black" if mac[i, j] > 0.5 else "white")
+    for i, j in zip(*np.nonzero(mac >= 0.05)):  # near-zero cells stay blank (dark): fewer texts to draw
+        ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=6,
+                color="black" if mac[i, j] > 0.5 else "white")
     ax.set_xlabel("model")
     ax.set_ylabel("test")
     _title(ax, title)
@@ -118,6 +127,7 @@ def plot_peak_tracks(values, tracks, *, xlabel, title="", ax=None):
     fig, ax = _axes(ax, figsize=(6.5, 4.0), margins=dict(left=0.11, right=0.97, bottom=0.13, top=0.91))
     for label, f in tracks:
         ax.semilogx(values, f, "o-", ms=3, lw=1, label=label)
+    _log_minor(ax.xaxis)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("peak frequency (Hz)")
     _title(ax, title)
@@ -131,6 +141,7 @@ def plot_condition(freq, cond, *, threshold=None, title="Interface condition num
     """Condition number of the interface matrix per line."""
     fig, ax = _axes(ax, figsize=(8.0, 3.0), margins=dict(left=0.1, right=0.97, bottom=0.17, top=0.88))
     ax.semilogy(freq, cond, lw=1)
+    _log_minor(ax.yaxis)
     if threshold:
         ax.axhline(threshold, color="r", lw=0.8, ls="--", label=f"warning above {threshold:.0e}")
         ax.legend(fontsize=8)

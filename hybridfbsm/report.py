@@ -144,14 +144,15 @@ class Report:
         parts.append("</body></html>")
         return "\n".join(parts)
 
-    def write(self, out_dir: str | os.PathLike) -> Path:
+    def write(self, out_dir: str | os.PathLike, workers: int | None = None) -> Path:
         """Write report.html, figures/*.png, tables/*.csv and summary.json.
 
         The folder is built under a temporary name and renamed at the end;
-        an existing folder of the same name is replaced only then.
+        an existing folder of the same name is replaced only then. ``workers``
+        as in :meth:`render_figures`.
         """
         out = check_target(out_dir)
-        self.render_figures()
+        self.render_figures(workers)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
         tmp.chmod(0o755)
@@ -198,7 +199,7 @@ def _png(spec) -> bytes:
     return buf.getvalue()
 
 
-def render(result, out_dir: str | os.PathLike) -> Path:
+def render(result, out_dir: str | os.PathLike, workers: int | None = None) -> Path:
     """Draw a job's results and write the report folder.
 
     Parameters
@@ -207,6 +208,8 @@ def render(result, out_dir: str | os.PathLike) -> Path:
         Every stage run (see :func:`hybridfbsm.stages.run_stages`).
     out_dir : str or Path
         Report folder; checked with :func:`check_target`.
+    workers : int, optional
+        Processes drawing the figures (default up to 2; 1 draws in this process).
 
     Returns
     -------
@@ -214,7 +217,7 @@ def render(result, out_dir: str | os.PathLike) -> Path:
     """
     from .validation import build_report
 
-    return build_report(result).write(out_dir)
+    return build_report(result).write(out_dir, workers)
 
 
 def _plain(obj):
