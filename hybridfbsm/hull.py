@@ -41,7 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
-from .fe.assembly import Assembly, Damping, FEModel
+from .fe.assembly import ModelBuilder
+from .fe.model import Damping, FEModel
 from .fe.beam import Section, circular_section
 from .fe.config import ConfigReader, damping_from, read_toml
 
@@ -349,7 +350,7 @@ def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEMo
     if seat_ids and len(zs) >= min(seat_ids):
         raise ConfigError(f"{c.source}: the hull mesh has {len(zs)} beam nodes, which would collide with the "
                           f"seat node {min(seat_ids)}: use a longer [mesh] element_length or other seat node ids")
-    asm = Assembly(axial_axis=2)
+    asm = ModelBuilder(axial_axis=2)
     names = {1: "stern_end", len(zs): "bow_end"}
     for j, z in enumerate(zs):
         asm.add_node(j + 1, (0.0, 0.0, z), names.get(j + 1))

@@ -221,7 +221,7 @@ def read_inputs(job: Job) -> Inputs:
     files["shaft"] = shaft_path
     cfg = shaftline.load_config(shaft_path)
     model = shaftline.build(cfg, bearings="free")
-    bearings = {b["name"]: b for b in shaftline.connectors(cfg)}
+    bearings = {b.name: b for b in shaftline.connectors(cfg)}
     for k, con in enumerate(job.table("connection", [])):
         if con.get("bearing") not in bearings:
             raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
@@ -275,20 +275,18 @@ def setup(inp: Inputs) -> Setup:
         b = inp.bearings[spec["bearing"]]
         hull_node = int(spec["hull_node"])
         if not any(d.node == hull_node for d in vp.frf.outputs):
-            raise DofMismatchError(f"{job.path}: connection {b['name']!r}: hull node {hull_node} is neither a "
+            raise DofMismatchError(f"{job.path}: connection {b.name!r}: hull node {hull_node} is neither a "
                                    "virtual point nor a measured node")
-        dirs = b["directions"]
-        dofs_hull = [f"hull/{hull_node}:+{d}" for d in dirs]
-        cons.append(Connector(b["name"], dofs_hull, b["dofs"], stiffness=np.asarray(b["stiffness"]) + 1j *
-                              np.asarray(b.get("loss", 0.0)), damping=np.asarray(b["damping"])))
-        rows[b["name"]] = dirs
-        iface_shaft += b["dofs"]
+        con = Connector.from_bearing(b, b.dofs_at(hull_node, "hull"), freq=inp.freq)
+        cons.append(con)
+        rows[b.name] = list(b.directions)
+        iface_shaft += list(con.dofs_b)
     t_out = [to_global(inp.hull_frame, d, "hull") if _group_of(job, d) == "hull" else d.with_group("shaft")
              for d in inp.test_frf.outputs]
     t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
     if any(d.group != "shaft" for d in t_in):
         raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
-    wanted = [Dof.parse(x) for x in iface_shaft] + t_out + t_in
+    wanted = iface_shaft + t_out + t_in
     wanted += [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
     wanted += [Dof.parse(x) for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
     shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))

@@ -127,8 +127,7 @@ class ModalModel:
         phi = self.mass_normalised().shapes
         po = phi[io] * so[:, None]
         pi = phi[ii] * si[:, None]
-        inv_d = 1.0 / (wn[None, :] ** 2 - w[:, None] ** 2 + 2j * self.damping[None, :] * wn[None, :] * w[:, None])
-        data = (po[None, :, :] * inv_d[:, None, :]) @ pi.T[None, :, :]
+        data = modal_sum(po, pi, wn, w, 2 * self.damping[None, :] * wn[None, :] * w[:, None])
         if residuals and self.upper_residual is not None:
             data = data + (self.upper_residual[np.ix_(io, ii)] * np.outer(so, si))[None]
         if residuals and self.lower_residual is not None:
@@ -137,9 +136,65 @@ class ModalModel:
         return frf.to_kind(kind)
 
 
+def modal_sum(po: np.ndarray, pi: np.ndarray, wn: np.ndarray, w: np.ndarray, damping_term) -> np.ndarray:
+    """Receptance by modal superposition at the given rows and columns.
+
+    ``Y[f, o, i] = sum_m po[o, m] pi[i, m] / (wn_m^2 - w_f^2 + j d[f, m])``
+
+    Parameters
+    ----------
+    po, pi : (n_o, n_m), (n_i, n_m) arrays
+        Mass-normalised shapes at the output and input DOFs (signs applied).
+    wn : (n_m,) array
+        Natural frequencies (rad/s).
+    w : (n_f,) array
+        Frequencies (rad/s).
+    damping_term : (n_f, n_m) array or broadcastable
+        ``d``: ``2 zeta wn w`` for viscous modal damping, ``eta wn^2`` for a
+        loss factor, ``(alpha + beta wn^2) w`` for Rayleigh damping.
+
+    Returns
+    -------
+    (n_f, n_o, n_i) complex, m/N.
+    """
+    d = (wn[None, :] ** 2 - w[:, None] ** 2) + 1j * np.broadcast_to(damping_term, (len(w), len(wn)))
+    R = (po[:, None, :] * pi[None, :, :]).reshape(-1, len(wn))        # (n_o*n_i, n_m)
+    return ((1.0 / d) @ R.T).reshape(len(w), po.shape[0], pi.shape[0])
+
+
+def real_modes(K: np.ndarray, M: np.ndarray, shift: float = (2 * np.pi) ** 2) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (rad^2/s^2) and mass-normalised shapes of ``K phi = lambda M phi`` (dense, symmetric).
+
+    ``eigh(K, M)`` has an absolute eigenvalue error of about eps * lambda_max,
+    which a model with stiff, light DOFs makes large relative to its first
+    modes. Solving ``M phi = mu (K + s M) phi`` (``mu = 1 / (lambda + s)``,
+    ``s > 0`` so that rigid-body modes are fine) puts the low modes at the
+    top of the spectrum; the shapes are then mass-normalised and the
+    eigenvalues taken as Rayleigh quotients. The eigenvalues are returned
+    as computed (in any order; round-off may leave rigid-body values
+    slightly negative).
+
+    Examples
+    --------
+    Two equal masses (1 kg) on springs (100 N/m) in a fixed-free chain:
+    ``lambda = (3 -+ sqrt(5)) / 2 * 100``.
+
+    >>> import numpy as np
+    >>> lam, phi = real_modes(np.array([[200.0, -100.0], [-100.0, 100.0]]), np.eye(2))
+    >>> np.allclose(np.sort(lam), [(3 - 5 ** 0.5) * 50, (3 + 5 ** 0.5) * 50], rtol=1e-14)
+    True
+    """
+    from scipy.linalg import eigh
+
+    _, phi = eigh(M, K + shift * M)
+    phi = phi / np.sqrt(np.einsum("im,im->m", phi, M @ phi))[None, :]
+    lam = np.einsum("im,im->m", phi, K @ phi)
+    return lam, phi
+
+
 def modes_from_matrices(M: np.ndarray, K: np.ndarray, dofs: DofTable, damping: float | np.ndarray = 0.0,
                         n_modes: int | None = None) -> ModalModel:
-    """Mass-normalised real modes of (K - w^2 M) phi = 0 by a dense symmetric solve.
+    """Mass-normalised real modes of (K - w^2 M) phi = 0 by a dense symmetric solve (:func:`real_modes`).
 
     Parameters
     ----------
@@ -151,12 +206,11 @@ def modes_from_matrices(M: np.ndarray, K: np.ndarray, dofs: DofTable, damping: f
     n_modes : int, optional
         Keep the lowest modes only.
     """
-    from scipy.linalg import eigh
-
     if len(dofs) != M.shape[0]:
         raise DofMismatchError(f"{len(dofs)} DOF labels for matrices of size {M.shape[0]}")
-    lam, phi = eigh(K, M)
-    lam = np.clip(lam, 0.0, None)  # round-off makes rigid-body modes slightly negative
+    lam, phi = real_modes(np.asarray(K, float), np.asarray(M, float))
+    order = np.argsort(lam, kind="stable")
+    lam, phi = np.clip(lam[order], 0.0, None), phi[:, order]  # round-off makes rigid-body modes slightly negative
     if n_modes is not None:
         lam, phi = lam[:n_modes], phi[:, :n_modes]
     f = np.sqrt(lam) / (2 * np.pi)

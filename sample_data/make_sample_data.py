@@ -42,7 +42,7 @@ if str(ROOT) not in sys.path:
 
 from hybridfbsm import hull, shaftline  # noqa: E402
 from hybridfbsm.dofs import Dof, DofTable  # noqa: E402
-from hybridfbsm.fe.assembly import Damping, FEModel  # noqa: E402
+from hybridfbsm.fe.model import Damping, FEModel  # noqa: E402
 from hybridfbsm.fe.lumped import offset_transform  # noqa: E402
 from hybridfbsm.frf import FRF, G0  # noqa: E402
 from hybridfbsm.modal import ModalModel  # noqa: E402

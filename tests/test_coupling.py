@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 
 import fe_helpers as fe
-from hybridfbsm.coupling import (Assembly, Connector, SingularInterfaceError, Substructure, assembly_from_config,
-                                 couple_options, decouple, sweep_options)
+from hybridfbsm.coupling import Assembly, Connector, SingularInterfaceError, Substructure, decouple
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning, KindError
 from hybridfbsm.frf import FRF, G0
@@ -316,7 +315,7 @@ def test_sweep_equals_direct_coupling_and_moves_axial_mode():
         direct = Assembly(subs(hull, shaft), connectors(bearings=bear)).couple(OUTPUTS, INPUTS, freq=FREQ).data
         assert fe.rel_err_per_line(frf.data, direct).max() < TOL
         assert fe.rel_err_per_line(frf.data, truth(mono(hull, shaft, bearings=bear), [hull, shaft])).max() < TOL
-    assert sw.tracks.shape[0] == 3 and len(sw.peaks[0]) > 3
+    assert len(sw.frfs) == 3 and sw.values == values
     # scale and damping sweeps, several connectors at once
     sc = asm.sweep(["stern", "intermediate"], "scale", [0.5, 2.0], OUTPUTS, INPUTS, freq=FREQ)
     bear = [b if b[0] == "thrust" else (b[0], b[1], b[2], b[3], tuple(2 * k for k in b[4]), 2 * b[5])
@@ -409,7 +408,8 @@ def test_sweep_axial_mode_shifts_up_with_thrust_stiffness():
     asm = Assembly(subs(hull, shaft), connectors())
     sw = asm.sweep("thrust", "stiffness", [1e7, 1e9], ["shaft/101:+X"], ["shaft/101:+X"], freq=f, directions=[0])
     # first peak of the axial driving-point FRF belongs to the shaft's axial mode on the thrust bearing
-    low, high = sw.peaks[0][0], sw.peaks[1][0]
+    from hybridfbsm.peaks import pick_peaks
+    low, high = (pick_peaks(frf, method="sum").frequency_hz[0] for frf in sw.frfs)
     assert high > 1.5 * low
 
 
@@ -492,60 +492,19 @@ def test_grids_checked_and_resampled_only_when_asked():
         asm.couple(OUTPUTS, INPUTS, freq=np.linspace(4, 90, 7))
 
 
-def test_config_tables():
-    c = Connector.from_dict({"name": "stern", "a": ["hull/6:+Y"], "b": ["shaft/103:+Y"], "stiffness": 1.1e7,
-                             "damping": 20.0})
-    assert c.size == 1 and c.is_diagonal
-    m = Connector.from_dict({"name": "t", "a": ["hull/8:+X", "hull/8:+Y"], "b": ["shaft/109:+X", "shaft/109:+Y"],
-                             "matrix": {"real": [[1.0, 0.1], [0.1, 2.0]], "imag": [[0.0, 0], [0, 0.1]]}})
-    assert m.impedance(np.array([1.0])).shape == (1, 2, 2)
-    with pytest.raises(ConfigError, match="unknown keys"):
-        Connector.from_dict({"name": "x", "a": ["1:+X"], "b": ["2:+X"], "stifness": 1.0})
+def test_connector_forms_through_the_api():
+    """Matrix impedance, infinite (rigid) rows and connectors located by position."""
+    m = Connector("t", ["hull/8:+X", "hull/8:+Y"], ["shaft/109:+X", "shaft/109:+Y"],
+                  matrix=np.array([[1.0, 0.1], [0.1, 2.0 + 0.1j]]))
+    assert m.impedance(np.array([1.0])).shape == (1, 2, 2) and not m.is_diagonal
     hull, shaft, _, _ = models()
-    at = Connector.from_dict({"name": "stern", "at": {"a": ["hull", list(hull.nodes[6])],
-                                                      "b": ["shaft", list(shaft.nodes[103])]},
-                              "directions": "YZ", "stiffness": [1.1e7, 1.1e7], "damping": 20.0})
+    stern = Connector("stern", ["hull/6:+Y", "hull/6:+Z"], ["shaft/103:+Y", "shaft/103:+Z"],
+                      stiffness=[np.inf, 1.1e7])
+    assert stern.rigid_rows().tolist() == [True, False]
+    at = Connector.at_points("stern", ("hull", hull.nodes[6]), ("shaft", shaft.nodes[103]), "YZ",
+                             stiffness=[1.1e7, 1.1e7], damping=20.0)
     asm = Assembly(subs(hull, shaft), [at])
     assert [d.full_label for d in asm.connectors[0].dofs_b] == ["shaft/103:+Y", "shaft/103:+Z"]
-
-
-def test_job_tables_drive_the_api():
-    import tomllib
-    hull, shaft, _, _ = models()
-    job = tomllib.loads("""
-[coupling]
-outputs = ["hull/3:+Z", "shaft/101:+Y"]
-inputs = ["shaft/101:+Y"]
-kind = "mobility"
-freq = { start = 2.0, stop = 300.0, step = 2.0 }
-
-[[connector]]
-name = "thrust"
-a = ["hull/8:+X", "hull/8:+Y", "hull/8:+Z"]
-b = ["shaft/109:+X", "shaft/109:+Y", "shaft/109:+Z"]
-stiffness = [1.2e8, 2.5e7, 2.5e7]
-damping = 50.0
-
-[[connector]]
-name = "stern"
-a = ["hull/6:+Y", "hull/6:+Z"]
-b = ["shaft/103:+Y", "shaft/103:+Z"]
-stiffness = [inf, 1.1e7]
-
-[[sweep]]
-connector = "thrust"
-parameter = "stiffness"
-values = [1e7, 1e9]
-directions = [0]
-""")
-    asm = assembly_from_config(subs(hull, shaft), job["connector"])
-    res = asm.couple(**couple_options(job["coupling"]))
-    assert res.frf.kind == "mobility" and len(res.freq) == 150
-    assert asm.connectors[1].rigid_rows().tolist() == [True, False]
-    sw = asm.sweep(**sweep_options(job["sweep"][0], job["coupling"]))
-    assert len(sw.frfs) == 2 and sw.frfs[0].kind == "mobility"
-    with pytest.raises(ConfigError, match="unknown keys"):
-        couple_options({**job["coupling"], "kindd": "x"})
 
 
 def test_docs_example_runs(capsys):
@@ -554,12 +513,3 @@ def test_docs_example_runs(capsys):
     exec(compile(code, "docs/coupling.md", "exec"), {})
     out = capsys.readouterr().out
     assert "FRF(accelerance, 396 lines" in out and "86.5" in out
-
-
-def test_freq_table_checked():
-    from hybridfbsm.coupling import grid_from_config
-    assert np.allclose(grid_from_config({"start": 2.0, "stop": 6.0, "step": 2.0}), [2.0, 4.0, 6.0])
-    with pytest.raises(ConfigError, match="step must be positive"):
-        grid_from_config({"start": 2.0, "stop": 6.0, "step": 0.0})
-    with pytest.raises(GridError):
-        grid_from_config({"start": 2.0, "stop": 6.0, "n": 0})

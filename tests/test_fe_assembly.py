@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hybridfbsm.errors import ConfigError, DofMismatchError, GridError
-from hybridfbsm.fe import Assembly, Damping, circular_section, offset_transform, point_mass
+from hybridfbsm.fe import ModelBuilder, Damping, circular_section, offset_transform, point_mass
 from hybridfbsm.fe.lumped import connector_matrix, diagonal6, skew
 
 E, RHO, NU = 2.06e11, 7800.0, 0.3
@@ -16,7 +16,7 @@ E, RHO, NU = 2.06e11, 7800.0, 0.3
 def free_model(damping=None, with_spring=True):
     """Free-free beam (5 elements along x), an offset mass, a mass on an internal spring."""
     s = circular_section(0.06, E, RHO, NU)
-    a = Assembly()
+    a = ModelBuilder()
     for i in range(6):
         a.add_node(i + 1, (0.2 * i, 0.0, 0.0))
     for i in range(5):
@@ -85,7 +85,7 @@ def test_rigid_link_equals_offset_mass():
     s = circular_section(0.05, E, RHO, NU)
 
     def model(link):
-        a = Assembly()
+        a = ModelBuilder()
         a.add_node(1, (0, 0, 0)); a.add_node(2, (0.5, 0, 0))
         a.add_beam(1, 2, s)
         a.fix(1)
@@ -102,7 +102,7 @@ def test_rigid_link_equals_offset_mass():
 
 
 def test_massless_dof_condensation_springs_in_series():
-    a = Assembly()
+    a = ModelBuilder()
     a.add_node(1, (0, 0, 0)); a.add_node(2, (0, 0, 0))
     a.add_mass(2, 3.0)
     a.add_node(3, (0, 0, 0))       # massless middle point
@@ -153,7 +153,7 @@ def test_truncated_superposition_residual_helps():
 
 def test_discrete_dampers_and_complex_springs():
     s = circular_section(0.06, E, RHO, NU)
-    a = Assembly()
+    a = ModelBuilder()
     for i in range(5):
         a.add_node(i + 1, (0.25 * i, 0, 0))
     for i in range(4):
@@ -167,7 +167,7 @@ def test_discrete_dampers_and_complex_springs():
     s_ = m.frf(freq, ["1:+Y", "5:+Z"], ["1:+Y", "3:+Z"], method="modal")
     assert np.abs(s_.data - d.data).max() < 1e-8 * np.abs(d.data).max()
     # the single-DOF limit: hysteretic spring on a mass -> 1 / (k (1 + j eta) - w^2 m)
-    b = Assembly()
+    b = ModelBuilder()
     b.add_node(1, (0, 0, 0))
     b.add_mass(1, 2.0)
     b.add_spring(1, None, {"x": 8e4 * (1 + 0.1j)})
@@ -208,7 +208,7 @@ def test_modes_returns_modal_model_usable_for_synthesis():
 
 
 def test_superelement_internal_dofs_get_labels():
-    a = Assembly()
+    a = ModelBuilder()
     a.add_node(1, (0, 0, 0))
     a.add_mass(1, 1.0, (1, 1, 1))
     a.add_spring(1, None, {d: 1e4 for d in ("x", "y", "z", "rx", "ry", "rz")})

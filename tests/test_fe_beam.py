@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from hybridfbsm.fe import Assembly, circular_section, cowper_circular
+from hybridfbsm.fe import ModelBuilder, circular_section, cowper_circular
 from hybridfbsm.fe.beam import (bending_plane, bending_plane_stiffness_by_quadrature, rotation_matrix,
                                 timoshenko_local, beam_global)
 
@@ -21,7 +21,7 @@ TOL = 0.005   # the issue's 0.5 %
 
 def beam_model(L, d, n, bc, shear=True, rotary=True, d_in=0.0, sections=None):
     s = circular_section(d, E, RHO, NU, d_in)
-    a = Assembly()
+    a = ModelBuilder()
     for i in range(n + 1):
         a.add_node(i + 1, (L * i / n, 0.0, 0.0))
     for i in range(n):

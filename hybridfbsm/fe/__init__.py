@@ -5,13 +5,16 @@
   elements with their own sections).
 - :mod:`.lumped`: point masses with inertia, springs/dampers (per direction
   or full complex 6x6), rigid offsets.
-- :mod:`.assembly`: :class:`Assembly` -> :class:`FEModel` (sparse M, K, C, H,
-  a DOF table, modes, FRFs by direct solve or modal superposition).
+- :mod:`.assembly`: :class:`ModelBuilder` (nodes, elements, constraints) ->
+  :class:`FEModel`.
+- :mod:`.model`: :class:`FEModel` (sparse M, K, C, H, a DOF table, modes,
+  FRFs by :func:`direct_receptance` or modal superposition).
 - :mod:`.blade`: the harmonic blade-array element (separate module).
 """
-from .assembly import Assembly, Damping, Eigen, Element, FEModel
+from .assembly import Element, ModelBuilder
+from .model import Damping, Eigen, FEModel, direct_receptance
 from .beam import Section, circular_section, cowper_circular, timoshenko_local
 from .lumped import offset_transform, point_mass
 
-__all__ = ["Assembly", "Damping", "Eigen", "Element", "FEModel", "Section", "circular_section",
+__all__ = ["ModelBuilder", "direct_receptance", "Damping", "Eigen", "Element", "FEModel", "Section", "circular_section",
            "cowper_circular", "timoshenko_local", "offset_transform", "point_mass"]

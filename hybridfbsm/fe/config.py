@@ -3,7 +3,7 @@
 Shared by :mod:`hybridfbsm.shaftline` and :mod:`hybridfbsm.hull`:
 :func:`read_toml` loads a file, :class:`ConfigReader` gives typed access to
 its values and :func:`damping_from` turns a ``[damping]`` table into a
-:class:`~hybridfbsm.fe.assembly.Damping`.
+:class:`~hybridfbsm.fe.model.Damping`.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .assembly import Damping
+from .model import Damping
 
 DAMPING_KINDS = ("none", "modal", "rayleigh", "hysteretic")
 

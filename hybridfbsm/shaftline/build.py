@@ -1,0 +1,364 @@
+"""Shaft model from a configuration: mesh, propeller, motor, bearings; FRFs of the model."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Literal
+
+import numpy as np
+
+from ..coupling.bearing import BearingSpec
+from ..dofs import AXES, Dof, DofLike
+from ..errors import ConfigError
+from ..fe import beam as _beam
+from ..fe import lumped as _lumped
+from ..fe.assembly import ModelBuilder
+from ..fe.model import FEModel
+from ..fe.config import ConfigReader, damping_from
+from ..frf import FRF, KINDS
+from .config import GROUP, _as_config, _dir6, _layout, _matrix6
+
+
+def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
+    """Node x positions: every key point is a node; spans share the elements."""
+    c = ConfigReader(cfg, cfg["_source"])
+    sh = cfg["shaft"]
+    keys = set(np.round(list(pts.values()), 12))
+    for i, seg in enumerate(sh.get("segment", [])):
+        for k in ("from", "to"):
+            keys.add(round(c.get(k, ..., float, seg, f"shaft.segment[{i}]."), 12))
+    keys = np.array(sorted(keys))
+    spans = np.diff(keys)
+    spans_ok = spans > 1e-9
+    keys = np.concatenate([[keys[0]], keys[1:][spans_ok]])
+    spans = np.diff(keys)
+    if "max_element_length" in sh:
+        h = c.positive("max_element_length", sh, "shaft.")
+        counts = np.maximum(1, np.ceil(spans / h - 1e-9)).astype(int)
+    else:
+        n = c.get("n_elements", 17, int, sh, "shaft.")
+        if n < len(spans):
+            raise c.err("shaft.n_elements", f"{n} elements cannot cover {len(spans)} spans between key points")
+        ideal = n * spans / spans.sum()
+        counts = np.maximum(1, np.floor(ideal)).astype(int)
+        while counts.sum() < n:   # largest remainder
+            counts[np.argmax(ideal - counts)] += 1
+        while counts.sum() > n:
+            j = np.argmax(np.where(counts > 1, counts - ideal, -np.inf))
+            counts[j] -= 1
+    xs = [keys[0]]
+    for a, b, m in zip(keys[:-1], keys[1:], counts):
+        xs.extend(np.linspace(a, b, m + 1)[1:])
+    return np.array(xs)
+
+
+def _section_at(cfg: dict, xm: float) -> _beam.Section:
+    c = ConfigReader(cfg, cfg["_source"])
+    sh = cfg["shaft"]
+    d, di = sh["diameter"], sh.get("inner_diameter", 0.0)
+    for i, seg in enumerate(sh.get("segment", [])):
+        if seg["from"] <= xm <= seg["to"]:
+            d = c.positive("diameter", seg, f"shaft.segment[{i}].")
+            di = c.get("inner_diameter", 0.0, float, seg, f"shaft.segment[{i}].")
+    kappa = sh.get("shear_coefficient", "cowper")
+    if not (kappa == "cowper" or (isinstance(kappa, (int, float)) and 0 < kappa <= 1)):
+        raise c.err("shaft.shear_coefficient", f"must be 'cowper' or a number in (0, 1], got {kappa!r}")
+    return _beam.circular_section(d, sh["youngs_modulus"], sh["density"], sh.get("poisson_ratio", 0.3), di, kappa)
+
+
+# ---------------------------------------------------------------------------- propeller
+def blade_array(cfg: dict):
+    """The :class:`~hybridfbsm.fe.blade.BladeArray` of a harmonic propeller."""
+    from ..fe.blade import BladeArray, blade_from_table3
+
+    c = ConfigReader(cfg, cfg["_source"])
+    p = cfg["propeller"]
+    n_el = c.get("n_elements", 10, int, p, "propeller.")
+    sec = blade_from_table3(n_elements=n_el, radius=c.positive("tip_radius", p, "propeller."),
+                            thickness_scale=c.positive("thickness_scale", p, "propeller."),
+                            rho=c.positive("density", p, "propeller."),
+                            E=c.positive("youngs_modulus", p, "propeller."),
+                            pitch=c.positive("pitch", p, "propeller."),
+                            r_hub=c.positive("hub_radius", p, "propeller."))
+    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el)
+
+
+def propeller_split(cfg: dict) -> dict:
+    """Whole-propeller values, the blades' own share and the lumped hub remainder."""
+    c = ConfigReader(cfg, cfg["_source"])
+    p = cfg["propeller"]
+    m = c.positive("mass", p, "propeller.")
+    J = c.get("inertia", ..., "vec3", p, "propeller.")
+    how = c.get("diametral_inertia", "mean", str, p, "propeller.")
+    if how not in ("mean", "as_printed"):
+        raise c.err("propeller.diametral_inertia", f"must be 'mean' or 'as_printed', got {how!r}")
+    Jy, Jz = (float(J[1]), float(J[2])) if how == "as_printed" else (float(J[1] + J[2]) / 2,) * 2
+    out = {"whole": {"mass": m, "Jx": float(J[0]), "Jy": Jy, "Jz": Jz}}
+    if c.get("model", "rigid", str, p, "propeller.") == "rigid":
+        out["blades"] = {"mass": 0.0, "Jx": 0.0, "Jd": 0.0}
+        out["hub"] = dict(out["whole"])
+        return out
+    arr = blade_array(cfg)
+    N = arr.n_blades
+    mb = N * arr.blade_mass()
+    jx = arr.polar_moment()
+    out["blades"] = {"mass": mb, "Jx": jx, "Jd": jx / 2, "one_blade_mass": arr.blade_mass()}
+    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jx / 2, "Jz": Jz - jx / 2}
+    for k, v in hub.items():
+        if v <= 0:
+            raise c.err("propeller.mass" if k == "mass" else "propeller.inertia",
+                        f"the blades alone ({out['blades']}) exceed the whole-propeller value: hub {k} = {v:.4g}")
+    out["hub"] = hub
+    return out
+
+
+# ---------------------------------------------------------------------------- build
+def _shaft_nodes(cfg):
+    pts = _layout(cfg)
+    xs = _mesh(cfg, pts)
+    node_of = {}
+    for name, x in pts.items():
+        i = int(np.argmin(np.abs(xs - x)))
+        node_of[name] = i + 1
+    return pts, xs, node_of
+
+
+def _node_ref(c: ConfigReader, at, node_of: dict, xs: np.ndarray, key: str) -> int:
+    if isinstance(at, str):
+        if at not in node_of:
+            raise c.err(key, f"names no layout point; known: {', '.join(sorted(node_of))}")
+        return node_of[at]
+    if isinstance(at, (int, float)) and not isinstance(at, bool):
+        i = int(np.argmin(np.abs(xs - at)))
+        if abs(xs[i] - at) > 1e-6:
+            raise c.err(key, f"x = {at:g} m is not a node (nearest {xs[i]:g} m); name it in [layout.points]")
+        return i + 1
+    raise c.err(key, f"must be a layout point name or an x position in m, got {at!r}")
+
+
+def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") -> FEModel:
+    """Build the propeller-shaft FE model.
+
+    Parameters
+    ----------
+    config_or_path : dict or path
+        A configuration (from :func:`load_config`) or its TOML file.
+    bearings : {"grounded", "free"}
+        ``"grounded"``: the bearings are springs to ground (the stand-alone
+        subsystem of the study). ``"free"``: no bearing springs, for
+        coupling through :func:`connectors` (the motor keeps its mounts
+        unless ``motor.mount = "connector"``).
+
+    Returns
+    -------
+    FEModel
+        DOFs of group ``"shaft"``; ``named_nodes`` maps names (propeller,
+        stern_bearing, intermediate_bearing, rigid_coupling, thrust_bearing,
+        driven_coupling, shaft_end, motor, ...) to node ids; ``config`` and
+        ``propeller`` (the mass split) are attached.
+    """
+    if bearings not in ("grounded", "free"):
+        raise ConfigError(f"bearings must be 'grounded' or 'free', got {bearings!r}")
+    cfg = _as_config(config_or_path)
+    c = ConfigReader(cfg, cfg["_source"])
+    pts, xs, node_of = _shaft_nodes(cfg)
+    asm = ModelBuilder(axial_axis=0)
+    for i, x in enumerate(xs):
+        asm.add_node(i + 1, (x, 0.0, 0.0))
+    for i in range(len(xs) - 1):
+        asm.add_beam(i + 1, i + 2, _section_at(cfg, 0.5 * (xs[i] + xs[i + 1])), name=f"shaft {i + 1}-{i + 2}")
+    named = dict(node_of)
+    n_shaft = len(xs)
+    extra = 100 * (n_shaft // 100 + 1)       # motor and off-axis points: 100, 101, ...
+    _add_lumped(c, asm, node_of, xs, named)
+    prop_info = None
+    if "propeller" in cfg:
+        prop_info, extra = _add_propeller(c, asm, node_of, xs, named, extra)
+    if "motor" in cfg:
+        _add_motor(c, asm, node_of, xs, named, extra, pts, bearings)
+    if bearings == "grounded":
+        for b in _bearings(cfg, node_of, xs):
+            asm.add_spring(b["node"], None, b["K"], b["C"], offset_a=b["offset"], name=b["name"])
+
+    damping = damping_from(c)
+    title = cfg.get("model", {}).get("name", Path(cfg["_source"]).stem)
+    group = cfg.get("model", {}).get("group", GROUP)
+    model = asm.build(group=group, damping=damping, named_nodes=named, name=f"{title} ({bearings} bearings)")
+    model.config = cfg
+    model.propeller = prop_info
+    model.layout = pts
+    model.shaft_nodes = list(range(1, n_shaft + 1))
+    return model
+
+
+def _add_lumped(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict):
+    """The ``[[lumped]]`` rigid bodies (couplings, thrust plate) on their shaft nodes."""
+    for i, item in enumerate(c.data.get("lumped", [])):
+        key = f"lumped[{i}]"
+        name = c.get("name", f"lumped{i}", str, item, f"{key}.")
+        node = _node_ref(c, item.get("at"), node_of, xs, f"{key}.at")
+        off = c.get("offset", None, "vec3", item, f"{key}.")
+        asm.add_mass(node, c.positive("mass", item, f"{key}.", allow_zero=True),
+                     c.get("inertia", np.zeros(3), "vec3", item, f"{key}."), offset=off, name=name)
+        named.setdefault(name, node)
+
+
+def _propeller_orders(c: ConfigReader, p: dict) -> list[int]:
+    orders = p.get("orders", [0, 1])
+    if not (isinstance(orders, list) and orders and all(isinstance(o, int) for o in orders)):
+        raise c.err("propeller.orders", f"must be a list of harmonic orders such as [0, 1], got {orders!r}")
+    if sorted(set(orders)) != sorted(orders) or not {0, 1} <= set(orders):
+        raise c.err("propeller.orders", "must contain 0 and 1 (the orders that carry the blade mass "
+                    f"into the hub) once each, got {orders!r}")
+    return orders
+
+
+def _add_propeller(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict,
+                   extra: int) -> tuple[dict, int]:
+    """Hub mass (and blade superelements); returns the mass split and the next free node id."""
+    cfg, p = c.data, c.data["propeller"]
+    hub_node = _node_ref(c, p.get("at", "propeller"), node_of, xs, "propeller.at")
+    off = c.get("offset", None, "vec3", p, "propeller.")
+    if off is not None and np.any(off != 0):
+        hub = extra
+        extra += 1
+        asm.add_node(hub, np.array([xs[hub_node - 1], 0, 0]) + off, name="propeller_hub")
+        asm.add_rigid_link(hub_node, hub)
+        hub_node = hub
+    prop_info = propeller_split(cfg)
+    h = prop_info["hub"]
+    asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub")
+    if c.get("model", "rigid", str, p, "propeller.") == "harmonic":
+        arr = blade_array(cfg)
+        for o in _propeller_orders(c, p):
+            M, K, names = arr.superelement(o)
+            dofs = [(hub_node, a) for a in range(6)] + names[6:]
+            asm.add_superelement(M, K, dofs, name=f"blade k{o}", category=f"blade:k{o}")
+        prop_info["array"] = arr
+    named["propeller"] = hub_node
+    return prop_info, extra
+
+
+def _add_motor(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict, extra: int,
+               pts: dict, bearings: str):
+    """Motor mass on node ``extra``, the k1 coupling to the shaft and (unless a connector) the k2 mounts."""
+    mo = c.data["motor"]
+    mnode = extra
+    mname = c.get("name", "motor", str, mo, "motor.")
+    pos = c.get("position", np.array([pts["shaft_end"], 0, 0]), "vec3", mo, "motor.")
+    asm.add_node(mnode, pos, name=mname)
+    named[mname] = mnode
+    asm.add_mass(mnode, c.positive("mass", mo, "motor."), c.get("inertia", np.zeros(3), "vec3", mo, "motor."),
+                 name=mname)
+    to = _node_ref(c, mo.get("coupled_to", "driven_coupling"), node_of, xs, "motor.coupled_to")
+    k1 = _dir6(c, mo.get("coupling_stiffness", {}), "motor.coupling_stiffness")
+    c1 = _dir6(c, mo.get("coupling_damping", {}), "motor.coupling_damping") if "coupling_damping" in mo else None
+    off_a = pos - asm.nodes[to].xyz
+    asm.add_spring(mnode, to, k1, c1, offset_b=off_a if np.any(off_a) else None, name="k1 flexible coupling")
+    mount = c.get("mount", "ground", str, mo, "motor.")
+    if mount not in ("ground", "connector"):
+        raise c.err("motor.mount", f"must be 'ground' or 'connector', got {mount!r}")
+    if mount == "ground" or bearings == "grounded":
+        k2 = _dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness")
+        c2 = _dir6(c, mo.get("mount_damping", {}), "motor.mount_damping") if "mount_damping" in mo else None
+        asm.add_spring(mnode, None, k2, c2, name="k2 motor mount")
+
+
+def _bearings(cfg, node_of, xs) -> list[dict]:
+    """Each ``[[bearing]]``: name, node, spring point, offset, complex 6x6 K and viscous C (or None)."""
+    c = ConfigReader(cfg, cfg["_source"])
+    out = []
+    for i, b in enumerate(cfg.get("bearing", [])):
+        name = c.get("name", ..., str, b, f"bearing[{i}].")
+        key = f"bearing.{name}"
+        node = _node_ref(c, b.get("at", name), node_of, xs, f"{key}.at")
+        x_node = np.array([xs[node - 1], 0.0, 0.0])
+        pos = c.get("position", x_node, "vec3", b, f"{key}.")
+        offset = pos - x_node
+        if "matrix" in b:
+            K = _matrix6(c, b["matrix"], f"{key}.matrix")
+        else:
+            K = _lumped.diagonal6(_dir6(c, b["stiffness"], f"{key}.stiffness"))
+        C = _lumped.diagonal6(_dir6(c, b.get("damping", {}), f"{key}.damping")).real
+        out.append({"name": name, "node": node, "position": pos, "offset": offset if np.any(offset) else None,
+                    "K": K, "C": C if np.any(C) else None})
+    return out
+
+
+def connectors(config) -> list[BearingSpec]:
+    """The shaft's side of each bearing, for coupling to a hull.
+
+    Returns
+    -------
+    list of BearingSpec
+        One per ``[[bearing]]`` (and the motor mount when ``motor.mount =
+        "connector"``): the shaft node's six DOFs (group of the model, with
+        coordinates), the spring point and its offset from the node, the
+        complex 6x6 stiffness and the viscous 6x6 damping at the spring
+        point, and the active directions (rows or columns of either matrix
+        that are not all zero). :meth:`Connector.from_bearing
+        <hybridfbsm.coupling.Connector.from_bearing>` makes the coupling
+        connector.
+    """
+    cfg = _as_config(config)
+    pts, xs, node_of = _shaft_nodes(cfg)
+    group = cfg.get("model", {}).get("group", GROUP)
+    out = []
+    for b in _bearings(cfg, node_of, xs):
+        C = b["C"] if b["C"] is not None else np.zeros((6, 6))
+        xyz = (float(xs[b["node"] - 1]), 0.0, 0.0)
+        out.append(_spec(b["name"], b["node"], xyz, group, b["position"], b["K"], C))
+    mo = cfg.get("motor")
+    if mo and mo.get("mount", "ground") == "connector":
+        c = ConfigReader(cfg, cfg["_source"])
+        model = build(cfg, "free")
+        mname = mo.get("name", "motor")
+        mnode = model.named_nodes[mname]
+        k2 = _lumped.diagonal6(_dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness"))
+        c2 = _lumped.diagonal6(_dir6(c, mo.get("mount_damping", {}), "motor.mount_damping")).real
+        xyz = tuple(float(v) for v in model.nodes[mnode])
+        out.append(_spec(f"{mname}_mount", mnode, xyz, group, np.array(xyz), k2, c2))
+    return out
+
+
+def _spec(name, node, xyz, group, position, K, C) -> BearingSpec:
+    """A :class:`BearingSpec` at ``node`` (coordinates ``xyz``) from 6x6 K (complex) and C at ``position``."""
+    active = [a for a in range(6) if np.any(K[a] != 0) or np.any(K[:, a] != 0) or np.any(C[a] != 0)
+              or np.any(C[:, a] != 0)]
+    node_dofs = tuple(Dof(node, a, 1, group, coord=xyz) for a in range(6))
+    return BearingSpec(name, node_dofs, position, np.asarray(position, float) - np.asarray(xyz), K.astype(complex),
+                       np.asarray(C, float), tuple(AXES[a] for a in active))
+
+
+# ---------------------------------------------------------------------------- FRFs
+def frf_request(config) -> dict:
+    """Default FRF request of a configuration (``[frf]``): outputs, inputs, freq, kind, method."""
+    cfg = _as_config(config)
+    c = ConfigReader(cfg, cfg["_source"])
+    f = cfg.get("frf", {})
+    f_min = c.get("f_min", 1.0, float, f, "frf.")
+    f_max = c.get("f_max", 250.0, float, f, "frf.")
+    df = c.positive("df", f, "frf.", default=0.25)
+    if not (0 <= f_min < f_max):
+        raise c.err("frf.f_max", f"need 0 <= f_min < f_max, got {f_min:g}, {f_max:g}")
+    kind = c.get("kind", "receptance", str, f, "frf.")
+    if kind not in KINDS:
+        raise c.err("frf.kind", f"must be one of {', '.join(KINDS)}, got {kind!r}")
+    return {"outputs": f.get("outputs", ["propeller:+X", "propeller:+Y", "stern_bearing:+Y",
+                                         "thrust_bearing:+X"]),
+            "inputs": f.get("inputs", ["propeller:+X", "propeller:+Y"]),
+            "freq": np.arange(f_min, f_max + 0.5 * df, df), "kind": kind, "method": f.get("method", "auto")}
+
+
+def model_frf(config_path, outputs: Iterable[DofLike] | None = None, inputs: Iterable[DofLike] | None = None,
+              freq=None, kind: str | None = None, bearings: str = "grounded") -> FRF:
+    """FRFs of the configured model at the chosen DOFs.
+
+    DOF labels may use node ids (``"3:+Y"``) or layout names
+    (``"stern_bearing:+Y"``). Defaults come from ``[frf]``.
+    """
+    cfg = _as_config(config_path)
+    req = frf_request(cfg)
+    model = build(cfg, bearings)
+    frf = model.frf(req["freq"] if freq is None else freq, req["outputs"] if outputs is None else outputs,
+                    req["inputs"] if inputs is None else inputs, kind=kind or req["kind"], method=req["method"])
+    return frf.replace(source=cfg["_source"])
