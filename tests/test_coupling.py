@@ -512,4 +512,4 @@ def test_docs_example_runs(capsys):
     code = re.search(r"## 1\. A worked example.*?```python\n(.*?)```", text, re.S).group(1)
     exec(compile(code, "docs/coupling.md", "exec"), {})
     out = capsys.readouterr().out
-    assert "FRF(accelerance, 396 lines" in out and "86.5" in out
+    assert "FRF(accelerance, 396 lines" in out and "87.6" in out

@@ -139,6 +139,8 @@ class Connector:
         grid = spec.grid(freq)
         K, C = spec.matrices(grid)
         K, C = K[..., axes, :][..., axes], C[..., axes, :][..., axes]
+        if grid is not None:  # both on the grid, so that the connector sees one frequency axis
+            K, C = (np.broadcast_to(x, (len(grid),) + x.shape[-2:]).copy() for x in (K, C))
         T = spec.transform()
         used = np.flatnonzero(np.any(T != 0, axis=0))
         on_node = not np.any(spec.offset)
