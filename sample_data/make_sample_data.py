@@ -187,18 +187,17 @@ def monolithic(hull_model: FEModel, shaft_model: FEModel, factors: dict = BEARIN
     dofs = DofTable(list(hull_model.dofs) + list(shaft_model.dofs))
     info = []
     for con in shaftline.connectors(shaft_model.config):
-        seat = SEAT_OF_BEARING[con["name"]]
-        f = factors[con["name"]]
-        p_hull = hull.shaft_to_hull(con["position"], hull_model.config)
+        seat = SEAT_OF_BEARING[con.name]
+        f = factors[con.name]
+        p_hull = hull.shaft_to_hull(con.position.tolist(), hull_model.config)
         if not np.allclose(p_hull, hull_model.nodes[seat], atol=1e-9):
-            raise RuntimeError(f"{con['name']} at {p_hull} is not at seat {seat} {hull_model.nodes[seat]}")
-        off = np.zeros(3) if con["offset"] is None else np.asarray(con["offset"])
-        Ts = offset_transform(off)
-        i_s, _ = dofs.locate([Dof(con["node"], a, 1, shaft_model.group) for a in range(6)])
+            raise RuntimeError(f"{con.name} at {p_hull} is not at seat {seat} {hull_model.nodes[seat]}")
+        Ts = offset_transform(con.offset)
+        i_s, _ = dofs.locate([Dof(con.node_id, a, 1, shaft_model.group) for a in range(6)])
         i_h, _ = dofs.locate([Dof(seat, a, 1, hull_model.group) for a in range(6)])
         used = []
-        for dname, k in zip(con["directions"], con["stiffness"]):
-            a = ["X", "Y", "Z", "RX", "RY", "RZ"].index(dname)
+        for dname, a in zip(con.directions, con.axes):
+            k = float(con.stiffness[a, a].real)
             b = np.zeros(n)
             b[i_s] += Ts[a]                     # shaft point motion along shaft axis a
             b[i_h] -= R6[:, a]                  # seat motion along the same physical direction
@@ -206,8 +205,8 @@ def monolithic(hull_model: FEModel, shaft_model: FEModel, factors: dict = BEARIN
             used.append({"direction_shaft": dname, "direction_hull": _AX[tuple(int(v) for v in R6[:3, a % 3])]
                          if a < 3 else "R" + _AX[tuple(int(v) for v in R6[3:, a])][1:],
                          "nominal": k, "factor": f, "used": f * k})
-        info.append({"bearing": con["name"], "shaft_node": con["node"], "hull_seat_node": seat,
-                     "position_shaft": con["position"], "position_hull": p_hull.tolist(), "stiffness": used})
+        info.append({"bearing": con.name, "shaft_node": con.node_id, "hull_seat_node": seat,
+                     "position_shaft": con.position.tolist(), "position_hull": p_hull.tolist(), "stiffness": used})
     nodes = {}
     model = FEModel(M=sp.csr_matrix(M), K=sp.csr_matrix(K), C=sp.csr_matrix(C), H=None, dofs=dofs, nodes=nodes,
                     elements=[], T=sp.identity(n, format="csr"), full_keys=[d.key for d in dofs],

@@ -135,21 +135,21 @@ def test_monolithic_test_model_equals_elastic_coupling_of_the_substructures(mode
     axes = ("X", "Y", "Z", "RX", "RY", "RZ")
     hd = [f"{n}:+{a}" for n in (91, 92, 93) for a in axes] + ["46:+Y"]
     cons = shaftline.connectors(g.SHAFT_TOML)
-    sd = [f"{c['node']}:+{a}" for c in cons for a in axes] + ["1:+X", "1:+Y"]
+    sd = [f"{c.node_id}:+{a}" for c in cons for a in axes] + ["1:+X", "1:+Y"]
     YA, YB = model.frf(f, hd, hd).data, shaft.frf(f, sd, sd).data
     nA, nB = len(hd), len(sd)
     R6 = np.kron(np.eye(2), hull.R_SHAFT_TO_HULL)
     rows, z = [], []
     for c in cons:
-        seat = g.SEAT_OF_BEARING[c["name"]]
-        for d, k in zip(c["directions"], c["stiffness"]):
-            a = axes.index(d)
+        seat = g.SEAT_OF_BEARING[c.name]
+        for d, a in zip(c.directions, c.axes):
+            k = c.stiffness[a, a].real
             b = np.zeros(nA + nB)
-            b[nA + sd.index(f"{c['node']}:+{d}")] = 1.0
+            b[nA + sd.index(f"{c.node_id}:+{d}")] = 1.0
             for h in range(6):
                 b[hd.index(f"{seat}:+{axes[h]}")] -= R6[h, a]
             rows.append(b)
-            z.append(k * g.BEARING_FACTORS[c["name"]])
+            z.append(k * g.BEARING_FACTORS[c.name])
     B, Z = np.array(rows), np.diag(z)
     oi, _ = mono.dofs.locate([Dof.parse("46:+Y", "hull"), Dof.parse("1:+X", "shaft"), Dof.parse("1:+Y", "shaft")])
     ii, _ = mono.dofs.locate([Dof.parse("1:+X", "shaft"), Dof.parse("1:+Y", "shaft")])

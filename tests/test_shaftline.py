@@ -126,30 +126,52 @@ def test_matrices_symmetric_and_only_torsion_free(model):
     assert rows[0]["label"] == "torsion" and rows[0]["rigid"]
 
 
+def _diag(spec):
+    """Per-direction stiffness of a bearing spec (N/m), in its direction order."""
+    return [float(spec.stiffness[a, a].real) for a in spec.axes]
+
+
 def test_connectors_and_free_model(cfg, model):
-    con = {c["name"]: c for c in shaftline.connectors(cfg)}
+    con = {c.name: c for c in shaftline.connectors(cfg)}
     assert set(con) == {"stern_bearing", "intermediate_bearing", "thrust_bearing"}
-    assert con["stern_bearing"]["directions"] == ["Y", "Z"] and con["stern_bearing"]["stiffness"] == list(TABLE1["ks"])
-    assert con["thrust_bearing"]["directions"] == ["X", "Y", "Z"]
-    assert con["thrust_bearing"]["stiffness"] == list(TABLE1["kt"])
-    assert con["intermediate_bearing"]["dofs"] == [f"shaft/{model.named_nodes['intermediate_bearing']}:+Y",
-                                                  f"shaft/{model.named_nodes['intermediate_bearing']}:+Z"]
+    assert con["stern_bearing"].directions == ("Y", "Z") and _diag(con["stern_bearing"]) == list(TABLE1["ks"])
+    assert con["thrust_bearing"].directions == ("X", "Y", "Z")
+    assert _diag(con["thrust_bearing"]) == list(TABLE1["kt"])
+    node = model.named_nodes["intermediate_bearing"]
+    assert con["intermediate_bearing"].node_id == node
+    assert [d.full_label for d in con["intermediate_bearing"].node[:3]] == [f"shaft/{node}:+{a}" for a in "XYZ"]
+    assert all(not np.any(c.offset) for c in con.values())
     free = shaftline.build(cfg, bearings="free")
     assert free.dofs == model.dofs
     dK = (model.K - free.K).toarray()
     ref = np.zeros_like(dK)
     for c in con.values():
-        idx, _ = model.dofs.locate(c["dofs"])
-        ref[idx, idx] += c["stiffness"]
+        idx, _ = model.dofs.locate(c.dofs_at(c.node_id, model.group))
+        ref[idx, idx] += _diag(c)
     assert np.allclose(dK, ref, rtol=1e-12, atol=1e-3)
     assert free.eigen().n_rigid == 3   # torsion, and pitch/yaw about the translational k1 joint
+
+
+def test_bearing_position_and_matrix_reach_the_spec():
+    """A spring point off its node and a full 6x6 come out of connectors() as given (nothing dropped)."""
+    cfg = shaftline.small_shaft_example(offset=0.07, cross=2e6)
+    stern = shaftline.connectors(cfg)[0]
+    assert np.allclose(stern.offset, [0, 0.07, 0]) and np.allclose(stern.position, [0.5, 0.07, 0])
+    assert stern.stiffness[1, 2] == stern.stiffness[2, 1] == 2e6 and stern.damping[1, 1] == 200.0
+    assert stern.transform().shape == (2, 6)
+    # the grounded build uses the same spring: K_grounded - K_free = T^T K T at the node
+    g, f = shaftline.build(cfg, "grounded"), shaftline.build(cfg, "free")
+    idx, _ = g.dofs.locate(list(stern.node))
+    T = np.eye(6)[stern.axes]
+    want = stern.transform().T @ (T @ stern.stiffness.real @ T.T) @ stern.transform()
+    assert np.allclose((g.K - f.K).toarray()[np.ix_(idx, idx)], want, rtol=1e-12, atol=1e-6)
 
 
 def test_motor_mount_as_connector(cfg):
     c = dict(cfg, motor=dict(cfg["motor"], mount="connector"))
     con = shaftline.connectors(c)
-    mount = [x for x in con if x["name"] == "motor_mount"][0]
-    assert mount["stiffness"] == list(TABLE1["k2"])
+    mount = [x for x in con if x.name == "motor_mount"][0]
+    assert _diag(mount) == list(TABLE1["k2"])
     free = shaftline.build(c, "free")
     assert free.eigen().n_rigid == 6
 
