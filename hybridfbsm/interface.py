@@ -226,25 +226,38 @@ def dofs_at(tables: DofTable | Sequence[DofTable], point, directions, tol: float
 # ------------------------------------------------------------- virtual points
 @dataclass(frozen=True)
 class Channel:
-    """A sensor or impact: its DOF label, position (m) and unit direction."""
+    """A sensor or impact: its DOF, position (m) and unit direction.
 
-    label: str
+    ``dof`` is the channel's DOF in the measured FRF (with its sign); the
+    FRF's rows or columns are looked up by it, never by a label string.
+    """
+
+    dof: Dof
     position: tuple
     direction: tuple
 
+    @property
+    def label(self) -> str:
+        """The DOF label (e.g. ``"301:+X"``), for reports."""
+        return self.dof.label
+
     @classmethod
     def make(cls, spec) -> "Channel":
-        """From a Channel, a (label, position, direction) tuple or a dict with those keys."""
+        """From a Channel, a (dof, position, direction) tuple or a dict with those keys.
+
+        ``dof`` may be a :class:`~hybridfbsm.dofs.Dof` or a label (a dict may
+        call it ``label``).
+        """
         if isinstance(spec, Channel):
             return spec
         if isinstance(spec, dict):
-            spec = (spec["label"], spec["position"], spec["direction"])
-        label, pos, dirn = spec
+            spec = (spec["dof"] if "dof" in spec else spec["label"], spec["position"], spec["direction"])
+        dof, pos, dirn = spec
         p = np.asarray(pos, float).reshape(-1)
         d = np.asarray(dirn, float).reshape(-1)
         if p.shape != (3,) or d.shape != (3,) or not np.linalg.norm(d) > 0:
-            raise ConfigError(f"channel {label!r}: position and direction must be 3-vectors (direction non-zero)")
-        return cls(str(label), tuple(p), tuple(d / np.linalg.norm(d)))
+            raise ConfigError(f"channel {str(dof)!r}: position and direction must be 3-vectors (direction non-zero)")
+        return cls(Dof.parse(dof), tuple(p), tuple(d / np.linalg.norm(d)))
 
 
 def interface_modes(channels: Sequence[Channel], centre, n_dof: int = 6) -> np.ndarray:
@@ -286,9 +299,9 @@ class VirtualPoint:
         Node number given to the virtual point's DOFs.
     centre : (3,) array
         Position of the bearing centre (m), same frame as the channels.
-    sensors, impacts : sequences of (label, position, direction)
+    sensors, impacts : sequences of Channel or (dof, position, direction)
         Response channels (FRF outputs) and excitations (FRF inputs) of the
-        measured FRF; ``label`` is its DOF label, ``position`` (m) and
+        measured FRF; ``dof`` is its DOF (a Dof or a label), ``position`` (m) and
         ``direction`` (unit vector of a positive reading) in the frame of
         ``centre``. Either may be empty (then that side is not reduced).
     n_dof : {6, 3}
@@ -370,7 +383,7 @@ class VirtualPoint:
                     if d.coord is None:
                         raise DofMismatchError(f"virtual point {name!r}: channel {d.full_label} has no coordinates; "
                                                "the file must give the node geometry")
-                    out.append((d.label, d.coord, d.sign * np.eye(3)[d.axis]))
+                    out.append((d, d.coord, d.sign * np.eye(3)[d.axis]))
             return out
 
         return cls(name, node, centre, channels(frf.outputs, sensors, "output"),
@@ -485,11 +498,11 @@ def apply_virtual_points(frf: FRF, points: Sequence[VirtualPoint], keep_others: 
     sensor, impact = {}, {}
     for vp in points:
         if vp.sensors:
-            io, so = frf.outputs.locate([c.label for c in vp.sensors])
+            io, so = frf.outputs.locate([c.dof for c in vp.sensors])
             y = frf.data[:, io, :] * so[None, :, None]
             sensor[vp.name] = _consistency(y, vp.R_u @ vp.T_u, [c.label for c in vp.sensors], axis=1)
         if vp.impacts:
-            ii, si = frf.inputs.locate([c.label for c in vp.impacts])
+            ii, si = frf.inputs.locate([c.dof for c in vp.impacts])
             y = frf.data[:, :, ii] * si[None, None, :]
             impact[vp.name] = _consistency(y, vp.R_f @ vp.T_f, [c.label for c in vp.impacts], axis=2)
     out = replace(frf, data=data, outputs=DofTable(out_dofs), inputs=DofTable(in_dofs), coherence=None)
@@ -504,7 +517,7 @@ def _side_transform(table: DofTable, points, side: str):
         if not chans:
             continue
         try:
-            idx, sign = table.locate([c.label for c in chans])
+            idx, sign = table.locate([c.dof for c in chans])
         except DofMismatchError as exc:
             what = "outputs" if side == "sensors" else "inputs"
             raise DofMismatchError(f"virtual point {vp.name!r}: a channel is not among the FRF {what}: {exc}") from None
