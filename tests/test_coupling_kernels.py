@@ -75,13 +75,18 @@ def _chains():
     return a, b
 
 
-def test_mixed_rigid_and_elastic_against_monolithic():
+def _joined(pairs, n=5):
+    """The two chains' block-diagonal receptance and the signed Boolean B of the (DOF a, DOF b) pairs."""
     a, b = _chains()
-    Y = blockdiag(receptance(a, FREQ), receptance(b, FREQ))
+    B = np.zeros((len(pairs), n))
+    for r, (i, j) in enumerate(pairs):
+        B[r, i], B[r, j] = 1, -1
+    return a, b, blockdiag(receptance(a, FREQ), receptance(b, FREQ)), B
+
+
+def test_mixed_rigid_and_elastic_against_monolithic():
     # rows: a2 -- b0 elastic (k = 5e3, c = 2), a1 -- b1 rigid
-    B = np.zeros((2, 5))
-    B[0, 2], B[0, 3] = 1, -1
-    B[1, 1], B[1, 4] = 1, -1
+    a, b, Y, B = _joined([(2, 3), (1, 4)])
     z = np.array([5e3 + 0j, 0.0]) + 1j * np.outer(W, [2.0, 0.0])
     Yc = couple(Y, B, z=z, rigid=[False, True])
     rec, _ = monolithic([a, b], springs=[([2], [3], 5e3, 2.0)], rigid=[([1], [4])])
@@ -90,11 +95,7 @@ def test_mixed_rigid_and_elastic_against_monolithic():
 
 
 def test_reciprocity_kept():
-    a, b = _chains()
-    Y = blockdiag(receptance(a, FREQ), receptance(b, FREQ))
-    B = np.zeros((2, 5))
-    B[0, 2], B[0, 3] = 1, -1
-    B[1, 0], B[1, 4] = 1, -1
+    a, b, Y, B = _joined([(2, 3), (0, 4)])
     Yc = couple(Y, B, Z=np.array([[4e3, 1e3], [1e3, 2e3]]))
     assert np.abs(Yc - Yc.transpose(0, 2, 1)).max() / np.abs(Yc).max() < 1e-12
 
@@ -123,10 +124,7 @@ def test_full_matrix_connector_between_beams():
 
 
 def test_frequency_dependent_stiffness():
-    a, b = _chains()
-    Y = blockdiag(receptance(a, FREQ), receptance(b, FREQ))
-    B = np.zeros((1, 5))
-    B[0, 2], B[0, 3] = 1, -1
+    a, b, Y, B = _joined([(2, 3)])
     k_f = 4e3 * (1 + 0.02 * FREQ)  # stiffening mount, N/m
     Yc = couple(Y, B, z=(k_f + 0.5j * W)[:, None])
     for j in (0, 57, 119):
@@ -148,11 +146,7 @@ def test_three_substructures_rigid_lmfbs():
 
 
 def test_subset_equals_full_and_chunks_agree():
-    a, b = _chains()
-    Y = blockdiag(receptance(a, FREQ), receptance(b, FREQ))
-    B = np.zeros((2, 5))
-    B[0, 2], B[0, 3] = 1, -1
-    B[1, 0], B[1, 4] = 1, -1
+    a, b, Y, B = _joined([(2, 3), (0, 4)])
     z = np.array([3e3, 8e3])
     full = couple(Y, B, z=z)
     sub = couple(Y, B, z=z, rows=[4, 1], cols=[0], memory_mb=1e-3)  # tiny budget: one line per chunk
@@ -204,12 +198,7 @@ def test_regularised_solve_and_condition():
 
 
 def _sweep_setup():
-    a, b = _chains()
-    Y = blockdiag(receptance(a, FREQ), receptance(b, FREQ))
-    B = np.zeros((3, 5))
-    B[0, 2], B[0, 3] = 1, -1
-    B[1, 0], B[1, 4] = 1, -1
-    B[2, 1], B[2, 4] = 1, -1
+    a, b, Y, B = _joined([(2, 3), (0, 4), (1, 4)])
     rows, cols = [0, 4], [1, 3]
     c = [0, 1, 2, 3, 4]
     blocks = (Y[:, rows][:, :, cols], Y[:, rows][:, :, c] @ B.T, B @ Y[:, c][:, :, c] @ B.T, B @ Y[:, c][:, :, cols])

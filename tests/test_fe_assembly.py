@@ -13,20 +13,26 @@ from hybridfbsm.fe.lumped import connector_matrix, diagonal6, skew
 E, RHO, NU = 2.06e11, 7800.0, 0.3
 
 
-def free_model(damping=None, with_spring=True):
-    """Free-free beam (5 elements along x), an offset mass, a mass on an internal spring."""
+def beam_chain(n_el: int, length: float) -> ModelBuilder:
+    """A builder holding a 60 mm steel beam of ``n_el`` elements along x, nodes 1 .. n_el + 1."""
     s = circular_section(0.06, E, RHO, NU)
     a = ModelBuilder()
-    for i in range(6):
-        a.add_node(i + 1, (0.2 * i, 0.0, 0.0))
-    for i in range(5):
+    for i in range(n_el + 1):
+        a.add_node(i + 1, (length * i / n_el, 0.0, 0.0))
+    for i in range(n_el):
         a.add_beam(i + 1, i + 2, s)
+    return a
+
+
+def free_model(damping=None, with_spring=True):
+    """Free-free beam (5 elements along x), an offset mass, a mass on an internal spring."""
+    a = beam_chain(5, 1.0)
     a.add_mass(3, 4.0, (0.02, 0.05, 0.06), offset=(0.0, 0.1, -0.05))
     if with_spring:
         a.add_node(10, (1.0, 0.0, 0.0))
         a.add_mass(10, 7.0, (0.1, 0.1, 0.1))
         a.add_spring(6, 10, {"x": 1e6, "y": 2e6, "z": 2e6, "rx": 1e4, "ry": 1e4, "rz": 1e4})
-    return a.build(group="t", damping=damping), s
+    return a.build(group="t", damping=damping), circular_section(0.06, E, RHO, NU)
 
 
 def test_matrices_symmetric_and_six_zero_modes():
@@ -152,12 +158,7 @@ def test_truncated_superposition_residual_helps():
 
 
 def test_discrete_dampers_and_complex_springs():
-    s = circular_section(0.06, E, RHO, NU)
-    a = ModelBuilder()
-    for i in range(5):
-        a.add_node(i + 1, (0.25 * i, 0, 0))
-    for i in range(4):
-        a.add_beam(i + 1, i + 2, s)
+    a = beam_chain(4, 1.0)
     a.add_spring(1, None, {"x": 1e7, "y": 1e7 * (1 + 0.05j), "z": 1e7, "rx": 1e5}, damping={"y": 300.0})
     a.add_spring(5, None, {"y": 5e6, "z": 5e6}, damping={"z": 200.0})
     m = a.build(damping=Damping("modal", ratio=0.01))
