@@ -298,3 +298,40 @@ def join(frfs: list[FRF], along: Literal["outputs", "inputs"]) -> FRF:
     cohs = [f.coherence for f in frfs]
     coh = None if any(c is None for c in cohs) else np.concatenate(cohs, axis=axis)
     return replace(first, data=data, coherence=coh, **{along: dofs})
+
+
+def frf_example(kind: str = "receptance", n_dof: int = 2) -> FRF:
+    """A small FRF with a closed form, for docs and tests: an SDOF or a 2-DOF chain.
+
+    SDOF (``n_dof=1``): 1 kg on 1e4 N/m to ground with 2 N s/m (f_n = 15.92
+    Hz, zeta = 0.01). 2-DOF: masses 1 and 0.5 kg, springs 1e4 (to ground)
+    and 5e3 N/m (between), dampers 2 and 1 N s/m. DOFs ``1:+X`` (and
+    ``2:+X``); 0.5 Hz steps from 0.5 to 60 Hz; ``Y = (K - w^2 M + j w C)^-1``
+    converted to ``kind``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sdof = frf_example(n_dof=1)
+    >>> f_n = float(sdof.freq[np.argmax(np.abs(sdof.data[:, 0, 0]))])
+    >>> round(f_n, 1), round(float(np.sqrt(1e4) / (2 * np.pi)), 2)
+    (16.0, 15.92)
+    >>> w = 2 * np.pi * sdof.freq
+    >>> bool(np.allclose(sdof.data[:, 0, 0], 1 / (1e4 - w ** 2 + 2j * w), rtol=1e-13))
+    True
+    >>> frf_example("accelerance").shape
+    (120, 2, 2)
+    """
+    if n_dof not in (1, 2):
+        raise ValueError(f"frf_example has 1 or 2 DOFs, not {n_dof}")
+    if n_dof == 1:
+        M, K, C = np.eye(1), np.array([[1e4]]), np.array([[2.0]])
+    else:
+        M = np.diag([1.0, 0.5])
+        K = np.array([[1.5e4, -5e3], [-5e3, 5e3]])
+        C = np.array([[3.0, -1.0], [-1.0, 1.0]])
+    freq = np.arange(0.5, 60.0 + 0.25, 0.5)
+    w = 2 * np.pi * freq[:, None, None]
+    data = np.linalg.inv(K[None] - w ** 2 * M[None] + 1j * w * C[None])
+    labels = [f"{n}:+X" for n in range(1, n_dof + 1)]
+    return FRF(freq, data, labels, labels, "receptance", source="frf_example").to_kind(kind)
