@@ -5,6 +5,7 @@ with bearing stiffnesses off the nominal values (sample_data/assembly_truth.json
 so the hybrid prediction is checked against an independent model.
 """
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +99,8 @@ def test_sweep_keeps_the_bearing_loss_factor():
 
     job = jobs.load_job(JOB)
     inp = jobs.read_inputs(job)
-    inp.bearings["thrust_bearing"]["loss"] = [0.02 * k for k in inp.bearings["thrust_bearing"]["stiffness"]]
+    tb = inp.bearings["thrust_bearing"]
+    inp.bearings["thrust_bearing"] = replace(tb, stiffness=tb.stiffness.real * (1 + 0.02j))
     st = jobs.setup(inp)
     job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
     sw = jobs.sweep_runs(st, job, {"longitudinal": st.test_inputs[0]})[0]
