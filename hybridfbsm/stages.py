@@ -90,7 +90,7 @@ def read_inputs(job) -> Inputs:
     files["shaft"] = shaft_path
     cfg = shaftline.load_config(shaft_path)
     model = shaftline.build(cfg, bearings="free")
-    bearings = {b["name"]: b for b in shaftline.connectors(cfg)}
+    bearings = {b.name: b for b in shaftline.connectors(cfg)}
     for k, con in enumerate(job.table("connection", [])):
         if con.get("bearing") not in bearings:
             raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
@@ -124,22 +124,18 @@ def _group_of(job, dof: Dof) -> str:
     return "hull" if lo <= dof.node <= hi else "shaft"
 
 
-def _bearing_connector(bearing: dict, hull_node: int) -> tuple[Connector, list[str], list]:
-    """The coupling connector of one shaft bearing joined to a hull node.
+def _bearing_connector(bearing, hull_node: int, freq: np.ndarray) -> tuple[Connector, list[str], list[Dof]]:
+    """The coupling connector of one shaft bearing (:class:`~hybridfbsm.coupling.BearingSpec`) joined to a hull node.
 
-    The one place that turns the shaft configuration's description of a
-    bearing into a :class:`~hybridfbsm.coupling.Connector` (stiffness N/m
-    with loss as imaginary part, damping N s/m).
+    Offset spring points and full 6x6 matrices are kept
+    (:meth:`~hybridfbsm.coupling.Connector.from_bearing`).
 
     Returns
     -------
-    (Connector, directions, shaft DOF labels)
+    (Connector, directions, shaft DOFs)
     """
-    dirs = bearing["directions"]
-    dofs_hull = [f"hull/{hull_node}:+{d}" for d in dirs]
-    k = np.asarray(bearing["stiffness"]) + 1j * np.asarray(bearing.get("loss", 0.0))
-    con = Connector(bearing["name"], dofs_hull, bearing["dofs"], stiffness=k, damping=np.asarray(bearing["damping"]))
-    return con, list(dirs), list(bearing["dofs"])
+    con = Connector.from_bearing(bearing, bearing.dofs_at(hull_node, "hull"), freq=freq)
+    return con, list(bearing.directions), list(con.dofs_b)
 
 
 def setup(inp: Inputs) -> Setup:
@@ -153,7 +149,7 @@ def setup(inp: Inputs) -> Setup:
         if not any(d.node == hull_node for d in vp.frf.outputs):
             raise DofMismatchError(f"{job.path}: connection {spec['bearing']!r}: hull node {hull_node} is neither "
                                    "a virtual point nor a measured node")
-        con, dirs, shaft_dofs = _bearing_connector(b, hull_node)
+        con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq)
         cons.append(con)
         rows[con.name] = dirs
         iface_shaft += shaft_dofs
@@ -162,7 +158,7 @@ def setup(inp: Inputs) -> Setup:
     t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
     if any(d.group != "shaft" for d in t_in):
         raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
-    wanted = [Dof.parse(x) for x in iface_shaft] + t_out + t_in
+    wanted = [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft] + t_out + t_in
     wanted += [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
     wanted += [Dof.parse(x) for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
     shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
