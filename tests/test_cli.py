@@ -10,7 +10,7 @@ from hybridfbsm import importers
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
-REAL = ROOT.parent / "shared" / "data" / "real"
+REAL = ROOT / "tests" / "data" / "real"
 
 
 def cli(*args, cwd=None):

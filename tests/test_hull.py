@@ -10,7 +10,7 @@ from hybridfbsm.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "sample_data" / "hull_standin.toml"
-TABLE5 = Path("/work/shared/reference/table5_hull_modes.csv")
+TABLE5 = ROOT / "tests" / "data" / "reference" / "table5_hull_modes.csv"
 # table 5 of Chen, Chen & Hua (2018), the four modes the stand-in is tuned to (Hz)
 TABLE5_TARGETS = {"a": 24.8, "b": 56.4, "c": 78.2, "e": 105.1}
 
@@ -21,7 +21,7 @@ def model():
 
 
 def test_table5_values_are_the_published_ones():
-    assert TABLE5.exists(), f"reference table missing: {TABLE5} (the shared/ folder must sit beside the repo)"
+    assert TABLE5.exists(), f"reference table missing: {TABLE5} (tests/data/reference/)"
     t = pd.read_csv(TABLE5).set_index("tag")["frequency_hz"]
     for tag, f in TABLE5_TARGETS.items():
         assert t[tag] == pytest.approx(f)

@@ -1,7 +1,7 @@
 """Real files from other labs and tools: each is read, or refused with a clear reason.
 
-The files live in ``shared/data/real`` beside the repository (see its README);
-without them these tests fail rather than skip.
+The files live in ``tests/data/real`` (each folder's README gives source, commit
+and licence); without them these tests fail rather than skip.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from hybridfbsm import importers
 from hybridfbsm.importers import hdf5, uff
 from hybridfbsm.errors import DofMismatchError, FormatError
 
-REAL = Path(__file__).resolve().parents[2] / "shared/data/real"
+REAL = Path(__file__).resolve().parent / "data" / "real"
 
 #: every data file -> None (read as FRF) or the pattern of the refusal message
 OUTCOMES = {
@@ -41,8 +41,8 @@ OUTCOMES = {
 @pytest.fixture(scope="module")
 def real() -> Path:
     if not REAL.is_dir():
-        pytest.fail(f"the real test files are missing: expected the folder {REAL} (the 'shared' folder beside the "
-                    "repository, holding data/real/*/ with its README)")
+        pytest.fail(f"the real test files are missing: expected the folder {REAL} (tests/data/real/*/ with "
+                    "their READMEs)")
     return REAL
 
 
@@ -53,7 +53,7 @@ def _quiet_read(path, **kw):
 
 
 def test_every_real_file_has_an_outcome(real):
-    found = {str(p.relative_to(real)) for p in real.rglob("*") if p.is_file() and p.name != "README.md"}
+    found = {p.relative_to(real).as_posix() for p in real.rglob("*") if p.is_file() and p.name != "README.md"}
     assert found == set(OUTCOMES), f"unclassified: {found - set(OUTCOMES)}, gone: {set(OUTCOMES) - found}"
 
 
