@@ -1,5 +1,9 @@
 """File formats in and out: UFF (58/58b, 55, geometry), CSV, HDF5 and modal fits.
 
+UFF datasets 2414 (analysis data: :func:`read_analysis`,
+:func:`frequency_response`) and 82 (trace lines: :func:`read_traces`) are
+read through pyuff, under the same one-line error contract.
+
 One module per format, each with a reader and its writer; this module picks
 the right one by content (HDF5 signature, UFF ``-1`` delimiter) and suffix:
 
@@ -21,9 +25,11 @@ from hybridfbsm.modal import ModalModel
 
 from . import csv, hdf5, modal_fit, uff
 from ._io import check_file
+from ._uff_pyuff import AnalysisData, NodalResponse, TraceLine, frequency_response, read_analysis, read_traces
 
 __all__ = ["read", "write", "summary", "read_modal", "write_modal", "detect_format", "uff", "csv", "hdf5",
-           "modal_fit", "SUFFIXES"]
+           "modal_fit", "SUFFIXES", "read_analysis", "frequency_response", "read_traces", "AnalysisData",
+           "NodalResponse", "TraceLine"]
 
 #: file suffix -> format name
 SUFFIXES = {".uff": "uff", ".unv": "uff", ".uf": "uff", ".csv": "csv", ".h5": "hdf5", ".hdf5": "hdf5",
