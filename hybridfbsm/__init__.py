@@ -10,7 +10,7 @@ from .errors import (ConfigError, DofMismatchError, FormatError, GridError, Hybr
 from .frf import FRF, KINDS, join, unit_factor
 from .modal import ModalModel, modes_from_matrices
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the single source of the version (pyproject reads it)
 
 __all__ = ["Dof", "DofTable", "dof_list", "FRF", "KINDS", "join", "unit_factor", "ModalModel",
            "modes_from_matrices", "HybridFBSMError", "FormatError", "DofMismatchError", "GridError",
