@@ -13,8 +13,8 @@ import pytest
 import pyuff
 
 from hybridfbsm import importers
-from hybridfbsm.importers import hdf5, uff
 from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.importers import hdf5, uff
 
 REAL = Path(__file__).resolve().parent / "data" / "real"
 
@@ -31,7 +31,8 @@ OUTCOMES = {
     "pyuff-quirks/MPSTD_Set001_58b_float32.uff": r"holds no FRF .*4 time response",
     "pyuff-quirks/time-history-not-all-columns-filled.uff": r"holds no FRF .*1 time response",
     "pyuff-quirks/sample_dataset58_psd.uff": r"holds no FRF .*power spectral density",
-    "pyuff-quirks/dataset_milestone_in_header.uff": r"promises 2508876 points but only 42 values follow: the record is truncated",
+    "pyuff-quirks/dataset_milestone_in_header.uff":
+        r"promises 2508876 points but only 42 values follow: the record is truncated",
     "pyuff-quirks/TestLab_161_164_18_15_82.uff": r"no dataset 58.*151, 164, 18, 15, 82.*read_geometry",
     "pyuff-quirks/Artemis_geometry_RPBC_setup_05.uff": r"no dataset 58.*15, 82, 2412.*read_geometry",
     "pyuff-quirks/uff55_translation_rotation.uff": r"no dataset 58.*55.*read_modal",
@@ -161,7 +162,7 @@ def test_float32_58b_with_cr_bytes_and_duplicate_dof(real):
     funcs = uff.read_functions(path, unique=False)
     assert [len(f.y) for f in funcs] == [222400] * 4 and not funcs[0].header.is_double
     ref = pyuff.UFF(str(path)).read_sets()
-    for f, r in zip(funcs, ref):
+    for f, r in zip(funcs, ref, strict=True):
         np.testing.assert_array_equal(f.y, r["data"])
 
 

@@ -116,7 +116,7 @@ class TraceLine:
     def segments(self) -> list[tuple[int, int]]:
         """The drawn node pairs (a, b), in order; pen-up zeros break the line."""
         pairs = []
-        for a, b in zip(self.nodes, self.nodes[1:]):
+        for a, b in zip(self.nodes, self.nodes[1:], strict=False):
             if a != 0 and b != 0 and a != b:
                 pairs.append((a, b))
         return pairs
@@ -189,7 +189,7 @@ def _records(path, dataset: int, what: str, precheck=None) -> tuple[list[dict], 
             sets = ", ".join(dict.fromkeys(f"{r.dataset}{'b' if r.binary else ''}" for r in recs))
             raise FormatError(f"{f.path}: holds no dataset {dataset} ({what}); it has datasets {sets}")
         bodies = [bytes(f.buf[r.start:r.end]) for r in mine]
-        for r, body in zip(mine, bodies):
+        for r, body in zip(mine, bodies, strict=True):
             if precheck is not None:
                 precheck(r.where(f.path), body)
         return [_pyuff_set(f, r) for r in mine], mine, bodies, units
@@ -226,7 +226,7 @@ def read_analysis(path) -> list[AnalysisData]:
         the record's own header; non-finite values.
     """
     sets, recs, bodies, units = _records(path, 2414, "analysis data", _check_2414_layout)
-    return [_analysis(d, r, b, Path(path), units) for d, r, b in zip(sets, recs, bodies)]
+    return [_analysis(d, r, b, Path(path), units) for d, r, b in zip(sets, recs, bodies, strict=True)]
 
 
 def _analysis(d: dict, rec: Record, body: bytes, path: Path, units: str) -> AnalysisData:
@@ -381,7 +381,7 @@ def read_traces(path) -> list[TraceLine]:
         after it, or node numbers that are not whole non-negative numbers.
     """
     sets, recs, _, _ = _records(path, 82, "trace lines")
-    return [_trace(d, r, Path(path)) for d, r in zip(sets, recs)]
+    return [_trace(d, r, Path(path)) for d, r in zip(sets, recs, strict=True)]
 
 
 def _trace(d: dict, rec: Record, path: Path) -> TraceLine:
