@@ -1,7 +1,7 @@
 """Real files from other labs and tools: each is read, or refused with a clear reason.
 
-The files live in ``shared/data/real`` beside the repository (see its README);
-without them these tests fail rather than skip.
+The files live in ``tests/data/real`` (each folder's README gives source, commit
+and licence); without them these tests fail rather than skip.
 """
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import pytest
 import pyuff
 
 from hybridfbsm import importers
-from hybridfbsm.importers import hdf5, uff
 from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.importers import hdf5, uff
 
-REAL = Path(__file__).resolve().parents[2] / "shared/data/real"
+REAL = Path(__file__).resolve().parent / "data" / "real"
 
 #: every data file -> None (read as FRF) or the pattern of the refusal message
 OUTCOMES = {
@@ -31,7 +31,8 @@ OUTCOMES = {
     "pyuff-quirks/MPSTD_Set001_58b_float32.uff": r"holds no FRF .*4 time response",
     "pyuff-quirks/time-history-not-all-columns-filled.uff": r"holds no FRF .*1 time response",
     "pyuff-quirks/sample_dataset58_psd.uff": r"holds no FRF .*power spectral density",
-    "pyuff-quirks/dataset_milestone_in_header.uff": r"promises 2508876 points but only 42 values follow: the record is truncated",
+    "pyuff-quirks/dataset_milestone_in_header.uff":
+        r"promises 2508876 points but only 42 values follow: the record is truncated",
     "pyuff-quirks/TestLab_161_164_18_15_82.uff": r"no dataset 58.*151, 164, 18, 15, 82.*read_geometry",
     "pyuff-quirks/Artemis_geometry_RPBC_setup_05.uff": r"no dataset 58.*15, 82, 2412.*read_geometry",
     "pyuff-quirks/uff55_translation_rotation.uff": r"no dataset 58.*55.*read_modal",
@@ -41,8 +42,8 @@ OUTCOMES = {
 @pytest.fixture(scope="module")
 def real() -> Path:
     if not REAL.is_dir():
-        pytest.fail(f"the real test files are missing: expected the folder {REAL} (the 'shared' folder beside the "
-                    "repository, holding data/real/*/ with its README)")
+        pytest.fail(f"the real test files are missing: expected the folder {REAL} (tests/data/real/*/ with "
+                    "their READMEs)")
     return REAL
 
 
@@ -53,7 +54,7 @@ def _quiet_read(path, **kw):
 
 
 def test_every_real_file_has_an_outcome(real):
-    found = {str(p.relative_to(real)) for p in real.rglob("*") if p.is_file() and p.name != "README.md"}
+    found = {p.relative_to(real).as_posix() for p in real.rglob("*") if p.is_file() and p.name != "README.md"}
     assert found == set(OUTCOMES), f"unclassified: {found - set(OUTCOMES)}, gone: {set(OUTCOMES) - found}"
 
 
@@ -161,7 +162,7 @@ def test_float32_58b_with_cr_bytes_and_duplicate_dof(real):
     funcs = uff.read_functions(path, unique=False)
     assert [len(f.y) for f in funcs] == [222400] * 4 and not funcs[0].header.is_double
     ref = pyuff.UFF(str(path)).read_sets()
-    for f, r in zip(funcs, ref):
+    for f, r in zip(funcs, ref, strict=True):
         np.testing.assert_array_equal(f.y, r["data"])
 
 
