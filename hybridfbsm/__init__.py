@@ -3,15 +3,33 @@
 The flow: files in (``importers``) -> FRFs (:mod:`hybridfbsm.frf`) ->
 coupled FRFs (:mod:`hybridfbsm.coupling`) -> peaks (:mod:`hybridfbsm.peaks`)
 -> correlation (:mod:`hybridfbsm.correlate`) -> report.
+
+The names below are imported on first use (PEP 562), so that importing the
+package, and ``hybridfbsm --help``, does not load numpy.
 """
-from .dofs import Dof, DofTable, dof_list
 from .errors import (ConfigError, DofMismatchError, FormatError, GridError, HybridFBSMError,
                      IllConditionedWarning, KindError)
-from .frf import FRF, KINDS, join, unit_factor
-from .modal import ModalModel, modes_from_matrices
 
 __version__ = "0.1.0"
+
+#: public name -> module it lives in (imported on first access)
+_LAZY = {"Dof": "dofs", "DofTable": "dofs", "dof_list": "dofs", "FRF": "frf", "KINDS": "frf", "join": "frf",
+         "unit_factor": "frf", "ModalModel": "modal", "modes_from_matrices": "modal"}
 
 __all__ = ["Dof", "DofTable", "dof_list", "FRF", "KINDS", "join", "unit_factor", "ModalModel",
            "modes_from_matrices", "HybridFBSMError", "FormatError", "DofMismatchError", "GridError",
            "KindError", "ConfigError", "IllConditionedWarning", "__version__"]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -1,8 +1,12 @@
 """The ``hybridfbsm`` command line.
 
-Subcommands: ``run`` (a job file end to end), ``inspect`` and ``convert``
-(FRF files), ``modes`` and ``frf`` (the propeller-shaft model). A failing
-command prints one line on stderr naming the file and the fault, and exits 2.
+Subcommands: ``run`` (a job file end to end), ``inspect``, ``convert``,
+``plot`` and ``dofs`` (FRF files), ``modes``, ``frf`` and ``dofs`` (the
+propeller-shaft model). A failing command prints one line on stderr naming
+the file and the fault, and exits 2. See ``docs/cli.md``.
+
+Only the standard library is imported at start-up (``hybridfbsm --help``
+stays fast); each command imports what it needs.
 """
 from __future__ import annotations
 
@@ -11,19 +15,25 @@ import json
 import os
 import sys
 
-import numpy as np
-
 from .errors import ConfigError, HybridFBSMError
+
+KINDS = ["receptance", "mobility", "accelerance"]
 
 
 def _cmd_inspect(args) -> int:
     from hybridfbsm import importers
 
+    from .cli_tools import file_unit_label
+
     info = importers.summary(args.file)
+    label = file_unit_label(args.file, info) if info.get("kind") else None
     if args.json:
-        print(json.dumps(info, default=_json_default))
+        print(json.dumps(dict(info, file_unit_label=label), default=_json_default))
         return 0
-    print(f"{args.file}: {info.get('format', '?')}, {info.get('kind') or 'no FRF'} ({info.get('units') or '-'})")
+    units = info.get("units") or "-"
+    if label and label != units:
+        units = f"{units}; the file says {label}"
+    print(f"{args.file}: {info.get('format', '?')}, {info.get('kind') or 'no FRF'} ({units})")
     if info.get("n_freq"):
         print(f"  {info['n_freq']} lines, {info['f_min_hz']:g} - {info['f_max_hz']:g} Hz")
     print(f"  {len(info.get('outputs') or [])} outputs: {_short(info.get('outputs') or [])}")
@@ -34,28 +44,82 @@ def _cmd_inspect(args) -> int:
     return 0
 
 
-def _cmd_convert(args) -> int:
-    from hybridfbsm import importers
+def _stored_format(path, info: dict) -> dict:
+    """UFF binary flag and precision of an input file (what ``convert`` keeps by default)."""
+    fmt = info.get("format")
+    if fmt == "uff":
+        single = info.get("precision") == ["single"]
+        return {"binary": bool(info.get("binary")), "precision": "single" if single else "double"}
+    if fmt == "hdf5":
+        return {"binary": False, "precision": "single" if info.get("dtype") == "complex64" else "double"}
+    return {"binary": False, "precision": "double"}
 
+
+def _write_options(output, stored: dict, args) -> dict:
+    """Writer options for ``convert``: the input's storage unless --uff-format/--precision say otherwise."""
     from pathlib import Path
 
-    if Path(args.output).resolve() == Path(args.input).resolve():
-        raise ConfigError(f"{args.output}: the output would overwrite the input; choose another file name")
-    frf = importers.read(args.input)
-    if Path(args.output).suffix.lower() == ".csv" and not np.isnan(frf.outputs.coords).all():
-        print(f"note: {args.output}: CSV carries no node coordinates; write .uff or .h5 to keep them",
-              file=sys.stderr)
+    from hybridfbsm.importers import SUFFIXES
+
+    fmt = SUFFIXES.get(Path(output).suffix.lower())
+    precision = args.precision or stored["precision"]
+    if fmt == "uff":
+        binary = stored["binary"] if args.uff_format is None else args.uff_format == "binary"
+        return {"binary": binary, "precision": precision}
+    if args.uff_format is not None:
+        raise ConfigError(f"{output}: --uff-format applies to a .uff/.unv output only")
+    if fmt == "hdf5":
+        return {"dtype": "complex64" if precision == "single" else "complex128"}
+    if fmt == "csv" and precision == "single":
+        return {"digits": 9}  # 9 significant digits read back to the same float32
+    return {}
+
+
+def _cmd_convert(args) -> int:
+    from pathlib import Path
+
+    from hybridfbsm import importers
+
+    src, dst = Path(args.input), Path(args.output)
+    if dst.resolve() == src.resolve():
+        raise ConfigError(f"{dst}: the output would overwrite the input; choose another file name")
+    if dst.exists() and not args.force:
+        raise ConfigError(f"{dst}: the output file exists; pass --force to replace it")
+    info = importers.summary(src)
+    frf = importers.read(src)
+    opts = _write_options(dst, _stored_format(src, info), args)
+    if dst.suffix.lower() == ".csv" and frf.outputs.coords.size and not _all_nan(frf.outputs.coords):
+        print(f"note: {dst}: CSV carries no node coordinates; write .uff or .h5 to keep them", file=sys.stderr)
     if args.kind:
+        n = len(frf.freq)
         frf = frf.to_kind(args.kind, at_zero="drop")
-    importers.write(frf, args.output)
-    print(f"wrote {args.output}: {frf!r}")
+        if len(frf.freq) < n:
+            print(f"note: {dst}: the 0 Hz line is dropped: {args.kind} from {info.get('kind')} divides by the "
+                  f"angular frequency ({len(frf.freq)} of {n} lines written)", file=sys.stderr)
+    importers.write(frf, dst, **opts)
+    print(f"wrote {dst}: {frf!r}" + (f" ({_describe(opts)})" if opts else ""))
     return 0
+
+
+def _all_nan(a) -> bool:
+    import numpy as np
+
+    return bool(np.isnan(a).all())
+
+
+def _describe(opts: dict) -> str:
+    if "binary" in opts:
+        return f"UFF {'58b binary' if opts['binary'] else '58 ASCII'}, {opts['precision']} precision"
+    if "dtype" in opts:
+        return opts["dtype"]
+    return f"{opts['digits']} significant digits"
 
 
 def _cmd_modes(args) -> int:
     from . import shaftline
+    from .cli_tools import load_shaft_config
 
-    rows = shaftline.modes_rows(args.config, fmax=args.fmax)
+    rows = shaftline.modes_rows(load_shaft_config(args.config), fmax=args.fmax)
     if args.json:
         print(json.dumps(rows, default=_json_default))
         return 0
@@ -64,19 +128,52 @@ def _cmd_modes(args) -> int:
 
 
 def _cmd_frf(args) -> int:
-    from hybridfbsm import importers
-    from . import shaftline
+    from .cli_tools import frequency_grid, load_shaft_config, model_frf_to_file
 
     freq = None  # the configuration's [frf] grid unless all three are given
     if None not in (args.fmin, args.fmax, args.df):
-        freq = np.arange(args.fmin, args.fmax + 0.5 * args.df, args.df)
+        freq = frequency_grid(args.fmin, args.fmax, args.df)
     elif (args.fmin, args.fmax, args.df) != (None, None, None):
         raise ConfigError("give all of --fmin, --fmax and --df, or none (then [frf] of the configuration applies)")
+    cfg = load_shaft_config(args.config)
     outputs = args.outputs.split(",") if args.outputs else None
     inputs = args.inputs.split(",") if args.inputs else None
-    frf = shaftline.model_frf(args.config, outputs, inputs, freq, kind=args.kind)
-    importers.write(frf, args.out)
-    print(f"wrote {args.out}: {frf!r}")
+    text = model_frf_to_file(cfg, args.out, outputs, inputs, freq, kind=args.kind, progress=not args.quiet)
+    print(f"wrote {args.out}: {text}")
+    return 0
+
+
+def _cmd_dofs(args) -> int:
+    from .cli_tools import config_dofs, file_dofs, is_config, load_shaft_config
+
+    if is_config(args.file):
+        info = config_dofs(load_shaft_config(args.file))
+        if args.json:
+            print(json.dumps(info, default=_json_default))
+            return 0
+        print(f"{args.file}: {info['model']}, {len(info['nodes'])} nodes (group {info['group'] or '-'})")
+        rows = [dict(n, names=",".join(n["names"]), directions=" ".join(n["directions"]) or "(condensed)",
+                     virtual="virtual" if n["virtual"] else "") for n in info["nodes"]]
+        print(_table(rows, ["node", "names", "x", "y", "z", "directions", "virtual"], digits=4))
+        return 0
+    info = file_dofs(args.file)
+    if args.json:
+        print(json.dumps(info, default=_json_default))
+        return 0
+    for side in ("outputs", "inputs"):
+        print(f"{args.file}: {len(info[side])} {side}")
+        print(_table(info[side], ["label", "node", "direction", "group", "x", "y", "z"], digits=4))
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from .quicklook import quicklook
+
+    band = None
+    if args.fmin is not None or args.fmax is not None:
+        band = (args.fmin, args.fmax)
+    out = quicklook(args.file, args.outputs, args.inputs, args.out, band=band)
+    print(f"wrote {out}")
     return 0
 
 
@@ -93,9 +190,14 @@ def _short(labels, n=8):
     return ", ".join(labels[:n]) + (f", ... ({len(labels)})" if len(labels) > n else "")
 
 
-def _table(rows, preferred):
+def _table(rows, preferred, digits=None):
     cols = [c for c in preferred if any(c in r for r in rows)]
-    fmt = lambda v: f"{v:.2f}" if isinstance(v, float) else ("" if v is None else str(v))  # noqa: E731
+
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.2f}" if digits is None else f"{v:.{digits}g}"
+        return "" if v is None else str(v)
+
     cells = [[fmt(r.get(c)) for c in cols] for r in rows]
     widths = [max([len(c)] + [len(row[k]) for row in cells]) for k, c in enumerate(cols)]
     lines = ["  ".join(c.rjust(w) for c, w in zip(cols, widths))]
@@ -104,6 +206,8 @@ def _table(rows, preferred):
 
 
 def _json_default(obj):
+    import numpy as np
+
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, np.ndarray):
@@ -111,44 +215,125 @@ def _json_default(obj):
     raise TypeError(f"cannot write {type(obj).__name__} as JSON")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
-    p = argparse.ArgumentParser(prog="hybridfbsm", description="Hybrid FRF-based substructuring")
-    sub = p.add_subparsers(dest="command", required=True)
+def _version() -> str:
+    """``hybridfbsm.__version__``, else the installed distribution's version."""
+    try:
+        from hybridfbsm import __version__
+        return __version__
+    except ImportError:
+        from importlib.metadata import PackageNotFoundError, version
+        try:
+            return version("hybridfbsm")
+        except PackageNotFoundError:
+            return "unknown"
 
-    r = sub.add_parser("run", help="run a job file end to end and write the report")
-    r.add_argument("job", help="job file (TOML)")
-    r.add_argument("--out", default=None, help="output folder (default: from the job, else ./report)")
-    r.add_argument("--quiet", action="store_true", help="no progress lines")
+
+class _VersionAction(argparse.Action):
+    """``--version``: print ``hybridfbsm <version>`` and exit (the version is looked up only then)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"hybridfbsm {_version()}")
+        parser.exit()
+
+
+_FMT = argparse.RawDescriptionHelpFormatter
+
+
+def _sub(sub, name, help_, examples):
+    return sub.add_parser(name, help=help_, description=help_[:1].upper() + help_[1:] + ".",
+                          epilog="examples:\n" + "\n".join(f"  {e}" for e in examples), formatter_class=_FMT)
+
+
+def _add_run(sub):
+    r = _sub(sub, "run", "run a job file end to end and write the report",
+             ["hybridfbsm run sample_data/shaft_hull_job.toml --out report"])
+    r.add_argument("job", help="job file (TOML); its format is in docs/job.md")
+    r.add_argument("--out", default=None, help="report folder (default: from the job, else ./report)")
+    r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_run)
 
-    i = sub.add_parser("inspect", help="summarise an FRF file (headers only where possible)")
-    i.add_argument("file")
-    i.add_argument("--json", action="store_true", help="print one JSON object")
+
+def _add_files(sub):
+    i = _sub(sub, "inspect", "summarise an FRF file (headers only where the format allows)",
+             ["hybridfbsm inspect sample_data/hull_measured.uff", "hybridfbsm inspect big.h5 --json | jq .n_freq"])
+    i.add_argument("file", help="FRF file: UFF (.uff/.unv), CSV (.csv) or HDF5 (.h5/.hdf5)")
+    i.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     i.set_defaults(func=_cmd_inspect)
 
-    c = sub.add_parser("convert", help="convert an FRF file to another format (by suffix)")
-    c.add_argument("input")
-    c.add_argument("output")
-    c.add_argument("--kind", choices=["receptance", "mobility", "accelerance"], default=None)
+    c = _sub(sub, "convert", "convert an FRF file to another format (chosen by the output suffix)",
+             ["hybridfbsm convert sample_data/hull_measured.uff hull.h5",
+              "hybridfbsm convert hull.h5 hull.csv --kind receptance",
+              "hybridfbsm convert in.uff out.uff --uff-format ascii --precision double --force"])
+    c.add_argument("input", help="FRF file to read (UFF, CSV or HDF5; never modified)")
+    c.add_argument("output", help="file to write: .uff/.unv, .csv or .h5/.hdf5 (refused if it exists)")
+    c.add_argument("--kind", choices=KINDS, default=None,
+                   help="convert the FRFs to this kind (a 0 Hz line is dropped when dividing by frequency)")
+    c.add_argument("--force", action="store_true", help="replace an existing output file")
+    c.add_argument("--uff-format", choices=["ascii", "binary"], default=None,
+                   help="UFF output: 58 ASCII or 58b binary (default: as the input, ASCII for non-UFF inputs)")
+    c.add_argument("--precision", choices=["single", "double"], default=None,
+                   help="stored precision (default: as the input; UFF fields, HDF5 complex64/128, CSV digits)")
     c.set_defaults(func=_cmd_convert)
 
-    m = sub.add_parser("modes", help="natural frequencies of a propeller-shaft configuration")
-    m.add_argument("config")
-    m.add_argument("--fmax", type=float, default=None, help="highest frequency listed (Hz)")
-    m.add_argument("--json", action="store_true", help="print a JSON list")
+    pl = _sub(sub, "plot", "quick look at an FRF file: magnitude, phase and coherence where present",
+              ["hybridfbsm plot sample_data/assembly_test.csv --outputs 1:+X,15:+X --inputs 1:+X --out fig.png",
+               "hybridfbsm plot hull.h5 --outputs 101:+X --inputs 111:-X --fmin 10 --fmax 120"])
+    pl.add_argument("file", help="FRF file (UFF, CSV or HDF5)")
+    pl.add_argument("--outputs", default=None, help="comma-separated output DOF labels (default all)")
+    pl.add_argument("--inputs", default=None, help="comma-separated input DOF labels (default all)")
+    pl.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default: <file stem>.png here)")
+    pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
+    pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
+    pl.set_defaults(func=_cmd_plot)
+
+
+def _add_model(sub):
+    m = _sub(sub, "modes", "natural frequencies of a propeller-shaft configuration, beside Table 4",
+             ["hybridfbsm modes sample_data/propeller_shaft.toml --fmax 200",
+              "hybridfbsm modes sample_data/propeller_shaft.toml --json"])
+    m.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
+    m.add_argument("--fmax", type=float, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
+    m.add_argument("--json", action="store_true", help="print a JSON list of mode rows")
     m.set_defaults(func=_cmd_modes)
 
-    f = sub.add_parser("frf", help="write the shaft model's FRFs at chosen DOFs")
-    f.add_argument("config")
-    f.add_argument("--out", required=True, help="output file (.uff, .csv, .h5)")
-    f.add_argument("--outputs", default=None, help="comma-separated DOF labels, e.g. 1:+X,20:+Y")
-    f.add_argument("--inputs", default=None, help="comma-separated DOF labels")
-    f.add_argument("--fmin", type=float, default=None, help="Hz (default: [frf] of the configuration)")
-    f.add_argument("--fmax", type=float, default=None, help="Hz")
-    f.add_argument("--df", type=float, default=None, help="Hz")
-    f.add_argument("--kind", choices=["receptance", "mobility", "accelerance"], default=None)
+    f = _sub(sub, "frf", "write the shaft model's FRFs at chosen DOFs",
+             ["hybridfbsm frf sample_data/propeller_shaft.toml --out shaft.h5",
+              "hybridfbsm frf sample_data/propeller_shaft.toml --out hub.uff --outputs propeller:+Y,"
+              "stern_bearing:+Y --inputs propeller:+Y --fmin 1 --fmax 200 --df 0.25 --kind accelerance"])
+    f.add_argument("config", help="shaft configuration (TOML)")
+    f.add_argument("--out", required=True, help="output file (.uff, .csv, .h5); HDF5 is written chunk by chunk")
+    f.add_argument("--outputs", default=None,
+                   help="comma-separated DOF labels, node ids or layout names, e.g. 1:+X,stern_bearing:+Y "
+                        "(default: [frf] outputs)")
+    f.add_argument("--inputs", default=None, help="comma-separated DOF labels (default: [frf] inputs)")
+    f.add_argument("--fmin", type=float, default=None, help="first line, Hz (with --fmax and --df; default [frf])")
+    f.add_argument("--fmax", type=float, default=None, help="last line, Hz")
+    f.add_argument("--df", type=float, default=None, help="line spacing, Hz (> 0)")
+    f.add_argument("--kind", choices=KINDS, default=None, help="FRF kind (default: [frf] kind, else receptance)")
+    f.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     f.set_defaults(func=_cmd_frf)
+
+    d = _sub(sub, "dofs", "list node numbers, names and coordinates of a shaft configuration or an FRF file",
+             ["hybridfbsm dofs sample_data/propeller_shaft.toml", "hybridfbsm dofs sample_data/hull_measured.h5 --json"])
+    d.add_argument("file", help="shaft configuration (.toml: nodes with layout names) or FRF file (its DOFs)")
+    d.add_argument("--json", action="store_true", help="print one JSON object")
+    d.set_defaults(func=_cmd_dofs)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    p = argparse.ArgumentParser(prog="hybridfbsm", description="Hybrid FRF-based substructuring of propeller "
+                                "shaft lines: measured hull FRFs + a modelled shaft, coupled at the bearings.",
+                                epilog="run 'hybridfbsm COMMAND --help' for a command's options and examples; "
+                                "docs/cli.md has worked examples")
+    p.add_argument("--version", action=_VersionAction, help="print the version and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_run(sub)
+    _add_files(sub)
+    _add_model(sub)
     return p
 
 
