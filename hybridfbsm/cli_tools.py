@@ -88,8 +88,12 @@ def frequency_grid(fmin, fmax, df, max_lines: int = MAX_LINES):
     return fmin + df * np.arange(n)
 
 
-def chunk_lines(n_dof: int, n_out: int, n_in: int, budget: int = CHUNK_BYTES) -> int:
-    """Lines per chunk so that one chunk's (lines x model size) complex arrays stay near ``budget`` bytes."""
+def chunk_lines(n_dof: int, n_out: int, n_in: int, budget: int | None = None) -> int:
+    """Lines per chunk so that one chunk's (lines x model size) complex arrays stay near ``budget`` bytes.
+
+    ``budget`` defaults to :data:`CHUNK_BYTES`.
+    """
+    budget = CHUNK_BYTES if budget is None else budget
     per_line = 16 * max(n_dof, n_out * n_in, 1) * 2
     return max(1, budget // per_line)
 

@@ -222,3 +222,33 @@ def test_missing_pairs_written_and_atomic(tmp_path):
     with pytest.raises(FormatError, match="infinite"):
         fcsv.write(frf.replace(data=data), p)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["w.csv"]
+
+
+def test_header_key_given_twice_is_refused_naming_both_lines(tmp_path):
+    """Two '# units:' lines used to take the last one silently (a factor 9.81 error)."""
+    p = tmp_path / "twice.csv"
+    p.write_text("# kind: accelerance\n# units: g/N\n# units: (m/s^2)/N\nfreq_hz,output,input,real,imag\n"
+                 "1,1:+X,1:+X,1,0\n")
+    with pytest.raises(FormatError, match=r"twice.csv: line 3: header key 'units' is given twice \(first on line 2\)"):
+        fcsv.read(p)
+    with pytest.raises(FormatError, match="line 3"):
+        importers.summary(p)
+
+
+def test_unknown_header_key_is_refused_listing_the_known_ones(tmp_path):
+    """'# unit: g/N' (a typo) used to leave the units unknown without a word."""
+    p = tmp_path / "typo.csv"
+    p.write_text("# kind: accelerance\n# unit: g/N\nfreq_hz,output,input,real,imag\n1,1:+X,1:+X,1,0\n")
+    with pytest.raises(FormatError) as err:
+        fcsv.read(p)
+    msg = str(err.value)
+    assert "typo.csv: line 2: unknown header key 'unit'" in msg
+    assert all(k in msg for k in fcsv.HEADER_KEYS)
+
+
+def test_free_comments_and_repeated_comment_keys_are_accepted(tmp_path):
+    p = tmp_path / "notes.csv"
+    p.write_text("# Hull test, shaft removed\n# comment: run 3\n# comment: tap tip: steel\n# kind: mobility\n"
+                 "# units: (m/s)/N\nfreq_hz,output,input,real,imag\n1,1:+X,1:+X,2,0\n")
+    frf = fcsv.read(p)
+    assert frf.units == "SI" and frf.data[0, 0, 0] == 2

@@ -62,10 +62,33 @@ class _Table:
     notes: list = field(default_factory=list)
 
 
+#: header keys of ``# key: value`` lines; any other key (a typo such as ``unit``) is refused
+HEADER_KEYS = ("hybridfbsm-csv", "layout", "kind", "units", "values", "phase", "source", "comment")
+#: keys that may appear on several lines (free text)
+_REPEATABLE = ("comment",)
+_KEY = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
 # =================================================================== header
+def _header_line(path: Path, n: int, line: str, meta: dict, seen: dict) -> None:
+    """Record one ``# key: value`` line; a comment without a one-word key before a colon is free text."""
+    key, sep, value = line[1:].partition(":")
+    key = key.strip().lower()
+    if not sep or not _KEY.match(key):
+        return
+    if key not in HEADER_KEYS:
+        raise FormatError(f"{path}: line {n}: unknown header key {key!r}; known keys: {', '.join(HEADER_KEYS)} "
+                          "(write free text as '# comment: ...')")
+    if key in seen and key not in _REPEATABLE:
+        raise FormatError(f"{path}: line {n}: header key {key!r} is given twice (first on line {seen[key]}); "
+                          "each key may appear once")
+    seen.setdefault(key, n)
+    meta[key] = value.strip() if key not in _REPEATABLE else (meta.get(key, "") + " " + value.strip()).strip()
+
+
 def _preamble(path: Path) -> tuple[dict, list[str], int]:
     """``# key: value`` lines, column names and the number of lines before the data."""
-    meta, n = {}, 0
+    meta, seen, n = {}, {}, 0
     with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
         for raw in fh:
             n += 1
@@ -73,9 +96,7 @@ def _preamble(path: Path) -> tuple[dict, list[str], int]:
             if not line:
                 continue
             if line.startswith("#"):
-                key, sep, value = line[1:].partition(":")
-                if sep:
-                    meta[key.strip().lower()] = value.strip()
+                _header_line(path, n, line, meta, seen)
                 continue
             names = next(_csv.reader([line]))
             return meta, [c.strip() for c in names], n

@@ -370,4 +370,5 @@ def summary(path) -> dict:
                 "f_min_hz": float(freq[0]), "f_max_hz": float(freq[-1]), "kind": kind, "units": units,
                 "outputs": outs.labels, "inputs": ins.labels, "n_functions": len(outs) * len(ins),
                 "dtype": str(d.dtype), "chunks": list(d.chunks) if d.chunks else None,
-                "coherence": "coherence" in f, "source": _attr(f, "source", ""), "problem": None}
+                "coherence": "coherence" in f, "source": _attr(f, "source", ""),
+                "unit_label": _attr(f, "unit_label", None), "problem": None}
