@@ -14,7 +14,7 @@ from .errors import ConfigError, FormatError
 #: most frequency lines ``hybridfbsm frf`` computes (10^7 lines of 1x1 complex are 160 MB)
 MAX_LINES = 10_000_000
 #: target size of one chunk's working arrays in the FRF computation, bytes
-CHUNK_BYTES = 64 * 2**20
+CHUNK_BYTES = 32 * 2**20
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
 

@@ -40,13 +40,16 @@ def test_convert_round_trip_through_hdf5_and_csv(tmp_path):
 
 
 def test_convert_to_another_kind_drops_the_zero_line(tmp_path):
-    out = tmp_path / "rec.h5"
-    r = cli("convert", SAMPLE / "hull_measured.h5", out, "--kind", "receptance")
-    assert r.returncode == 0, r.stderr
-    acc, rec = importers.read(SAMPLE / "hull_measured.h5"), importers.read(out)
-    assert rec.kind == "receptance" and rec.freq[0] > 0
-    w2 = (2 * np.pi * rec.freq) ** 2
-    np.testing.assert_allclose(-w2[:, None, None] * rec.data, acc.data[1:], rtol=1e-12)
+    """The sample HDF5 is complex64: kept single by default (one float32 rounding), exact with --precision double."""
+    acc = importers.read(SAMPLE / "hull_measured.h5")
+    for extra, rtol in (([], 2 ** -23), (["--precision", "double"], 1e-12)):
+        out = tmp_path / f"rec{len(extra)}.h5"
+        r = cli("convert", SAMPLE / "hull_measured.h5", out, "--kind", "receptance", *extra)
+        assert r.returncode == 0, r.stderr
+        rec = importers.read(out)
+        assert rec.kind == "receptance" and rec.freq[0] > 0
+        w2 = (2 * np.pi * rec.freq) ** 2
+        np.testing.assert_allclose(-w2[:, None, None] * rec.data, acc.data[1:], rtol=rtol)
 
 
 def test_failing_command_prints_one_line_naming_the_file():

@@ -140,10 +140,9 @@ def test_convert_single_uff_to_hdf5_stays_single(tmp_path, capsys):
 
 def test_convert_double_ascii_round_trips_exactly_through_58b(tmp_path, capsys):
     """Double-precision ASCII in, 58b double out: the stored E20.12 values come back unchanged."""
-    src = ROOT.parent / "shared" / "data" / "real" / "pyuff-beam-frf" / "measurement_lf.uff"
-    if not src.is_file():
-        src = tmp_path / "d.uff"
-        importers.uff.write(importers.read(SAMPLE / "hull_measured.h5", band=(0, 20)), src, precision="double")
+    src = tmp_path / "d.uff"
+    importers.uff.write(importers.read(SAMPLE / "hull_measured.h5", band=(0, 20)), src, precision="double")
+    assert not importers.summary(src)["binary"]
     out = tmp_path / "b.uff"
     code, _, err = run(capsys, "convert", src, out, "--uff-format", "binary")
     assert code == 0, err
