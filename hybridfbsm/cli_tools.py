@@ -154,13 +154,14 @@ def _chunk(model, freq, outs, ins, kind, method, bar):
 
 
 def _write_hdf5_blocks(out, freq, outs, ins, kind, source, starts, blocks) -> str:
+    from .frf import SI_UNITS
     from .importers import hdf5
 
     with hdf5.Writer(out, freq, outs, ins, kind, "SI", source=source) as w:
         for s, frf in zip(starts, blocks):
             w.write(s, frf.data)
     return (f"FRF({kind}, {len(freq)} lines {freq[0]:g}-{freq[-1]:g} Hz, {len(outs)} outputs x {len(ins)} "
-            "inputs, units SI)")
+            f"inputs, units {SI_UNITS[kind]})")
 
 
 def _write_whole(out, freq, outs, ins, kind, source, blocks) -> str:
