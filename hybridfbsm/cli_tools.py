@@ -130,6 +130,7 @@ def model_frf_to_file(config, out, outputs=None, inputs=None, freq=None, kind=No
     from . import shaftline
     from .importers import SUFFIXES
 
+    check_output(out)
     req = shaftline.frf_request(config)
     freq = req["freq"] if freq is None else freq
     model = shaftline.build(config, "grounded")
@@ -145,6 +146,23 @@ def model_frf_to_file(config, out, outputs=None, inputs=None, freq=None, kind=No
     if SUFFIXES.get(Path(out).suffix.lower()) == "hdf5":
         return _write_hdf5_blocks(out, freq, outs, ins, kind, config["_source"], starts, blocks)
     return _write_whole(out, freq, outs, ins, kind, config["_source"], blocks)
+
+
+def check_output(out) -> None:
+    """Refuse, before any computation, an output whose suffix names no format or whose folder is not writable."""
+    import os
+
+    from .importers import SUFFIXES
+
+    out = Path(out)
+    if SUFFIXES.get(out.suffix.lower()) is None:
+        raise ConfigError(f"{out}: cannot tell which format to write from the suffix {out.suffix!r}; use .uff, "
+                          ".unv, .csv, .h5 or .hdf5")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"cannot write {out}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"cannot write {out}: folder {folder} is not writable")
 
 
 def _chunk(model, freq, outs, ins, kind, method, bar):

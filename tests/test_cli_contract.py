@@ -84,6 +84,19 @@ def test_frf_grid_options_are_checked(tmp_path, capsys, fmin, fmax, df, needle):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_frf_output_problems_are_found_before_the_computation(tmp_path, capsys, monkeypatch):
+    from hybridfbsm import shaftline
+
+    def no_build(*a, **k):
+        raise AssertionError("the model was built before the output was checked")
+
+    monkeypatch.setattr(shaftline, "build", no_build)
+    code, _, err = run(capsys, "frf", CONFIG, "--out", tmp_path / "f.txt")
+    one_line_error(code, err, "f.txt", "suffix")
+    code, _, err = run(capsys, "frf", CONFIG, "--out", tmp_path / "nofolder" / "f.h5")
+    one_line_error(code, err, "nofolder", "does not exist")
+
+
 # ------------------------------------------------------------------ item 14: convert tells about the 0 Hz line
 def test_convert_to_receptance_says_the_zero_line_is_dropped(tmp_path, capsys):
     out = tmp_path / "rec.h5"
