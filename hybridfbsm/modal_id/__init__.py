@@ -1,0 +1,242 @@
+"""Modal identification from measured or predicted FRFs: pLSCF poles, automatic selection, LSFD shapes.
+
+>>> est = identify_modes(frf, band=(20, 400))              # doctest: +SKIP
+>>> est.to_frame()                                          # doctest: +SKIP
+>>> est.diagram.plot(ax)                                    # doctest: +SKIP
+>>> model = est.to_modal_model()     # a ModalModel: synthesis, correlation  # doctest: +SKIP
+>>> write_shapes(est, "fit.uff")     # UFF 55, or "fit.csv" (table + shapes)  # doctest: +SKIP
+
+The steps and the selection rules are described in docs/modal_id.md.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybridfbsm.errors import FormatError, GridError
+from hybridfbsm.frf import FRF, KIND_POWER
+
+from .estimate import ModalEstimate
+from .lscf import OrderPoles, poles_by_order
+from .lsfd import lsfd, mpc, mpd
+from .selection import SelectionRules, select_poles
+from .stabilisation import Criteria, StabilisationDiagram, stabilise
+
+__all__ = ["identify", "identify_modes", "identify_file", "modal_rows", "write_shapes", "ModalEstimate",
+           "StabilisationDiagram", "Criteria", "SelectionRules", "OrderPoles", "equation_weights",
+           "default_max_order"]
+
+
+def default_max_order(n_in: int) -> int:
+    """Default highest polynomial order: about 120 poles in all, between 8 and 60 orders."""
+    return int(min(60, max(8, np.ceil(120 / max(n_in, 1)))))
+
+
+def equation_weights(data: np.ndarray, coherence: np.ndarray | None = None,
+                     noise_var: np.ndarray | None = None) -> np.ndarray:
+    """Real weights (n_f, n_out) of the pLSCF equation errors per line and output.
+
+    Parameters
+    ----------
+    data : (n_f, n_out, n_in) complex array
+    coherence : (n_f, n_out, n_in) array, optional
+        Ordinary coherence; the FRF variance is taken as
+        (1 - g^2) / g^2 |H|^2 (g clipped to 0.01-0.9999).
+    noise_var : (n_f, n_out) or (n_f, n_out, n_in) array, optional
+        Variance of the FRF estimate (takes precedence over coherence).
+
+    Returns
+    -------
+    (n_f, n_out) array
+        1 / sqrt(mean variance over the inputs) when a variance is known,
+        else 1 / rms of each output over the band (so that every output
+        counts alike).
+    """
+    if noise_var is None and coherence is not None:
+        g2 = np.clip(coherence, 1e-4, 0.9999)
+        noise_var = (1 - g2) / g2 * np.abs(data) ** 2
+    if noise_var is not None:
+        var = np.asarray(noise_var, float)
+        var = var.mean(axis=2) if var.ndim == 3 else var
+        if var.shape != data.shape[:2]:
+            raise GridError(f"noise variance has shape {var.shape}; expected {data.shape[:2]} (lines, outputs)")
+        floor = 1e-12 * max(float(np.nanmax(var)), 1e-300)
+        return 1 / np.sqrt(np.maximum(var, floor))
+    rms = np.sqrt(np.mean(np.abs(data) ** 2, axis=(0, 2)))
+    rms[rms == 0] = 1.0
+    return np.broadcast_to(1 / rms, data.shape[:2]).copy()
+
+
+def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_order: int = 1,
+             band=None, weights=None, criteria: Criteria = Criteria(), rules: SelectionRules = SelectionRules(),
+             residuals: bool = True, where: str = "FRF") -> ModalEstimate:
+    """Identify modes from FRF arrays (the array-level API).
+
+    Parameters
+    ----------
+    freq : (n_f,) array
+        Frequencies in Hz (> 0).
+    data : (n_f, n_out, n_in) complex array
+    power : int
+        Receptance power of the data: 0 receptance, 1 mobility, 2 accelerance.
+    max_order, min_order : int
+        Polynomial orders of the diagram (default max: :func:`default_max_order`).
+    band : (lo_hz, hi_hz), optional
+        Poles outside it are dropped (default: the data's span).
+    weights : (n_f, n_out) array, optional
+        Equation weights (default: :func:`equation_weights` of the data).
+    criteria : Criteria
+        Stabilisation tolerances.
+    rules : SelectionRules
+        Automatic selection rules.
+    residuals : bool
+        Fit upper and lower residuals in the LSFD step.
+    where : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ModalEstimate
+    """
+    freq = np.asarray(freq, float)
+    data = np.asarray(data, np.complex128)
+    _check(freq, data, where)
+    n_in = data.shape[2]
+    max_order = default_max_order(n_in) if max_order is None else int(max_order)
+    if not 1 <= min_order <= max_order:
+        raise ValueError(f"{where}: model orders {min_order}..{max_order} are not a valid range (1 <= min <= max)")
+    band = (freq[0], freq[-1]) if band is None else (float(band[0]), float(band[1]))
+    w = equation_weights(data) if weights is None else np.asarray(weights, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        orders = poles_by_order(freq, data, w, range(min_order, max_order + 1), band)
+    diagram = stabilise(orders, criteria)
+    chosen = select_poles(diagram, rules)
+    diagram.selected_hz = chosen.freq_hz
+    diagram.indicator = (freq, np.abs(data).sum(axis=(1, 2)))
+    fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+    return ModalEstimate(frequency_hz=chosen.freq_hz, damping=chosen.damping, poles=chosen.poles,
+                         shapes=fit.shapes, participation=fit.participation, mpc=mpc(fit.shapes),
+                         mpd=mpd(fit.shapes), residues=fit.residues, upper_residual=fit.upper_residual,
+                         lower_residual=fit.lower_residual, cluster_size=chosen.n_members, diagram=diagram)
+
+
+def _check(freq, data, where):
+    if data.ndim != 3 or data.shape[0] != len(freq):
+        raise GridError(f"{where}: data must be (n_f, n_out, n_in) with n_f = {len(freq)}, got {data.shape}")
+    if len(freq) < 8:
+        raise GridError(f"{where}: {len(freq)} lines in the band; modal identification needs at least 8")
+    if np.any(freq <= 0):
+        raise GridError(f"{where}: line at {freq[freq <= 0][0]:g} Hz; identification needs lines above 0 Hz")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        f, o, i = np.argwhere(bad)[0]
+        raise FormatError(f"{where}: non-finite FRF value at {freq[f]:g} Hz (output {o}, input {i}); "
+                          "identification needs every FRF column complete")
+
+
+def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_order: int = 1,
+                   weighting: str = "auto", noise_var=None, criteria: Criteria = Criteria(),
+                   rules: SelectionRules = SelectionRules(), residuals: bool = True) -> ModalEstimate:
+    """Identify the modes of an FRF object in a band.
+
+    Parameters
+    ----------
+    frf : FRF
+        Any kind; the 0 Hz line is dropped.
+    band : (lo_hz, hi_hz), optional
+        Frequency band (default: all lines).
+    max_order, min_order : int
+        Polynomial orders of the stabilisation diagram.
+    weighting : {"auto", "coherence", "noise", "rms", "none"}
+        "auto": the noise variance if given, else the coherence if the FRF
+        has one, else per-output rms normalisation.
+    noise_var : (n_f, n_out[, n_in]) array, optional
+        Variance of the FRF on the band's lines.
+    criteria, rules, residuals
+        As for :func:`identify`.
+
+    Returns
+    -------
+    ModalEstimate
+        With ``outputs``, ``inputs``, ``kind`` and ``source`` of the FRF.
+    """
+    lo, hi = (None, None) if band is None else band
+    sub = frf.band(lo, hi)
+    keep = sub.freq > 0
+    where = frf.source or repr(frf)
+    if not keep.any():
+        raise GridError(f"{where}: no line above 0 Hz in the band")
+    data, freq = sub.data[keep], sub.freq[keep]
+    coh = None if sub.coherence is None else sub.coherence[keep]
+    weights = _weights(weighting, data, coh, noise_var, where)
+    est = identify(freq, data, power=KIND_POWER[frf.kind], max_order=max_order, min_order=min_order,
+                   band=(freq[0], freq[-1]), weights=weights, criteria=criteria, rules=rules,
+                   residuals=residuals, where=where)
+    return est.with_dofs(frf.outputs, frf.inputs, frf.kind, frf.units, frf.source)
+
+
+def _weights(weighting, data, coh, noise_var, where):
+    if weighting not in ("auto", "coherence", "noise", "rms", "none"):
+        raise ValueError(f"weighting {weighting!r}: expected auto, coherence, noise, rms or none")
+    if weighting == "none":
+        return np.ones(data.shape[:2])
+    if weighting == "coherence" and coh is None:
+        raise FormatError(f"{where}: weighting='coherence' but the FRF carries no coherence")
+    if weighting == "noise" and noise_var is None:
+        raise ValueError(f"{where}: weighting='noise' needs noise_var")
+    if weighting == "rms":
+        return equation_weights(data)
+    if weighting == "coherence":
+        return equation_weights(data, coherence=coh)
+    return equation_weights(data, coherence=coh, noise_var=noise_var)
+
+
+def identify_file(path, band=None, **options) -> ModalEstimate:
+    """Read an FRF file (UFF, CSV, HDF5) and identify its modes (``options`` as for :func:`identify_modes`)."""
+    from hybridfbsm import importers
+
+    frf = importers.read(path, band=None if band is None else tuple(band))
+    return identify_modes(frf, band=band, **options)
+
+
+def modal_rows(path, band=None, plot=None, **options) -> list[dict]:
+    """The modes of an FRF file as rows for the ``hybridfbsm modal`` command.
+
+    Parameters
+    ----------
+    path : path-like
+        FRF file.
+    band : (lo_hz, hi_hz), optional
+    plot : path-like, optional
+        Write the stabilisation diagram to this image file.
+    **options
+        As for :func:`identify_modes`.
+
+    Returns
+    -------
+    list of dict
+        One per mode: ``mode, frequency_hz, damping, mpc, mpd_deg, cluster_size``
+        and ``participation`` magnitude per input label.
+    """
+    est = identify_file(path, band=band, **options)
+    if plot is not None:
+        est.diagram.save(plot)
+    return est.rows()
+
+
+def write_shapes(estimate: ModalEstimate, path, scaling: str = "auto") -> None:
+    """Write identified modes as UFF 55 (``.uff``/``.unv``) or a modal table + shapes CSV (``.csv``).
+
+    Parameters
+    ----------
+    estimate : ModalEstimate
+    path : path-like
+    scaling : {"auto", "mass", "unit"}
+        "mass": mass-normalised real shapes (needs a driving point);
+        "unit": shapes scaled to a largest component of 1 (modal mass not
+        known); "auto": "mass" when a driving point exists, else "unit".
+    """
+    from hybridfbsm import importers
+
+    importers.write_modal(estimate.to_modal_model(scaling=scaling), path)

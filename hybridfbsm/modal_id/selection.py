@@ -1,0 +1,148 @@
+"""Automatic pole selection from a stabilisation diagram (no GUI).
+
+Rules (see docs/modal_id.md):
+
+1. Candidates are the poles that are stable in frequency, damping and
+   vector against ``min_run`` consecutive lower orders, with damping in
+   (0, ``max_damping``).
+2. Candidates are clustered by complete linkage on the distance
+   ``max(|df|/f / freq_tol, |dz|/z / damping_tol, (1 - MAC) / vector_tol)``
+   cut at 1, so that every pair inside a cluster lies within all three
+   tolerances.
+3. A cluster is kept when its poles come from at least ``min_orders``
+   distinct model orders.
+4. A mode is the cluster's median frequency and median damping; its pole
+   vector is that of the member nearest to the median.
+5. Kept clusters closer than the tolerances to a larger kept cluster (a
+   mode split in two by scatter) are dropped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .stabilisation import StabilisationDiagram, vector_mac
+
+
+@dataclass(frozen=True)
+class SelectionRules:
+    """Tolerances of the automatic pole selection.
+
+    Attributes
+    ----------
+    min_run : int
+        Consecutive fully stable orders a candidate pole needs (default 2).
+    max_damping : float
+        Largest damping ratio accepted (-), default 0.2.
+    freq_tol, damping_tol, vector_tol : float
+        Cluster tolerances: relative frequency (0.5 %), relative damping
+        (30 %) and 1 - MAC of the pole vectors (5 %).
+    min_orders : int or None
+        Distinct orders a cluster needs; None: max(3, 15 % of the orders).
+    """
+
+    min_run: int = 2
+    max_damping: float = 0.2
+    freq_tol: float = 0.005
+    damping_tol: float = 0.3
+    vector_tol: float = 0.05
+    min_orders: int | None = None
+
+
+@dataclass(frozen=True)
+class Selected:
+    """Modes picked from a diagram: poles (rad/s), frequency (Hz), damping, pole vectors, cluster sizes."""
+
+    poles: np.ndarray
+    freq_hz: np.ndarray
+    damping: np.ndarray
+    participation: np.ndarray
+    n_members: np.ndarray
+
+
+def _candidates(diagram: StabilisationDiagram, rules: SelectionRules):
+    rows = []
+    for o, run in zip(diagram.orders, diagram.run):
+        ok = (run >= rules.min_run) & (o.damping > 0) & (o.damping < rules.max_damping)
+        for k in np.flatnonzero(ok):
+            rows.append((o.order, o.freq_hz[k], o.damping[k], o.participation[k]))
+    return rows
+
+
+def _distance(f, z, vec, rules):
+    df = np.abs(f[:, None] - f[None, :]) / np.maximum(f[:, None], f[None, :]) / rules.freq_tol
+    dz = np.abs(z[:, None] - z[None, :]) / np.maximum(z[:, None], z[None, :]) / rules.damping_tol
+    num = np.abs(vec.conj() @ vec.T) ** 2
+    norm = np.sum(np.abs(vec) ** 2, axis=1)
+    dv = (1 - num / np.outer(norm, norm)) / rules.vector_tol
+    return np.maximum(np.maximum(df, dz), dv)
+
+
+def _clusters(dist: np.ndarray) -> np.ndarray:
+    from scipy.cluster.hierarchy import fcluster, linkage
+    from scipy.spatial.distance import squareform
+
+    if len(dist) == 1:
+        return np.array([1])
+    np.fill_diagonal(dist, 0.0)
+    tree = linkage(squareform(dist, checks=False), method="complete")
+    return fcluster(tree, t=1.0, criterion="distance")
+
+
+def select_poles(diagram: StabilisationDiagram, rules: SelectionRules = SelectionRules()) -> Selected:
+    """Pick physical modes from a stabilisation diagram by clustering its stable poles.
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    rules : SelectionRules
+
+    Returns
+    -------
+    Selected
+        Modes sorted by frequency (possibly none).
+    """
+    n_in = diagram.orders[0].participation.shape[1] if diagram.orders else 1
+    rows = _candidates(diagram, rules)
+    if not rows:
+        return _empty(n_in)
+    order = np.array([r[0] for r in rows])
+    f = np.array([r[1] for r in rows])
+    z = np.array([r[2] for r in rows])
+    vec = np.array([r[3] for r in rows])
+    labels = _clusters(_distance(f, z, vec, rules))
+    need = rules.min_orders or max(3, int(np.ceil(0.15 * len(diagram.orders))))
+    modes = []
+    for lab in np.unique(labels):
+        idx = np.flatnonzero(labels == lab)
+        if len(np.unique(order[idx])) < need:
+            continue
+        fm, zm = np.median(f[idx]), np.median(z[idx])
+        best = idx[np.argmin(np.abs(f[idx] - fm) / fm + np.abs(z[idx] - zm) / zm)]
+        modes.append((fm, zm, vec[best], len(idx)))
+    modes = _drop_duplicates(modes, rules)
+    if not modes:
+        return _empty(n_in)
+    modes.sort(key=lambda m: m[0])
+    fm = np.array([m[0] for m in modes])
+    zm = np.array([m[1] for m in modes])
+    wn = 2 * np.pi * fm
+    poles = -zm * wn + 1j * wn * np.sqrt(1 - zm ** 2)
+    return Selected(poles, fm, zm, np.array([m[2] for m in modes]), np.array([m[3] for m in modes]))
+
+
+def _drop_duplicates(modes, rules):
+    modes = sorted(modes, key=lambda m: -m[3])
+    kept = []
+    for m in modes:
+        dup = any(abs(m[0] - k[0]) / k[0] < rules.freq_tol
+                  and 1 - vector_mac(m[2][None], k[2][None])[0] < rules.vector_tol for k in kept)
+        if not dup:
+            kept.append(m)
+    return kept
+
+
+def _empty(n_in: int) -> Selected:
+    return Selected(np.zeros(0, complex), np.zeros(0), np.zeros(0), np.zeros((0, n_in), complex),
+                    np.zeros(0, int))
