@@ -25,7 +25,7 @@ from .stabilisation import Criteria, StabilisationDiagram, stabilise
 
 __all__ = ["identify", "identify_modes", "identify_file", "modal_rows", "write_shapes", "ModalEstimate",
            "StabilisationDiagram", "Criteria", "SelectionRules", "OrderPoles", "equation_weights",
-           "default_max_order"]
+           "default_max_order", "contribution", "poles_data"]
 
 
 def default_max_order(n_in: int) -> int:
@@ -84,8 +84,10 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
         Polynomial orders of the diagram (default max: :func:`default_max_order`).
     band : (lo_hz, hi_hz), optional
         Poles outside it are dropped (default: the data's span).
-    weights : (n_f, n_out) array, optional
-        Equation weights (default: :func:`equation_weights` of the data).
+    weights : (n_f, n) array, optional
+        Equation weights per line and output of the pole fit (the data's
+        outputs, or its inputs when :func:`poles_data` transposes it);
+        default :func:`equation_weights`.
     criteria : Criteria
         Stabilisation tolerances.
     rules : SelectionRules
@@ -102,23 +104,59 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
     freq = np.asarray(freq, float)
     data = np.asarray(data, np.complex128)
     _check(freq, data, where)
-    n_in = data.shape[2]
+    pole_data = poles_data(data)
+    n_in = pole_data.shape[2]
     max_order = default_max_order(n_in) if max_order is None else int(max_order)
     if not 1 <= min_order <= max_order:
         raise ValueError(f"{where}: model orders {min_order}..{max_order} are not a valid range (1 <= min <= max)")
     band = (freq[0], freq[-1]) if band is None else (float(band[0]), float(band[1]))
-    w = equation_weights(data) if weights is None else np.asarray(weights, float)
+    w = equation_weights(pole_data) if weights is None else np.asarray(weights, float)
+    if w.shape != pole_data.shape[:2]:
+        raise GridError(f"{where}: weights have shape {w.shape}; expected {pole_data.shape[:2]} (lines, outputs of "
+                        "the pole fit)")
     with np.errstate(divide="ignore", invalid="ignore"):
-        orders = poles_by_order(freq, data, w, range(min_order, max_order + 1), band)
+        orders = poles_by_order(freq, pole_data, w, range(min_order, max_order + 1), band)
     diagram = stabilise(orders, criteria)
     chosen = select_poles(diagram, rules)
     diagram.selected_hz = chosen.freq_hz
     diagram.indicator = (freq, np.abs(data).sum(axis=(1, 2)))
     fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+    weak = contribution(freq, data, chosen.poles, fit.residues, power) < rules.min_contribution
+    if weak.any():
+        chosen = chosen.take(~weak)
+        diagram.selected_hz = chosen.freq_hz
+        fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+    longer = fit.shapes if data.shape[1] >= data.shape[2] else fit.participation
     return ModalEstimate(frequency_hz=chosen.freq_hz, damping=chosen.damping, poles=chosen.poles,
-                         shapes=fit.shapes, participation=fit.participation, mpc=mpc(fit.shapes),
-                         mpd=mpd(fit.shapes), residues=fit.residues, upper_residual=fit.upper_residual,
+                         shapes=fit.shapes, participation=fit.participation, mpc=mpc(longer),
+                         mpd=mpd(longer), residues=fit.residues, upper_residual=fit.upper_residual,
                          lower_residual=fit.lower_residual, cluster_size=chosen.n_members, diagram=diagram)
+
+
+def poles_data(data: np.ndarray) -> np.ndarray:
+    """The FRF matrix the poles are fitted on: the data, or its transpose when it has more inputs than outputs.
+
+    The matrix-fraction model needs at least as many outputs as references;
+    by reciprocity H^T has the same poles, so a row of a roving-hammer test
+    (1 output x many inputs) is fitted as many outputs x 1 reference.
+    """
+    return data if data.shape[1] >= data.shape[2] else data.transpose(0, 2, 1)
+
+
+def contribution(freq, data, poles, residues, power: int) -> np.ndarray:
+    """Peak response of each mode's own term relative to the measured response at its frequency (-).
+
+    ``||(j w_d)^q A_r / (j w_d - lambda_r)||_F / ||H(f_r)||_F`` with H on the
+    line nearest to the mode; a pole with a small value is a mathematical
+    pole that the fit needs little of.
+    """
+    out = np.zeros(len(poles))
+    for r, lam in enumerate(poles):
+        jw = 1j * lam.imag
+        k = np.argmin(np.abs(freq - lam.imag / (2 * np.pi)))
+        ref = np.linalg.norm(data[k])
+        out[r] = np.linalg.norm(residues[r] * jw ** power / (jw - lam)) / ref if ref > 0 else np.inf
+    return out
 
 
 def _check(freq, data, where):
@@ -151,8 +189,9 @@ def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_ord
     weighting : {"auto", "coherence", "noise", "rms", "none"}
         "auto": the noise variance if given, else the coherence if the FRF
         has one, else per-output rms normalisation.
-    noise_var : (n_f, n_out[, n_in]) array, optional
-        Variance of the FRF on the band's lines.
+    noise_var : (n_f, n_out, n_in) array, optional
+        Variance of the FRF on the band's lines above 0 Hz ((n_f, n_out) is
+        accepted when n_out >= n_in).
     criteria, rules, residuals
         As for :func:`identify`.
 
@@ -169,7 +208,10 @@ def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_ord
         raise GridError(f"{where}: no line above 0 Hz in the band")
     data, freq = sub.data[keep], sub.freq[keep]
     coh = None if sub.coherence is None else sub.coherence[keep]
-    weights = _weights(weighting, data, coh, noise_var, where)
+    if data.shape[1] < data.shape[2]:  # the poles are fitted on H^T (see poles_data)
+        coh = None if coh is None else coh.transpose(0, 2, 1)
+        noise_var = None if noise_var is None or np.ndim(noise_var) != 3 else np.transpose(noise_var, (0, 2, 1))
+    weights = _weights(weighting, poles_data(data), coh, noise_var, where)
     est = identify(freq, data, power=KIND_POWER[frf.kind], max_order=max_order, min_order=min_order,
                    band=(freq[0], freq[-1]), weights=weights, criteria=criteria, rules=rules,
                    residuals=residuals, where=where)

@@ -29,9 +29,10 @@ class ModalEstimate:
         Modal participation at the inputs, with residue A_r = shapes_r participation_r^T
         (receptance, m/N per rad/s).
     mpc : (n_modes,) array
-        Modal phase collinearity (1 = real mode).
+        Modal phase collinearity (1 = real mode) of the shape, or of the
+        participation vector when there are more inputs than outputs.
     mpd : (n_modes,) array
-        Mean phase deviation in degrees (0 = real mode).
+        Mean phase deviation in degrees (0 = real mode), of the same vector.
     residues : (n_modes, n_out, n_in) complex array
         LSFD residues of every FRF column.
     upper_residual, lower_residual : (n_out, n_in) arrays

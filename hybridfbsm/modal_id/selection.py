@@ -40,6 +40,10 @@ class SelectionRules:
         (30 %) and 1 - MAC of the pole vectors (5 %).
     min_orders : int or None
         Distinct orders a cluster needs; None: max(3, 15 % of the orders).
+    min_contribution : float
+        After the LSFD fit, modes whose own peak response is below this
+        fraction of the measured response at their frequency are dropped
+        (default 0.25; see :func:`hybridfbsm.modal_id.contribution`).
     """
 
     min_run: int = 2
@@ -48,6 +52,7 @@ class SelectionRules:
     damping_tol: float = 0.3
     vector_tol: float = 0.05
     min_orders: int | None = None
+    min_contribution: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,11 @@ class Selected:
     damping: np.ndarray
     participation: np.ndarray
     n_members: np.ndarray
+
+    def take(self, keep: np.ndarray) -> "Selected":
+        """The modes where ``keep`` is True."""
+        return Selected(self.poles[keep], self.freq_hz[keep], self.damping[keep], self.participation[keep],
+                        self.n_members[keep])
 
 
 def _candidates(diagram: StabilisationDiagram, rules: SelectionRules):

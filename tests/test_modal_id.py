@@ -1,0 +1,204 @@
+"""Modal identification (pLSCF + selection + LSFD) against independent truths.
+
+Truths: modes that synthesised the data (closed-form modal superposition),
+pure noise (no modes), FE eigenvalues of a chain, the peer library
+sdypy-EMA's LSCF on the two real measured beams, and file round trips.
+"""
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridfbsm import importers
+from hybridfbsm.correlate import mac
+from hybridfbsm.dofs import DofTable
+from hybridfbsm.errors import FormatError, GridError
+from hybridfbsm.frf import FRF
+from hybridfbsm.modal import ModalModel, modes_from_matrices
+from hybridfbsm.modal_id import (Criteria, identify, identify_modes, modal_rows, mpc, mpd, write_shapes)
+from hybridfbsm.peaks import pick_peaks
+
+REAL = Path(__file__).parent / "data" / "real"
+
+
+def _noisy(frf: FRF, level: float, seed: int) -> FRF:
+    """Complex Gaussian noise of ``level`` times each FRF's rms over the band."""
+    rng = np.random.default_rng(seed)
+    rms = np.sqrt(np.mean(np.abs(frf.data) ** 2, axis=0))
+    noise = (rng.standard_normal(frf.shape) + 1j * rng.standard_normal(frf.shape)) / np.sqrt(2)
+    return frf.replace(data=frf.data + level * rms * noise)
+
+
+@pytest.fixture(scope="module")
+def close_modes():
+    rng = np.random.default_rng(0)
+    f = np.array([60.0, 100.0, 100.1, 150.0])  # 100 and 100.1 Hz: 0.1 % apart
+    z = np.array([0.005, 0.002, 0.002, 0.003])  # half-power bands overlap (0.4 Hz > 0.1 Hz)
+    dofs = [f"{k + 1}:+X" for k in range(8)]
+    truth = ModalModel(f, z, rng.standard_normal((8, 4)), dofs)
+    clean = truth.frf(np.arange(50, 170, 0.02), dofs, dofs[:3])
+    noisy = _noisy(clean, 0.01, 1)
+    return truth, clean, noisy, identify_modes(noisy, max_order=20)
+
+
+def test_close_modes_both_found_with_damping(close_modes):
+    truth, _, _, est = close_modes
+    assert est.n_modes == 4
+    np.testing.assert_allclose(est.frequency_hz, truth.freq_hz, rtol=2e-4)
+    np.testing.assert_allclose(est.damping, truth.damping, rtol=0.10)
+    m = mac(est.shapes, truth.shapes)
+    assert np.all(np.diag(m) > 0.99), np.round(m, 3)
+    assert est.frequency_hz[2] - est.frequency_hz[1] == pytest.approx(0.1, abs=0.01)
+
+
+def test_close_modes_quality_and_synthesis(close_modes):
+    _, clean, noisy, est = close_modes
+    assert np.all(est.mpc > 0.99) and np.all(est.mpd < 2.0)  # real modes in the data
+    fit = est.frf(clean.freq)
+    assert np.linalg.norm(fit.data - clean.data) / np.linalg.norm(clean.data) < 0.01
+    model = est.to_modal_model()  # mass-normalised through the driving points
+    syn = model.frf(clean.freq, clean.outputs, clean.inputs)
+    assert np.linalg.norm(syn.data - clean.data) / np.linalg.norm(clean.data) < 0.03
+    frame = est.to_frame()
+    assert list(frame.columns[:5]) == ["mode", "frequency_hz", "damping", "mpc", "mpd_deg"]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pure_noise_selects_no_pole(seed):
+    rng = np.random.default_rng(seed)
+    freq = np.arange(1, 500, 0.5)
+    data = rng.standard_normal((len(freq), 6, 2)) + 1j * rng.standard_normal((len(freq), 6, 2))
+    est = identify_modes(FRF(freq, data, [f"{k + 1}:+X" for k in range(6)], ["1:+X", "2:+X"]), max_order=30)
+    assert est.n_modes == 0
+    assert est.to_frame().empty
+
+
+def _chain(n: int, k: float, m: float) -> np.ndarray:
+    kk = np.zeros((n, n))
+    for i in range(n):  # fixed at the left end, free at the right
+        kk[i, i] += k
+        if i + 1 < n:
+            kk[i, i] += k
+            kk[i, i + 1] = kk[i + 1, i] = -k
+    return kk
+
+
+def test_fe_chain_every_mode_found():
+    """Two planes of a 5-mass chain, stiffness 0.4 % apart and weakly coupled: five close pairs."""
+    n = 5
+    kx = _chain(n, 1e6, 2.0)
+    stiff = np.block([[kx, np.zeros((n, n))], [np.zeros((n, n)), 1.004 * kx]])
+    stiff[n - 1, n - 1] += 2e3
+    stiff[2 * n - 1, 2 * n - 1] += 2e3
+    stiff[n - 1, 2 * n - 1] = stiff[2 * n - 1, n - 1] = -2e3
+    dofs = DofTable([f"{i + 1}:+X" for i in range(n)] + [f"{i + 1}:+Y" for i in range(n)])
+    fe = modes_from_matrices(np.eye(2 * n) * 2.0, stiff, dofs, damping=0.005)
+    freq = np.arange(10, fe.freq_hz.max() * 1.15, 0.05)
+    data = _noisy(fe.frf(freq, dofs, ["5:+X", "5:+Y"]), 0.005, 3)
+    est = identify_modes(data, max_order=20)
+    assert est.n_modes == 2 * n
+    np.testing.assert_allclose(est.frequency_hz, fe.freq_hz, rtol=5e-4)
+    np.testing.assert_allclose(est.damping, 0.005, rtol=0.10)
+    assert np.all(np.diag(mac(est.shapes, fe.shapes)) > 0.98)
+
+
+@pytest.fixture(scope="module")
+def ema():
+    try:
+        from sdypy import EMA
+    except ImportError:
+        pytest.fail("the peer library sdypy-EMA is needed for the real-beam comparison: pip install sdypy-ema")
+    return EMA
+
+
+def _peer(ema, frf: FRF, band, approx):
+    """sdypy-EMA LSCF poles (common denominator over all FRFs), picked nearest to ``approx``."""
+    model = ema.Model(frf=frf.data.reshape(len(frf.freq), -1).T, freq=frf.freq, lower=band[0], upper=band[1],
+                      pol_order_high=40, frf_form=frf.kind)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.get_poles(show_progress=False)
+        model.select_closest_poles(approx)
+    return np.asarray(model.nat_freq), np.asarray(model.nat_xi)
+
+
+@pytest.mark.parametrize("name, band, max_order, n_modes", [
+    ("pyuff-beam-frf/measurement_lf.uff", (30, 1000), None, 6),
+    ("ladisk-sdpy-beam-frf/beam_frf_ascii58.uff", (50, 4500), 60, 8),
+])
+def test_real_beams_agree_with_sdypy_lscf(ema, name, band, max_order, n_modes):
+    frf = importers.read(REAL / name)
+    est = identify_modes(frf, band=band, max_order=max_order)
+    peaks = pick_peaks(frf, f_min=band[0], f_max=band[1])
+    assert est.n_modes == len(peaks) == n_modes
+    f_peer, z_peer = _peer(ema, frf, band, peaks.frequency_hz)
+    np.testing.assert_allclose(est.frequency_hz, f_peer, rtol=5e-4)
+    np.testing.assert_allclose(est.damping, z_peer, rtol=0.20)
+
+
+def test_shapes_round_trip_uff_and_csv(close_modes, tmp_path):
+    est = close_modes[3]
+    model = est.to_modal_model()
+    for path in (tmp_path / "fit.uff", tmp_path / "fit.csv"):
+        write_shapes(est, path)
+        back = importers.read_modal(path)
+        np.testing.assert_allclose(back.freq_hz, est.frequency_hz, rtol=1e-6)
+        np.testing.assert_allclose(back.damping, est.damping, rtol=1e-6)
+        idx, sign = back.dofs.locate(model.dofs)
+        np.testing.assert_allclose(back.shapes[idx] * sign[:, None], model.shapes, rtol=1e-5, atol=1e-9)
+
+
+def test_unit_scaling_without_driving_point(close_modes):
+    est = close_modes[3]
+    crossed = est.with_dofs(est.outputs, ["11:+X", "12:+X", "13:+X"], est.kind)
+    with pytest.raises(KeyError, match="no input DOF is also an output"):
+        crossed.to_modal_model(scaling="mass")
+    unit = crossed.to_modal_model()
+    assert np.allclose(np.abs(unit.shapes).max(axis=0), 1.0) and "unit-scaled" in unit.source
+
+
+def test_modal_rows_from_file_and_diagram(close_modes, tmp_path):
+    path = tmp_path / "close.uff"
+    importers.write(close_modes[2], path)
+    png = tmp_path / "diagram.png"
+    rows = modal_rows(path, band=(55, 165), plot=png, max_order=20)
+    assert [round(r["frequency_hz"], 1) for r in rows] == [60.0, 100.0, 100.1, 150.0]
+    assert {"frequency_hz", "damping", "mpc", "mpd"} <= set(rows[0])
+    assert png.stat().st_size > 1000 and not list(tmp_path.glob(".*tmp*"))
+
+
+def test_diagram_plot_on_given_axes_and_table(close_modes):
+    from matplotlib.figure import Figure
+
+    diagram = close_modes[3].diagram
+    ax = Figure().add_subplot()
+    assert diagram.plot(ax=ax) is ax and len(ax.lines) >= 3
+    table = diagram.table()
+    assert set(table.status) <= {"new", "frequency", "frequency+damping", "frequency+vector", "stable"}
+    assert table.order.max() == 20
+
+
+def test_stability_criteria_change_the_labels(close_modes):
+    _, _, noisy, _ = close_modes
+    strict = identify_modes(noisy, max_order=12, criteria=Criteria(freq_tol=1e-6, damping_tol=1e-6))
+    assert strict.n_modes == 0 and not (strict.diagram.table().status == "stable").any()
+
+
+def test_quality_figures_closed_form():
+    real = np.array([[1.0], [-2.0], [0.5]])
+    assert mpc(real * np.exp(0.7j))[0] == pytest.approx(1.0) and mpd(real * np.exp(0.7j))[0] == pytest.approx(0, abs=1e-9)
+    circle = np.exp(1j * np.linspace(0, np.pi, 4, endpoint=False))[:, None]  # phases 0, 45, 90, 135 deg
+    assert mpc(circle)[0] == pytest.approx(0.0, abs=1e-12)
+    quad = np.array([[1.0], [1.0j]])  # one component 90 degrees off the other
+    assert mpd(quad)[0] == pytest.approx(45.0)
+
+
+def test_bad_input_is_named():
+    freq = np.arange(1.0, 50.0)
+    data = np.ones((len(freq), 2, 1), complex)
+    data[10, 1, 0] = np.nan
+    with pytest.raises(FormatError, match=r"11 Hz \(output 1, input 0\)"):
+        identify(freq, data)
+    with pytest.raises(GridError, match="at least 8"):
+        identify(freq[:5], data[:5])
