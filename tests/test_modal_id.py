@@ -143,8 +143,8 @@ def test_shapes_round_trip_uff_and_csv(close_modes, tmp_path):
     for path in (tmp_path / "fit.uff", tmp_path / "fit.csv"):
         write_shapes(est, path)
         back = importers.read_modal(path)
-        np.testing.assert_allclose(back.freq_hz, est.frequency_hz, rtol=1e-6)
-        np.testing.assert_allclose(back.damping, est.damping, rtol=1e-6)
+        np.testing.assert_allclose(back.freq_hz, est.frequency_hz, rtol=1e-5)  # UFF 55 keeps 6 digits
+        np.testing.assert_allclose(back.damping, est.damping, rtol=1e-5)
         idx, sign = back.dofs.locate(model.dofs)
         np.testing.assert_allclose(back.shapes[idx] * sign[:, None], model.shapes, rtol=1e-5, atol=1e-9)
 

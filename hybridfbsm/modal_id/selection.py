@@ -32,7 +32,7 @@ class SelectionRules:
     Attributes
     ----------
     min_run : int
-        Consecutive fully stable orders a candidate pole needs (default 2).
+        Consecutive fully stable orders a candidate pole needs (default 1).
     max_damping : float
         Largest damping ratio accepted (-), default 0.2.
     freq_tol, damping_tol, vector_tol : float
@@ -46,7 +46,7 @@ class SelectionRules:
         (default 0.25; see :func:`hybridfbsm.modal_id.contribution`).
     """
 
-    min_run: int = 2
+    min_run: int = 1
     max_damping: float = 0.2
     freq_tol: float = 0.005
     damping_tol: float = 0.3

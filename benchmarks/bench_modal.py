@@ -1,0 +1,109 @@
+"""Modal identification speed: 49 outputs x 18 references x 1,000 lines, against sdypy-EMA's LSCF.
+
+Run: python benchmarks/bench_modal.py [--orders 60]
+
+Data: 24 modes (two close pairs) synthesised by modal superposition with
+1 % noise. Timed in this process:
+
+* ours, poly-reference: ``identify`` (pLSCF poles for orders 1..N with the
+  18 x 18 matrix denominator, stabilisation, clustering, LSFD), N = --poly-orders;
+* ours, common denominator: the same estimator on the 882 FRFs as 882
+  outputs x 1 reference, scalar denominator of orders 1..--orders (poles
+  only, and the full identification);
+* sdypy-EMA ``Model.get_poles('lscf')`` on the same 882 FRFs, a common
+  (scalar) denominator of orders 2, 4, ..., --orders (sdypy's LSCF is
+  single-denominator; it takes no references). Like for like is the
+  poles-only common-denominator pair; the printed ratio is sdypy / ours.
+
+Peak memory (tracemalloc) is printed for our identification.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+import tracemalloc
+import warnings
+
+import numpy as np
+
+from hybridfbsm.modal import ModalModel
+from hybridfbsm.modal_id import default_max_order, identify
+from hybridfbsm.modal_id.lscf import poles_by_order
+from hybridfbsm.modal_id import equation_weights
+
+
+def make_data(n_out=49, n_in=18, n_f=1000, seed=0):
+    """Receptance FRFs (n_f, n_out, n_in), 2-1000 Hz, of 24 modes with 1 % noise; returns freq, data, modes."""
+    rng = np.random.default_rng(seed)
+    f = np.sort(np.concatenate([rng.uniform(40, 950, 20), [300.0, 300.6, 610.0, 611.0]]))
+    z = rng.uniform(0.003, 0.02, len(f))
+    dofs = [f"{k + 1}:+X" for k in range(n_out)]
+    model = ModalModel(f, z, rng.standard_normal((n_out, len(f))), dofs)
+    freq = np.linspace(2, 1000, n_f)
+    data = model.frf(freq, dofs, dofs[:n_in]).data
+    rms = np.sqrt(np.mean(np.abs(data) ** 2, axis=0))
+    data = data + 0.01 * rms * (rng.standard_normal(data.shape) + 1j * rng.standard_normal(data.shape)) / np.sqrt(2)
+    return freq, data, f
+
+
+def _time(fn, repeat=1):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--orders", type=int, default=60, help="highest scalar (common-denominator) order")
+    ap.add_argument("--poly-orders", type=int, default=None,
+                    help="highest matrix-polynomial order with 18 references (default: the library default)")
+    ap.add_argument("--no-peer", action="store_true", help="skip sdypy-EMA")
+    args = ap.parse_args()
+    freq, data, truth = make_data()
+    n_f, n_out, n_in = data.shape
+    p_poly = args.poly_orders or default_max_order(n_in)
+    print(f"data: {n_out} outputs x {n_in} references x {n_f} lines, {len(truth)} modes")
+
+    tracemalloc.start()
+    t_poly, est = _time(lambda: identify(freq, data, max_order=p_poly))
+    peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
+    tracemalloc.stop()
+    found = sum(np.min(np.abs(est.frequency_hz - f)) / f < 1e-3 for f in truth)
+    print(f"ours poly-reference identify, orders 1..{p_poly} ({p_poly * n_in} poles at the top): {t_poly:.2f} s, "
+          f"peak memory {peak:.0f} MiB, {est.n_modes} modes, {found}/{len(truth)} true modes within 0.1 %")
+
+    flat = data.reshape(n_f, n_out * n_in, 1)
+    w = equation_weights(flat)
+    t_cd, _ = _time(lambda: poles_by_order(freq, flat, w, range(1, args.orders + 1), (freq[0], freq[-1])))
+    t_cd_full, est_cd = _time(lambda: identify(freq, flat, max_order=args.orders))
+    found = sum(np.min(np.abs(est_cd.frequency_hz - f)) / f < 1e-3 for f in truth) if est_cd.n_modes else 0
+    print(f"ours common denominator, {n_out * n_in} FRFs, orders 1..{args.orders}: poles {t_cd:.2f} s, "
+          f"full identify {t_cd_full:.2f} s ({est_cd.n_modes} modes, {found}/{len(truth)} true modes)")
+    if args.no_peer:
+        return
+    try:
+        from sdypy import EMA
+    except ImportError:
+        print("sdypy-EMA not installed (pip install sdypy-ema): no peer ratio")
+        return
+
+    def peer():
+        m = EMA.Model(frf=flat[:, :, 0].T, freq=freq, lower=freq[0], upper=freq[-1],
+                      pol_order_high=args.orders // 2, frf_form="receptance")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            m.get_poles(show_progress=False)
+        return m
+
+    t_peer, _ = _time(peer)
+    print(f"sdypy-EMA get_poles('lscf'), {n_out * n_in} FRFs, orders 2..{args.orders}: {t_peer:.2f} s")
+    print(f"ratio sdypy / ours (poles only, common denominator, like for like): {t_peer / t_cd:.1f}x")
+    print(f"ratio sdypy poles-only / ours full poly-reference identification: {t_peer / t_poly:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
