@@ -19,6 +19,16 @@ Peak memory (tracemalloc) is printed for our identification.
 """
 from __future__ import annotations
 
+import os
+
+# The machine is shared by several processes on 2 cores: multi-threaded BLAS on the many small
+# eigenvalue problems is then much slower than one thread (measured 18x on a 144 x 144 eigvals).
+# One thread for both contestants; pass --threads to change it.
+if "--threads" not in " ".join(os.sys.argv):
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MKL_NUM_THREADS", "1")
+
 import argparse
 import time
 import tracemalloc
@@ -62,6 +72,7 @@ def main():
     ap.add_argument("--poly-orders", type=int, default=None,
                     help="highest matrix-polynomial order with 18 references (default: the library default)")
     ap.add_argument("--no-peer", action="store_true", help="skip sdypy-EMA")
+    ap.add_argument("--threads", action="store_true", help="keep the BLAS thread settings of the environment")
     args = ap.parse_args()
     freq, data, truth = make_data()
     n_f, n_out, n_in = data.shape

@@ -29,8 +29,8 @@ __all__ = ["identify", "identify_modes", "identify_file", "modal_rows", "write_s
 
 
 def default_max_order(n_in: int) -> int:
-    """Default highest polynomial order: about 120 poles in all, between 8 and 60 orders."""
-    return int(min(60, max(8, np.ceil(120 / max(n_in, 1)))))
+    """Default highest polynomial order: about 320 poles at the top order, between 10 and 60 orders."""
+    return int(min(60, max(10, np.ceil(320 / max(n_in, 1)))))
 
 
 def equation_weights(data: np.ndarray, coherence: np.ndarray | None = None,
