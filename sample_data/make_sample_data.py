@@ -1,27 +1,33 @@
-"""Regenerate every sample data file from the models, deterministically.
+"""Regenerate every sample data file, deterministically, from a richer truth than the prediction uses.
 
     python sample_data/make_sample_data.py            # writes into sample_data/
 
-What it writes (see docs/sample_data.md for the channel tables, units,
-frames and noise model):
+What it writes (channel tables, units, frames and every error source with its
+size: docs/sample_data.md):
 
 - ``hull_measured.uff`` / ``hull_measured.h5``: "measured" FRFs of the hull
-  stand-in (hybridfbsm.hull, ``hull_standin.toml``), lab-style: accelerance
-  in g/N, 0-250 Hz in 0.25 Hz lines, sensors and impacts around the three
-  bearing seats (a virtual point is needed) and on the hull, output noise
-  and a coherence.
-- ``hull_channels.csv``: every channel and impact with its position and
-  direction (what a virtual-point job needs).
+  stand-in with flexible bearing seats, lab-style: accelerance in g/N,
+  0-250 Hz in 0.25 Hz lines, sensors and impacts around the three seats (a
+  virtual point is needed) and on the hull, H1 estimate and coherence.
+- ``hull_channels.csv``: every channel and impact with its *nominal*
+  position and direction (what the lab believes; a virtual-point job needs it).
 - ``assembly_test.uff`` / ``assembly_test.csv``: a "test" of the assembled
-  hull + propeller-shaft system (the monolithic model, bearings a little off
-  their nominal values), measured the same way.
+  hull + propeller shaft, measured the same way.
 - ``assembly_modal.uff`` / ``assembly_modal.csv``: an "experimental modal
-  fit" of the assembly (its modes in 2-250 Hz, slightly perturbed).
-- ``assembly_truth.json``: the bearing stiffnesses and everything else used.
+  fit" of the assembly truth (its modes in 2-250 Hz, slightly perturbed).
+- ``assembly_truth.json``: the hidden truth (seeds, bearing factors and loss
+  factors, seat structure, sensor masses, position, orientation and
+  calibration errors, hammer tilts, H1 and window settings, true modes).
 
-Nothing here is random without a fixed seed; the same command gives the same
-files. The functions are importable (``monolithic``, ``hull_channels``,
-``channel_matrix``) for tests that want the noise-free truth.
+The truth (``samplegen.truth``) has flexible seat frames, accelerometer
+masses, structural and joint damping and bearings off nominal; its FRFs are a
+direct sparse solve of the full model (all modes, in band and above). The
+test (``samplegen.lab``) adds sensor position, orientation and calibration
+errors, hammer tilt, an exponential window and an H1 estimate from simulated
+hits with input and output noise. Fixed seeds: the same command gives
+byte-identical files. ``setup()`` returns the models and layouts for tests
+that want the noise-free truth; ``monolithic()`` is the plain nominal
+hull + shaft model (rigid seats, modal damping) that tests of the coupling use.
 """
 from __future__ import annotations
 
@@ -37,8 +43,9 @@ import scipy.sparse as sp
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+for _p in (ROOT, HERE):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
 
 from hybridfbsm import hull, shaftline  # noqa: E402
 from hybridfbsm.dofs import Dof, DofTable  # noqa: E402
@@ -46,21 +53,19 @@ from hybridfbsm.fe.assembly import Damping, FEModel  # noqa: E402
 from hybridfbsm.fe.lumped import offset_transform  # noqa: E402
 from hybridfbsm.frf import FRF, G0  # noqa: E402
 from hybridfbsm.modal import ModalModel  # noqa: E402
+from samplegen import lab, truth as tr  # noqa: E402
+from samplegen.labuff import write_lab_uff  # noqa: E402
 
 HULL_TOML = HERE / "hull_standin.toml"
 SHAFT_TOML = HERE / "propeller_shaft.toml"
 SEED = 2018_1153                      # the study's doi suffix; any fixed number would do
 FREQ = np.arange(1001) * 0.25         # 0 ... 250 Hz, 0.25 Hz lines (the lab grid)
+# independent random streams (SeedSequence(SEED).spawn), so that one part can change without moving the others
+STREAMS = ("hull_test_instruments", "assembly_test_instruments", "hull_test_h1", "assembly_test_h1", "modal_fit")
 
-# "test" bearing stiffnesses: nominal (propeller_shaft.toml) times these factors
+# the nominal-bearing helper monolithic() (used by tests of the coupling formula, not by the data any more)
 BEARING_FACTORS = {"stern_bearing": 1.08, "intermediate_bearing": 0.94, "thrust_bearing": 1.05}
-SEAT_OF_BEARING = {"stern_bearing": 91, "intermediate_bearing": 92, "thrust_bearing": 93}
-
-# noise model of the "measurement" (docs/sample_data.md, "Noise model")
-NOISE = {"relative": 0.015,           # std of the output noise / |H| (complex Gaussian)
-         "floor": 1e-4,               # noise floor / (the channel's largest |H| over all lines and inputs)
-         "low_f_hz": 2.0,             # below this the floor rises ((f_lo / (f + 0.5))^2 extra)
-         "n_averages": 5}             # averages behind the coherence estimate
+SEAT_OF_BEARING = tr.SEAT_OF_BEARING
 MODAL_FIT = {"band_hz": (2.0, 250.0), "freq_scatter": 0.005, "damping_scatter": 0.005, "shape_noise": 0.02,
              "visible_share": 0.05}
 
@@ -215,157 +220,97 @@ def monolithic(hull_model: FEModel, shaft_model: FEModel, factors: dict = BEARIN
     return model, info
 
 
-# ----------------------------------------------------------------------------- FRF synthesis
-def hull_accelerance(model: FEModel, S_out: np.ndarray, S_in: np.ndarray, freq: np.ndarray) -> np.ndarray:
-    """Accelerance (SI) between channel combinations, by superposition of all modes.
-
-    Exact for the model's modal damping; valid at 0 Hz (the rigid-body
-    modes give the mass line there).
-    """
-    e = model.eigen()
-    wn = 2 * np.pi * e.freq_hz
-    z = model.damping.ratios(wn)
-    po, pi = S_out @ e.shapes, S_in @ e.shapes
-    w = 2 * np.pi * freq
-    out = np.empty((len(freq), len(po), len(pi)), complex)
-    for k, wk in enumerate(w):
-        d = wn ** 2 - wk ** 2 + 2j * z * wn * wk
-        rigid = wn == 0
-        g = np.empty(len(wn), complex)
-        g[~rigid] = -wk ** 2 / d[~rigid]
-        g[rigid] = 1.0                                # -w^2 / (-w^2): the mass line, also at w = 0
-        out[k] = (po * g) @ pi.T
+# ----------------------------------------------------------------------------- the truth and the two tests
+def seat_points(lay: dict) -> dict:
+    """``{seat centre: {point node: nominal xyz}}``: the seat sensors and impact points of each seat."""
+    out = {}
+    for ch in lay["outputs"] + lay["inputs"]:
+        if ch["seat"]:
+            out.setdefault(ch["attach"], {})[ch["node"]] = np.asarray(lay["nodes"][ch["node"]], float)
     return out
 
 
-def assembly_accelerance(model: FEModel, S_out: np.ndarray, S_in: np.ndarray, freq: np.ndarray,
-                         f_split: float = 2000.0):
-    """Accelerance (SI) of the monolithic model with its non-proportional C.
+def _truth_attach(ch: dict) -> int:
+    """The truth node a channel sits on: its own seat-frame node, or the hull beam node under a hull point."""
+    return ch["node"] if ch["role"] in ("seat sensor", "seat impact") else ch["attach"]
 
-    Undamped modes first; those below ``f_split`` keep their full damping
-    coupling (solved once as a state-space eigenproblem in modal
-    coordinates, then summed pole by pole), the rest their diagonal damping
-    (they respond quasi-statically below 250 Hz). Exact rigid-body modes
-    (the shaft's free spin) give the accelerance mass line, also at 0 Hz.
+
+def shaft_channels(S: FEModel, labels: list[str]) -> list[dict]:
+    """Shaft channels (shaft frame) in the same form as :func:`hull_channels`."""
+    out = []
+    for text in labels:
+        d = Dof.parse(text)
+        out.append(dict(label=text, node=d.node, position=np.asarray(S.nodes[d.node], float),
+                        direction=d.sign * np.eye(3)[d.axis], attach=d.node, role="shaft", seat="", group=S.group))
+    return out
+
+
+def instrument(rng: np.random.Generator, outputs: list[dict], inputs: list[dict], errors: dict) -> dict:
+    """Mount the sensors and hit the impacts of one test: masses, true positions and directions, calibration."""
+    sensors, chans = {}, []
+    for ch in outputs:
+        key = (ch.get("group", "hull"), ch["node"])
+        if key not in sensors:
+            sensors[key] = lab.draw_sensor(rng, ch["node"], key[0], _truth_attach(ch), ch["position"], errors)
+        s = sensors[key]
+        chans.append(dict(ch, group=key[0], true_position=s["position"], true_direction=s["Q"] @ ch["direction"]))
+    cal = lab.draw_calibration(rng, len(outputs), errors["calibration"])
+    hits = []
+    for ch in inputs:
+        imp = lab.draw_impact(rng, ch["label"], ch["position"], ch["direction"], errors)
+        hits.append(dict(ch, group=ch.get("group", "hull"), true_position=imp["position"],
+                         true_direction=imp["direction"], record=imp["record"]))
+    hammer = float(lab.draw_calibration(rng, 1, errors["hammer_calibration"])[0])
+    return {"sensors": list(sensors.values()), "outputs": chans, "inputs": hits, "cal_out": cal, "cal_in": hammer}
+
+
+def rows(model: tr.TruthModel, chans: list[dict]) -> np.ndarray:
+    """Truth rows of channels (true position and direction, on the truth node)."""
+    return np.array([model.point_row(c["group"], _truth_attach(c), c["true_position"], c["true_direction"])
+                     for c in chans])
+
+
+def setup(seed: int = SEED, errors: dict = lab.ERRORS, seat: dict = tr.SEAT) -> dict:
+    """Models, layouts, drawn errors and truth models of both tests (no FRFs yet).
+
+    Returns a dict with ``hull_model``, ``shaft_model``, ``layout`` (nominal
+    hull test), ``rngs`` and per test (``"hull"``, ``"assembly"``):
+    ``model`` (:class:`samplegen.truth.TruthModel`), ``So``/``Si`` (truth
+    rows), ``outputs``/``inputs`` (channel dicts), ``sensors``, ``cal_out``,
+    ``cal_in``.
     """
-    M, K = model.M.toarray(), model.K.toarray()
-    lam, phi = sla.eigh(K, M)
-    rigid = lam < (2 * np.pi * 0.05) ** 2            # mechanisms: numerically 0-0.005 Hz
-    lam = np.where(rigid, 0.0, lam)
-    wn = np.sqrt(lam)
-    Cm = phi.T @ (model.C.toarray() @ phi)
-    po, pi = S_out @ phi, S_in @ phi
-    lo = ~rigid & (wn < 2 * np.pi * f_split)
-    hi = ~rigid & ~lo
-    n = int(lo.sum())
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(lam[lo]), -Cm[np.ix_(lo, lo)]]])
-    mu, V = np.linalg.eig(A)
-    Q = np.linalg.inv(V)[:, n:]                          # (2n, n): input side
-    left = po[:, lo] @ V[:n]                             # (n_o, 2n)
-    right = Q @ pi[:, lo].T                              # (2n, n_i)
-    zh = np.diag(Cm)[hi] / (2 * wn[hi])
-    w = 2 * np.pi * np.asarray(freq, float)
-    out = np.empty((len(w), len(po), len(pi)), complex)
-    for k, wk in enumerate(w):
-        y = (left / (1j * wk - mu)[None, :]) @ right
-        dh = lam[hi] - wk ** 2 + 2j * zh * wn[hi] * wk
-        y = y + (po[:, hi] / dh) @ pi[:, hi].T
-        out[k] = -wk ** 2 * y + po[:, rigid] @ pi[:, rigid].T
-    return out, (lam, phi, Cm)
+    H = hull.build(HULL_TOML)
+    S = shaftline.build(SHAFT_TOML, bearings="free")
+    lay = hull_channels(H)
+    seqs = np.random.SeedSequence(seed).spawn(len(STREAMS))
+    rngs = {name: np.random.default_rng(s) for name, s in zip(STREAMS, seqs)}
+    seats = seat_points(lay)
+    ctx = {"hull_model": H, "shaft_model": S, "layout": lay, "rngs": rngs, "seat_points": seats}
+    hull_pts = [c for c in lay["outputs"] if c["role"] == "hull point"]
+    plans = {"hull": (lay["outputs"], lay["inputs"], None),
+             "assembly": (shaft_channels(S, SHAFT_OUTPUTS) + hull_pts, shaft_channels(S, SHAFT_INPUTS), S)}
+    for name, (outs, ins, shaft) in plans.items():
+        t = instrument(rngs[f"{name}_test_instruments"], outs, ins, errors)
+        t["model"] = tr.build_truth(H, seats, t["sensors"], shaft_model=shaft, seat=seat)
+        t["So"], t["Si"] = rows(t["model"], t["outputs"]), rows(t["model"], t["inputs"])
+        ctx[name] = t
+    return ctx
 
 
-def measure(H: np.ndarray, freq: np.ndarray, rng: np.random.Generator, noise: dict = NOISE):
-    """Add output noise to clean FRFs and give the matching coherence.
+ZERO_ERRORS = {"sensor_mass_g": (0.0, 0.0), "sensor_position_mm": 0.0, "sensor_orientation_deg": (0.0, 0.0),
+               "calibration": 0.0, "hammer_calibration": 0.0, "impact_position_mm": 0.0, "hammer_tilt_deg": (0.0, 0.0)}
 
-    Noise (complex Gaussian) of std ``s = sqrt((rel |H|)^2 + floor_o(f)^2)``,
-    ``floor_o = floor * max |H_o.|`` rising below ``low_f_hz``; coherence
-    ``1 / (1 + 2 n_avg s^2 / |H|^2)`` (the random error of an H1 estimate
-    with n_avg averages, Bendat & Piersol), so it dips at anti-resonances.
+
+def clean_frf(ctx: dict, test: str, freq, sigma: float = 0.0) -> FRF:
+    """Noise-free truth FRF (accelerance, SI) of one test with the nominal labels and coordinates.
+
+    ``sigma`` is the window decay (``lab.window_sigma()`` for the windowed
+    truth the files are estimated from; 0 for the plain FRF).
     """
-    a = np.abs(H)
-    floor = noise["floor"] * a.max(axis=(0, 2))                  # per output channel
-    lowf = 1.0 + (noise["low_f_hz"] / (freq + 0.5)) ** 2
-    s2 = (noise["relative"] * a) ** 2 + (floor[None, :, None] * lowf[:, None, None]) ** 2
-    n = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) * np.sqrt(s2 / 2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        coh = 1.0 / (1.0 + 2 * noise["n_averages"] * s2 / np.where(a > 0, a ** 2, np.nan))
-    coh = np.nan_to_num(coh, nan=0.0)
-    return H + n, np.clip(coh, 0.0, 1.0)
-
-
-# ----------------------------------------------------------------------------- lab-style UFF
-TEST_DATE = ("12-Dec-18", "10:00:00")   # fixed, so that the files are reproducible byte for byte
-
-
-def _line80(text: str) -> str:
-    return f"{text[:80]:<80}\n"
-
-
-def _record_58b(ids, ftype, rsp, ref, ent, values: np.ndarray, freq: np.ndarray, coherence: bool) -> bytes:
-    """One dataset 58b record, single precision, even abscissa (what a lab system exports)."""
-    x0, dx = float(freq[0]), float(freq[1] - freq[0])
-    if coherence:
-        ord_type, arr = 2, np.asarray(values, "<f4")
-        axes = ["%10d%5d%5d%5d %-20s %-20s\n" % (18, 0, 0, 0, "Frequency", "Hz"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (0, 0, 0, 0, "Coherence", "NONE"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (0, 0, 0, 0, "NONE", "NONE"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (0, 0, 0, 0, "NONE", "NONE")]
-    else:
-        ord_type = 5
-        arr = np.empty(2 * len(values), "<f4")
-        arr[0::2], arr[1::2] = values.real, values.imag
-        axes = ["%10d%5d%5d%5d %-20s %-20s\n" % (18, 0, 0, 0, "Frequency", "Hz"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (12, 1, 0, 0, "Acceleration", "g"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (13, 0, 1, 0, "Force", "N"),
-                "%10d%5d%5d%5d %-20s %-20s\n" % (0, 0, 0, 0, "NONE", "NONE")]
-    data = arr.tobytes()
-    head = ("    -1\n" + f"{58:6d}b{1:6d}{2:6d}{11:12d}{len(data):12d}{0:6d}{0:6d}{0:12d}{0:12d}\n"
-            + "".join(_line80(s) for s in ids)
-            + "%5d%10d%5d%10d %-10s%10d%4d %-10s%10d%4d\n" % (ftype, 1, 0, 0, ent[0][:10], rsp.node, rsp.uff_code,
-                                                          ent[1][:10], ref.node, ref.uff_code)
-            + "%10d%10d%10d%13.5e%13.5e%13.5e\n" % (ord_type, len(freq), 1, x0, dx, 0.0) + "".join(axes))
-    return head.encode("ascii") + data + b"\n    -1\n"
-
-
-def write_lab_uff(path: Path, title: str, description: str, nodes: dict, outputs: DofTable, inputs: DofTable,
-                  data_g: np.ndarray, freq: np.ndarray, entities=None, coherence: np.ndarray | None = None) -> None:
-    """A lab-style UFF: 151 header, 164 units, 15 node coordinates, one 58b per FRF (g/N).
-
-    pyuff writes 151, 164 and 15; the 58b records are written here because
-    pyuff writes binary data in double precision only.
-    """
-    import pyuff
-
-    tmp = path.with_suffix(".tmp.uff")
-    if tmp.exists():
-        tmp.unlink()
-    u = pyuff.UFF(str(tmp))
-    ids = sorted(nodes)
-    xyz = np.array([nodes[n] for n in ids], float)
-    d, t = TEST_DATE
-    h151 = pyuff.prepare_151(model_name=title, description=description, db_app="hybridfbsm sample data",
-                             date_db_created=d, time_db_created=t, date_db_saved=d, time_db_saved=t,
-                             program="make_sample_data.py")
-    h151.update(date_file_written=d, time_file_written=t)   # the keys pyuff's writer reads
-    u.write_sets([h151,
-                  pyuff.prepare_164(units_code=1, units_description="SI - mks (Newton)", temp_mode=2,
-                                    length=1.0, force=1.0, temp=1.0, temp_offset=273.15),
-                  pyuff.prepare_15(node_nums=ids, def_cs=[0] * len(ids), disp_cs=[0] * len(ids),
-                                   color=[1] * len(ids), x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2])],
-                 mode="overwrite")
-    entities = entities or (lambda dof: "NONE")
-    n_rec = len(outputs) * len(inputs)
-    with open(tmp, "ab") as fh:
-        k = 0
-        for i, o in enumerate(outputs):
-            for j, r in enumerate(inputs):
-                k += 1
-                ids5 = [f"FRF {o.label} / {r.label}", title, f"{d} {t}", f"record {k} of {n_rec}", "NONE"]
-                fh.write(_record_58b(ids5, 4, o, r, (entities(o), entities(r)), data_g[:, i, j], freq, False))
-                if coherence is not None:
-                    ids5[0] = f"Coherence {o.label} / {r.label}"
-                    fh.write(_record_58b(ids5, 6, o, r, (entities(o), entities(r)), coherence[:, i, j], freq, True))
-    tmp.replace(path)
+    t = ctx[test]
+    A = tr.accelerance(t["model"], t["So"], t["Si"], freq, sigma)
+    return FRF(np.asarray(freq, float), A, _dofs(t["outputs"]), _dofs(t["inputs"]), "accelerance",
+               source=f"{test} test truth (clean)")
 
 
 # ----------------------------------------------------------------------------- main
@@ -373,91 +318,46 @@ def _file_size(p: Path) -> str:
     return f"{p.stat().st_size / 1e6:.2f} MB"
 
 
-def main(out_dir: Path = HERE) -> dict:
-    from hybridfbsm import importers
+def _channel_table(lay: dict, H: FEModel):
     import pandas as pd
 
-    t0 = time.time()
-    os.environ.setdefault("SOURCE_DATE_EPOCH", "1544140800")  # fixed UFF time stamps: identical files every run
-    rng = np.random.default_rng(SEED)
-    out_dir = Path(out_dir)
-    H = hull.build(HULL_TOML)
-    S = shaftline.build(SHAFT_TOML, bearings="free")
-
-    # ---------------------------------------------------------------- 1-2: hull measured
-    lay = hull_channels(H)
-    So = channel_matrix(H.dofs, H.nodes, lay["outputs"], H.group)
-    Si = channel_matrix(H.dofs, H.nodes, lay["inputs"], H.group)
-    A = hull_accelerance(H, So, Si, FREQ)                          # (m/s^2)/N
-    A_noisy, coh = measure(A, FREQ, rng)
-    coh = np.round(coh, 4)                                           # a lab prints 4 decimals
-    outs, ins = dof_table(lay["outputs"]), dof_table(lay["inputs"])
-    uff_hull = out_dir / "hull_measured.uff"
-    write_lab_uff(uff_hull, "hull stand-in, hammer test (simulated)",
-                  "hybridfbsm sample data: hull_standin.toml, seats 91-93, accelerance g/N", lay["nodes"], outs, ins,
-                  A_noisy / G0, FREQ)
-    # the HDF5 copy: the same (single-precision g/N) values in SI, the lab's labels, plus the coherence
-    data_g = (A_noisy / G0).astype(np.complex64).astype(np.complex128)
-    frf = FRF(FREQ, data_g * G0, outs, ins, "accelerance", coherence=coh,
-              source="hull_measured (simulated hammer test)")
-    importers.write(frf, out_dir / "hull_measured.h5", dtype="complex64", compression="gzip")
-    rows = []
+    out = []
     for role, chans in (("output", lay["outputs"]), ("input", lay["inputs"])):
         for ch in chans:
-            rows.append(dict(role=role, label=ch["label"], node=ch["node"], kind=ch["role"], seat=ch["seat"],
-                             x=ch["position"][0], y=ch["position"][1], z=ch["position"][2],
-                             dx=ch["direction"][0], dy=ch["direction"][1], dz=ch["direction"][2],
-                             attached_to=ch["attach"]))
+            out.append(dict(role=role, label=ch["label"], node=ch["node"], kind=ch["role"], seat=ch["seat"],
+                            x=ch["position"][0], y=ch["position"][1], z=ch["position"][2],
+                            dx=ch["direction"][0], dy=ch["direction"][1], dz=ch["direction"][2],
+                            attached_to=ch["attach"]))
     for nid, nm in ((91, "stern seat centre"), (92, "intermediate seat centre"), (93, "thrust seat centre")):
         p = H.nodes[nid]
-        rows.append(dict(role="reference", label=f"{nid}", node=nid, kind=nm, seat=nm.split()[0], x=p[0], y=p[1],
-                         z=p[2], dx=0.0, dy=0.0, dz=0.0, attached_to=nid))
-    pd.DataFrame(rows).to_csv(out_dir / "hull_channels.csv", index=False, float_format="%.6g")
+        out.append(dict(role="reference", label=f"{nid}", node=nid, kind=nm, seat=nm.split()[0], x=p[0], y=p[1],
+                        z=p[2], dx=0.0, dy=0.0, dz=0.0, attached_to=nid))
+    return pd.DataFrame(out)
 
-    # ---------------------------------------------------------------- 3: assembly test
-    mono, con_info = monolithic(H, S)
-    hull_pts = [c for c in lay["outputs"] if c["role"] == "hull point"]
-    sh_out = [Dof.parse(x) for x in SHAFT_OUTPUTS]
-    sh_in = [Dof.parse(x) for x in SHAFT_INPUTS]
 
-    def shaft_rows(dl):
-        M_ = np.zeros((len(dl), mono.n_dof))
-        for i, d in enumerate(dl):
-            idx, _ = mono.dofs.locate([Dof(d.node, d.axis, 1, S.group)])
-            M_[i, idx[0]] = d.sign
-        return M_
+def _dofs(chans: list[dict]) -> DofTable:
+    out = []
+    for ch in chans:
+        d = Dof.parse(ch["label"])
+        out.append(Dof(d.node, d.axis, d.sign, ch.get("group", "hull"), tuple(float(v) for v in ch["position"])))
+    return DofTable(out)
 
-    So_a = np.vstack([shaft_rows(sh_out), channel_matrix(mono.dofs, H.nodes, hull_pts, H.group)])
-    Si_a = shaft_rows(sh_in)
-    A_a, (lam, phi, Cm) = assembly_accelerance(mono, So_a, Si_a, FREQ)
-    A_a_noisy, coh_a = measure(A_a, FREQ, rng)
-    coh_a = np.round(coh_a, 4)
-    shaft_pos = {d.node: tuple(S.nodes[d.node]) for d in sh_out + sh_in}
-    outs_a = DofTable([Dof(d.node, d.axis, d.sign, S.group, shaft_pos[d.node]) for d in sh_out]
-                      + list(dof_table(hull_pts, H.group)))
-    ins_a = DofTable([Dof(d.node, d.axis, d.sign, S.group, shaft_pos[d.node]) for d in sh_in])
-    nodes_a = dict(shaft_pos)
-    nodes_a.update({c["node"]: tuple(c["position"]) for c in hull_pts})
-    uff_asm = out_dir / "assembly_test.uff"
-    write_lab_uff(uff_asm, "hull + propeller shaft, assembly test (simulated)",
-                  "shaft nodes 1-100: shaft frame; hull nodes 1001-1020: hull frame; accelerance g/N",
-                  nodes_a, outs_a, ins_a, A_a_noisy / G0, FREQ, entities=lambda d: d.group.upper(), coherence=coh_a)
-    frf_a = FRF(FREQ, A_a_noisy, outs_a, ins_a, "accelerance", coherence=coh_a,
-                source="assembly_test (simulated)")
-    importers.write(frf_a, out_dir / "assembly_test.csv", layout="wide", digits=6)
 
-    # ---------------------------------------------------------------- 4: modal fit
+def modal_fit(t: dict, A: np.ndarray, rng: np.random.Generator, outputs: DofTable):
+    """The "experimental modal fit" of the assembly truth and the true values behind it."""
+    lam, phi, zeta_all = tr.undamped_modes(t["model"])
     f_all = np.sqrt(lam) / (2 * np.pi)
     lo, hi = MODAL_FIT["band_hz"]
     sel = np.flatnonzero((f_all >= lo) & (f_all <= hi))
-    zeta = np.diag(Cm)[sel] / (2 * 2 * np.pi * f_all[sel])
+    zeta = zeta_all[sel]
     # a test identifies only the modes its excitation drives and its sensors see: keep a mode when its
     # resonant accelerance sum_o |phi_o| sum_i |phi_i| / (2 zeta) is a visible share of the measured one
+    So, Si = t["So"], t["Si"]
     lines = np.abs(FREQ[:, None] - f_all[sel][None, :]).argmin(axis=0)
-    resonant = (np.abs(So_a @ phi[:, sel]).sum(axis=0) * np.abs(Si_a @ phi[:, sel]).sum(axis=0) / (2 * zeta))
-    seen = resonant > MODAL_FIT["visible_share"] * np.abs(A_a[lines]).sum(axis=(1, 2))
+    resonant = (np.abs(So @ phi[:, sel]).sum(axis=0) * np.abs(Si @ phi[:, sel]).sum(axis=0) / (2 * zeta))
+    seen = resonant > MODAL_FIT["visible_share"] * np.abs(A[lines]).sum(axis=(1, 2))
     sel, zeta = sel[seen], zeta[seen]
-    shapes = So_a @ phi[:, sel]                                     # mass-normalised, at the test DOFs
+    shapes = So @ phi[:, sel]                                       # mass-normalised, at the test DOFs
     scale = np.abs(shapes).max(axis=0)
     unit = shapes / scale                                           # unit-max shapes ...
     mmass = 1.0 / scale ** 2                                        # ... with their modal masses (kg)
@@ -466,40 +366,106 @@ def main(out_dir: Path = HERE) -> dict:
     f_fit = f_all[sel] * (1 + MODAL_FIT["freq_scatter"] * rng.uniform(-1, 1, len(sel)))
     z_fit = zeta * (1 + MODAL_FIT["damping_scatter"] * rng.uniform(-1, 1, len(sel)))
     order = np.argsort(f_fit, kind="stable")                        # a fit lists its modes by frequency
-    fit = ModalModel(f_fit[order], z_fit[order], unit_n[:, order], outs_a, modal_mass=mmass[order],
+    fit = ModalModel(f_fit[order], z_fit[order], unit_n[:, order], outputs, modal_mass=mmass[order],
                      source="assembly_modal (simulated fit)")
+    true = {"assembly_modes_hz": [round(float(v), 4) for v in f_all[(f_all > 0) & (f_all <= 260)]],
+            "assembly_modes_above_band": {"count_250_to_1000_hz": int(((f_all > 250) & (f_all <= 1000)).sum()),
+                                          "highest_hz": round(float(f_all.max()), 1)},
+            "assembly_rigid_body_modes": int((lam == 0).sum()),
+            "modal_fit_true_hz": [round(float(v), 4) for v in f_all[sel][order]],
+            "modal_fit_true_damping": [round(float(v), 6) for v in zeta[order]]}
+    return fit, true
+
+
+def _test_record(t: dict) -> dict:
+    return {"sensors": [s["record"] for s in t["sensors"]],
+            "calibration": {c["label"] if c.get("group", "hull") == "hull" else f"{c['group']}/{c['label']}":
+                            round(float(k), 6) for c, k in zip(t["outputs"], t["cal_out"])},
+            "impacts": [c["record"] for c in t["inputs"]], "hammer_calibration": round(t["cal_in"], 6),
+            "n_sensors": len(t["sensors"]), "sensor_mass_total_kg": round(sum(s["mass_kg"] for s in t["sensors"]), 4)}
+
+
+def main(out_dir: Path = HERE) -> dict:
+    """Write every sample file into ``out_dir``; returns the truth dict (also written as JSON)."""
+    from hybridfbsm import importers
+
+    t0 = time.time()
+    os.environ.setdefault("SOURCE_DATE_EPOCH", "1544140800")  # fixed UFF time stamps: identical files every run
+    out_dir = Path(out_dir)
+    ctx = setup()
+    H, lay, rngs = ctx["hull_model"], ctx["layout"], ctx["rngs"]
+    sigma = lab.window_sigma()
+
+    # ---------------------------------------------------------------- 1-2: hull measured
+    th = ctx["hull"]
+    A = tr.accelerance(th["model"], th["So"], th["Si"], FREQ, sigma)            # (m/s^2)/N, windowed truth
+    A_meas, coh = lab.h1_estimate(A, FREQ, rngs["hull_test_h1"], th["cal_out"], th["cal_in"])
+    coh = np.round(coh, 4)                                                       # a lab prints 4 decimals
+    outs, ins = _dofs(lay["outputs"]), _dofs(lay["inputs"])
+    write_lab_uff(out_dir / "hull_measured.uff", "hull stand-in, hammer test (simulated)",
+                  "hybridfbsm sample data: hull_standin.toml, seats 91-93, accelerance g/N", lay["nodes"], outs, ins,
+                  A_meas / G0, FREQ)
+    # the HDF5 copy: the same (single-precision g/N) values in SI, the lab's labels, plus the coherence
+    data_g = (A_meas / G0).astype(np.complex64).astype(np.complex128)
+    frf = FRF(FREQ, data_g * G0, outs, ins, "accelerance", coherence=coh,
+              source="hull_measured (simulated hammer test)")
+    importers.write(frf, out_dir / "hull_measured.h5", dtype="complex64", compression="gzip")
+    _channel_table(lay, H).to_csv(out_dir / "hull_channels.csv", index=False, float_format="%.6g")
+
+    # ---------------------------------------------------------------- 3: assembly test
+    ta = ctx["assembly"]
+    A_a = tr.accelerance(ta["model"], ta["So"], ta["Si"], FREQ, sigma)
+    A_a_meas, coh_a = lab.h1_estimate(A_a, FREQ, rngs["assembly_test_h1"], ta["cal_out"], ta["cal_in"])
+    coh_a = np.round(coh_a, 4)
+    outs_a, ins_a = _dofs(ta["outputs"]), _dofs(ta["inputs"])
+    nodes_a = {c["node"]: tuple(c["position"]) for c in ta["outputs"] + ta["inputs"]}
+    write_lab_uff(out_dir / "assembly_test.uff", "hull + propeller shaft, assembly test (simulated)",
+                  "shaft nodes 1-100: shaft frame; hull nodes 1001-1020: hull frame; accelerance g/N",
+                  nodes_a, outs_a, ins_a, A_a_meas / G0, FREQ, entities=lambda d: d.group.upper(), coherence=coh_a)
+    frf_a = FRF(FREQ, A_a_meas, outs_a, ins_a, "accelerance", coherence=coh_a, source="assembly_test (simulated)")
+    importers.write(frf_a, out_dir / "assembly_test.csv", layout="wide", digits=6)
+
+    # ---------------------------------------------------------------- 4: modal fit
+    fit, true_modes = modal_fit(ta, A_a, rngs["modal_fit"], outs_a)
     importers.write_modal(fit, out_dir / "assembly_modal.uff")
     importers.write_modal(fit, out_dir / "assembly_modal.csv")
 
     # ---------------------------------------------------------------- truth sidecar
+    bearing_factors = {b: {d: v["factor"] for d, v in dirs.items()} for b, dirs in tr.BEARINGS.items()}
     truth = {
-        "generator": "sample_data/make_sample_data.py", "seed": SEED,
+        "generator": "sample_data/make_sample_data.py (+ sample_data/samplegen/)", "seed": SEED,
+        "random_streams": list(STREAMS),
         "frequency_grid_hz": {"start": float(FREQ[0]), "step": 0.25, "lines": len(FREQ)},
         "hull_config": "sample_data/hull_standin.toml", "shaft_config": "sample_data/propeller_shaft.toml",
-        "bearing_factors": BEARING_FACTORS, "connectors": con_info,
+        "bearing_factors": bearing_factors,
+        "bearing_loss_factors": {b: {d: v["loss"] for d, v in dirs.items()} for b, dirs in tr.BEARINGS.items()},
+        "connectors": ta["model"].info["connectors"],
         "motor_mount": "k2 grounded (as in propeller_shaft.toml)",
         "frame": {"R_shaft_to_hull": hull.R_SHAFT_TO_HULL.tolist(), "shaft_origin_in_hull": [0.0, -0.25, 0.5]},
-        "damping": {"hull": "modal 1.5 % (hull_standin.toml)", "shaft": "modal 1 % (propeller_shaft.toml)",
-                    "assembly": "block-diagonal viscous C of the two modal dampings (non-proportional)"},
-        "noise": NOISE, "modal_fit": {k: list(v) if isinstance(v, tuple) else v for k, v in MODAL_FIT.items()},
-        "assembly_modes_hz": [round(float(v), 4) for v in f_all[(f_all > 0) & (f_all <= 260)]],
-        "assembly_rigid_body_modes": int((lam == 0).sum()),
-        "modal_fit_true_hz": [round(float(v), 4) for v in f_all[sel][order]],
-        "modal_fit_true_damping": [round(float(v), 6) for v in zeta[order]],
+        "seat_structure": {**tr.SEAT, "bars": {str(k): v for k, v in th["model"].info["seat_bars"].items()},
+                           "note": "solid steel bars: seat centre to every seat point, and each point to its "
+                                   "nearest neighbours; a point mass on every point node"},
+        "damping": {"loss_factors": tr.LOSS, "bearings": "see bearing_loss_factors",
+                    "note": "structural (hysteretic) damping K (1 + i eta); the prediction's shaft model has "
+                            "1 % modal viscous damping, its bearings none"},
+        "errors": lab.ERRORS, "h1": lab.H1, "window_sigma_per_s": round(sigma, 6),
+        "truth_frf": "direct sparse solve of the full truth model at s = i w + sigma (every mode)",
+        "hull_test": _test_record(th), "assembly_test": _test_record(ta),
+        "modal_fit": {k: list(v) if isinstance(v, tuple) else v for k, v in MODAL_FIT.items()},
+        **true_modes,
         "hull_modes_hz": [round(float(v), 4) for v in H.eigen().freq_hz if 0 < v <= 260],
         "hull_mass_kg": hull.mass_budget(HULL_TOML),
     }
     with open(out_dir / "assembly_truth.json", "w") as fh:
-        json.dump(truth, fh, indent=2)
+        json.dump(truth, fh, indent=1)
         fh.write("\n")
     files = ["hull_measured.uff", "hull_measured.h5", "hull_channels.csv", "assembly_test.uff", "assembly_test.csv",
-             "assembly_modal_shapes.csv",
-             "assembly_modal.uff", "assembly_modal.csv", "assembly_truth.json"]
+             "assembly_modal_shapes.csv", "assembly_modal.uff", "assembly_modal.csv", "assembly_truth.json"]
     for name in files:
-        print(f"{name:24s} {_file_size(out_dir / name)}")
+        print(f"{name:26s} {_file_size(out_dir / name)}")
     print(f"done in {time.time() - t0:.1f} s")
     return truth
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
