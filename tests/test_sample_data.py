@@ -7,7 +7,6 @@ documented error table.
 """
 import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -74,7 +73,7 @@ def test_truth_solver_equals_the_fe_layers_direct_solve():
     """Without seats and sensors the truth is the hull with a loss factor: FEModel.frf must agree."""
     from hybridfbsm import hull
     from hybridfbsm.fe import Damping
-    lab, tr = _modules()
+    _, tr = _modules()
     eta = tr.LOSS["hull"]
     H = hull.build(SAMPLE / "hull_standin.toml")
     model = tr.build_truth(H, {}, [])
@@ -103,7 +102,7 @@ def test_clean_hull_truth_is_reciprocal(ctx):
 def test_flexible_seat_makes_clean_consistency_below_one_and_a_rigid_seat_restores_it(gen):
     """Clean data, no instrument errors: the seat frame alone lowers the sensor consistency."""
     from hybridfbsm.interface import apply_virtual_points
-    lab, tr = _modules()
+    _, tr = _modules()
     f = np.linspace(120.0, 250.0, 14)
     flex = gen.setup(errors=gen.ZERO_ERRORS)
     stiff = gen.setup(errors=gen.ZERO_ERRORS, seat=dict(tr.SEAT, E_pa=tr.SEAT["E_pa"] * 1e4))
@@ -118,7 +117,7 @@ def test_flexible_seat_makes_clean_consistency_below_one_and_a_rigid_seat_restor
 
 def test_truth_has_modal_content_beyond_the_band(gen, ctx):
     """Summing only the in-band modes misses the residual of the modes above 250 Hz."""
-    lab, tr = _modules()
+    _, tr = _modules()
     t = ctx["hull"]
     lam, phi, zeta = tr.undamped_modes(t["model"])
     wn = np.sqrt(lam)
@@ -136,7 +135,7 @@ def test_truth_has_modal_content_beyond_the_band(gen, ctx):
 
 
 def test_seat_frame_local_modes_are_above_the_band(ctx):
-    lab, tr = _modules()
+    _, tr = _modules()
     m = ctx["hull"]["model"]
     lam, phi, _ = tr.undamped_modes(m)
     seat = np.array([k[1] >= 100 and k[1] < 400 for k in m.keys])
@@ -148,7 +147,7 @@ def test_seat_frame_local_modes_are_above_the_band(ctx):
 
 # ----------------------------------------------------------------------------- the hidden truth
 def test_truth_json_holds_every_documented_error_source(truth_json):
-    lab, tr = _modules()
+    _, tr = _modules()
     j = truth_json
     assert j["seed"] == 2018_1153 and len(j["random_streams"]) == 5
     for b, dirs in tr.BEARINGS.items():
@@ -182,6 +181,6 @@ def test_docs_table_names_every_error_source_and_setting():
     lab, tr = _modules()
     for key in list(lab.ERRORS) + list(lab.H1) + list(tr.LOSS) + ["bar_diameter_m", "point_mass_kg"]:
         assert f"`{key}`" in DOC, f"docs/sample_data.md does not document {key}"
-    for b, dirs in tr.BEARINGS.items():
-        for d, spec in dirs.items():
+    for dirs in tr.BEARINGS.values():
+        for spec in dirs.values():
             assert f"{spec['factor']:.2f}" in DOC and f"{100 * spec['loss']:g} %" in DOC
