@@ -43,8 +43,9 @@ def test_thrust_axial_stiffness_moves_a_shaft_mode_strongly_and_hull_modes_littl
     tracks = summary["sweeps"]["thrust bearing axial stiffness"]
     shifts = sorted(abs(t["shift_percent"]) for t in tracks)
     assert shifts[-1] > 50.0
-    hull_2nd_bending = [t for t in tracks if abs(t["track_start_hz"] - 56.4) < 3.0]
-    assert hull_2nd_bending and abs(hull_2nd_bending[0]["shift_percent"]) < 2.0
+    # the hull's 1st vertical bending (Table 5: 24.8 Hz) does not feel the shaft's axial stiffness
+    hull_1st_bending = [t for t in tracks if abs(t["track_start_hz"] - 24.8) < 2.0]
+    assert hull_1st_bending and abs(hull_1st_bending[0]["shift_percent"]) < 2.0
 
 
 def test_stern_lateral_stiffness_moves_shaft_bending_modes(summary):

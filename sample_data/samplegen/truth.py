@@ -206,22 +206,24 @@ def add_bearings(b: _Builder, hull_model, shaft_model, bearings=BEARINGS) -> lis
     R6 = np.kron(np.eye(2), hull.R_SHAFT_TO_HULL)
     info = []
     for con in shaftline.connectors(shaft_model.config):
-        seat = SEAT_OF_BEARING[con["name"]]
-        off = np.zeros(3) if con["offset"] is None else np.asarray(con["offset"])
-        Ts = offset_transform(off)
-        idx = b.idx(shaft_model.group, con["node"]) + b.idx(hull_model.group, seat)
+        seat = SEAT_OF_BEARING[con.name]
+        Ts = offset_transform(np.asarray(con.offset, float))
+        node = con.node[0].node
+        K = np.asarray(con.stiffness)
+        idx = b.idx(shaft_model.group, node) + b.idx(hull_model.group, seat)
         used = []
-        for dname, k in zip(con["directions"], con["stiffness"]):
+        for dname in con.directions:
             a = _AXES.index(dname)
-            spec = bearings[con["name"]][dname]
+            k = float(K[a, a].real)
+            spec = bearings[con.name][dname]
             kc = spec["factor"] * k * (1 + 1j * spec["loss"])
             v = np.concatenate([Ts[a], -R6[:, a]])
             b.block(idx, None, kc * np.outer(v, v))
             used.append({"direction_shaft": dname, "nominal": k, "factor": spec["factor"],
                          "loss_factor": spec["loss"], "used": spec["factor"] * k})
-        info.append({"bearing": con["name"], "shaft_node": con["node"], "hull_seat_node": seat,
-                     "position_shaft": con["position"],
-                     "position_hull": hull.shaft_to_hull(con["position"], hull_model.config).tolist(),
+        info.append({"bearing": con.name, "shaft_node": node, "hull_seat_node": seat,
+                     "position_shaft": np.asarray(con.position, float).tolist(),
+                     "position_hull": hull.shaft_to_hull(con.position, hull_model.config).tolist(),
                      "stiffness": used})
     return info
 
