@@ -1,0 +1,23 @@
+"""Measurement uncertainty carried through the virtual points and the coupling.
+
+* :mod:`.variance`: variance of each measured FRF entry (coherence and
+  averages, or a noise model);
+* :mod:`.linear`: first-order propagation into coupled FRFs and connector forces;
+* :mod:`.montecarlo`: seeded Monte Carlo on local processes or a Dask cluster;
+* :mod:`.bands`: confidence bands, noise-dominated flags, band coverage of a
+  test, bands on peaks and path shares.
+
+See ``docs/uncertainty.md``.
+"""
+from .model import HybridModel, connector_forces, path_shares
+from .variance import check_coherence, coherence_variance, frf_variance, noise_model_variance
+from .linear import LinearResult, linear_force_variance, linear_variance
+from .montecarlo import ConnectorForces, CoupledFRFs, SchedulerError, monte_carlo, perturbed, stderr_progress
+from .bands import (Band, PeakBands, PickPeaks, agreement, band_coverage, linear_band, noise_dominated,
+                    peak_bands, sample_band, sample_std, share_bands)
+
+__all__ = ["HybridModel", "connector_forces", "path_shares", "check_coherence", "coherence_variance",
+           "frf_variance", "noise_model_variance", "LinearResult", "linear_force_variance", "linear_variance",
+           "ConnectorForces", "CoupledFRFs", "SchedulerError", "monte_carlo", "perturbed", "stderr_progress",
+           "Band", "PeakBands", "PickPeaks", "agreement", "band_coverage", "linear_band", "noise_dominated",
+           "peak_bands", "sample_band", "sample_std", "share_bands"]

@@ -1,0 +1,170 @@
+"""First-order (linearised) propagation of measured-FRF variances through the coupling.
+
+With the uncoupled receptance ``Y`` (block diagonal), the signed Boolean
+``B`` and the connector impedance ``Z``, the coupled receptance is
+``Y_c = Y - Y B^T (I + Z B Y B^T)^-1 Z B Y``. Its differential is
+
+    dY_c = L dY R,   L = I - Y_c B^T Z B,   R = I - B^T Z B Y_c,
+
+so only coupled receptances at the requested DOFs and the connector DOFs
+are needed. The measured channels enter linearly,
+``dY[a, b] = kappa sum_pq M_out[a, p] dH[p, q] M_in[b, q]`` (virtual
+points, frame, kind conversion ``kappa = (j w)^-p``), and for independent
+complex-circular errors of variance ``v[p, q]``
+
+    var Y_c[o, i] = |kappa|^2 sum_pq |(L M_out)[o, p]|^2 v[p, q] |(M_in^T R)[q, i]|^2,
+
+one matrix product per line. A linear combination ``C Y_c`` (connector
+forces) is handled by combining the rows of ``L M_out`` before squaring.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import GridError
+from ..frf import KIND_POWER, check_kind
+from .model import HybridModel, connector_impedance, connector_rows, force_dofs, row_names
+
+__all__ = ["LinearResult", "linear_variance", "linear_force_variance"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinearResult:
+    """Nominal coupled values and their first-order variance.
+
+    Attributes
+    ----------
+    freq : (n_f,) Hz
+    value : (n_f, n_out, n_in) complex
+        Nominal coupled values (SI units of ``kind``; N/N for forces).
+    variance : (n_f, n_out, n_in) float
+        ``E|dY|^2`` of each value (units of ``value`` squared).
+    outputs, inputs : list of str
+        Labels of the rows and columns.
+    kind : str
+    """
+
+    freq: np.ndarray
+    value: np.ndarray
+    variance: np.ndarray
+    outputs: list
+    inputs: list
+    kind: str
+
+    @property
+    def std(self) -> np.ndarray:
+        """Standard deviation of the complex values, ``sqrt(E|dY|^2)``."""
+        return np.sqrt(self.variance)
+
+    @property
+    def snr(self) -> np.ndarray:
+        """``|value| / std`` (inf where the std is 0)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.variance > 0, np.abs(self.value) / self.std, np.inf)
+
+
+def _check_variance(model: HybridModel, variance: np.ndarray) -> np.ndarray:
+    v = np.asarray(variance, float)
+    if v.shape != model.measured.shape:
+        raise GridError(f"{model.measured.source or 'measured FRF'}: the variance has shape {v.shape}, "
+                        f"expected the FRF's {model.measured.shape}")
+    if not np.all(np.isfinite(v)) or (v < 0).any():
+        raise GridError(f"{model.measured.source or 'measured FRF'}: the variance must be finite and >= 0")
+    return v
+
+
+def _sensitivities(model: HybridModel, outputs, inputs):
+    """``L M_out`` (n_f, n_o, n_p) and ``M_in^T R`` (n_f, n_q, n_i) in receptance, plus the grid."""
+    outs = [model.owner(d) for d in outputs]
+    ins = [model.owner(d) for d in inputs]
+    rows = connector_rows(model)
+    labels, B = force_dofs(model)
+    asm = model.assembly()
+    yc_oc = asm.couple([d.full_label for d in outs], labels, diagnostics=False)
+    yc_ci = asm.couple(labels, [d.full_label for d in ins], diagnostics=False).data
+    freq = yc_oc.freq
+    Z = connector_impedance(model.connectors, freq)
+    W = (yc_oc.data @ B.T) @ Z                    # (n_f, n_o, m)
+    V = Z @ (B @ yc_ci)                           # (n_f, m, n_i)
+    mine = lambda d: d.group == model.name  # noqa: E731
+    Mo_B = np.zeros((len(rows), len(model.measured.outputs)))
+    Mi_B = np.zeros((len(rows), len(model.measured.inputs)))
+    for r, (_, _, a, b) in enumerate(rows):
+        for d, s in ((a, 1.0), (b, -1.0)):
+            if mine(d):
+                Mo_B[r] += s * model.measured_map([d], "outputs")[0]
+                Mi_B[r] += s * model.measured_map([d], "inputs")[0]
+    Mo_o = np.zeros((len(outs), Mo_B.shape[1]))
+    Mi_i = np.zeros((len(ins), Mi_B.shape[1]))
+    for k, d in enumerate(outs):
+        if mine(d):
+            Mo_o[k] = model.measured_map([d], "outputs")[0]
+    for k, d in enumerate(ins):
+        if mine(d):
+            Mi_i[k] = model.measured_map([d], "inputs")[0]
+    left = Mo_o[None] - W @ Mo_B[None]
+    right = Mi_i.T[None] - Mi_B.T[None] @ V
+    return freq, left, right
+
+
+def _propagate(model, freq, left, right, v) -> np.ndarray:
+    if len(freq) != len(model.measured.freq) or not np.allclose(freq, model.measured.freq):
+        raise GridError("linearised propagation: the coupling grid must be the measured FRF's grid")
+    kappa2 = np.abs(model.kind_factor(freq)) ** 2
+    return kappa2[:, None, None] * ((np.abs(left) ** 2) @ v @ (np.abs(right) ** 2))
+
+
+def linear_variance(model: HybridModel, variance: np.ndarray, outputs, inputs,
+                    kind: str = "receptance") -> LinearResult:
+    """First-order variance of coupled FRFs at the requested DOFs only.
+
+    Parameters
+    ----------
+    model : HybridModel
+    variance : (n_f, n_out, n_in) float array
+        ``E|dH|^2`` of each measured entry (see :func:`frf_variance`),
+        entries independent and complex circular.
+    outputs, inputs : sequences of global DOF labels
+    kind : {"receptance", "mobility", "accelerance"}
+        Kind of the result (SI).
+
+    Returns
+    -------
+    LinearResult
+    """
+    check_kind(kind)
+    v = _check_variance(model, variance)
+    freq, left, right = _sensitivities(model, outputs, inputs)
+    var = _propagate(model, freq, left, right, v)
+    value = model.couple(list(outputs), list(inputs), kind=kind).data
+    var = var * (2 * np.pi * freq[:, None, None]) ** (2 * KIND_POWER[kind])
+    return LinearResult(freq, value, var, [str(o) for o in outputs], [str(i) for i in inputs], kind)
+
+
+def linear_force_variance(model: HybridModel, variance: np.ndarray, inputs) -> LinearResult:
+    """First-order variance of the connector forces per unit input force.
+
+    The force of connector row r is ``Z (u_a - u_b)`` (see
+    :func:`connector_forces`); its variance combines the sensitivities of
+    the coupled receptances at the connector DOFs before squaring.
+
+    Parameters
+    ----------
+    model : HybridModel
+    variance : (n_f, n_out, n_in) float array
+    inputs : sequence of global DOF labels
+
+    Returns
+    -------
+    LinearResult
+        ``outputs`` are ``"connector:direction"`` row names, values in N/N.
+    """
+    v = _check_variance(model, variance)
+    labels, B = force_dofs(model)
+    freq, left, right = _sensitivities(model, labels, inputs)
+    C = connector_impedance(model.connectors, freq) @ B       # (n_f, m, n_dofs)
+    var = _propagate(model, freq, C @ left, right, v)
+    u = model.couple(labels, list(inputs)).data
+    return LinearResult(freq, C @ u, var, row_names(model), [str(i) for i in inputs], "force")
