@@ -81,9 +81,8 @@ def _sensitivities(model: HybridModel, outputs, inputs):
     ins = [model.owner(d) for d in inputs]
     rows = connector_rows(model)
     labels, B = force_dofs(model)
-    asm = model.assembly()
-    yc_oc = asm.couple([d.full_label for d in outs], labels, diagnostics=False)
-    yc_ci = asm.couple(labels, [d.full_label for d in ins], diagnostics=False).data
+    yc_oc = model.couple([d.full_label for d in outs], labels)
+    yc_ci = model.couple(labels, [d.full_label for d in ins]).data
     freq = yc_oc.freq
     Z = connector_impedance(model.connectors, freq)
     W = (yc_oc.data @ B.T) @ Z                    # (n_f, n_o, m)

@@ -74,9 +74,18 @@ class HybridModel:
 
     # ------------------------------------------------------------- coupling
     def reduced(self, measured: FRF | None = None) -> FRF:
-        """The measured FRF after the virtual points."""
+        """The measured FRF after the virtual points.
+
+        Applies ``T_out H T_in^T`` with the transforms that
+        :func:`~hybridfbsm.interface.apply_virtual_points` uses (found once by
+        probing it), without recomputing its consistency figures on every
+        Monte Carlo sample.
+        """
         frf = self.measured if measured is None else measured
-        return apply_virtual_points(frf, self.points, keep_others=True).frf if self.points else frf
+        if not self.points:
+            return frf
+        T_out, outs, T_in, ins = self._transforms()
+        return replace(frf, data=T_out[None] @ frf.data @ T_in.T[None], outputs=outs, inputs=ins, coherence=None)
 
     def assembly(self, measured: FRF | None = None) -> Assembly:
         """The assembly with ``measured`` (default: the nominal FRF) as the measured side."""
@@ -84,8 +93,9 @@ class HybridModel:
         return Assembly([sub, *self.others], list(self.connectors))
 
     def couple(self, outputs, inputs, kind: str = "receptance", measured: FRF | None = None) -> FRF:
-        """Coupled FRFs (SI, ``kind``) at global DOF labels, without diagnostics."""
-        return self.assembly(measured).couple(outputs, inputs, kind=kind, diagnostics=False).frf
+        """Coupled FRFs (SI, ``kind``) at global DOF labels on the measured grid, without diagnostics."""
+        return self.assembly(measured).couple(outputs, inputs, kind=kind, freq=self.measured.freq,
+                                              diagnostics=False).frf
 
     def with_data(self, data: np.ndarray) -> FRF:
         """The measured FRF with its values replaced by ``data`` (same shape)."""
@@ -232,7 +242,7 @@ def connector_forces(model: HybridModel, inputs, measured: FRF | None = None) ->
     forces : (n_f, m, n_in) complex array
     """
     labels, B = force_dofs(model)
-    u = model.assembly(measured).couple(labels, list(inputs), kind="receptance", diagnostics=False)
+    u = model.couple(labels, list(inputs), measured=measured)
     Z = connector_impedance(model.connectors, u.freq)
     return row_names(model), Z @ (B @ u.data)
 

@@ -113,7 +113,7 @@ def _run_dask(client, model, variance, statistic, chunks, report):
     futures = [client.submit(_run_chunk, m, v, s, c, pure=False) for c in chunks]
     index = {f.key: k for k, f in enumerate(futures)}
     results = [None] * len(chunks)
-    for fut in as_completed(futures):
+    for fut in as_completed(futures, loop=client.loop):
         results[index[fut.key]] = fut.result()
         report(len(chunks[index[fut.key]]))
     return results
