@@ -62,15 +62,22 @@ class ConnectorForces:
         return connector_forces(model, list(self.inputs), measured)[1]
 
 
-def perturbed(model: HybridModel, variance: np.ndarray, rng: np.random.Generator):
-    """The measured FRF plus complex-circular Gaussian noise of variance ``variance``."""
-    shape = variance.shape
-    noise = np.sqrt(variance / 2.0) * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
-    return model.with_data(model.measured.data + noise)
+def perturbed(model: HybridModel, variance: np.ndarray, rng: np.random.Generator, *, sigma: np.ndarray | None = None):
+    """The measured FRF plus complex-circular Gaussian noise of variance ``variance``.
+
+    ``sigma = sqrt(variance / 2)`` may be given precomputed. The real and
+    imaginary parts of each entry are consecutive standard normals of ``rng``.
+    """
+    sigma = np.sqrt(np.asarray(variance, float) / 2.0) if sigma is None else sigma
+    z = rng.standard_normal(sigma.shape + (2,)).view(np.complex128)[..., 0]
+    z *= sigma
+    z += model.measured.data
+    return model.with_data(z)
 
 
 def _run_chunk(model, variance, statistic, seeds) -> list:
-    return [statistic(model, perturbed(model, variance, np.random.default_rng(s))) for s in seeds]
+    sigma = np.sqrt(variance / 2.0)
+    return [statistic(model, perturbed(model, variance, np.random.default_rng(s), sigma=sigma)) for s in seeds]
 
 
 _WORKER = {}
