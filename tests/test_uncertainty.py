@@ -241,13 +241,22 @@ def test_sample_job_monte_carlo_agrees_with_linear():
                                 coherence=h5.coherence[lines])
     m = unc.HybridModel(meas, "hull", full.points, full.others, full.connectors, full.frame)
     v = unc.frf_variance(meas, n_averages=5, dataset="hull")
-    outs = ["shaft/1:+X", "shaft/1:+Y", "hull/1014:+X"]
-    ins = [d.full_label for d in st.test_inputs]
-    outs = [d.full_label for d in st.test_outputs if d.label in ("1:+X", "1:+Y")] + \
-        [d.full_label for d in st.test_outputs if d.node == 1014][:1]
+    ins = [d.full_label for d in st.test_inputs]              # hub 1:+X, 1:+Y
+    outs = [d.full_label for d in st.test_outputs if d.group == "shaft" and d.node == 1] + \
+        [d.full_label for d in st.test_outputs if d.node == 1014][:1]   # hub and a weak hull path
     lin = unc.linear_variance(m, v, outs, ins, kind="accelerance")
     samples = np.array(unc.monte_carlo(m, v, unc.CoupledFRFs(tuple(outs), tuple(ins), "accelerance"), 800,
                                        seed=3, workers=1))
     agr = unc.agreement(lin.std, unc.sample_std(samples), lin.value)
     print("sample job MC vs linear (std):", agr)
     assert agr["n"] >= 40 and agr["max"] < 0.10
+
+
+def test_docs_example_runs(capsys):
+    text = (ROOT / "docs" / "uncertainty.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "docs/uncertainty.md", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    agr = eval(out[0].replace("np.float64", "float"))
+    assert agr["n"] > 20 and agr["max"] < 0.10
+    assert out[2] == "['bearing:+X'] [[1.]]"
