@@ -14,10 +14,10 @@ from .variance import check_coherence, coherence_variance, frf_variance, noise_m
 from .linear import LinearResult, linear_force_variance, linear_variance
 from .montecarlo import ConnectorForces, CoupledFRFs, SchedulerError, monte_carlo, perturbed, stderr_progress
 from .bands import (Band, PeakBands, PickPeaks, agreement, band_coverage, linear_band, noise_dominated,
-                    peak_bands, sample_band, sample_std, share_bands)
+                    peak_bands, robust_std, sample_band, sample_std, share_bands)
 
 __all__ = ["HybridModel", "connector_forces", "path_shares", "check_coherence", "coherence_variance",
            "frf_variance", "noise_model_variance", "LinearResult", "linear_force_variance", "linear_variance",
            "ConnectorForces", "CoupledFRFs", "SchedulerError", "monte_carlo", "perturbed", "stderr_progress",
            "Band", "PeakBands", "PickPeaks", "agreement", "band_coverage", "linear_band", "noise_dominated",
-           "peak_bands", "sample_band", "sample_std", "share_bands"]
+           "peak_bands", "robust_std", "sample_band", "sample_std", "share_bands"]

@@ -13,7 +13,7 @@ from .linear import LinearResult
 from .model import HybridModel, path_shares
 from .montecarlo import ConnectorForces, CoupledFRFs, monte_carlo
 
-__all__ = ["Band", "linear_band", "sample_band", "sample_std", "agreement", "noise_dominated", "band_coverage",
+__all__ = ["Band", "linear_band", "sample_band", "sample_std", "robust_std", "agreement", "noise_dominated", "band_coverage",
            "PickPeaks", "PeakBands", "peak_bands", "share_bands"]
 
 
@@ -56,6 +56,19 @@ def sample_std(samples) -> np.ndarray:
     """Standard deviation of complex samples, ``sqrt(mean |x - mean x|^2)`` over the first axis."""
     s = np.asarray(samples)
     return np.sqrt(np.mean(np.abs(s - s.mean(axis=0)) ** 2, axis=0))
+
+
+def robust_std(samples) -> np.ndarray:
+    """Outlier-resistant std of complex samples: ``sqrt(median |x - med x|^2 / ln 2)``.
+
+    For complex-circular Gaussian samples ``|x - mean|^2`` is exponential
+    with mean ``sigma^2`` and median ``sigma^2 ln 2``, so this equals
+    :func:`sample_std` there, but a few heavy-tail samples (lines where the
+    coupling responds non-linearly to the noise) do not dominate it.
+    """
+    s = np.asarray(samples)
+    centre = np.median(s.real, axis=0) + 1j * np.median(s.imag, axis=0)
+    return np.sqrt(np.median(np.abs(s - centre) ** 2, axis=0) / np.log(2.0))
 
 
 def sample_band(freq: np.ndarray, nominal: np.ndarray, samples, level: float = 0.95) -> Band:
