@@ -16,7 +16,8 @@ the HDF5 copy of the same measurement (``hull_measured.h5``, 5 averages).
     ``--samples``; printed as the ratio (a) / (b);
 (c) the linearised variance of the same entries, its time, and its agreement
     with (a) on values with SNR > 10 (statistical scatter of a 200-sample std
-    is about 5 %).
+    is about 5 %), and the fraction of the test's values (coherence > 0.9)
+    inside the linearised 95 % band.
 Peak memory: the resident high-water mark of this process and of its
 largest worker.
 """
@@ -94,8 +95,16 @@ def main(argv=None):
     print(f"(c) linearised variance of the same {lin.value.size} values: {t_lin:.2f} s "
           f"({t_mc / t_lin:.0f}x faster than (a)); MC vs linear std on {agr['n']} values with SNR > 10: "
           f"median {agr['median']:.1%}, 95th percentile {agr['p95']:.1%}, max {agr['max']:.1%}")
+    rob = unc.agreement(lin.std, unc.robust_std(samples), lin.value)
+    print(f"    with the outlier-resistant std (robust_std): median {rob['median']:.1%}, "
+          f"95th percentile {rob['p95']:.1%}, max {rob['max']:.1%}")
     band = unc.linear_band(lin)
     print(f"    noise-dominated predicted values (95 % band reaches 0): {unc.noise_dominated(band).mean():.1%}")
+    test = inp.test_frf
+    if test.coherence is not None:
+        cov = unc.band_coverage(band, test)
+        print(f"    test values (coherence > 0.9) inside the predicted 95 % band: {cov['fraction']:.1%} of {cov['n']} "
+              "(the measurement noise alone; model and bearing errors are not in the band)")
     self_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     kids_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(f"load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")

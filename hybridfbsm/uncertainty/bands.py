@@ -13,8 +13,8 @@ from .linear import LinearResult
 from .model import HybridModel, path_shares
 from .montecarlo import ConnectorForces, CoupledFRFs, monte_carlo
 
-__all__ = ["Band", "linear_band", "sample_band", "sample_std", "robust_std", "agreement", "noise_dominated", "band_coverage",
-           "PickPeaks", "PeakBands", "peak_bands", "share_bands"]
+__all__ = ["Band", "linear_band", "sample_band", "sample_std", "robust_std", "agreement", "noise_dominated",
+           "band_coverage", "PickPeaks", "PeakBands", "peak_bands", "share_bands"]
 
 
 @dataclass(frozen=True, eq=False)
