@@ -210,7 +210,7 @@ def _largest_line(frf):
 
 # ---------------------------------------------------------------------- Dask
 def test_unreachable_scheduler_fails_fast_and_writes_nothing(synthetic, tmp_path, monkeypatch):
-    pytest.importorskip("dask.distributed", reason="the optional extra hybridfbsm[dask] is not installed")
+    import dask.distributed  # noqa: F401  (the test extra installs it; a missing dask fails here)
     m, v, _, _ = synthetic
     monkeypatch.chdir(tmp_path)
     t0 = time.perf_counter()
@@ -220,8 +220,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(synthetic, tmp_path
 
 
 def test_dask_local_cluster_equals_local_run(synthetic):
-    distributed = pytest.importorskip("dask.distributed",
-                                      reason="the optional extra hybridfbsm[dask] is not installed")
+    from dask import distributed  # the test extra installs it; a missing dask fails here
     m, v, _, samples = synthetic
     stat = unc.CoupledFRFs(OUTS, INS, "accelerance")
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cl:
