@@ -1,13 +1,14 @@
 """Progress lines for long steps: done/total, elapsed and remaining time.
 
->>> bar = Progress(12, "frf", unit="chunks")          # doctest: +SKIP
->>> for k in range(12):                               # doctest: +SKIP
-...     work(k); bar.advance()
->>> bar.finish()                                      # doctest: +SKIP
+>>> import sys
+>>> now = [0.0]                                    # a clock the example sets by hand (s)
+>>> bar = Progress(4, "frf", unit="chunks", stream=sys.stdout, interval=0.0, clock=lambda: now[0])
+>>> now[0] = 3.0; bar.advance()
+frf: 1/4 chunks (25%), elapsed 3.0 s, remaining 9.0 s
+>>> now[0] = 6.0; bar.advance()
+frf: 2/4 chunks (50%), elapsed 6.0 s, remaining 6.0 s
 
-prints, on stderr, at most one line per ``interval`` seconds such as::
-
-    frf: 5/12 chunks (42%), elapsed 3.1 s, remaining 4.3 s
+On stderr (the default stream), at most one line per ``interval`` seconds.
 
 The remaining time is the elapsed time scaled by the work left (a plain
 linear estimate). A disabled progress (``enabled=False``) prints nothing, so

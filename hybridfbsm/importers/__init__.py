@@ -7,9 +7,15 @@ read through pyuff, under the same one-line error contract.
 One module per format, each with a reader and its writer; this module picks
 the right one by content (HDF5 signature, UFF ``-1`` delimiter) and suffix:
 
->>> frf = read("hammer.uff")                      # doctest: +SKIP
->>> write(frf, "hammer.h5")                       # doctest: +SKIP
->>> summary("big.uff")["n_freq"]                  # headers only  # doctest: +SKIP
+>>> import os, tempfile
+>>> import numpy as np
+>>> from hybridfbsm.frf import frf_example
+>>> frf = frf_example("accelerance")              # 2-DOF closed form, 120 lines
+>>> path = os.path.join(tempfile.mkdtemp(), "chain.uff")
+>>> write(frf, path)                              # format from the suffix
+>>> back = read(path)
+>>> bool(np.allclose(back.data, frf.data, rtol=1e-12)), summary(path)["n_freq"]   # summary: headers only
+(True, 120)
 
 Every reader returns an :class:`hybridfbsm.FRF` in SI units (or with
 ``units="unknown"`` when the file gives none); every writer writes to a

@@ -109,8 +109,19 @@ class Writer:
 
     Examples
     --------
-    >>> with Writer(path, freq, outs, ins, "accelerance") as w:   # doctest: +SKIP
-    ...     w.write(0, block)                                      # (n, n_out, n_in)
+    Write a file block by block (frequency chunks) and read it back:
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from hybridfbsm import importers
+    >>> from hybridfbsm.frf import frf_example
+    >>> frf = frf_example()
+    >>> path = os.path.join(tempfile.mkdtemp(), "chain.h5")
+    >>> with Writer(path, frf.freq, frf.outputs, frf.inputs, frf.kind) as w:
+    ...     for start in range(0, len(frf.freq), 50):
+    ...         w.write(start, frf.data[start:start + 50])          # (n, n_out, n_in)
+    >>> bool(np.array_equal(importers.read(path).data, frf.data))
+    True
     """
 
     def __init__(self, path, freq, outputs, inputs, kind, units="SI", *, dtype="complex128",
