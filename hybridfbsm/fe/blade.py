@@ -15,7 +15,13 @@ the rigid motion of the hub:
 
 Pre-twist enters through the principal bending rigidities projected on the
 curvatures, which gives a v-w cross stiffness ``D_vw``. The root node of the
-blade is clamped to the rigid hub (the transition element). The formulation
+blade is clamped to the rigid hub (the transition element).
+
+Blade torsion (optional, ``torsion=True``): a section rotation ``phi``
+about the blade axis (linear shape functions) with the section's polar
+inertia (it also takes the rigid hub tilt at order 1), St-Venant stiffness
+and the pre-twist couplings of a twisted beam: extension-twist and
+bending-twist through ``psi'`` (docs/shaft_model.md section 6). The formulation
 follows the project note ``harmonic-blade-element.md`` (sections 2-3).
 
 Rotation (optional, spin ``speed`` in rad/s about +x): centrifugal
@@ -29,7 +35,7 @@ Conventions: SI units, frequencies in Hz, shaft axis x, hub DOF order
 ``[u_x, u_y, u_z, theta_x, theta_y, theta_z]`` with a right-handed rotation
 vector, so that a point at (0, y, z) of the hub moves axially by
 ``theta_y z - theta_z y``. The DOFs of one blade node of one Fourier pattern
-are ``[u, v, dv, w, dw]`` where ``d = d/dr``.
+are ``[u, v, dv, w, dw]`` where ``d = d/dr``, plus ``phi`` with torsion.
 """
 from __future__ import annotations
 
@@ -38,231 +44,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
+from .blade_section import BladeSection, blade_from_table3
+
 __all__ = ["BladeSection", "BladeArray", "blade_from_table3", "natural_frequencies",
-           "gyroscopic_frequencies", "HUB_DOFS", "NODE_FIELDS"]
+           "gyroscopic_frequencies", "classify_blade_mode", "HUB_DOFS", "NODE_FIELDS",
+           "NODE_FIELDS_TORSION"]
 
 #: names of the six hub DOFs, in matrix order
 HUB_DOFS = ("hub:ux", "hub:uy", "hub:uz", "hub:rx", "hub:ry", "hub:rz")
 #: names of the five DOFs of a blade node of one pattern, in matrix order
 NODE_FIELDS = ("u", "v", "dv", "w", "dw")
+#: the same with blade torsion (``phi``: section rotation about the blade axis, rad)
+NODE_FIELDS_TORSION = NODE_FIELDS + ("phi",)
 UX, UY, UZ, RX, RY, RZ = range(6)
 N_HUB = 6
-N_FIELDS = 5
 GAUSS_POINTS = 6
-
-# Wageningen B-series outline (Z != 3): chord factor K at x = r/R
-_BSERIES_X = np.array([0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
-_BSERIES_K = np.array([1.662, 1.882, 2.050, 2.152, 2.187, 2.144, 1.970, 1.582, 0.0])
-_TABLE3_BLADES = 5          # Z of Table 3
-_TABLE3_AREA_RATIO = 0.72   # expanded area ratio of Table 3
-_AREA_FACTOR = 0.68         # A = k_A c t
-_FLAT_FACTOR = 0.045        # I_flat = k_I c t^3
-_EDGE_FACTOR = 0.035        # I_edge = k_E c^3 t
-_MIN_STATION_INTERVALS = 160  # blade_from_table3: at least this many station intervals
-
-
-# ----------------------------------------------------------------------------
-# section properties
-# ----------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class BladeSection:
-    """Blade section properties tabulated along the radius.
-
-    Between stations every property is interpolated linearly (the pre-twist
-    angle too; the bending rigidities are projected after interpolation).
-
-    Parameters
-    ----------
-    r : ndarray
-        Stations (m), strictly increasing; ``r[0]`` is the hub (root) radius
-        where the blade is clamped, ``r[-1]`` the tip radius.
-    mu : ndarray
-        Mass per unit length (kg/m).
-    EA : ndarray
-        Axial rigidity (N).
-    D1 : ndarray
-        Edgewise (large) principal bending rigidity (N m^2), for deflection
-        along the chordwise principal axis p1.
-    D2 : ndarray
-        Flatwise (small) principal bending rigidity (N m^2), for deflection
-        along the thickness axis p2.
-    psi : ndarray
-        Pre-twist angle (rad) from the tangential axis e_t to p1, positive
-        towards +e_x.
-    """
-
-    r: np.ndarray
-    mu: np.ndarray
-    EA: np.ndarray
-    D1: np.ndarray
-    D2: np.ndarray
-    psi: np.ndarray
-
-    def __post_init__(self):
-        r = _frozen_array(self.r, "r")
-        if r.ndim != 1 or r.size < 2:
-            raise ValueError(f"BladeSection.r must be 1-D with at least 2 stations, got shape {r.shape}")
-        if np.any(np.diff(r) <= 0) or r[0] < 0:
-            raise ValueError("BladeSection.r must be non-negative and strictly increasing (m)")
-        object.__setattr__(self, "r", r)
-        for name in ("mu", "EA", "D1", "D2", "psi"):
-            value = _frozen_array(getattr(self, name), name)
-            if value.shape != r.shape:
-                raise ValueError(f"BladeSection.{name} has shape {value.shape}, expected {r.shape} like r")
-            if name != "psi" and np.any(value < 0):
-                raise ValueError(f"BladeSection.{name} must be non-negative")
-            object.__setattr__(self, name, value)
-
-    @classmethod
-    def uniform(cls, r_hub, r_tip, mu, EA, D1, D2, psi=0.0):
-        """Section with constant properties (and constant pre-twist).
-
-        Parameters
-        ----------
-        r_hub, r_tip : float
-            Root and tip radii (m).
-        mu, EA, D1, D2 : float
-            Mass per length (kg/m), axial rigidity (N), edgewise and flatwise
-            bending rigidities (N m^2).
-        psi : float
-            Pre-twist angle (rad).
-
-        Returns
-        -------
-        BladeSection
-        """
-        two = np.ones(2)
-        return cls(np.array([r_hub, r_tip], float), mu * two, EA * two, D1 * two, D2 * two, psi * two)
-
-    @property
-    def hub_radius(self) -> float:
-        """Root radius (m)."""
-        return float(self.r[0])
-
-    @property
-    def tip_radius(self) -> float:
-        """Tip radius (m)."""
-        return float(self.r[-1])
-
-    def at(self, radius) -> dict[str, np.ndarray]:
-        """Linearly interpolated properties at the radii ``radius`` (m).
-
-        Returns
-        -------
-        dict
-            Keys ``mu, EA, D1, D2, psi`` and the projected rigidities
-            ``Dvv, Dww, Dvw`` (N m^2).
-        """
-        radius = np.asarray(radius, float)
-        out = {name: np.interp(radius, self.r, getattr(self, name)) for name in ("mu", "EA", "D1", "D2", "psi")}
-        c, s = np.cos(out["psi"]), np.sin(out["psi"])
-        out["Dvv"] = out["D1"] * c**2 + out["D2"] * s**2
-        out["Dww"] = out["D1"] * s**2 + out["D2"] * c**2
-        out["Dvw"] = (out["D1"] - out["D2"]) * s * c
-        return out
-
-    def mass_moment(self, power: int, radius=None) -> np.ndarray | float:
-        """Integral of ``mu r^power`` from the root to ``radius``.
-
-        Exact for the piecewise-linear mass distribution.
-
-        Parameters
-        ----------
-        power : int
-            Power of r (0: mass, 1: first moment, 2: second moment).
-        radius : array_like, optional
-            Upper limits (m); default the tip.
-
-        Returns
-        -------
-        float or ndarray
-            In kg m^power.
-        """
-        upper = np.atleast_1d(self.r[-1] if radius is None else np.asarray(radius, float))
-        x, w = np.polynomial.legendre.leggauss(power // 2 + 2)   # exact for mu s^power
-        lo = self.r[:-1]
-        seg = _gauss_on(lo, self.r[1:], x, w, lambda s: np.interp(s, self.r, self.mu) * s**power)
-        cumulative = np.concatenate([[0.0], np.cumsum(seg)])
-        index = np.clip(np.searchsorted(self.r, upper, side="right") - 1, 0, self.r.size - 2)
-        partial = _gauss_on(self.r[index], np.clip(upper, self.r[0], self.r[-1]), x, w,
-                            lambda s: np.interp(s, self.r, self.mu) * s**power)
-        result = cumulative[index] + partial
-        return float(result[0]) if radius is None or np.ndim(radius) == 0 else result
-
-    def outboard_first_moment(self, radius) -> np.ndarray:
-        """Centrifugal force per unit spin squared, ``int_r^R mu s ds`` (kg m)."""
-        return self.mass_moment(1) - self.mass_moment(1, np.atleast_1d(radius))
-
-
-def _frozen_array(value, name) -> np.ndarray:
-    array = np.array(value, dtype=float, copy=True)
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"BladeSection.{name} must be finite")
-    array.flags.writeable = False
-    return array
-
-
-def _gauss_on(lo, hi, x, w, func) -> np.ndarray:
-    """Gauss-Legendre integral of ``func`` over each interval [lo_i, hi_i]."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    half = 0.5 * (hi - lo)
-    points = 0.5 * (hi + lo)[:, None] + half[:, None] * x[None, :]
-    return half * (func(points) @ w)
-
-
-def blade_from_table3(n_elements=10, radius=0.279, thickness_scale=0.52, rho=7590., E=1.86e11,
-                      pitch=0.221, r_hub=0.07) -> BladeSection:
-    """B-series-like blade of the propeller of Table 3 (note section 6.2).
-
-    Chord ``c = K(x) D EAR / Z`` with K linearly interpolated in the
-    Wageningen B-series outline table (Z = 5, EAR = 0.72), maximum thickness
-    ``t = s_t D (0.0326 - 0.037 (x - 0.2))``, section factors
-    ``A = 0.68 c t``, ``I_flat = 0.045 c t^3``, ``I_edge = 0.035 c^3 t`` and
-    pre-twist ``psi = atan(P / (2 pi r))`` (constant pitch P).
-
-    Parameters
-    ----------
-    n_elements : int
-        The stations contain the nodes of a uniform mesh of ``n_elements``
-        elements from ``r_hub`` to ``radius`` (use the same number in
-        :class:`BladeArray`); each element interval is subdivided evenly
-        so that there are at least 160 station intervals (the linear
-        interpolation then follows the geometry to about 1e-4 in f1), and
-        the break points of the chord table are added.
-    radius : float
-        Tip radius R (m).
-    thickness_scale : float
-        Factor s_t on the B-series thickness (1 is the standard series).
-    rho : float
-        Density (kg/m^3).
-    E : float
-        Young's modulus (Pa).
-    pitch : float
-        Constant pitch P (m); Table 3's "mean spacing".
-    r_hub : float
-        Root (hub) radius (m).
-
-    Returns
-    -------
-    BladeSection
-    """
-    if n_elements < 1 or not 0 <= r_hub < radius:
-        raise ValueError("need n_elements >= 1 and 0 <= r_hub < radius (m)")
-    diameter = 2.0 * radius
-    per_element = -(-_MIN_STATION_INTERVALS // n_elements)      # ceil
-    uniform = np.linspace(r_hub, radius, per_element * n_elements + 1)
-    breaks = _BSERIES_X * radius
-    r = np.unique(np.concatenate([uniform, breaks[(breaks > r_hub) & (breaks < radius)]]))
-    r = r[np.concatenate([[True], np.diff(r) > 1e-9 * radius])]
-    x = r / radius
-    chord = np.interp(x, _BSERIES_X, _BSERIES_K) * diameter * _TABLE3_AREA_RATIO / _TABLE3_BLADES
-    thick = thickness_scale * diameter * (0.0326 - 0.037 * (x - 0.2))
-    area = _AREA_FACTOR * chord * thick
-    return BladeSection(r=r, mu=rho * area, EA=E * area,
-                        D1=E * _EDGE_FACTOR * chord**3 * thick,
-                        D2=E * _FLAT_FACTOR * chord * thick**3,
-                        psi=np.arctan(pitch / (2.0 * np.pi * r)))
+#: torsion share of a blade mode's kinetic energy: above it "torsion", below 1 - it "bending"
+TORSION_LABEL_SHARE = 0.8
 
 
 # ----------------------------------------------------------------------------
@@ -274,7 +72,8 @@ class _BladeField:
     """Interpolation of one blade pattern at the quadrature points.
 
     Each matrix has one row per point and one column per free blade DOF
-    (root node deleted): values and r-derivatives of u, v and w.
+    (root node deleted): values and r-derivatives of u, v, w and phi
+    (phi columns are zero without torsion).
     """
 
     r: np.ndarray
@@ -288,6 +87,8 @@ class _BladeField:
     w: np.ndarray
     dw: np.ndarray
     ddw: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
 
 
 def _hermite(xi, length):
@@ -325,22 +126,28 @@ def _quadrature_points(section: BladeSection, nodes: np.ndarray):
     return np.concatenate(elements), np.concatenate(radii), np.concatenate(weights)
 
 
-def _blade_field(section: BladeSection, nodes: np.ndarray) -> _BladeField:
+def _blade_field(section: BladeSection, nodes: np.ndarray, torsion: bool = False) -> _BladeField:
     """Interpolation matrices of one blade pattern with the root clamped."""
     element, r, weight = _quadrature_points(section, nodes)
-    n_dof = N_FIELDS * (nodes.size - 1)
+    n_fields = len(NODE_FIELDS_TORSION if torsion else NODE_FIELDS)
+    n_dof = n_fields * (nodes.size - 1)
     length = np.diff(nodes)[element]
     xi = (r - nodes[element]) / length
     h, dh, ddh = _hermite(xi, length)
-    mats = {name: np.zeros((r.size, n_dof)) for name in ("u", "du", "v", "dv", "ddv", "w", "dw", "ddw")}
+    mats = {name: np.zeros((r.size, n_dof)) for name in ("u", "du", "v", "dv", "ddv", "w", "dw", "ddw",
+                                                         "phi", "dphi")}
     rows = np.arange(r.size)
     for side, node in ((0, element), (1, element + 1)):
         free = node > 0                       # node 0 is the clamped root
-        base = N_FIELDS * (node[free] - 1)
+        base = n_fields * (node[free] - 1)
         p = rows[free]
         lin = (1 - xi if side == 0 else xi)[free]
+        slope = (-1.0 if side == 0 else 1.0) / length[free]
         mats["u"][p, base] = lin
-        mats["du"][p, base] = (-1.0 if side == 0 else 1.0) / length[free]
+        mats["du"][p, base] = slope
+        if torsion:
+            mats["phi"][p, base + 5] = lin
+            mats["dphi"][p, base + 5] = slope
         for name, first in (("v", 1), ("w", 3)):          # value and slope columns
             for col, j in ((first, 2 * side), (first + 1, 2 * side + 1)):
                 mats[name][p, base + col] = h[free, j]
@@ -375,6 +182,8 @@ class _Pattern:
     dw_tot: np.ndarray   # total axial slope (rigid tilt + elastic)
     ddw: np.ndarray
     beta: np.ndarray     # rigid tilt angle of the pattern (order 1), vector
+    Phi: np.ndarray      # section rotation about the blade axis: elastic phi + rigid hub tilt
+    dphi: np.ndarray     # torsion rate phi'
 
 
 @dataclass(frozen=True)
@@ -389,6 +198,9 @@ class BladeArray:
         Properties of one blade; clamped to the hub at ``section.r[0]``.
     n_elements : int
         Number of uniform beam elements along the blade.
+    torsion : bool
+        Add the blade-torsion DOF ``phi`` per node (section properties
+        ``GJ, rho_Ip, E_Ip, E_B, E_Q1, E_Q2``); standstill only.
 
     Notes
     -----
@@ -404,6 +216,7 @@ class BladeArray:
     n_blades: int
     section: BladeSection
     n_elements: int = 10
+    torsion: bool = False
 
     def __post_init__(self):
         if int(self.n_blades) != self.n_blades or self.n_blades < 2:
@@ -419,9 +232,14 @@ class BladeArray:
         return np.linspace(self.section.r[0], self.section.r[-1], self.n_elements + 1)
 
     @property
+    def node_fields(self) -> tuple[str, ...]:
+        """Names of the DOFs of one blade node: :data:`NODE_FIELDS` (+ ``phi``)."""
+        return NODE_FIELDS_TORSION if self.torsion else NODE_FIELDS
+
+    @property
     def n_blade_dofs(self) -> int:
         """Free DOFs of one blade pattern (root deleted)."""
-        return N_FIELDS * self.n_elements
+        return len(self.node_fields) * self.n_elements
 
     def patterns(self, order: int) -> tuple[str, ...]:
         """Fourier patterns of ``order``: ``('c',)`` or ``('c', 's')``."""
@@ -437,13 +255,13 @@ class BladeArray:
         """Names of the superelement DOFs: the 6 hub DOFs, then the blades.
 
         Blade DOFs are named ``'k<order><pattern>:<field>@<r>'``, e.g.
-        ``'k0c:w@0.1116'``; fields are u, v, dv (= dv/dr), w, dw (= dw/dr)
-        and r is the node radius in m.
+        ``'k0c:w@0.1116'``; fields are u, v, dv (= dv/dr), w, dw (= dw/dr),
+        with torsion phi, and r is the node radius in m.
         """
         names = list(HUB_DOFS)
         for p in self.patterns(order):
             for radius in self.nodes[1:]:
-                names += [f"k{order}{p}:{field}@{radius:.4f}" for field in NODE_FIELDS]
+                names += [f"k{order}{p}:{field}@{radius:.4f}" for field in self.node_fields]
         return names
 
     def _check_order(self, order):
@@ -464,7 +282,8 @@ class BladeArray:
             mats = {}
             for name, src in (("Ur", field.u), ("Ut", field.v), ("Ut_el", field.v), ("Ux", field.w),
                               ("du", field.du), ("dv", field.dv), ("ddv", field.ddv),
-                              ("dw_tot", field.dw), ("ddw", field.ddw)):
+                              ("dw_tot", field.dw), ("ddw", field.ddw), ("Phi", field.phi),
+                              ("dphi", field.dphi)):
                 mats[name] = np.zeros((field.r.size, n_dof))
                 mats[name][:, blk] = src
             beta = np.zeros(n_dof)
@@ -497,11 +316,14 @@ class BladeArray:
             DOF names, aligned with the rows: the 6 hub DOFs
             (:data:`HUB_DOFS`) first, then the blade pattern DOFs.
         """
-        field = _blade_field(self.section, self.nodes)
+        if speed and self.torsion:
+            raise ValueError("rotation effects with blade torsion are not implemented (standstill only); "
+                             "use torsion=False for speed != 0")
+        field = _blade_field(self.section, self.nodes, self.torsion)
         pats = self._order_patterns(order, field)
         factor = self.pattern_factor(order)
-        mass = factor * sum(_pattern_mass(p, field) for p in pats)
-        stiff = factor * sum(_pattern_stiffness(p, field) for p in pats)
+        mass = factor * sum(_pattern_mass(p, field, self.torsion) for p in pats)
+        stiff = factor * sum(_pattern_stiffness(p, field, self.torsion) for p in pats)
         if speed:
             stiff = stiff + factor * speed**2 * self._spin_stiffness(order, pats, field)
         return _symmetric(mass), _symmetric(stiff), self.dof_names(order)
@@ -515,6 +337,8 @@ class BladeArray:
         inertial patterns (the hub DOFs are inertial), so its hub-clamped
         frequencies are the rotating-blade ones shifted by +- speed / 2 pi.
         """
+        if self.torsion:
+            raise ValueError("rotation effects with blade torsion are not implemented (standstill only)")
         field = _blade_field(self.section, self.nodes)
         pats = self._order_patterns(order, field)
         n_dof = pats[0].Ur.shape[1]
@@ -606,6 +430,22 @@ class BladeArray:
         """Polar moment of inertia of the array, ``N int mu r^2 dr`` (kg m^2)."""
         return self.n_blades * float(self.section.mass_moment(2))
 
+    def diametral_moment(self) -> float:
+        """Diametral moment of inertia the array carries into the hub tilts (kg m^2).
+
+        ``(N/2) int mu r^2 dr``, plus with torsion the sections' polar
+        inertia ``(N/2) int rho_Ip dr`` (a tilt rotates the sections about
+        their own axes, note section 6).
+        """
+        moment = 0.5 * self.polar_moment()
+        if self.torsion:
+            x, w = np.polynomial.legendre.leggauss(2)
+            r = self.section.r
+            moment += 0.5 * self.n_blades * float(np.sum(
+                [0.5 * (b - a) * (w @ np.interp(0.5 * (a + b) + 0.5 * (b - a) * x, r, self.section.rho_Ip))
+                 for a, b in zip(r[:-1], r[1:])]))
+        return moment
+
 
 def _add_rigid_hub(order, pattern, r, mats, beta):
     """Add the rigid hub motion to the pattern rows (note section 2.1)."""
@@ -613,6 +453,7 @@ def _add_rigid_hub(order, pattern, r, mats, beta):
         mats["Ut"][:, RX] += r            # torsion: r theta_x tangential
         mats["Ux"][:, UX] += 1.0          # axial translation
     elif order == 1 and pattern == "c":
+        mats["Phi"][:, RY] += 1.0         # theta . e_r = theta_y cos + theta_z sin
         mats["Ur"][:, UY] += 1.0
         mats["Ut"][:, UZ] += 1.0
         mats["Ut_el"][:, UZ] += 1.0
@@ -620,6 +461,7 @@ def _add_rigid_hub(order, pattern, r, mats, beta):
         mats["dw_tot"][:, RZ] -= 1.0
         beta[RZ] = -1.0
     elif order == 1:
+        mats["Phi"][:, RZ] += 1.0
         mats["Ur"][:, UZ] += 1.0
         mats["Ut"][:, UY] -= 1.0
         mats["Ut_el"][:, UY] -= 1.0
@@ -628,18 +470,50 @@ def _add_rigid_hub(order, pattern, r, mats, beta):
         beta[RY] = 1.0
 
 
-def _pattern_mass(p: _Pattern, field: _BladeField) -> np.ndarray:
-    """``int mu (Ur^T Ur + Ut^T Ut + Ux^T Ux) dr`` of one pattern."""
+def _pattern_mass(p: _Pattern, field: _BladeField, torsion: bool = False) -> np.ndarray:
+    """``int mu (Ur^T Ur + Ut^T Ut + Ux^T Ux) dr`` (+ ``int rho_Ip Phi^T Phi dr``) of one pattern."""
     mu_w = field.props["mu"] * field.weight
-    return _weighted_gram(p.Ur, mu_w) + _weighted_gram(p.Ut, mu_w) + _weighted_gram(p.Ux, mu_w)
+    mass = _weighted_gram(p.Ur, mu_w) + _weighted_gram(p.Ut, mu_w) + _weighted_gram(p.Ux, mu_w)
+    if torsion:
+        mass += _weighted_gram(p.Phi, field.props["rho_Ip"] * field.weight)
+    return mass
 
 
-def _pattern_stiffness(p: _Pattern, field: _BladeField) -> np.ndarray:
-    """Extension and bending (curvature-projected, with D_vw) of one pattern."""
+def _pattern_stiffness(p: _Pattern, field: _BladeField, torsion: bool = False) -> np.ndarray:
+    """Extension and bending (curvature-projected, with D_vw), and torsion, of one pattern.
+
+    Torsion (docs/shaft_model.md section 6): the fibre strain of a
+    pre-twisted beam is ``u' - a k1 - b k2 + psi' (a^2 + b^2) phi'`` with
+    the principal curvatures ``k1 = c v'' + s w''``, ``k2 = -s v'' + c w''``;
+    its energy plus the St-Venant ``GJ phi'^2``.
+    """
     g, w = field.props, field.weight
     cross = _weighted_gram(p.ddv, g["Dvw"] * w, p.ddw)
-    return (_weighted_gram(p.du, g["EA"] * w) + _weighted_gram(p.ddv, g["Dvv"] * w)
-            + _weighted_gram(p.ddw, g["Dww"] * w) + cross + cross.T)
+    stiff = (_weighted_gram(p.du, g["EA"] * w) + _weighted_gram(p.ddv, g["Dvv"] * w)
+             + _weighted_gram(p.ddw, g["Dww"] * w) + cross + cross.T)
+    if not torsion:
+        return stiff
+    c, s, rate = np.cos(g["psi"]), np.sin(g["psi"]), g["dpsi"]
+    kappa1 = c[:, None] * p.ddv + s[:, None] * p.ddw
+    kappa2 = -s[:, None] * p.ddv + c[:, None] * p.ddw
+    stiff += _weighted_gram(p.dphi, (g["GJ"] + rate**2 * g["E_B"]) * w)
+    for rows, coef in ((p.du, g["E_Ip"]), (kappa1, -g["E_Q1"]), (kappa2, -g["E_Q2"])):
+        couple = _weighted_gram(rows, rate * coef * w, p.dphi)
+        stiff += couple + couple.T
+    return stiff
+
+
+def classify_blade_mode(torsion_share: float) -> str:
+    """Kind of a blade mode from the torsion DOFs' share of its blade kinetic energy.
+
+    Returns ``'torsion'`` (share >= 0.8), ``'bending'`` (share <= 0.2) or
+    ``'coupled'``.
+    """
+    if torsion_share >= TORSION_LABEL_SHARE:
+        return "torsion"
+    if torsion_share <= 1.0 - TORSION_LABEL_SHARE:
+        return "bending"
+    return "coupled"
 
 
 def _symmetric(a: np.ndarray) -> np.ndarray:
