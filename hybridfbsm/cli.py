@@ -59,7 +59,8 @@ def _cmd_modes(args) -> int:
     if args.json:
         print(json.dumps(rows, default=_json_default))
         return 0
-    print(_table(rows, ["index", "frequency_hz", "label", "table4_hz", "diff_percent", "abaqus_hz"]))
+    print(_table(rows, ["index", "frequency_hz", "label", "harmonic_order", "blade_kind", "table4_hz",
+                        "diff_percent", "abaqus_hz"]))
     return 0
 
 

@@ -49,7 +49,7 @@ _SCHEMA = {
                "rigid_coupling", "driven_coupling", "points", "note"},
     "propeller": {"model", "at", "offset", "n_blades", "hub_radius", "tip_radius", "density", "youngs_modulus",
                   "poisson_ratio", "expanded_area_ratio", "pre_twist_deg", "pitch", "mass", "inertia",
-                  "diametral_inertia", "thickness_scale", "n_elements", "orders", "note"},
+                  "diametral_inertia", "thickness_scale", "n_elements", "orders", "torsion", "note"},
     "lumped": {"name", "at", "mass", "inertia", "offset", "note"},
     "motor": {"name", "mass", "inertia", "position", "coupled_to", "coupling_stiffness", "coupling_damping",
               "mount_stiffness", "mount_damping", "mount", "note"},
@@ -249,8 +249,12 @@ def blade_array(cfg: dict):
                             rho=c.positive("density", p, "propeller."),
                             E=c.positive("youngs_modulus", p, "propeller."),
                             pitch=c.positive("pitch", p, "propeller."),
-                            r_hub=c.positive("hub_radius", p, "propeller."))
-    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el)
+                            r_hub=c.positive("hub_radius", p, "propeller."),
+                            nu=c.get("poisson_ratio", 0.3, float, p, "propeller."))
+    torsion = c.get("torsion", True, None, p, "propeller.")
+    if not isinstance(torsion, bool):
+        raise c.err("propeller.torsion", f"must be true or false, got {torsion!r}")
+    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el, torsion=torsion)
 
 
 def propeller_split(cfg: dict) -> dict:
@@ -271,9 +275,9 @@ def propeller_split(cfg: dict) -> dict:
     arr = blade_array(cfg)
     N = arr.n_blades
     mb = N * arr.blade_mass()
-    jx = arr.polar_moment()
-    out["blades"] = {"mass": mb, "Jx": jx, "Jd": jx / 2, "one_blade_mass": arr.blade_mass()}
-    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jx / 2, "Jz": Jz - jx / 2}
+    jx, jd = arr.polar_moment(), arr.diametral_moment()
+    out["blades"] = {"mass": mb, "Jx": jx, "Jd": jd, "one_blade_mass": arr.blade_mass()}
+    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jd, "Jz": Jz - jd}
     for k, v in hub.items():
         if v <= 0:
             raise c.err("propeller.mass" if k == "mass" else "propeller.inertia",
@@ -537,6 +541,10 @@ def mode_table(model: FEModel, fmax: float | None = None, n: int | None = None) 
     ky = ke[real & np.isin(axis, (1, 5))].sum(0)
     kz = ke[real & np.isin(axis, (2, 4))].sum(0)
     kmotor = ke[motor].sum(0) / kin_tot
+    from .fe.blade import classify_blade_mode
+
+    is_phi = np.array([":phi@" in model.dof_names.get(d.key, "") for d in model.dofs])
+    blade_torsion = ke[is_phi].sum(0) / np.where(kin_dir["blade"] != 0, kin_dir["blade"], 1.0)
     rows, counters = [], {}
     for m in range(len(e.freq_hz)):
         rigid = bool(e.freq_hz[m] == 0)
@@ -552,6 +560,8 @@ def mode_table(model: FEModel, fmax: float | None = None, n: int | None = None) 
             k_dom = max(per, key=per.get) if per else "blade:k0"
             row["harmonic_order"] = int(k_dom.split(":k")[1])
             row["body"] = "blade"
+            row["blade_kind"] = classify_blade_mode(float(blade_torsion[m]))   # bending/torsion/coupled
+            row["blade_torsion_share"] = float(blade_torsion[m])
             key = ("blade", row["harmonic_order"])
         else:
             row["body"] = "motor" if kmotor[m] > 0.5 else "shaft"
