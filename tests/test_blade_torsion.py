@@ -17,10 +17,14 @@ i.e. shear-rigid 3-D beams without bending rotary inertia, St-Venant torsion
 with the pre-twist couplings), so the comparison checks the harmonic
 decomposition, the hub kinematics and every coupling sign and factor.
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import linalg
 
+from hybridfbsm import shaftline
+from hybridfbsm.errors import ConfigError
 from hybridfbsm.fe.blade import BladeArray, BladeSection, blade_from_table3, natural_frequencies
 
 FIELDS = ("mu", "EA", "D1", "D2", "psi", "GJ", "rho_Ip", "E_Ip", "E_B", "E_Q1", "E_Q2")
@@ -403,3 +407,105 @@ def test_table3_blade_with_torsion():
     props = sec.at(0.1395)
     chord, thick = 172.9e-3, 6.24e-3
     assert props["GJ"] == pytest.approx(1.86e11 / 2.6 * 16 / 105 * chord * thick**3, rel=5e-3)
+
+
+# ----------------------------------------------------------------------------
+# the [propeller] torsion option and the mode labels
+# ----------------------------------------------------------------------------
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data" / "propeller_shaft.toml"
+
+
+def _with_torsion(value):
+    cfg = shaftline.load_config(SAMPLE)
+    out = dict(cfg, propeller=dict(cfg["propeller"], torsion=value))
+    out.pop("_source")
+    return out
+
+
+def test_config_option_and_blade_labels():
+    on = shaftline.modes_rows(_with_torsion(True))
+    off = shaftline.modes_rows(_with_torsion(False))
+    blade_on = {r["table4_mode"]: r for r in on if r.get("table4_mode", "").endswith("blade")}
+    blade_off = {r["table4_mode"]: r for r in off if r.get("table4_mode", "").endswith("blade")}
+    # bending-only element: the values of issue 15 (222.4, 735.6, 1590.4 Hz), all flexural
+    np.testing.assert_allclose([blade_off[k]["frequency_hz"] for k in ("1st blade", "2nd blade", "3rd blade")],
+                               [222.4, 735.6, 1590.4], atol=0.05)
+    assert {r["blade_kind"] for r in blade_off.values()} == {"bending"}
+    # with torsion: docs/shaft_model.md section 6.6
+    np.testing.assert_allclose([blade_on[k]["frequency_hz"] for k in ("1st blade", "2nd blade", "3rd blade")],
+                               [207.0, 651.0, 762.4], atol=0.1)
+    assert abs(blade_on["1st blade"]["frequency_hz"] / 217.9 - 1) < 0.06
+    assert blade_on["1st blade"]["blade_kind"] == "bending"
+    assert blade_on["2nd blade"]["blade_kind"] == blade_on["3rd blade"]["blade_kind"] == "coupled"
+    assert all(0 <= r["blade_torsion_share"] <= 1 for r in on if r["label"] == "blade")
+
+
+def test_config_option_must_be_boolean():
+    with pytest.raises(ConfigError, match="propeller.torsion"):
+        shaftline.build(_with_torsion("yes"))
+
+
+# ----------------------------------------------------------------------------
+# plate estimate of docs/shaft_model.md section 6.6 (what a beam leaves out)
+# ----------------------------------------------------------------------------
+
+def cantilever_plate(length, chord, thickness, E, rho, nu, n_span=10, n_chord=10, n_gauss=30):
+    """Frequencies (Hz) of a flat Kirchhoff plate clamped along x = 0 (Ritz, Legendre products).
+
+    ``thickness(xi, eta)`` with xi = x / length in [0, 1] and eta = 2 y / chord in [-1, 1].
+    """
+    leg = np.polynomial.legendre
+    xg, wg = leg.leggauss(n_gauss)
+    xi = 0.5 * (1 + xg)
+    f = np.zeros((n_span, 3, n_gauss))
+    for i in range(n_span):
+        c = np.eye(n_span)[i]
+        p, dp, ddp = (2.0**d * leg.legval(2 * xi - 1, leg.legder(c, d)) for d in range(3))
+        f[i] = [xi**2 * p, 2 * xi * p + xi**2 * dp, 2 * p + 4 * xi * dp + xi**2 * ddp]
+    g = np.array([[leg.legval(xg, leg.legder(np.eye(n_chord)[j], d)) for d in range(3)] for j in range(n_chord)])
+    t = thickness(xi[:, None], xg[None, :])
+    area = np.outer(0.5 * wg, wg) * length * chord / 2
+    rigidity = E * t**3 / (12 * (1 - nu**2)) * area
+
+    def field(a, b, scale):
+        return (f[:, a][:, None, :, None] * g[:, b][None, :, None, :]).reshape(-1, n_gauss, n_gauss) * scale
+
+    w = field(0, 0, 1.0)
+    wxx, wyy, wxy = field(2, 0, length**-2), field(0, 2, 4 / chord**2), field(1, 1, 2 / (length * chord))
+
+    def gram(a, b, weight):
+        return np.einsum("ipq,jpq,pq->ij", a, b, weight)
+
+    stiff = (gram(wxx, wxx, rigidity) + gram(wyy, wyy, rigidity) + nu * (gram(wxx, wyy, rigidity)
+             + gram(wyy, wxx, rigidity)) + 2 * (1 - nu) * gram(wxy, wxy, rigidity))
+    return np.sqrt(linalg.eigh(stiff, gram(w, w, rho * t * area), eigvals_only=True)) / (2 * np.pi)
+
+
+def test_cantilever_plate_against_leissa():
+    """Square CFFF plate, nu = 0.3: lambda = omega a^2 sqrt(rho h / D) = 3.4711, 8.5077, 21.2844,
+    27.1999, 30.9551 (Leissa 1969, Vibration of Plates, NASA SP-160, cantilever square plate)."""
+    E, rho, nu, h = 2e11, 7800.0, 0.3, 0.01
+    f = cantilever_plate(1.0, 1.0, lambda x, y: h + 0 * x * y, E, rho, nu)[:5]
+    lam = 2 * np.pi * f * np.sqrt(rho * h / (E * h**3 / (12 * (1 - nu**2))))
+    np.testing.assert_allclose(lam, [3.4711, 8.5077, 21.2844, 27.1999, 30.9551], rtol=1e-3)
+
+
+def test_plate_estimate_of_the_table3_blade():
+    """Flat rectangle of the blade's span and mean chord, its thickness law, parabolic chordwise."""
+    E, rho, nu, radius, r_hub, s_t = 1.86e11, 7590.0, 0.3, 0.279, 0.07, 0.52
+    span, chord = radius - r_hub, 0.1494                # mean B-series chord over the span (m)
+
+    def t_max(xi):
+        return s_t * 2 * radius * (0.0326 - 0.037 * ((r_hub + xi * span) / radius - 0.2))
+
+    f = cantilever_plate(span, chord, lambda xi, eta: t_max(xi) * (1 - eta**2), E, rho, nu)[:3]
+    np.testing.assert_allclose(f, [182.8, 412.2, 572.3], rtol=2e-3)
+    # the same rectangle as a beam (untwisted, symmetric parabolic section, St-Venant torsion)
+    r = np.linspace(r_hub, radius, 161)
+    t = t_max((r - r_hub) / span)
+    beam = BladeSection(r, rho * 2 / 3 * chord * t, E * 2 / 3 * chord * t, E * chord**3 * t / 30,
+                        E * 4 / 105 * chord * t**3, 0 * r, GJ=E / (2 * (1 + nu)) * 16 / 105 * chord * t**3,
+                        rho_Ip=rho * (chord**3 * t / 30 + 4 / 105 * chord * t**3))
+    fb = BladeArray(5, beam, 40, torsion=True).hub_clamped_frequencies(0, 3)
+    np.testing.assert_allclose(fb, [178.4, 382.9, 573.2], rtol=2e-3)
