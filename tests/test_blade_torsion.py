@@ -331,7 +331,8 @@ def ritz_pretwisted(sec, n_poly=14, n_gauss=40):
         for j in range(4):
             if np.any(coef[i][j]):
                 stiff += (eps[i] * (coef[i][j] * wt)) @ eps[j].T
-    mass = sum((fields[k] * g["mu"] * wt) @ fields[k].T for k in "uvw") + (fields["phi"] * g["rho_Ip"] * wt) @ fields["phi"].T
+    mass = sum((fields[k] * g["mu"] * wt) @ fields[k].T for k in "uvw")
+    mass += (fields["phi"] * g["rho_Ip"] * wt) @ fields["phi"].T
     return natural_frequencies(mass, 0.5 * (stiff + stiff.T))
 
 
