@@ -510,3 +510,81 @@ def test_plate_estimate_of_the_table3_blade():
                         rho_Ip=rho * (chord**3 * t / 30 + 4 / 105 * chord * t**3))
     fb = BladeArray(5, beam, 40, torsion=True).hub_clamped_frequencies(0, 3)
     np.testing.assert_allclose(fb, [178.4, 382.9, 573.2], rtol=2e-3)
+
+
+# ----------------------------------------------------------------------------
+# flexible hub, with the project's own 3-D beam element for the explicit blades
+# ----------------------------------------------------------------------------
+
+def test_explicit_project_beams_on_a_flexible_shaft():
+    """Blades of hybridfbsm.fe.beam (shear and bending rotary inertia off, torsion on), constant pitch.
+
+    The hub is the middle node of a 3-element Timoshenko shaft on end springs. Explicit: N blades
+    of 6 beam_global elements each, oriented with local y along the chord p1, root nodes slaved
+    to the hub node. Harmonic: the same shaft with the order-0 and order-1 superelements on the
+    hub node, plus the hub-clamped order 2.
+    """
+    from hybridfbsm.fe.beam import Section, beam_global, circular_section
+
+    E, rho, nu, psi, n_blades, n_el = 1.86e11, 7590.0, 0.3, np.radians(25.0), 5, 6
+    c, t, r_h, r_t = 0.12, 0.006, 0.07, 0.25
+    area, i_flat, i_edge = 2 / 3 * c * t, 4 / 105 * c * t**3, c**3 * t / 30
+    j_t = 16 / 105 * c * t**3
+    blade = Section(A=area, Iy=i_flat, Iz=i_edge, J=j_t, E=E, G=E / (2 * (1 + nu)), rho=rho, Ip=i_flat + i_edge)
+    sec = BladeSection.uniform(r_h, r_t, rho * area, E * area, E * i_edge, E * i_flat, psi,
+                               GJ=blade.G * j_t, rho_Ip=rho * (i_flat + i_edge))
+    shaft = circular_section(0.07, 2.06e11, 7800.0, nu)
+    shaft_x = np.array([-0.3, -0.1, 0.0, 0.25])         # hub = node 2
+    n_shaft = 6 * shaft_x.size
+    ground = np.diag([2e8, 3e7, 3e7, 1e5, 4e5, 4e5])
+
+    def shaft_matrices(n):
+        mass, stiff = np.zeros((n, n)), np.zeros((n, n))
+        for e in range(shaft_x.size - 1):
+            m, k, _ = beam_global([shaft_x[e], 0, 0], [shaft_x[e + 1], 0, 0], shaft)
+            idx = np.arange(6 * e, 6 * e + 12)
+            mass[np.ix_(idx, idx)] += m
+            stiff[np.ix_(idx, idx)] += k
+        for node in (0, shaft_x.size - 1):
+            stiff[6 * node:6 * node + 6, 6 * node:6 * node + 6] += ground
+        return mass, stiff
+
+    hub = slice(12, 18)
+    # explicit: shaft DOFs, then 6 global DOFs per blade node
+    n = n_shaft + n_blades * n_el * 6
+    m_e, k_e = shaft_matrices(n)
+    nodes = np.linspace(r_h, r_t, n_el + 1)
+    for j in range(n_blades):
+        th = 2 * np.pi * j / n_blades
+        e_r = np.array([0.0, np.cos(th), np.sin(th)])
+        p1 = np.cos(psi) * np.cross([1.0, 0, 0], e_r) + np.sin(psi) * np.array([1.0, 0, 0])
+        for e in range(n_el):
+            m, k, _ = beam_global(nodes[e] * e_r, nodes[e + 1] * e_r, blade, ref=p1, shear=False,
+                                  rotary_inertia=False)
+            gather = np.zeros((12, n))
+            for side, node in ((0, e), (1, e + 1)):
+                if node == 0:
+                    gather[0:6, hub] = _rigid_link(nodes[0] * e_r)
+                else:
+                    start = n_shaft + 6 * (j * n_el + node - 1)
+                    gather[6 * side:6 * side + 6, start:start + 6] = np.eye(6)
+            m_e += gather.T @ m @ gather
+            k_e += gather.T @ k @ gather
+    f_exp = natural_frequencies(m_e, k_e)
+
+    array = BladeArray(n_blades, sec, n_el, torsion=True)
+    blocks = [array.superelement(k)[:2] for k in (0, 1)]
+    n_h = n_shaft + sum(b[0].shape[0] - 6 for b in blocks)
+    m_h, k_h = shaft_matrices(n_h)
+    start = n_shaft
+    for m, k in blocks:
+        idx = np.r_[np.arange(12, 18), start + np.arange(m.shape[0] - 6)]
+        m_h[np.ix_(idx, idx)] += m
+        k_h[np.ix_(idx, idx)] += k
+        start += m.shape[0] - 6
+    f_harm = np.sort(np.r_[natural_frequencies(m_h, k_h), array.hub_clamped_frequencies(2, 2 * array.n_blade_dofs)])
+    assert f_harm.size == f_exp.size
+    rel = np.abs(f_harm - f_exp) / f_exp
+    assert rel.max() < 1e-6, rel.max()
+    # the shaft is flexible in the band of the blade modes: its modes and the blades' mix
+    assert f_exp[0] < array.hub_clamped_frequencies(0, 1)[0]
