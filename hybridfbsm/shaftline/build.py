@@ -78,8 +78,12 @@ def blade_array(cfg: dict):
                             rho=c.positive("density", p, "propeller."),
                             E=c.positive("youngs_modulus", p, "propeller."),
                             pitch=c.positive("pitch", p, "propeller."),
-                            r_hub=c.positive("hub_radius", p, "propeller."))
-    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el)
+                            r_hub=c.positive("hub_radius", p, "propeller."),
+                            nu=c.get("poisson_ratio", 0.3, float, p, "propeller."))
+    torsion = c.get("torsion", True, None, p, "propeller.")
+    if not isinstance(torsion, bool):
+        raise c.err("propeller.torsion", f"must be true or false, got {torsion!r}")
+    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el, torsion=torsion)
 
 
 def propeller_split(cfg: dict) -> dict:
@@ -100,9 +104,9 @@ def propeller_split(cfg: dict) -> dict:
     arr = blade_array(cfg)
     N = arr.n_blades
     mb = N * arr.blade_mass()
-    jx = arr.polar_moment()
-    out["blades"] = {"mass": mb, "Jx": jx, "Jd": jx / 2, "one_blade_mass": arr.blade_mass()}
-    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jx / 2, "Jz": Jz - jx / 2}
+    jx, jd = arr.polar_moment(), arr.diametral_moment()
+    out["blades"] = {"mass": mb, "Jx": jx, "Jd": jd, "one_blade_mass": arr.blade_mass()}
+    hub = {"mass": m - mb, "Jx": float(J[0]) - jx, "Jy": Jy - jd, "Jz": Jz - jd}
     for k, v in hub.items():
         if v <= 0:
             raise c.err("propeller.mass" if k == "mass" else "propeller.inertia",

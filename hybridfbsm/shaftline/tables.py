@@ -44,6 +44,10 @@ def mode_table(model: FEModel, fmax: float | None = None, n: int | None = None) 
     ky = ke[real & np.isin(axis, (1, 5))].sum(0)
     kz = ke[real & np.isin(axis, (2, 4))].sum(0)
     kmotor = ke[motor].sum(0) / kin_tot
+    from ..fe.blade import classify_blade_mode
+
+    is_phi = np.array([":phi@" in model.dof_names.get(d.key, "") for d in model.dofs])
+    blade_torsion = ke[is_phi].sum(0) / np.where(kin_dir["blade"] != 0, kin_dir["blade"], 1.0)
     rows, counters = [], {}
     for m in range(len(e.freq_hz)):
         rigid = bool(e.freq_hz[m] == 0)
@@ -59,6 +63,8 @@ def mode_table(model: FEModel, fmax: float | None = None, n: int | None = None) 
             k_dom = max(per, key=per.get) if per else "blade:k0"
             row["harmonic_order"] = int(k_dom.split(":k")[1])
             row["body"] = "blade"
+            row["blade_kind"] = classify_blade_mode(float(blade_torsion[m]))   # bending/torsion/coupled
+            row["blade_torsion_share"] = float(blade_torsion[m])
             key = ("blade", row["harmonic_order"])
         else:
             row["body"] = "motor" if kmotor[m] > 0.5 else "shaft"
