@@ -35,3 +35,7 @@ class ConfigError(HybridFBSMError, ValueError):
 
 class IllConditionedWarning(UserWarning):
     """An interface problem whose matrix is nearly singular on some lines."""
+
+
+class UnreliableDofWarning(UserWarning):
+    """A connector row uses a virtual-point DOF whose noise-to-signal ratio exceeds the threshold over the band."""

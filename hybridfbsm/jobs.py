@@ -26,14 +26,16 @@ from .stages import STAGES, Stage, bearing_forces, read_inputs, run_stages, setu
 _NUM, _STR, _LIST, _TABLE, _INT = (int, float), str, list, dict, int
 _SCHEMA = {
     "title": _STR,
-    "output": {"folder": (_STR, False), "kind": (_STR, False)},
+    "output": {"folder": (_STR, False), "kind": (_STR, False), "export": (_LIST, False)},
     "band": {"f_min": (_NUM, True), "f_max": (_NUM, True)},
     "hull": {"file": (_STR, True), "units": (_STR, False), "frame": (_TABLE, False),
              "virtual_points": (_LIST, False)},
     "hull.virtual_points": {"name": (_STR, True), "node": (_INT, True), "centre": (_LIST, True),
-                            "sensors": (_LIST, True), "impacts": (_LIST, True), "n_dof": (_INT, False)},
-    "shaft": {"config": (_STR, True), "extra_dofs": (_LIST, False)},
-    "connection": {"bearing": (_STR, True), "hull_node": (_INT, True)},
+                            "sensors": (_LIST, True), "impacts": (_LIST, True), "n_dof": (_INT, False),
+                            "weights": (_STR, False)},
+    "shaft": {"config": (_STR, True), "extra_dofs": (_LIST, False), "speed_rpm": (_NUM, False)},
+    "connection": {"bearing": (_STR, True), "hull_node": (_INT, True), "translations_only": (bool, False)},
+    "reliability": {"nsr_max": (_NUM, False)},
     "test": {"frf": (_STR, True), "modal": (_STR, False), "hull_nodes": (_LIST, False),
              "input_names": (_TABLE, False)},
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
@@ -59,7 +61,7 @@ def _check_table(path: Path, name: str, table, where: str):
                 raise ConfigError(f"{path}: {where}: '{key}' is required (see docs/job.md)")
             continue
         value = table[key]
-        if isinstance(value, bool) or not isinstance(value, kind):
+        if (isinstance(value, bool) and kind is not bool) or not isinstance(value, kind):
             raise ConfigError(f"{path}: {where}: '{key}' = {value!r} has the wrong type (see docs/job.md)")
 
 

@@ -78,6 +78,11 @@ class Report:
     _figures: dict = field(default_factory=dict)
     _tables: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
+    _files: dict = field(default_factory=dict)
+
+    def attach(self, name: str, write):
+        """Add data files to the folder: ``write(folder)`` writes them (e.g. the exported prediction)."""
+        self._files[name] = write
 
     def heading(self, text: str):
         """Start a section (listed in the page's navigation bar)."""
@@ -163,6 +168,8 @@ class Report:
                 (tmp / "figures" / f"{name}.png").write_bytes(png)
             for name, frame in self._tables.items():
                 frame.to_csv(tmp / "tables" / f"{name}.csv", index=False)
+            for write in self._files.values():
+                write(tmp)
             (tmp / "summary.json").write_text(json.dumps(_strict(self.summary), indent=2, default=_plain,
                                                          allow_nan=False))
             (tmp / "report.html").write_text(self._html(), encoding="utf-8")

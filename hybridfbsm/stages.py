@@ -90,7 +90,7 @@ def read_inputs(job) -> Inputs:
     files["shaft"] = shaft_path
     cfg = shaftline.load_config(shaft_path)
     model = shaftline.build(cfg, bearings="free")
-    bearings = {b.name: b for b in shaftline.connectors(cfg)}
+    bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=job.table("shaft").get("speed_rpm"))}
     for k, con in enumerate(job.table("connection", [])):
         if con.get("bearing") not in bearings:
             raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
@@ -124,24 +124,82 @@ def _group_of(job, dof: Dof) -> str:
     return "hull" if lo <= dof.node <= hi else "shaft"
 
 
-def _bearing_connector(bearing, hull_node: int, freq: np.ndarray) -> tuple[Connector, list[str], list[Dof]]:
+def _bearing_connector(bearing, hull_node: int, freq: np.ndarray, translations_only: bool = False,
+                       vp_dofs: int | None = None) -> tuple[Connector, list[str], list[Dof]]:
     """The coupling connector of one shaft bearing (:class:`~hybridfbsm.coupling.BearingSpec`) joined to a hull node.
 
     Offset spring points and full 6x6 matrices are kept
-    (:meth:`~hybridfbsm.coupling.Connector.from_bearing`).
+    (:meth:`~hybridfbsm.coupling.Connector.from_bearing`); the hull side
+    joins at ``hull_node`` (the virtual point at the spring point).
+    ``translations_only`` drops the bearing's rotational rows and columns
+    (:func:`neglected_by_translations_only` says what that neglects).
+    ``vp_dofs`` is the number of DOFs of the virtual point at ``hull_node``
+    (None: a measured node); rotational rows meeting a 3-DOF point are refused.
 
     Returns
     -------
     (Connector, directions, shaft DOFs)
     """
+    if translations_only:
+        bearing = _translations_of(bearing)
+    rot = [d for d in bearing.directions if d.startswith("R")]
+    if rot and vp_dofs == 3:
+        raise ConfigError(f"connection {bearing.name!r}: the bearing acts in {rot} (rotational rows of its 6x6) "
+                          f"but the virtual point at hull node {hull_node} has 3 DOFs (no {', '.join(rot)}); set "
+                          "n_dof = 6 on the point or translations_only = true on the connection")
     con = Connector.from_bearing(bearing, bearing.dofs_at(hull_node, "hull"), freq=freq)
     return con, list(bearing.directions), list(con.dofs_b)
+
+
+def _translations_of(bearing):
+    """The bearing restricted to its translational directions (a new BearingSpec)."""
+    keep = [d for d in bearing.directions if not d.startswith("R")]
+    if not keep:
+        raise ConfigError(f"connection {bearing.name!r}: translations_only leaves no direction (it acts in "
+                          f"{list(bearing.directions)})")
+    return replace(bearing, directions=tuple(keep))
+
+
+def neglected_by_translations_only(bearing, freq: np.ndarray) -> str:
+    """What joining ``bearing`` by translations only neglects, in words (with the largest terms dropped)."""
+    axes = bearing.axes
+    rot = [a for a in axes if a >= 3]
+    if not rot:
+        return f"{bearing.name}: translations only changes nothing (it acts in {list(bearing.directions)})."
+    K, _ = bearing.matrices(bearing.grid(freq))
+    K = np.abs(K if K.ndim == 2 else K[0])
+    from .dofs import AXES
+
+    terms = sorted(((K[i, j], f"K[{AXES[i]},{AXES[j]}]") for i in axes for j in axes if (i >= 3 or j >= 3)
+                    and K[i, j] > 0), reverse=True)[:4]
+    listed = ", ".join(f"{n} = {v:.3g}" for v, n in terms)
+    return (f"{bearing.name}: translations only: joins {[d for d in bearing.directions if not d.startswith('R')]} "
+            f"and neglects the rotational rows {[AXES[a] for a in rot]}: the tilt/torsion stiffness and its cross "
+            f"terms ({listed}; N m/rad, N/rad) and the hull seat's rotations at the spring point. The shaft "
+            "node's rotation still moves the spring point through the rigid offset.")
+
+
+def _points(inp: Inputs) -> list:
+    """The job's virtual points, with noise weights where ``weights = "noise"``."""
+    from .reliability import noise_weights
+
+    how = {vp["name"]: vp.get("weights", "none") for vp in inp.job.table("hull").get("virtual_points", [])}
+    out = []
+    for vp in inp.points:
+        w = how.get(vp.name, "none")
+        if w not in ("none", "noise"):
+            raise ConfigError(f"{inp.job.path}: virtual point {vp.name!r}: weights = {w!r}; expected 'none' or "
+                              "'noise'")
+        out.append(noise_weights(inp.hull_frf, vp) if w == "noise" else vp)
+    return out
 
 
 def setup(inp: Inputs) -> Setup:
     """Virtual points on the hull, shaft FRFs at the DOFs needed, connectors, assembly."""
     job = inp.job
-    vp = apply_virtual_points(inp.hull_frf, inp.points, keep_others=True)
+    points = _points(inp)
+    vp = apply_virtual_points(inp.hull_frf, points, keep_others=True)
+    n_dof = {p.node: p.n_dof for p in points}
     cons, iface_shaft, rows = [], [], {}
     for spec in job.table("connection"):
         b = inp.bearings[spec["bearing"]]
@@ -149,7 +207,8 @@ def setup(inp: Inputs) -> Setup:
         if not any(d.node == hull_node for d in vp.frf.outputs):
             raise DofMismatchError(f"{job.path}: connection {spec['bearing']!r}: hull node {hull_node} is neither "
                                    "a virtual point nor a measured node")
-        con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq)
+        con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq, bool(spec.get("translations_only")),
+                                                   n_dof.get(hull_node))
         cons.append(con)
         rows[con.name] = dirs
         iface_shaft += shaft_dofs
@@ -249,26 +308,31 @@ def correlate(res: JobResult) -> CorrelationResult:
 def bearing_forces(st: Setup, inputs: list) -> dict:
     """Force through each bearing direction per unit input force.
 
-    The force of a connector is ``Z (u_hull - u_shaft)``, cross terms of a
-    full impedance matrix included.
+    The force of a connector row is ``Z (T_a u_a - T_b u_b)``: the relative
+    motion of its two sides at the spring point (through the rigid offset
+    when the spring point is off the shaft node), cross terms of a full
+    impedance matrix included. Rigid rows (no impedance) give no force here.
 
     Returns
     -------
     dict
-        'bearing:dir' -> (n_f, n_in) complex array, N/N.
+        'bearing:dir' -> (n_f, n_in) complex array, N/N (N m/N for a rotational row).
     """
-    outs = [d for c in st.connectors for d in c.dofs_a + c.dofs_b]
+    outs = list(dict.fromkeys(d for c in st.connectors for side in "ab" for row in c.terms(side) for d, _ in row))
     res = st.assembly.couple(outs, inputs, kind="receptance", diagnostics=False)
-    forces, r = {}, 0
+    pos = {d: i for i, d in enumerate(outs)}
+    forces = {}
     for c in st.connectors:
-        n = len(c.dofs_a)
+        rel = np.zeros((len(res.freq), c.size, len(inputs)), complex)
+        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"))):
+            for terms, sign in ((ta, 1.0), (tb, -1.0)):
+                for d, w in terms:
+                    rel[:, r] += sign * w * res.data[:, pos[d]]
         z = c.impedance(res.freq)
-        z = z if z.ndim == 3 else z[:, :, None] * np.eye(n)  # per-direction values -> diagonal matrix
-        rel = res.data[:, r:r + n, :] - res.data[:, r + n:r + 2 * n, :]
+        z = z if z.ndim == 3 else z[:, :, None] * np.eye(c.size)  # per-direction values -> diagonal matrix
         force = z @ rel
         for j, direction in enumerate(st.interface_rows[c.name]):
             forces[f"{c.name}:{direction}"] = force[:, j, :]
-        r += 2 * n
     return forces
 
 
@@ -301,7 +365,7 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     inp = inputs_by_name[inp_name]
     outputs = [Dof.parse(x) for x in sw.get("outputs", [])] or [inp]
     # a swept stiffness replaces the row's complex stiffness: keep each row's loss factor
-    base = np.broadcast_to(np.asarray(con.stiffness, complex), (len(st.interface_rows[con.name]),))[rows]
+    base = _row_stiffness(con)[rows]
     eta = base.imag / np.where(base.real != 0, base.real, 1.0)
     swept = [v * (1 + 1j * eta) if np.any(eta) else v for v in values]
     res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inp], kind="receptance", directions=rows)
@@ -318,19 +382,96 @@ def _condition_at(st: Setup, con: Connector, rows: list, value, outputs, inp: Do
     The sweep itself updates the interface solve without forming each matrix,
     so the extreme values are coupled once more with diagnostics.
     """
-    k = np.array(np.broadcast_to(np.asarray(con.stiffness, complex), (len(st.interface_rows[con.name]),)))
-    k[rows] = value
-    cons = [replace(c, stiffness=k) if c.name == con.name else c for c in st.connectors]
+    cons = [_with_row_stiffness(c, rows, value) if c.name == con.name else c for c in st.connectors]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IllConditionedWarning)
         res = Assembly(list(st.assembly.subs.values()), cons).couple(outputs, [inp], kind="receptance")
     return float(np.nanmax(res.cond)), [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
 
 
+def _row_stiffness(con: Connector) -> np.ndarray:
+    """Direct (diagonal) complex stiffness of each row (N/m), at the first line when frequency-dependent."""
+    k = np.asarray(con.stiffness, complex)
+    if con.freq is not None and k.ndim >= 1:
+        k = k[0]
+    if k.ndim == 2:  # a full matrix: its diagonal
+        k = np.diagonal(k)
+    return np.array(np.broadcast_to(k, (con.size,)))
+
+
+def _with_row_stiffness(con: Connector, rows: list, value) -> Connector:
+    """``con`` with the direct stiffness of ``rows`` set to ``value`` (N/m); cross terms and the rest kept."""
+    k = np.array(np.asarray(con.stiffness, complex))
+    full = k.ndim == (3 if con.freq is not None else 2)
+    if not full:
+        k = np.array(np.broadcast_to(k, ((len(con.freq),) if con.freq is not None and k.ndim else ()) + (con.size,)))
+        k[..., rows] = value
+        return replace(con, stiffness=k)
+    idx = np.asarray(rows)
+    k[..., idx, idx] = value
+    return replace(con, stiffness=k)
+
+
 def sweeps(res: JobResult) -> list[SweepStudy]:
     """Every [[sweep]] of the job."""
     by_name = {res.input_names[d.label]: d for d in res.setup.test_inputs}
     return [sweep_study(res.setup, res.job, k, by_name) for k in range(len(res.job.table("sweep", [])))]
+
+
+# ----------------------------------------------------------------------------- stage 8: VP reliability
+def reliability(res: JobResult):
+    """Per-seat reliability of the virtual-point DOFs; warns on connector rows that use noisy DOFs.
+
+    Returns
+    -------
+    hybridfbsm.reliability.ReliabilityResult
+    """
+    from .errors import UnreliableDofWarning
+    from .interface import frame_map
+    from .reliability import NSR_MAX, ReliabilityResult, seat_reliability
+
+    inp, st = res.inputs, res.setup
+    threshold = float(res.job.table("reliability").get("nsr_max", NSR_MAX))
+    points = _points(inp)
+    seats = {vp.name: seat_reliability(inp.hull_frf, vp, st.vp_result.frf) for vp in points}
+    by_node = {vp.node: vp.name for vp in points}
+    out = ReliabilityResult(seats, threshold)
+    band = f"{inp.freq[0]:g}-{inp.freq[-1]:g} Hz"
+    for c in st.connectors:
+        for r, terms in enumerate(c.terms("a")):
+            hull = [d for d, w in terms if d.group == "hull" and w != 0]
+            local, _ = frame_map(inp.hull_frame, hull)
+            for d in local:
+                seat = by_node.get(d.node)
+                if seat is None:
+                    continue
+                s = seats[seat]
+                v = float(s.nsr_median[s.dofs.index(d.label)])
+                if v <= threshold:
+                    continue
+                out.flagged.append({"connector": c.name, "row": st.interface_rows[c.name][r], "seat": seat,
+                                    "dof": d.label, "nsr": v})
+                warnings.warn(f"connector {c.name!r} row {st.interface_rows[c.name][r]} uses DOF {d.label} of seat "
+                              f"{seat!r}: noise-to-signal {v:.3g} (median over {band}) > {threshold:g}; weight the "
+                              "virtual point (weights = 'noise'), add sensors, or couple translations only",
+                              UnreliableDofWarning, stacklevel=2)
+    for spec in res.job.table("connection"):
+        if spec.get("translations_only"):
+            out.notes.append(neglected_by_translations_only(inp.bearings[spec["bearing"]], inp.freq))
+    return out
+
+
+# ----------------------------------------------------------------------------- stage 9: export
+def export(res: JobResult):
+    """The coupled prediction at the test DOFs (and ``[output] export`` extra outputs), and the bearing forces.
+
+    Returns
+    -------
+    hybridfbsm.export.Export
+    """
+    from .export import prediction_export
+
+    return prediction_export(res)
 
 
 # ----------------------------------------------------------------------------- the sequence
@@ -351,6 +492,8 @@ STAGES: list[Stage] = [
     Stage("correlation", correlate, "pairing with the test"),
     Stage("load_paths", load_paths, "bearing load paths"),
     Stage("sweeps", sweeps, "stiffness sweeps"),
+    Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
+    Stage("export", export, "predictions for export"),
 ]
 
 
@@ -374,4 +517,5 @@ def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None 
 
 
 __all__ = ["STAGES", "Stage", "run_stages", "read_inputs", "setup", "predict", "find_peaks", "correlate",
-           "load_paths", "sweeps", "sweep_study", "bearing_forces", "svd_shapes", "to_global", "sha256"]
+           "load_paths", "sweeps", "sweep_study", "bearing_forces", "reliability", "export",
+           "neglected_by_translations_only", "svd_shapes", "to_global", "sha256"]

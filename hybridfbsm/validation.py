@@ -195,6 +195,39 @@ def _condition_section(rep: Report, res: JobResult):
              "warn" if msgs else "note")
 
 
+def vp_reliability_section(rep: Report, res: JobResult):
+    """Per seat: the reliability of the virtual-point DOFs (table + figure) and the flagged connector rows."""
+    rel = res.reliability
+    if rel is None:
+        return
+    rep.heading("Reliability of the virtual-point DOFs")
+    rep.table("vp_reliability", rel.to_frame(),
+              f"Per seat and DOF: median noise-to-signal ratio over the band (noise from the coherence, else the "
+              f"rigid-fit residual), non-reciprocity of the driving-point block (0 = reciprocal), and whether a "
+              f"connector row uses a DOF above the threshold {rel.threshold:g}")
+    for seat in rel.seats:
+        rep.figure(f"vp_reliability_{_file_label(seat)}", rel.plot(seat),
+                   f"{seat}: noise-to-signal ratio per virtual-point DOF (dashed: rotations); dotted line: "
+                   "the threshold")
+    for f in rel.flagged:
+        rep.text(f"Connector {f['connector']} row {f['row']} uses {f['dof']} of {f['seat']}: noise-to-signal "
+                 f"{f['nsr']:.3g} > {rel.threshold:g}. Its coupled terms are mostly noise.", "warn")
+    for note in rel.notes:
+        rep.text(note, "note")
+
+
+def export_section(rep: Report, res: JobResult):
+    """The exported prediction files (written into the report folder)."""
+    ex = res.export
+    if ex is None:
+        return
+    rep.heading("Exported prediction")
+    rep.text(f"predicted.uff (UFF 151/164/2411/58) and predicted.h5 hold the coupled {ex.predicted.kind} at "
+             f"{len(ex.predicted.outputs)} outputs x {len(ex.predicted.inputs)} inputs; bearing_forces.csv the "
+             f"{len(ex.forces)} bearing-row forces per unit input force.", "note")
+    rep.attach("export", ex.write)
+
+
 def build_report(res: JobResult) -> Report:
     """The report of a job run from its stage results (see :func:`hybridfbsm.report.render`)."""
     rep = Report(res.job.spec.get("title", "hybridfbsm validation report"))
@@ -205,5 +238,7 @@ def build_report(res: JobResult) -> Report:
     _bearing_section(rep, res)
     _sweep_section(rep, res)
     _condition_section(rep, res)
+    vp_reliability_section(rep, res)
+    export_section(rep, res)
     rep.summary = res.summary()
     return rep

@@ -426,7 +426,7 @@ def _swept_per_direction(con: Connector, parameter: str, dirs: np.ndarray, f: np
     if con.rigid:
         raise ConfigError(f"sweep: connector {con.name!r} is rigid; it has no {parameter} to sweep")
     if not con.is_diagonal:
-        raise ConfigError(f"sweep: connector {con.name!r} is not in the per-direction form; sweep 'scale' instead")
+        return _swept_full(con, parameter, dirs, f, resample)
     w = 2 * np.pi * f
     Kd, Cd = con.per_direction(f, resample)
     eye = np.eye(len(dirs))
@@ -440,6 +440,25 @@ def _swept_per_direction(con: Connector, parameter: str, dirs: np.ndarray, f: np
         block = 1j * w[:, None, None] * eye[None]
     rigid = np.isinf(Kd.real).all(axis=0)  # rigid rows that are not swept stay rigid
     return block, (np.where(rigid, 0.0, Kd) + 1j * w[:, None] * Cd, rigid)
+
+
+def _swept_full(con: Connector, parameter: str, dirs: np.ndarray, f: np.ndarray, resample: bool):
+    """As :func:`_swept_per_direction` for a full-matrix connector: the direct terms of ``dirs`` are swept.
+
+    The swept rows' diagonal stiffness (or damping) leaves the base; every
+    cross term stays.
+    """
+    if con.matrix is not None or con.frf is not None:
+        raise ConfigError(f"sweep: connector {con.name!r} is an impedance matrix or FRF; sweep 'scale' instead")
+    Z = con.impedance(f, resample)
+    zero = np.zeros_like(np.asarray(con.stiffness if parameter == "stiffness" else con.damping))
+    part = Z - replace(con, **{parameter: zero}).impedance(f, resample)
+    base = Z.copy()
+    base[:, dirs, dirs] -= part[:, dirs, dirs]
+    eye = np.eye(len(dirs))
+    w = 2 * np.pi * f
+    block = np.broadcast_to(eye, (len(f),) + eye.shape) if parameter == "stiffness" else 1j * w[:, None, None] * eye
+    return block, (base, np.zeros(con.size, bool))
 
 
 def _full(z: np.ndarray) -> np.ndarray:

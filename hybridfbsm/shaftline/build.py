@@ -135,7 +135,8 @@ def _node_ref(c: ConfigReader, at, node_of: dict, xs: np.ndarray, key: str) -> i
     raise c.err(key, f"must be a layout point name or an x position in m, got {at!r}")
 
 
-def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") -> FEModel:
+def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
+          speed_rpm: float | None = None) -> FEModel:
     """Build the propeller-shaft FE model.
 
     Parameters
@@ -147,6 +148,11 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") ->
         subsystem of the study). ``"free"``: no bearing springs, for
         coupling through :func:`connectors` (the motor keeps its mounts
         unless ``motor.mount = "connector"``).
+    speed_rpm : float, optional
+        Shaft speed (rpm) at which bearings tabulated against speed
+        (``table``, see :mod:`.bearing_table`) are taken; needed only by those.
+        A bearing tabulated against frequency cannot be grounded in an FE
+        model (its stiffness changes per line): couple it instead.
 
     Returns
     -------
@@ -176,7 +182,10 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded") ->
     if "motor" in cfg:
         _add_motor(c, asm, node_of, xs, named, extra, pts, bearings)
     if bearings == "grounded":
-        for b in _bearings(cfg, node_of, xs):
+        for b in _bearings(cfg, node_of, xs, speed_rpm):
+            if callable(b["K"]):
+                raise c.err(f"bearing.{b['name']}.table", "is tabulated against frequency; a grounded FE model "
+                            "needs constant matrices (couple the free shaft through connectors())")
             asm.add_spring(b["node"], None, b["K"], b["C"], offset_a=b["offset"], name=b["name"])
 
     damping = damping_from(c)
@@ -263,8 +272,13 @@ def _add_motor(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray
         asm.add_spring(mnode, None, k2, c2, name="k2 motor mount")
 
 
-def _bearings(cfg, node_of, xs) -> list[dict]:
-    """Each ``[[bearing]]``: name, node, spring point, offset, complex 6x6 K and viscous C (or None)."""
+def _bearings(cfg, node_of, xs, speed_rpm=None) -> list[dict]:
+    """Each ``[[bearing]]``: name, node, spring point, offset, complex 6x6 K and viscous C (or None).
+
+    A bearing with a ``table`` tabulated against speed gets its matrices at
+    ``speed_rpm``; one against frequency gets callables of frequency (Hz)
+    for K and C, and ``"active"``: the entries that may be non-zero.
+    """
     c = ConfigReader(cfg, cfg["_source"])
     out = []
     for i, b in enumerate(cfg.get("bearing", [])):
@@ -277,15 +291,40 @@ def _bearings(cfg, node_of, xs) -> list[dict]:
         if "matrix" in b:
             K = _matrix6(c, b["matrix"], f"{key}.matrix")
         else:
-            K = _lumped.diagonal6(_dir6(c, b["stiffness"], f"{key}.stiffness"))
-        C = _lumped.diagonal6(_dir6(c, b.get("damping", {}), f"{key}.damping")).real
+            K = _lumped.diagonal6(_dir6(c, b.get("stiffness", {}), f"{key}.stiffness"))
+        if "damping_matrix" in b:
+            C = _matrix6(c, b["damping_matrix"], f"{key}.damping_matrix").real
+        else:
+            C = _lumped.diagonal6(_dir6(c, b.get("damping", {}), f"{key}.damping")).real
+        active = (K != 0) | (C != 0)
+        if "table" in b:
+            K, C, active = _tabled(c, b, key, K, C, speed_rpm)
         out.append({"name": name, "node": node, "position": pos, "offset": offset if np.any(offset) else None,
-                    "K": K, "C": C if np.any(C) else None})
+                    "K": K, "C": C if callable(C) or np.any(C) else None, "active": active})
     return out
 
 
-def connectors(config) -> list[BearingSpec]:
+def _tabled(c: ConfigReader, b: dict, key: str, K0: np.ndarray, C0: np.ndarray, speed_rpm):
+    """K, C (and the entries that may be active) of a bearing with a coefficient ``table``."""
+    from .bearing_table import read_table
+
+    rel = c.get("table", ..., str, b, f"{key}.")
+    path = Path(rel) if Path(rel).is_absolute() else Path(c.source).parent / rel
+    tbl = read_table(path, b["name"])
+    active = (K0 != 0) | (C0 != 0) | tbl.given[0] | tbl.given[1]
+    if tbl.axis == "speed_rpm":
+        K, C = tbl.merged(K0, C0, *tbl.at_speed(speed_rpm))
+        return K, C, active
+    return (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[0]), (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[1]), \
+        active
+
+
+def connectors(config, speed_rpm: float | None = None) -> list[BearingSpec]:
     """The shaft's side of each bearing, for coupling to a hull.
+
+    ``speed_rpm`` (rpm) picks the coefficients of bearings tabulated against
+    shaft speed (see :mod:`.bearing_table`); bearings tabulated against
+    frequency get matrices that are callables of frequency (Hz).
 
     Returns
     -------
@@ -303,10 +342,10 @@ def connectors(config) -> list[BearingSpec]:
     pts, xs, node_of = _shaft_nodes(cfg)
     group = cfg.get("model", {}).get("group", GROUP)
     out = []
-    for b in _bearings(cfg, node_of, xs):
+    for b in _bearings(cfg, node_of, xs, speed_rpm):
         C = b["C"] if b["C"] is not None else np.zeros((6, 6))
         xyz = (float(xs[b["node"] - 1]), 0.0, 0.0)
-        out.append(_spec(b["name"], b["node"], xyz, group, b["position"], b["K"], C))
+        out.append(_spec(b["name"], b["node"], xyz, group, b["position"], b["K"], C, b["active"]))
     mo = cfg.get("motor")
     if mo and mo.get("mount", "ground") == "connector":
         c = ConfigReader(cfg, cfg["_source"])
@@ -316,17 +355,22 @@ def connectors(config) -> list[BearingSpec]:
         k2 = _lumped.diagonal6(_dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness"))
         c2 = _lumped.diagonal6(_dir6(c, mo.get("mount_damping", {}), "motor.mount_damping")).real
         xyz = tuple(float(v) for v in model.nodes[mnode])
-        out.append(_spec(f"{mname}_mount", mnode, xyz, group, np.array(xyz), k2, c2))
+        out.append(_spec(f"{mname}_mount", mnode, xyz, group, np.array(xyz), k2, c2, (k2 != 0) | (c2 != 0)))
     return out
 
 
-def _spec(name, node, xyz, group, position, K, C) -> BearingSpec:
-    """A :class:`BearingSpec` at ``node`` (coordinates ``xyz``) from 6x6 K (complex) and C at ``position``."""
-    active = [a for a in range(6) if np.any(K[a] != 0) or np.any(K[:, a] != 0) or np.any(C[a] != 0)
-              or np.any(C[:, a] != 0)]
+def _spec(name, node, xyz, group, position, K, C, active) -> BearingSpec:
+    """A :class:`BearingSpec` at ``node`` (coordinates ``xyz``) from 6x6 K (complex) and C at ``position``.
+
+    ``active`` (6, 6) bool marks the entries that may be non-zero; K and C
+    may be callables of frequency (a table against frequency).
+    """
+    axes = [a for a in range(6) if active[a].any() or active[:, a].any()]
     node_dofs = tuple(Dof(node, a, 1, group, coord=xyz) for a in range(6))
-    return BearingSpec(name, node_dofs, position, np.asarray(position, float) - np.asarray(xyz), K.astype(complex),
-                       np.asarray(C, float), tuple(AXES[a] for a in active))
+    K = K if callable(K) else np.asarray(K).astype(complex)
+    C = C if callable(C) else np.asarray(C, float)
+    return BearingSpec(name, node_dofs, position, np.asarray(position, float) - np.asarray(xyz), K, C,
+                       tuple(AXES[a] for a in axes))
 
 
 # ---------------------------------------------------------------------------- FRFs

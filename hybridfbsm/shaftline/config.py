@@ -30,7 +30,7 @@ _SCHEMA = {
     "lumped": {"name", "at", "mass", "inertia", "offset", "note"},
     "motor": {"name", "mass", "inertia", "position", "coupled_to", "coupling_stiffness", "coupling_damping",
               "mount_stiffness", "mount_damping", "mount", "note"},
-    "bearing": {"name", "at", "position", "stiffness", "damping", "matrix", "note"},
+    "bearing": {"name", "at", "position", "stiffness", "damping", "matrix", "damping_matrix", "table", "note"},
     "damping": {"kind", "ratio", "alpha", "beta", "eta", "note"},
     "frf": {"outputs", "inputs", "f_min", "f_max", "df", "kind", "method", "note"},
     "modes": {"fmax", "note"},
@@ -105,8 +105,9 @@ def _validate(cfg: dict):
     for b in cfg.get("bearing", []):
         if "name" not in b:
             raise c.err("bearing", "every [[bearing]] needs a name")
-        if "stiffness" not in b and "matrix" not in b:
-            raise c.err(f"bearing.{b['name']}", "needs 'stiffness' (per direction) or 'matrix' (6x6)")
+        if "stiffness" not in b and "matrix" not in b and "table" not in b:
+            raise c.err(f"bearing.{b['name']}", "needs 'stiffness' (per direction), 'matrix' (6x6) or 'table' "
+                        "(a coefficient file)")
     _layout(cfg)
 
 
