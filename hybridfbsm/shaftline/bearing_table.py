@@ -147,5 +147,5 @@ def read_table(path, bearing: str) -> BearingTable:
     given = np.zeros((2, 6, 6), bool)
     for col, (what, i, j) in enumerate(cells, start=1):
         (K if what == "k" else C)[:, i, j] = rows[:, col]
-        given[what == "c", i, j] = True
+        given[int(what == "c"), i, j] = True
     return BearingTable(path, bearing, head[0], x, K, C, given)

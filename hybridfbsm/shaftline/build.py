@@ -181,8 +181,9 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
         prop_info, extra = _add_propeller(c, asm, node_of, xs, named, extra)
     if "motor" in cfg:
         _add_motor(c, asm, node_of, xs, named, extra, pts, bearings)
+    grounded = _bearings(cfg, node_of, xs, speed_rpm) if bearings == "grounded" else []
     if bearings == "grounded":
-        for b in _bearings(cfg, node_of, xs, speed_rpm):
+        for b in grounded:
             if callable(b["K"]):
                 raise c.err(f"bearing.{b['name']}.table", "is tabulated against frequency; a grounded FE model "
                             "needs constant matrices (couple the free shaft through connectors())")
@@ -192,11 +193,37 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
     title = cfg.get("model", {}).get("name", Path(cfg["_source"]).stem)
     group = cfg.get("model", {}).get("group", GROUP)
     model = asm.build(group=group, damping=damping, named_nodes=named, name=f"{title} ({bearings} bearings)")
+    _add_skew_parts(model, grounded)
     model.config = cfg
     model.propeller = prop_info
     model.layout = pts
     model.shaft_nodes = list(range(1, n_shaft + 1))
     return model
+
+
+def _add_skew_parts(model: FEModel, grounded: list):
+    """Add the non-symmetric part of grounded bearings' K and C (the FE assembly keeps the symmetric part only).
+
+    Oil-film journal bearings have cross-coupled terms with ``k_yz != k_zy``;
+    :class:`~hybridfbsm.fe.ModelBuilder` symmetrises its matrices, so the
+    skew part ``(A - A^T) / 2`` of each grounded bearing (through its rigid
+    offset) is added to the built matrices here. Such a model has no real
+    modes: compute its FRFs with ``method="direct"``.
+    """
+    import scipy.sparse as sp
+
+    for b in grounded:
+        T = _lumped.offset_transform(b["offset"]) if b["offset"] is not None else np.eye(6)
+        parts = {"K": (T.T @ b["K"].real @ T), "H": (T.T @ b["K"].imag @ T),
+                 "C": None if b["C"] is None else T.T @ b["C"] @ T}
+        idx, _ = model.dofs.locate([Dof(b["node"], a, 1, model.dofs[0].group) for a in range(6)])
+        for name, A in parts.items():
+            skew = None if A is None else 0.5 * (A - A.T)
+            if skew is None or not np.any(np.abs(skew) > 1e-12 * max(np.abs(A).max(), 1.0)):
+                continue
+            add = sp.coo_matrix((skew.ravel(), (np.repeat(idx, 6), np.tile(idx, 6))), shape=model.K.shape)
+            old = getattr(model, name)
+            setattr(model, name, (add if old is None else old + add).tocsr())
 
 
 def _add_lumped(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict):
