@@ -9,8 +9,9 @@ Per seat and per virtual-point DOF, from the data alone:
   explain, ``e = (I - R T) y``, with the degrees-of-freedom correction
   ``n / (n - n_dof)``). Channel noise is taken as independent, so the noise
   variance of DOF ``k`` is ``sum_s T_ks^2 sigma_s^2``; the signal is the
-  reduced motion ``|T y|^2``; the NSR is the square root of their ratio,
-  averaged over excitations. Both sides are assessed (sensors -> motion DOFs,
+  measured reduced motion ``|T y|^2`` (true motion plus noise, so the NSR
+  tends to 1, not beyond, when noise dominates); the NSR is the square root
+  of their ratio, averaged over excitations. Both sides are assessed (sensors -> motion DOFs,
   impacts -> load DOFs) and the larger NSR is kept.
 * **reciprocity** of the virtual point's driving-point block ``Y_vp``: per
   pair ``|Y_kj - Y_jk| / (|Y_kj| + |Y_jk|)`` (0 for a reciprocal pair, 1

@@ -219,6 +219,7 @@ def setup(inp: Inputs) -> Setup:
         raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
     wanted = [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft] + t_out + t_in
     wanted += [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
+    wanted += [Dof.parse(x, "shaft") for x in job.table("output").get("export", [])]
     wanted += [Dof.parse(x) for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
     shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
     labels = [d.label for d in shaft_dofs]
