@@ -39,6 +39,10 @@ _SCHEMA = {
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
     "sweep": {"name": (_STR, False), "bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, True),
               "n": (_INT, False), "also": (_LIST, False), "input": (_STR, False), "outputs": (_LIST, False)},
+    "uncertainty": {"enabled": (bool, False), "method": (_STR, False), "coherence_weighting": (bool, False),
+                    "n_averages": (_INT, False), "coherence_file": (_STR, False), "noise": (_TABLE, False),
+                    "n_samples": (_INT, False), "seed": (_INT, False), "workers": (_INT, False),
+                    "scheduler": (_STR, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points"}
 _REQUIRED = ("band", "hull", "shaft", "connection", "test")
@@ -59,7 +63,7 @@ def _check_table(path: Path, name: str, table, where: str):
                 raise ConfigError(f"{path}: {where}: '{key}' is required (see docs/job.md)")
             continue
         value = table[key]
-        if isinstance(value, bool) or not isinstance(value, kind):
+        if (isinstance(value, bool) and kind is not bool) or not isinstance(value, kind):
             raise ConfigError(f"{path}: {where}: '{key}' = {value!r} has the wrong type (see docs/job.md)")
 
 

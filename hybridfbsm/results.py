@@ -381,6 +381,7 @@ class JobResult:
     correlation: CorrelationResult | None = None
     load_paths: LoadPaths | None = None
     sweeps: list | None = None
+    uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
     timings: dict = field(default_factory=dict)
 
     @property
@@ -394,7 +395,7 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
-        for part in (self.peaks, self.correlation, self.load_paths):
+        for part in (self.peaks, self.correlation, self.load_paths, self.uncertainty):
             if part is not None:
                 out.update(part.summary())
         out.update(sweeps_summary(self.sweeps or []))

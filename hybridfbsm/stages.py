@@ -351,7 +351,14 @@ STAGES: list[Stage] = [
     Stage("correlation", correlate, "pairing with the test"),
     Stage("load_paths", load_paths, "bearing load paths"),
     Stage("sweeps", sweeps, "stiffness sweeps"),
+    Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling"),
 ]
+
+
+def _uncertainty(res: JobResult):
+    from .stage_uncertainty import uncertainty
+
+    return uncertainty(res)
 
 
 def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None = None,

@@ -9,12 +9,13 @@ from scipy.stats import norm
 
 from ..errors import DofMismatchError, FormatError, GridError
 from ..frf import FRF
-from .linear import LinearResult
+from .linear import FirstOrder, LinearResult
 from .model import HybridModel, path_shares
 from .montecarlo import ConnectorForces, CoupledFRFs, monte_carlo
 
 __all__ = ["Band", "linear_band", "sample_band", "sample_std", "robust_std", "agreement", "noise_dominated",
-           "band_coverage", "PickPeaks", "PeakBands", "peak_bands", "share_bands"]
+           "band_coverage", "PickPeaks", "PeakBands", "peak_bands", "share_bands", "linear_peak_bands",
+           "linear_share_bands"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -243,13 +244,18 @@ def peak_bands(model: HybridModel, variance: np.ndarray, outputs, inputs, n_samp
     est = estimator or PickPeaks()
     stat = _PeakStatistic(CoupledFRFs(tuple(outputs), tuple(inputs), kind), est)
     f0, z0 = stat(model, model.measured)
-    samples = monte_carlo(model, variance, stat, n_samples, seed, **mc)
+    return _peak_stats(f0, z0, monte_carlo(model, variance, stat, n_samples, seed, **mc), window, level)
+
+
+def _peak_stats(f0, z0, samples, window: float, level: float) -> PeakBands:
+    """Pair each sample's (frequencies, damping) with the nominal peaks; intervals and std per peak."""
+    f0, z0 = np.asarray(f0, float), np.asarray(z0, float)
     n = len(f0)
     fs, zs = np.full((len(samples), n), np.nan), np.full((len(samples), n), np.nan)
     for k, (f, z) in enumerate(samples):
-        idx = _pair(f0, f, window)
+        idx = _pair(f0, np.asarray(f, float), window)
         ok = idx >= 0
-        fs[k, ok], zs[k, ok] = f[idx[ok]], z[idx[ok]]
+        fs[k, ok], zs[k, ok] = np.asarray(f)[idx[ok]], np.asarray(z)[idx[ok]]
     q = [50 * (1 - level), 50 * (1 + level)]
 
     def band(x):
@@ -260,6 +266,65 @@ def peak_bands(model: HybridModel, variance: np.ndarray, outputs, inputs, n_samp
         return np.array([np.nanstd(c) if np.isfinite(c).sum() > 1 else np.nan for c in x.T])
 
     return PeakBands(f0, z0, band(fs), band(zs), std(fs), std(zs), np.isfinite(fs).mean(axis=0))
+
+
+def linear_peak_bands(first: FirstOrder, template: FRF, n_samples: int, seed: int = 0, *,
+                      estimator: Callable | None = None, window: float = 0.05, level: float = 0.95) -> PeakBands:
+    """First-order bands on peak frequencies and damping.
+
+    The peak estimator is run on ``n_samples`` draws of the first-order
+    (Gaussian) coupled FRFs of ``first`` (:meth:`FirstOrder.sample`: no
+    recoupling), so any estimator gets the spread the linearisation
+    implies; :func:`peak_bands` is the full Monte Carlo counterpart.
+
+    Parameters
+    ----------
+    first : FirstOrder
+        From :func:`first_order` at the DOFs the estimator sees.
+    template : FRF
+        An FRF with the grid, DOFs and kind of ``first`` (its data is replaced).
+    n_samples, seed : int
+    estimator, window, level : see :func:`peak_bands`
+
+    Returns
+    -------
+    PeakBands
+    """
+    est = estimator or PickPeaks()
+    if template.shape != first.value.shape:
+        raise DofMismatchError(f"{template.source or 'template FRF'}: shape {template.shape} differs from the "
+                               f"first-order values' {first.value.shape}")
+    f0, z0 = est(template.replace(data=first.value))
+    samples = [est(template.replace(data=d)) for d in first.samples(n_samples, seed)]
+    return _peak_stats(f0, z0, samples, window, level)
+
+
+def _share_stats(shares0, shares, level) -> dict:
+    band = np.percentile(shares, [50 * (1 - level), 50 * (1 + level)], axis=0)
+    return {"shares": shares0, "share_band": band, "share_std": shares.std(axis=0)}
+
+
+def linear_share_bands(first: FirstOrder, n_samples: int, seed: int = 0, level: float = 0.95) -> dict:
+    """First-order bands on path shares from draws of the first-order connector forces.
+
+    The band is ``share +- z std`` (normal quantile ``z``; the first-order
+    forces are Gaussian), so a few dozen draws give it.
+
+    Parameters
+    ----------
+    first : FirstOrder
+        From :func:`first_order_forces`.
+    n_samples, seed, level : see :func:`share_bands`
+
+    Returns
+    -------
+    dict
+        ``shares`` nominal (m, n_in), ``share_band`` (2, m, n_in), ``share_std`` (m, n_in).
+    """
+    shares0 = path_shares(first.value)
+    std = np.array([path_shares(s) for s in first.samples(n_samples, seed)]).std(axis=0)
+    half = norm.ppf(0.5 + level / 2.0) * std
+    return {"shares": shares0, "share_band": np.array([shares0 - half, shares0 + half]), "share_std": std}
 
 
 def share_bands(model: HybridModel, variance: np.ndarray, inputs, n_samples: int, seed: int = 0,
@@ -277,6 +342,4 @@ def share_bands(model: HybridModel, variance: np.ndarray, inputs, n_samples: int
 
     shares0 = path_shares(connector_forces(model, list(inputs))[1])
     shares = np.array([path_shares(s) for s in samples])
-    band = np.percentile(shares, [50 * (1 - level), 50 * (1 + level)], axis=0)
-    return {"forces": samples, "force_std": sample_std(samples), "shares": shares0, "share_band": band,
-            "share_std": shares.std(axis=0)}
+    return {"forces": samples, "force_std": sample_std(samples), **_share_stats(shares0, shares, level)}

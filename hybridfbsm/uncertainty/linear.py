@@ -27,7 +27,7 @@ from ..errors import GridError
 from ..frf import KIND_POWER, check_kind
 from .model import HybridModel, connector_impedance, connector_rows, force_dofs, row_names
 
-__all__ = ["LinearResult", "linear_variance", "linear_force_variance"]
+__all__ = ["LinearResult", "linear_variance", "linear_force_variance", "FirstOrder", "first_order", "first_order_forces"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,3 +167,115 @@ def linear_force_variance(model: HybridModel, variance: np.ndarray, inputs) -> L
     var = _propagate(model, freq, C @ left, right, v)
     u = model.couple(labels, list(inputs)).data
     return LinearResult(freq, C @ u, var, row_names(model), [str(i) for i in inputs], "force")
+
+
+# ------------------------------------------------------------ first-order samples
+@dataclass(frozen=True, eq=False)
+class FirstOrder:
+    """The first-order (linearised) map from measured-FRF errors to coupled values.
+
+    ``value + left @ dH @ right`` per line is the coupled value for a
+    measured error ``dH`` to first order; :meth:`sample` draws ``dH`` as
+    complex-circular Gaussian with the measured variances. Sampling this
+    Gaussian costs two matrix products per line (no coupling solve), so
+    non-linear statistics of the coupled values (peak estimates, path
+    shares) get first-order bands cheaply.
+
+    Attributes
+    ----------
+    freq : (n_f,) Hz
+    value : (n_f, n_out, n_in) complex
+        Nominal coupled values (SI units of ``kind``; N/N for ``kind="force"``).
+    left : (n_f, n_out, n_channels) complex
+        Sensitivity to the measured outputs, kind conversions included.
+    right : (n_f, n_impacts, n_in) complex
+    sigma : (n_f, n_channels, n_impacts) float
+        ``sqrt(E|dH|^2 / 2)`` per part (real, imaginary).
+    outputs, inputs : list of str
+    """
+
+    freq: np.ndarray
+    value: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    sigma: np.ndarray
+    outputs: list
+    inputs: list
+    kind: str
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One first-order sample of the coupled values, (n_f, n_out, n_in) complex.
+
+        ``dH @ right`` has independent rows (one per measured output
+        channel) with the (n_in, n_in) covariance ``sum_q v[p, q] right[q] right[q]^H``;
+        it is drawn from that covariance's Cholesky factor (n_in normals per
+        row instead of one per measured entry), then multiplied by ``left``.
+        """
+        chol = self._chol()
+        z = rng.standard_normal(chol.shape[:-1] + (2,)).view(np.complex128)[..., 0] * np.sqrt(0.5)
+        x = (chol @ z[..., None])[..., 0]                       # (n_f, n_channels, n_in)
+        return self.value + self.left @ x
+
+    def _chol(self) -> np.ndarray:
+        cache = self.__dict__.get("_cache_chol")
+        if cache is None:
+            v = 2 * self.sigma ** 2                                 # (n_f, n_p, n_q)
+            r = self.right                                          # (n_f, n_q, n_i)
+            W = np.einsum("fpq,fqi,fqj->fpij", v, r, r.conj())      # (n_f, n_p, n_i, n_i)
+            d = np.sqrt(np.einsum("...ii->...i", W).real)
+            safe = np.where(d > 0, d, 1.0)
+            Wn = W / (safe[..., :, None] * safe[..., None, :])
+            n = W.shape[-1]
+            Wn = Wn + (np.where(d > 0, 1e-12, 1.0)[..., :, None] * np.eye(n))  # round-off; rows of zero variance
+            cache = d[..., :, None] * np.linalg.cholesky(Wn)
+            object.__setattr__(self, "_cache_chol", cache)
+        return cache
+
+    def variance(self) -> np.ndarray:
+        """``E|dY|^2`` of each value (equals :func:`linear_variance`'s)."""
+        return (np.abs(self.left) ** 2) @ (2 * self.sigma ** 2) @ (np.abs(self.right) ** 2)
+
+    def samples(self, n_samples: int, seed: int = 0):
+        """``n_samples`` samples, sample k drawn from ``SeedSequence(seed).spawn(n)[k]`` (generator)."""
+        for s in np.random.SeedSequence(seed).spawn(int(n_samples)):
+            yield self.sample(np.random.default_rng(s))
+
+
+def first_order(model: HybridModel, variance: np.ndarray, outputs, inputs, kind: str = "receptance") -> FirstOrder:
+    """The first-order map of coupled FRFs at the requested DOFs (see :class:`FirstOrder`).
+
+    Parameters
+    ----------
+    model : HybridModel
+    variance : (n_f, n_out, n_in) float array
+        ``E|dH|^2`` of each measured entry.
+    outputs, inputs : sequences of global DOF labels
+    kind : str
+        Kind of the coupled values (SI).
+
+    Returns
+    -------
+    FirstOrder
+    """
+    check_kind(kind)
+    v = _check_variance(model, variance)
+    freq, left, right = _sensitivities(model, outputs, inputs)
+    scale = model.kind_factor(freq) * (1j * 2 * np.pi * freq) ** KIND_POWER[kind]
+    value = model.couple(list(outputs), list(inputs), kind=kind).data
+    return FirstOrder(freq, value, left * scale[:, None, None], right, np.sqrt(v / 2.0),
+                      [str(o) for o in outputs], [str(i) for i in inputs], kind)
+
+
+def first_order_forces(model: HybridModel, variance: np.ndarray, inputs) -> FirstOrder:
+    """The first-order map of the connector forces per unit input force (N/N).
+
+    ``outputs`` are the ``"connector:direction"`` row names (as
+    :func:`linear_force_variance`); ``kind`` is ``"force"``.
+    """
+    v = _check_variance(model, variance)
+    labels, B = force_dofs(model)
+    freq, left, right = _sensitivities(model, labels, inputs)
+    C = connector_impedance(model.connectors, freq) @ B
+    u = model.couple(labels, list(inputs)).data
+    return FirstOrder(freq, C @ u, model.kind_factor(freq)[:, None, None] * (C @ left), right, np.sqrt(v / 2.0),
+                      row_names(model), [str(i) for i in inputs], "force")

@@ -1,0 +1,225 @@
+"""The job's uncertainty stage: the measured hull FRFs' variance through the coupling (``[uncertainty]``).
+
+The variance of each measured entry comes from its coherence and the number
+of averages, or from the job's noise model (``docs/uncertainty.md`` s. 1). It
+is carried to first order (always; cheap) into bands on the predicted FRFs,
+the bearing forces and path shares and the predicted peaks, and, when
+``method`` is ``"monte_carlo"`` or ``"both"``, by a seeded Monte Carlo on
+local processes or the Dask scheduler the job names, which checks the first
+order (agreement figures on values with SNR > 10).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .errors import ConfigError, DofMismatchError, FormatError
+from .results_uncertainty import UncertaintyResult
+from . import uncertainty as unc
+
+METHODS = ("linear", "monte_carlo", "both")
+LEVEL = 0.95
+Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+#: relative window pairing a sample's peak (or the job's fitted peak) with a nominal half-power peak
+PEAK_WINDOW = 0.05
+#: draws of the first-order (Gaussian) coupled FRFs for the peak and path-share bands: each costs a
+#: peak search (~25 ms); the bands are z * std, whose relative scatter is 1 / sqrt(2 n) ~ 9 %
+N_FIRST_ORDER = 60
+
+
+def settings(job) -> dict | None:
+    """The ``[uncertainty]`` table checked and with defaults; None when it is absent or not enabled."""
+    cfg = job.table("uncertainty")
+    if not cfg or not cfg.get("enabled", True):
+        return None
+    where = f"{job.path}: [uncertainty]"
+    method = cfg.get("method", "linear")
+    if method not in METHODS:
+        raise ConfigError(f"{where} method = {method!r}: expected one of {', '.join(METHODS)}")
+    noise = cfg.get("noise")
+    weighting = bool(cfg.get("coherence_weighting", noise is None))
+    if weighting and noise is not None:
+        raise ConfigError(f"{where}: give coherence_weighting = true (with n_averages) or a noise model, not both")
+    if weighting and not (isinstance(cfg.get("n_averages"), int) and cfg["n_averages"] >= 1):
+        raise ConfigError(f"{where}: coherence weighting needs n_averages = an integer >= 1 (the H1 averages)")
+    if noise is not None and (set(noise) - {"relative", "floor"} or not noise):
+        raise ConfigError(f"{where} noise = {noise!r}: expected {{relative = ..., floor = ...}} (floor in SI "
+                          "units of the hull FRFs' kind)")
+    n = cfg.get("n_samples", 200)
+    if n < 2:
+        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer >= 2")
+    workers = cfg.get("workers", 0)
+    if workers < 0:
+        raise ConfigError(f"{where} workers = {workers!r}: expected 0 (the CPU count) or more")
+    return {"method": method, "weighting": weighting, "n_averages": cfg.get("n_averages"), "noise": noise,
+            "n_samples": int(n), "seed": int(cfg.get("seed", 0)), "workers": int(workers) or None,
+            "scheduler": cfg.get("scheduler"), "coherence_file": cfg.get("coherence_file"), "where": where}
+
+
+def _coherence_from(job, hull, path) -> np.ndarray:
+    """The coherence of the hull FRFs from a companion file with the same channels and FRFs."""
+    from . import importers
+
+    other = importers.read(path)
+    if other.coherence is None:
+        raise FormatError(f"{path}: [uncertainty] coherence_file has no coherence (HDF5 'coherence' dataset, "
+                          "UFF function type 6 or a CSV 'coherence' column)")
+    try:
+        other = other.sel(outputs=hull.outputs.labels, inputs=hull.inputs.labels)
+    except DofMismatchError as exc:
+        raise DofMismatchError(f"{path}: the coherence file lacks a channel of the hull FRFs: {exc}") from None
+    k = np.searchsorted(other.freq, hull.freq)
+    k = np.clip(k, 0, len(other.freq) - 1)
+    if not np.allclose(other.freq[k], hull.freq, rtol=0, atol=1e-6):
+        raise FormatError(f"{path}: its lines do not include the hull FRFs' lines {hull.freq[0]:g}-{hull.freq[-1]:g} Hz")
+    if other.units != "SI":
+        raise FormatError(f"{path}: the coherence file gives no units; it must be a copy of {hull.source} with units")
+    data = other.to_kind(hull.kind).data[k]
+    if np.max(np.abs(data - hull.data)) > 1e-4 * np.max(np.abs(hull.data)):
+        raise FormatError(f"{path}: its FRFs differ from the hull file's {hull.source}: the coherence must belong "
+                          "to the same measurement")
+    return other.coherence[k]
+
+
+def measured_variance(res, cfg: dict):
+    """The hull FRF (with its coherence when weighting) and ``E|dH|^2`` of each entry."""
+    hull = res.inputs.hull_frf
+    if cfg["weighting"]:
+        if cfg["coherence_file"]:
+            path = res.job.file("uncertainty", "coherence_file")
+            hull = hull.replace(coherence=_coherence_from(res.job, hull, path))
+            var = unc.frf_variance(hull.replace(source=str(path)), n_averages=cfg["n_averages"], dataset="coherence")
+        else:
+            var = unc.frf_variance(hull, n_averages=cfg["n_averages"], dataset="coherence")
+        return hull, var, f"coherence, {cfg['n_averages']} averages"
+    noise = cfg["noise"]
+    var = unc.frf_variance(hull, relative=float(noise.get("relative", 0.0)), floor=float(noise.get("floor", 0.0)))
+    return hull, var, f"noise model: relative {noise.get('relative', 0):g}, floor {noise.get('floor', 0):g} SI"
+
+
+def peak_estimator(job, n_inputs: int) -> unc.PickPeaks:
+    """The job's peak picker (first two CMIF curves, its prominence), refined from the indicator (half power).
+
+    The job's own refinement (a rational-fraction fit, about 2 s a call)
+    is too slow to repeat per sample; the half-power estimate of the same
+    peaks costs milliseconds.
+    """
+    prominence = float(job.table("peaks").get("prominence", 6.0))
+    return unc.PickPeaks("cmif", (("n_curves", min(2, n_inputs)), ("prominence", prominence), ("refine", "halfpower")))
+
+
+def explain_modes(correlation, peaks: unc.PeakBands) -> list[dict]:
+    """Per paired mode: |frequency error| against the 95 % half-width of the predicted frequency.
+
+    The half-width is ``1.96 std`` of the predicted peak's frequency over
+    the samples (first order or Monte Carlo); the job's fitted peak is
+    matched to the nearest sampled estimator's peak within 5 %.
+    """
+    table = correlation.to_frame()
+    if table is None:
+        table = correlation.frf_frame()
+    out = []
+    for row in table.to_dict(orient="records"):
+        f_m = float(row["model_freq_hz"])
+        j = int(np.argmin(np.abs(peaks.frequency - f_m))) if len(peaks.frequency) else -1
+        near = j >= 0 and abs(peaks.frequency[j] - f_m) <= PEAK_WINDOW * f_m
+        half = 100 * Z95 * peaks.frequency_std[j] / f_m if near else np.nan
+        err = float(row["error_percent"])
+        out.append({"tag": row["tag"], "test_freq_hz": float(row["test_freq_hz"]), "model_freq_hz": f_m,
+                    "error_percent": err, "half_width_percent": float(half) if np.isfinite(half) else None,
+                    "explained": bool(np.isfinite(half) and abs(err) <= half),
+                    "share_explained": float(min(1.0, half / abs(err))) if np.isfinite(half) and err else None,
+                    "found_fraction": float(peaks.found[j]) if near else 0.0})
+    return out
+
+
+class _JobStatistic:
+    """Monte Carlo statistic: predicted FRFs (complex64), their peaks, and the bearing forces of one sample."""
+
+    def __init__(self, outputs, inputs, kind, estimator):
+        self.outputs, self.inputs, self.kind, self.estimator = list(outputs), list(inputs), kind, estimator
+
+    def __call__(self, model, measured):
+        frf = model.couple(self.outputs, self.inputs, self.kind, measured)
+        forces = unc.connector_forces(model, self.inputs, measured)[1]
+        return frf.data.astype(np.complex64), self.estimator(frf), forces
+
+
+def _monte_carlo(model, var, cfg, outs, ins, kind, estimator, client, lin, forces, test) -> dict:
+    t0 = time.perf_counter()
+    stat = _JobStatistic(outs, ins, kind, estimator)
+    samples = unc.monte_carlo(model, var, stat, cfg["n_samples"], cfg["seed"], workers=cfg["workers"],
+                              scheduler=client, progress=True)
+    frfs = np.array([s[0] for s in samples]).astype(np.complex128)
+    f_samples = np.array([s[2] for s in samples])
+    f0, z0 = estimator(model.couple(outs, ins, kind))
+    band = unc.sample_band(lin.freq, lin.value, frfs, LEVEL)
+    shares0 = unc.path_shares(forces.value)
+    shares = np.array([unc.path_shares(s) for s in f_samples])
+    q = np.percentile(shares, [50 * (1 - LEVEL), 50 * (1 + LEVEL)], axis=0)
+    return {"agreement": unc.agreement(lin.std, unc.sample_std(frfs), lin.value),
+            "robust_agreement": unc.agreement(lin.std, unc.robust_std(frfs), lin.value),
+            "force_agreement": unc.agreement(forces.std, unc.sample_std(f_samples), forces.value),
+            "band": band, "coverage": _coverage(band, test),
+            "shares": {"shares": shares0, "share_band": q, "share_std": shares.std(axis=0)},
+            "peaks": unc.bands._peak_stats(f0, z0, [s[1] for s in samples], PEAK_WINDOW, LEVEL),
+            "seconds": time.perf_counter() - t0}
+
+
+def _coverage(band, test) -> dict:
+    if test.coherence is None:
+        return {"fraction": None, "n": 0, "note": f"{test.source}: no coherence; coverage not computed"}
+    cov = unc.band_coverage(band, test, min_coherence=0.9)
+    return {"fraction": cov["fraction"], "n": cov["n"]}
+
+
+def uncertainty(res) -> UncertaintyResult | None:
+    """The ``[uncertainty]`` stage (None when the job has no enabled ``[uncertainty]`` table)."""
+    cfg = settings(res.job)
+    if cfg is None:
+        return None
+    mc = cfg["method"] != "linear"
+    client, own = None, False
+    if mc and cfg["scheduler"]:
+        # connect before any work: an unreachable scheduler fails within the timeout
+        client, own = unc.montecarlo._connect(cfg["scheduler"], 5.0)
+    try:
+        return _run(res, cfg, client)
+    finally:
+        if own:
+            client.close()
+
+
+def _run(res, cfg, client) -> UncertaintyResult:
+    st, inp = res.setup, res.inputs
+    hull, var, source = measured_variance(res, cfg)
+    base = unc.HybridModel.from_setup(inp, st)
+    model = unc.HybridModel(hull, base.name, base.points, base.others, base.connectors, base.frame)
+    kind = res.prediction.frf.kind
+    outs = [d.full_label for d in st.test_outputs]
+    ins = [d.full_label for d in st.test_inputs]
+    first = unc.first_order(model, var, outs, ins, kind)
+    lin = unc.LinearResult(first.freq, first.value, first.variance(), first.outputs, first.inputs, kind)
+    band = unc.linear_band(lin, LEVEL)
+    ff = unc.first_order_forces(model, var, ins)
+    forces = unc.LinearResult(ff.freq, ff.value, ff.variance(), ff.outputs, ff.inputs, "force")
+    n, seed = cfg["n_samples"], cfg["seed"]
+    estimator = peak_estimator(res.job, len(ins))
+    peaks = unc.linear_peak_bands(first, res.prediction.frf, N_FIRST_ORDER, seed, estimator=estimator,
+                                  window=PEAK_WINDOW, level=LEVEL)
+    shares = unc.linear_share_bands(ff, N_FIRST_ORDER, seed, LEVEL)
+    names = [res.input_names[d.label] for d in st.test_inputs]
+    where = "linear" if cfg["method"] == "linear" else (cfg["scheduler"] or f"{cfg['workers'] or 'all'} local workers")
+    out = UncertaintyResult({"method": cfg["method"], "variance_from": source, "n_samples": n, "seed": seed,
+                             "level": LEVEL, "where": where},
+                            lin, band, unc.noise_dominated(band), _coverage(band, inp.test_frf), forces, shares,
+                            peaks, explain_modes(res.correlation, peaks), names)
+    if cfg["method"] != "linear":
+        out.mc = _monte_carlo(model, var, cfg, outs, ins, kind, estimator, client, lin, forces, inp.test_frf)
+        if cfg["method"] == "monte_carlo":  # the Monte Carlo peaks explain the errors
+            out.modes = explain_modes(res.correlation, out.mc["peaks"])
+    return out
+
+
+__all__ = ["uncertainty", "settings", "measured_variance", "peak_estimator", "explain_modes", "METHODS"]
