@@ -1,0 +1,207 @@
+"""The job's [uncertainty] stage and the first-order sampling it uses.
+
+Independent truths: the closed-form first-order variance (linear_variance,
+itself checked against a finite-difference Jacobian in test_uncertainty.py)
+for the first-order draws; the full Monte Carlo (recoupling per sample)
+for the first-order peak and path-share bands; the coherence formula for
+the stage's variance; a refused scheduler for the error path.
+"""
+import shutil
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from uncertainty_case import model  # noqa: E402
+
+from hybridfbsm import jobs, stages, stage_uncertainty  # noqa: E402
+from hybridfbsm import uncertainty as unc  # noqa: E402
+from hybridfbsm.errors import ConfigError, FormatError  # noqa: E402
+from hybridfbsm.results import JobResult  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data"
+OUTS = ("hull/4:+X", "shaft/12:+Z", "hull/4:-Y")
+INS = ("shaft/12:+X", "hull/4:+Z")
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    m = model(np.linspace(5.0, 80.0, 60), coherence=0.98)
+    return m, unc.frf_variance(m.measured, n_averages=20)
+
+
+# ------------------------------------------------------------------ first-order draws
+def test_first_order_variance_and_draws_equal_the_linearisation(synthetic):
+    m, v = synthetic
+    lin = unc.linear_variance(m, v, OUTS, INS, kind="accelerance")
+    fo = unc.first_order(m, v, OUTS, INS, kind="accelerance")
+    assert np.allclose(fo.value, lin.value, rtol=1e-12, atol=0) and np.allclose(fo.variance(), lin.variance, rtol=1e-10)
+    draws = np.array(list(fo.samples(4000, seed=3)))
+    agr = unc.agreement(lin.std, unc.sample_std(draws), lin.value)
+    assert agr["n"] > 100 and agr["max"] < 0.08          # 4000 draws: std scatter ~1.1 %
+    # covariance between two outputs is kept (Cholesky of the per-channel covariance, not independent entries)
+    d = draws - fo.value
+    c = np.mean(d[:, :, 0, 0] * np.conj(d[:, :, 2, 0]), axis=0)
+    w00 = np.einsum("fpq,fq->fp", 2 * fo.sigma ** 2, np.abs(fo.right[:, :, 0]) ** 2)
+    exact = np.einsum("fp,fp,fp->f", fo.left[:, 0], w00, np.conj(fo.left[:, 2]))
+    big = np.abs(exact) > 0.3 * np.sqrt(lin.variance[:, 0, 0] * lin.variance[:, 2, 0])
+    assert big.any() and np.allclose(c[big], exact[big], rtol=0.15)
+
+
+def test_first_order_forces_equal_linear_force_variance(synthetic):
+    m, v = synthetic
+    lf = unc.linear_force_variance(m, v, INS)
+    ff = unc.first_order_forces(m, v, INS)
+    assert ff.outputs == lf.outputs and np.allclose(ff.value, lf.value, rtol=1e-12)
+    assert np.allclose(ff.variance(), lf.variance, rtol=1e-10)
+
+
+def test_first_order_share_and_peak_bands_agree_with_monte_carlo(synthetic):
+    m, v = synthetic                                        # 3 % noise on every measured entry
+    est = unc.PickPeaks("sum", (("refine", "halfpower"),))
+    full = unc.peak_bands(m, v, OUTS, INS, 300, seed=1, kind="accelerance", estimator=est, workers=1)
+    fo = unc.first_order(m, v, OUTS, INS, kind="accelerance")
+    template = m.couple(list(OUTS), list(INS), kind="accelerance")
+    first = unc.linear_peak_bands(fo, template, 300, seed=2, estimator=est)
+    assert np.allclose(first.frequency, full.frequency)
+    ok = np.isfinite(full.frequency_std) & (full.frequency_std > 0)
+    assert ok.any()
+    ratio = first.frequency_std[ok] / full.frequency_std[ok]
+    assert np.all(np.abs(ratio - 1) < 0.3), ratio          # found 1.19, 1.23 (300 samples: scatter ~6 %)
+    sb = unc.share_bands(m, v, INS, 300, seed=1, workers=1)
+    lb = unc.linear_share_bands(unc.first_order_forces(m, v, INS), 300, seed=2)
+    assert np.allclose(lb["shares"], sb["shares"])
+    assert np.allclose(lb["share_std"], sb["share_std"], rtol=0.25)  # found ratios 0.89-0.98
+
+
+# ------------------------------------------------------------------ the stage
+def _job_with(tmp_path, table: str, name="job.toml", hull_file=None) -> Path:
+    """A copy of the sample job whose [uncertainty] table is ``table``, next to links of the sample files."""
+    for p in SAMPLE.iterdir():
+        if p.is_file() and p.suffix != ".toml" or p.name == "propeller_shaft.toml":
+            (tmp_path / p.name).symlink_to(p)
+    text = (SAMPLE / "shaft_hull_job.toml").read_text()
+    head, rest = text.split("[uncertainty]", 1)
+    rest = rest[rest.index("[[sweep]]"):]
+    if hull_file:
+        head = head.replace('file = "hull_measured.uff"', f'file = "{hull_file}"')
+    path = tmp_path / name
+    path.write_text(head + table + "\n\n" + rest)
+    return path
+
+
+@pytest.fixture(scope="module")
+def sample_res():
+    """The sample job's stages up to the sweeps (the uncertainty stage is run by each test)."""
+    job = jobs.load_job(SAMPLE / "shaft_hull_job.toml")
+    res = JobResult(job)
+    for s in stages.STAGES:
+        if s.field != "uncertainty":
+            setattr(res, s.field, s.run(res))
+    return res
+
+
+def test_sample_job_stage_bands_coverage_and_explained_modes(sample_res):
+    u = stage_uncertainty.uncertainty(sample_res)
+    # the variance is the coherence formula on the HDF5 coherence, 5 averages
+    from hybridfbsm import importers
+
+    h5 = importers.read(SAMPLE / "hull_measured.h5").band(2.0, 250.0)
+    g2 = np.maximum(h5.coherence, 1e-3)
+    hull = sample_res.inputs.hull_frf
+    _, var, text = stage_uncertainty.measured_variance(sample_res, stage_uncertainty.settings(sample_res.job))
+    assert text == "coherence, 5 averages"
+    assert np.allclose(var, (1 - g2) / (5 * g2) * np.abs(hull.data) ** 2, rtol=1e-6)
+    assert u.band.value.shape == sample_res.prediction.frf.shape
+    assert np.allclose(u.band.value, np.abs(sample_res.prediction.frf.data), rtol=1e-9)
+    # coverage: the fraction of coherent test values inside the band, counted by hand
+    test = sample_res.inputs.test_frf
+    keep = test.coherence > 0.9
+    mag = np.abs(test.data)
+    inside = keep & (mag >= u.band.lower) & (mag <= u.band.upper)
+    assert u.coverage["n"] == keep.sum() and u.coverage["fraction"] == pytest.approx(inside.sum() / keep.sum())
+    # one row per paired mode, errors as the correlation reports them
+    table = sample_res.correlation.to_frame()
+    assert [m["tag"] for m in u.modes] == list(table["tag"])
+    for m in u.modes:
+        assert m["explained"] == (abs(m["error_percent"]) <= m["half_width_percent"])
+        assert m["share_explained"] == pytest.approx(min(1, m["half_width_percent"] / abs(m["error_percent"])))
+    assert np.allclose(u.shares["shares"].sum(axis=0), 1.0)
+    assert np.all(u.shares["share_band"][0] <= u.shares["shares"]) and np.all(u.shares["shares"] <= u.shares["share_band"][1])
+    s = u.summary()["uncertainty"]
+    assert abs(s["worst_error_percent"]) == pytest.approx(sample_res.correlation.summary()["max_abs_error_percent"])
+
+
+def test_stage_monte_carlo_prints_progress_and_agrees(sample_res, capsys, monkeypatch):
+    spec = dict(sample_res.job.spec)
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "both", "n_samples": 40, "workers": 2}
+    monkeypatch.setattr(sample_res.job, "spec", spec)
+    u = stage_uncertainty.uncertainty(sample_res)
+    err = capsys.readouterr().err
+    assert "monte carlo: 40/40 samples" in err
+    a = u.mc["agreement"]
+    assert a["n"] > 1000 and a["median"] < 0.15          # 40 samples: std scatter ~11 %
+    assert 0 <= u.mc["coverage"]["fraction"] <= 1
+    assert "monte_carlo" in u.summary()["uncertainty"]
+
+
+def test_noise_model_variance_from_the_job(sample_res, monkeypatch):
+    spec = dict(sample_res.job.spec)
+    spec["uncertainty"] = {"enabled": True, "noise": {"relative": 0.02, "floor": 1e-4}}
+    monkeypatch.setattr(sample_res.job, "spec", spec)
+    cfg = stage_uncertainty.settings(sample_res.job)
+    _, var, text = stage_uncertainty.measured_variance(sample_res, cfg)
+    assert np.allclose(var, (0.02 * np.abs(sample_res.inputs.hull_frf.data)) ** 2 + 1e-8)
+    assert "noise model" in text
+
+
+def test_missing_or_bad_coherence_names_the_file(sample_res, monkeypatch):
+    spec = dict(sample_res.job.spec)
+    spec["uncertainty"] = {"enabled": True, "coherence_weighting": True, "n_averages": 5}
+    monkeypatch.setattr(sample_res.job, "spec", spec)
+    cfg = stage_uncertainty.settings(sample_res.job)
+    with pytest.raises(FormatError, match=r"hull_measured\.uff.*no coherence"):
+        stage_uncertainty.measured_variance(sample_res, cfg)
+    hull = sample_res.inputs.hull_frf
+    coh = np.full(hull.shape, 0.95)
+    coh[7, 3, 2] = 1.5
+    bad = SimpleNamespace(job=sample_res.job, inputs=SimpleNamespace(hull_frf=hull.replace(coherence=coh)))
+    with pytest.raises(FormatError, match=r"hull_measured\.uff / coherence: coherence 1\.5 of output .* at 3\.75 Hz"):
+        stage_uncertainty.measured_variance(bad, cfg)
+
+
+@pytest.mark.parametrize("table, text", [('method = "exact"', "method = 'exact'"),
+                                         ("n_averages = 0", "n_averages"),
+                                         ("noise = { relative = 0.01 }\ncoherence_weighting = true\nn_averages = 5",
+                                          "not both")])
+def test_bad_uncertainty_tables_are_refused(table, text):
+    job = SimpleNamespace(path=Path("j.toml"), table=lambda k: _parse(table) if k == "uncertainty" else {})
+    with pytest.raises(ConfigError, match=text):
+        stage_uncertainty.settings(job)
+
+
+def _parse(text):
+    import tomllib
+
+    return tomllib.loads(text)
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
+    job = _job_with(tmp_path, '[uncertainty]\nmethod = "monte_carlo"\nn_averages = 5\n'
+                              'coherence_file = "hull_measured.h5"\nscheduler = "tcp://127.0.0.1:9"')
+    out = tmp_path / "report"
+    res = JobResult(jobs.load_job(job))
+    for s in stages.STAGES[:-1]:
+        setattr(res, s.field, s.run(res))
+    t0 = time.perf_counter()
+    with pytest.raises(unc.SchedulerError, match="127.0.0.1:9"):
+        stages.STAGES[-1].run(res)
+    assert time.perf_counter() - t0 < 8.0
+    with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
+        jobs.run_job(job, out, progress=False)
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
