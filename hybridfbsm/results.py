@@ -383,6 +383,7 @@ class JobResult:
     sweeps: list | None = None
     reliability: object | None = None   # hybridfbsm.reliability.ReliabilityResult
     export: object | None = None        # hybridfbsm.export.Export
+    uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
     timings: dict = field(default_factory=dict)
 
     @property
@@ -396,7 +397,7 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
-        for part in (self.peaks, self.correlation, self.load_paths, self.reliability):
+        for part in (self.peaks, self.correlation, self.load_paths, self.reliability, self.uncertainty):
             if part is not None:
                 out.update(part.summary())
         out.update(sweeps_summary(self.sweeps or []))

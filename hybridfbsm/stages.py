@@ -495,7 +495,14 @@ STAGES: list[Stage] = [
     Stage("sweeps", sweeps, "stiffness sweeps"),
     Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
     Stage("export", export, "predictions for export"),
+    Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling"),
 ]
+
+
+def _uncertainty(res: JobResult):
+    from .stage_uncertainty import uncertainty
+
+    return uncertainty(res)
 
 
 def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None = None,
