@@ -10,6 +10,7 @@ format is documented in ``docs/job.md``; the stages in ``docs/architecture.md``.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 import tomllib
@@ -35,13 +36,14 @@ _SCHEMA = {
     "shaft": {"config": (_STR, True), "extra_dofs": (_LIST, False)},
     "connection": {"bearing": (_STR, True), "hull_node": (_INT, True)},
     "test": {"frf": (_STR, True), "modal": (_STR, False), "hull_nodes": (_LIST, False),
-             "input_names": (_TABLE, False)},
+             "input_names": (_TABLE, False), "position_tolerance": (_NUM, False)},
+    "prediction": {"inputs": (_LIST, True), "outputs": (_LIST, False), "input_names": (_TABLE, False)},
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
     "sweep": {"name": (_STR, False), "bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, True),
               "n": (_INT, False), "also": (_LIST, False), "input": (_STR, False), "outputs": (_LIST, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points"}
-_REQUIRED = ("band", "hull", "shaft", "connection", "test")
+_REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job
 
 
 def _check_table(path: Path, name: str, table, where: str):
@@ -71,6 +73,11 @@ def check_job(path: Path, spec: dict):
     for key in _REQUIRED:
         if key not in spec:
             raise ConfigError(f"{path}: the job has no [{key}] table (see docs/job.md)")
+    if ("test" in spec) == ("prediction" in spec):
+        raise ConfigError(f"{path}: give either [test] (compare with a test) or [prediction] (a prediction-only "
+                          "job: inputs = [...]), not " + ("both" if "test" in spec else "neither"))
+    if not isinstance(spec.get("title", ""), str):
+        raise ConfigError(f"{path}: title = {spec['title']!r} has the wrong type: expected a string")
     for name, value in spec.items():
         if name == "title":
             continue
@@ -87,8 +94,7 @@ def check_job(path: Path, spec: dict):
         if name == "sweep":
             for k, sw in enumerate(value):
                 _check_sweep_values(path, k, sw)
-        if name == "test" and len(value.get("hull_nodes", [0, 0])) != 2:
-            raise ConfigError(f"{path}: [test] hull_nodes = {value['hull_nodes']!r}: expected [lo, hi]")
+    check_values(path, spec)
 
 
 def _check_sweep_values(path: Path, k: int, sw: dict):
@@ -98,6 +104,90 @@ def _check_sweep_values(path: Path, k: int, sw: dict):
     if len(sw["range"]) != 2 or sw.get("n", 13) < 1 or not numbers or min(values) <= 0:
         raise ConfigError(f"{path}: [[sweep]] #{k + 1}: range = [low, high] and also = [...] must be "
                           "stiffnesses > 0 (N/m), and n >= 1")
+
+
+# ----------------------------------------------------------------------------- values
+def _is_num(v) -> bool:
+    return isinstance(v, _NUM) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _numbers(n=None, lo=None):
+    """A list of finite numbers (``n`` of them when given; each > ``lo`` when given)."""
+    def ok(v):
+        return (isinstance(v, list) and (n is None or len(v) == n)
+                and all(_is_num(x) and (lo is None or x > lo) for x in v))
+    return ok
+
+
+def _ints(n=None, lo=0):
+    """A list of integers > ``lo`` (``n`` of them when given)."""
+    return lambda v: isinstance(v, list) and (n is None or len(v) == n) and all(_is_int(x) and x > lo for x in v)
+
+
+def _strings(allowed=None, nonempty=False):
+    """A list of strings (each in ``allowed`` when given)."""
+    return lambda v: (isinstance(v, list) and (len(v) > 0 or not nonempty)
+                      and all(isinstance(x, str) and (allowed is None or x.upper() in allowed) for x in v))
+
+
+def _between(lo, hi, lo_open=True):
+    return lambda v: _is_num(v) and (v > lo if lo_open else v >= lo) and v <= hi
+
+
+_DIRECTIONS = {"X", "Y", "Z", "RX", "RY", "RZ"}
+#: value checks of single keys: (table, key) -> (test, what is expected); types are checked first (_SCHEMA)
+_VALUE_CHECKS = {
+    ("band", "f_min"): (_between(0, math.inf), "a frequency > 0 Hz"),
+    ("band", "f_max"): (_between(0, math.inf), "a finite frequency > 0 Hz"),
+    ("hull.virtual_points", "node"): (lambda v: v > 0, "a node number > 0"),
+    ("hull.virtual_points", "centre"): (_numbers(3), "[x, y, z], three numbers (m, hull frame)"),
+    ("hull.virtual_points", "sensors"): (_ints(), "a list of node numbers (integers > 0)"),
+    ("hull.virtual_points", "impacts"): (_ints(), "a list of node numbers (integers > 0)"),
+    ("hull.virtual_points", "n_dof"): (lambda v: v in (3, 6), "3 or 6"),
+    ("shaft", "extra_dofs"): (_strings(), "a list of DOF labels such as \"15:+X\" or \"stern_bearing:+Y\""),
+    ("connection", "hull_node"): (lambda v: v > 0, "a node number > 0"),
+    ("test", "hull_nodes"): (lambda v: _ints(2, -1)(v) and v[0] <= v[1], "[lo, hi], node numbers with lo <= hi"),
+    ("test", "input_names"): (lambda v: all(isinstance(x, str) and x for x in v.values()),
+                              "a table of DOF label = name (strings)"),
+    ("test", "position_tolerance"): (_between(0, math.inf), "a distance > 0 (m)"),
+    ("prediction", "inputs"): (_strings(nonempty=True), "a list of shaft DOF labels such as \"propeller:+X\""),
+    ("prediction", "outputs"): (_strings(), "a list of DOF labels such as \"shaft/1:+X\" or \"hull/1005:+Z\""),
+    ("prediction", "input_names"): (lambda v: all(isinstance(x, str) and x for x in v.values()),
+                                    "a table of DOF label = name (strings)"),
+    ("peaks", "prominence"): (_between(0, math.inf), "a number > 0 (noise standard deviations)"),
+    ("peaks", "freq_window"): (_between(0, 1), "a fraction in (0, 1]"),
+    ("peaks", "mac_min"): (_between(0, 1, lo_open=False), "a MAC value in [0, 1]"),
+    ("sweep", "directions"): (_strings(_DIRECTIONS, nonempty=True), f"a list of directions among {sorted(_DIRECTIONS)}"),
+    ("sweep", "range"): (lambda v: _numbers(2, 0)(v) and v[0] <= v[1], "[low, high], stiffnesses 0 < low <= high (N/m)"),
+    ("sweep", "n"): (lambda v: 1 <= v <= 1000, "a count from 1 to 1000"),
+    ("sweep", "also"): (_numbers(None, 0), "a list of stiffnesses > 0 (N/m)"),
+    ("sweep", "outputs"): (_strings(), "a list of DOF labels such as \"shaft/1:+X\""),
+}
+
+
+def check_values(path: Path, spec: dict):
+    """The values of every key of :data:`_VALUE_CHECKS`; a ConfigError names the file, table and key."""
+    for (name, key), (test, expected) in _VALUE_CHECKS.items():
+        for where, table in _tables_named(spec, name):
+            if key in table and not test(table[key]):
+                raise ConfigError(f"{path}: {where} {key} = {table[key]!r}: expected {expected}")
+    band = spec.get("band", {})
+    if _is_num(band.get("f_min")) and _is_num(band.get("f_max")) and band["f_max"] <= band["f_min"]:
+        raise ConfigError(f"{path}: [band] f_max = {band['f_max']!r} must be above f_min = {band['f_min']!r}")
+
+
+def _tables_named(spec: dict, name: str):
+    """(where, table) of every table called ``name`` ("hull.virtual_points" for a sub-array)."""
+    if name == "hull.virtual_points":
+        vps = spec.get("hull", {}).get("virtual_points", [])
+        return [(f"[[hull.virtual_points]] #{j + 1}", t) for j, t in enumerate(vps)]
+    if name in _ARRAYS:
+        return [(f"[[{name}]] #{k + 1}", t) for k, t in enumerate(spec.get(name, []))]
+    return [(f"[{name}]", spec[name])] if name in spec else []
 
 
 # ----------------------------------------------------------------------------- job file
@@ -129,9 +219,21 @@ class Job:
             raise ConfigError(f"{self.path}: [{table}] {key} = {name!r}: no such file ({p})")
         return p
 
+    @property
+    def has_test(self) -> bool:
+        """True when the job compares with a test (it has a ``[test]`` table)."""
+        return "test" in self.spec
+
+    def report_folder(self, out_dir=None) -> Path:
+        """The report folder: ``out_dir`` (relative to the current folder) or ``[output] folder``
+        (relative to the job file, like every path of the job; default ``report``)."""
+        if out_dir is not None:
+            return Path(out_dir).resolve()
+        return (self.base / self.table("output").get("folder", "report")).resolve()
+
     def input_paths(self) -> list[Path]:
         """The job file and every input file it names (checked to exist; none is read)."""
-        named = [("hull", "file"), ("shaft", "config"), ("test", "frf"), ("test", "modal")]
+        named = [("hull", "file"), ("shaft", "config")] + ([("test", "frf"), ("test", "modal")] if self.has_test else [])
         return [self.path] + [p for t, k in named if (p := self.file(t, k, required=False)) is not None]
 
 
@@ -207,8 +309,8 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     path : str or Path
         Job file (TOML), see ``docs/job.md``.
     out_dir : str or Path, optional
-        Report folder (default: ``[output] folder`` of the job, else ``report``),
-        relative to the current directory.
+        Report folder, relative to the current directory (default: ``[output]
+        folder`` of the job, else ``report``, relative to the job file).
     progress : bool
         Print progress lines on stderr.
 
@@ -220,10 +322,17 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
 
     prog = _Progress(progress, len(STAGES) + 1)
     job = load_job(path)
-    out = check_target(out_dir or job.table("output").get("folder", "report"), protect=job.input_paths())
+    try:
+        out = check_target(job.report_folder(out_dir), protect=job.input_paths(), writable=True)
+    except HybridFBSMError as exc:
+        key = "--out" if out_dir is not None else "[output] folder"
+        raise type(exc)(f"{job.path}: {key}: {exc}") from None
     res = _run(job, prog)
     prog.step(f"figures and tables, written to {out}")
-    return render(res, out)
+    try:
+        return render(res, out)
+    except OSError as exc:
+        raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
 
 
 __all__ = ["Job", "load_job", "check_job", "run", "run_job", "read_inputs", "setup", "to_global", "track_peaks",

@@ -21,36 +21,100 @@ from pathlib import Path
 
 from typing import Callable
 
-_REPORT_ENTRIES = {"report.html", "summary.json", "figures", "tables"}
+#: the file in a report folder listing what the report wrote (relative paths and SHA-256)
+MANIFEST = ".hybridfbsm-manifest.json"
 
 
-def check_target(out_dir, protect=()) -> Path:
+def check_target(out_dir, protect=(), writable: bool = False) -> Path:
     """The report folder, checked before any work is done.
 
-    A report may replace only an earlier report: an existing file, or a
-    folder holding anything else, is refused, and so is a folder that holds
-    one of the ``protect`` paths (the job's inputs).
+    A report may replace only what an earlier report wrote: the files listed,
+    with their SHA-256, in its manifest (:data:`MANIFEST`). An existing file,
+    a folder without a manifest that is not empty, any file or folder not in
+    the manifest (also inside ``figures/`` and ``tables/``), a listed file
+    changed since, and a folder that holds one of the ``protect`` paths (the
+    job's inputs) are refused. With ``writable``, the folder's parent must
+    accept a new folder (tried, then removed).
 
     Raises
     ------
     ConfigError
-        The target is unsafe to replace.
+        The target is unsafe to replace or cannot be written; the message
+        names the first file at fault.
     """
     from .errors import ConfigError
 
     out = Path(out_dir).resolve()
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: exists and is not a folder; choose another report folder (--out)")
-    if out.is_dir():
-        names = {p.name for p in out.iterdir()}
-        if names and not ("report.html" in names and names <= _REPORT_ENTRIES):
-            raise ConfigError(f"{out}: the folder exists and is not a hybridfbsm report (it holds "
-                              f"{sorted(names - _REPORT_ENTRIES)[:3]}); choose another report folder (--out)")
     for p in protect:
         p = Path(p).resolve()
         if out == p or out in p.parents:
             raise ConfigError(f"{out}: the report folder would hold the input {p}; choose another (--out)")
+    if out.is_dir():
+        _check_manifest(out)
+    if writable:
+        _check_writable(out)
     return out
+
+
+def _check_manifest(out: Path):
+    """Refuse a folder holding anything its report's manifest does not list (or a listed file changed)."""
+    from .errors import ConfigError
+
+    found = sorted(p for p in out.rglob("*") if p.name != MANIFEST or p.parent != out)
+    if not found and not (out / MANIFEST).exists():
+        return  # an empty folder
+    listed = _read_manifest(out)
+    if listed is None:
+        raise ConfigError(f"{out}: the folder exists and is not a hybridfbsm report (it holds "
+                          f"{found[0].relative_to(out).as_posix()!r} and no {MANIFEST}); choose another report "
+                          "folder (--out)")
+    folders = {Path(r).parent.as_posix() for r in listed}
+    for p in found:
+        rel = p.relative_to(out).as_posix()
+        if p.is_dir() and rel in folders:
+            continue
+        if rel not in listed or not p.is_file():
+            raise ConfigError(f"{out}: {rel!r} was not written by the report; move it away or choose another "
+                              "report folder (--out)")
+        if _sha256(p) != listed[rel]:
+            raise ConfigError(f"{out}: {rel!r} was changed since the report wrote it; move it away or choose "
+                              "another report folder (--out)")
+
+
+def _read_manifest(out: Path) -> dict | None:
+    """Relative path -> SHA-256 of the manifest in ``out``; None without a readable manifest."""
+    try:
+        files = json.loads((out / MANIFEST).read_text(encoding="utf-8"))["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not isinstance(files, dict) or not all(isinstance(v, str) for v in files.values()):
+        return None
+    return files
+
+
+def _check_writable(out: Path):
+    """A folder can be made beside ``out`` (in its nearest existing ancestor)."""
+    from .errors import ConfigError
+
+    base = out.parent
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise ConfigError(f"{out}: cannot be made, {base} is a file and not a folder; choose another report "
+                          "folder (--out)")
+    try:
+        Path(tempfile.mkdtemp(prefix=f".{out.name}.probe.", dir=base)).rmdir()
+    except OSError as exc:
+        raise ConfigError(f"{out}: cannot write in {base} ({exc.strerror or exc}); choose another report "
+                          "folder (--out)") from None
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 _CSS = """
@@ -166,6 +230,8 @@ class Report:
             (tmp / "summary.json").write_text(json.dumps(_strict(self.summary), indent=2, default=_plain,
                                                          allow_nan=False))
             (tmp / "report.html").write_text(self._html(), encoding="utf-8")
+            files = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*")) if p.is_file()}
+            (tmp / MANIFEST).write_text(json.dumps({"written_by": "hybridfbsm", "files": files}, indent=1))
             if out.exists():
                 old = out.with_name(f".{out.name}.old")
                 shutil.rmtree(old, ignore_errors=True)

@@ -58,7 +58,12 @@ class Setup:
 
     ``interface_rows`` maps a connector name to its directions ("X", ...)
     in the order of its DOFs; ``vp_result`` is the virtual-point reduction
-    of the hull (with its consistency indicators).
+    of the hull (with its consistency indicators). ``test_outputs`` and
+    ``test_inputs`` are the DOFs of the prediction (the test's, or those of
+    ``[prediction]`` in a job without a test). ``notes`` are facts the user
+    must see (e.g. a bearing left without ``[[connection]]``);
+    ``input_names`` maps an input label to its name; ``sweep_outputs`` the
+    index of a ``[[sweep]]`` to its output DOFs (layout names resolved).
     """
 
     assembly: object
@@ -67,6 +72,9 @@ class Setup:
     test_outputs: list
     test_inputs: list
     interface_rows: dict
+    notes: list = field(default_factory=list)
+    input_names: dict = field(default_factory=dict)
+    sweep_outputs: dict = field(default_factory=dict)
 
     def connector_frame(self, f_hz: float):
         """Connectors as a table: one row per bearing direction, stiffness (N/m) at ``f_hz``."""
@@ -386,6 +394,8 @@ class JobResult:
     @property
     def input_names(self) -> dict:
         """Test input label -> its name from ``[test] input_names`` (else the label)."""
+        if self.setup.input_names:
+            return dict(self.setup.input_names)
         names = self.job.table("test").get("input_names", {})
         return {d.label: names.get(d.label, d.label) for d in self.setup.test_inputs}
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from .coupling import Assembly, Connector, Substructure
 from .dofs import Dof, DofTable
-from .errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
+from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning
 from .frf import FRF, unit_factor
 from .interface import Frame, VirtualPoint, apply_virtual_points
 from .results import (CorrelationResult, Inputs, JobResult, LoadPaths, PeakResult, Prediction, Setup, SweepStudy,
@@ -58,22 +58,48 @@ def sha256(path: Path) -> str:
 
 
 # ----------------------------------------------------------------------------- stage 1: inputs
+class _Key:
+    """Context naming the job file and key in any error of reading or parsing one job value.
+
+    A HybridFBSMError keeps its type; a builtin ValueError, TypeError or
+    KeyError (a value numpy or a parser could not take) becomes a ConfigError.
+    """
+
+    def __init__(self, job, where: str):
+        self.job, self.where = job, where
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if exc is None or not isinstance(exc, (HybridFBSMError, ValueError, TypeError, KeyError)):
+            return False
+        text = str(exc)
+        if isinstance(exc, HybridFBSMError) and str(self.job.path) in text:
+            return False
+        cls = type(exc) if isinstance(exc, HybridFBSMError) else ConfigError
+        raise cls(f"{self.job.path}: {self.where}: {text}") from None
+
+
 def read_inputs(job) -> Inputs:
-    """Read the hull FRFs, the shaft model and the test data; check the band and DOFs."""
+    """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
     from hybridfbsm import importers
 
     from . import shaftline
 
     files = {}
     hull_t = job.table("hull")
-    hull_path = job.file("hull", "file")
-    files["hull"] = hull_path
-    hull = importers.read(hull_path)
+    with _Key(job, "[hull] file"):
+        hull_path = job.file("hull", "file")
+        files["hull"] = hull_path
+        hull = importers.read(hull_path)
     units = hull_t.get("units")
     if hull.units == "unknown":
         if units is None:
-            raise ConfigError(f"{hull_path}: the file gives no units; declare them in [hull] units = 'g/N' ...")
-        hull = hull.scaled(unit_factor(units, hull.kind))
+            raise ConfigError(f"{job.path}: [hull] file {hull_path}: the file gives no units; declare them in "
+                              "[hull] units = 'g/N' ...")
+        with _Key(job, f"[hull] units = {units!r}"):
+            hull = hull.scaled(unit_factor(units, hull.kind))
     elif units is not None:
         raise ConfigError(f"{job.path}: [hull] units = {units!r}, but {hull_path.name} gives its own units "
                           "(converted on import); remove the key")
@@ -81,33 +107,101 @@ def read_inputs(job) -> Inputs:
     f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
     if f_min <= 0:
         raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
-    hull = _in_band(hull, hull_path, f_min, f_max)
-    frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
-    points = [VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
-                                      vp["impacts"], n_dof=int(vp.get("n_dof", 6)))
-              for vp in hull_t.get("virtual_points", [])]  # keys checked by check_job
-    shaft_path = job.file("shaft", "config")
-    files["shaft"] = shaft_path
-    cfg = shaftline.load_config(shaft_path)
-    model = shaftline.build(cfg, bearings="free")
-    bearings = {b.name: b for b in shaftline.connectors(cfg)}
-    for k, con in enumerate(job.table("connection", [])):
-        if con.get("bearing") not in bearings:
-            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {con.get('bearing')!r} is not in "
-                              f"{shaft_path.name}; it has {sorted(bearings)}")
-    files["test"] = job.file("test", "frf")
-    test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
-    if test_frf.units == "unknown":
-        raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
-                          "(unit fields of the UFF, CSV or HDF5 file)")
-    test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
-    test_modal = None
-    mp = job.file("test", "modal", required=False)
-    if mp is not None:
-        files["test_modal"] = mp
-        test_modal = importers.read_modal(mp)
+    with _Key(job, "[hull] file"):
+        hull = _in_band(hull, hull_path, f_min, f_max)
+    with _Key(job, "[hull] frame"):
+        frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
+    points = []
+    for k, vp in enumerate(hull_t.get("virtual_points", [])):  # keys and values checked by check_job
+        with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp['name']!r})"):
+            points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
+                                                  vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
+    with _Key(job, "[shaft] config"):
+        shaft_path = job.file("shaft", "config")
+        files["shaft"] = shaft_path
+        cfg = shaftline.load_config(shaft_path)
+        model = shaftline.build(cfg, bearings="free")
+        bearings = {b.name: b for b in shaftline.connectors(cfg)}
+    _check_connections(job, bearings, shaft_path)
+    test_frf = test_modal = None
+    if job.spec.get("test") is not None:
+        test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
                   {k: sha256(p) for k, p in files.items()})
+
+
+def _check_connections(job, bearings: dict, shaft_path: Path):
+    """Every [[connection]] names a bearing of the shaft, once."""
+    seen = set()
+    for k, con in enumerate(job.table("connection", [])):
+        name = con.get("bearing")
+        if name not in bearings:
+            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is not in "
+                              f"{shaft_path.name}; it has {sorted(bearings)}")
+        if name in seen:
+            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is connected twice")
+        seen.add(name)
+
+
+def unconnected_bearings(job, bearings) -> list[str]:
+    """Bearings of the shaft configuration that no [[connection]] joins to the hull (left free)."""
+    joined = {c.get("bearing") for c in job.table("connection", [])}
+    return [b for b in bearings if b not in joined]
+
+
+def _read_test(job, files: dict, f_min: float, f_max: float, model):
+    """The test FRFs (in the job's kind) and the modal fit, their shaft channels checked against the model."""
+    from hybridfbsm import importers
+
+    with _Key(job, "[test] frf"):
+        files["test"] = job.file("test", "frf")
+        test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
+        if test_frf.units == "unknown":
+            raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
+                              "(unit fields of the UFF, CSV or HDF5 file)")
+        test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
+    with _Key(job, "[test] frf"):
+        check_shaft_positions(job, test_frf, model, files["test"])
+    test_modal = None
+    with _Key(job, "[test] modal"):
+        mp = job.file("test", "modal", required=False)
+        if mp is not None:
+            files["test_modal"] = mp
+            test_modal = importers.read_modal(mp)
+    return test_frf, test_modal
+
+
+def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = None):
+    """Shaft channels of a test file whose coordinates (when the file has them) are not at their model node.
+
+    A layout change renumbers the shaft nodes; a test file that still carries
+    the old numbers would address the wrong DOFs. When the file gives node
+    coordinates (global frame, m), every shaft channel must lie within
+    ``tol`` (``[test] position_tolerance``, default 0.01 m) of the model
+    node of its number.
+
+    Raises
+    ------
+    DofMismatchError
+        Names the channel, both positions and the model node at the file's position.
+    """
+    tol = float(job.table("test").get("position_tolerance", 0.01)) if tol is None else tol
+    for dofs in (frf.outputs, frf.inputs):
+        xyz = np.asarray(dofs.coords, float)
+        if xyz.size == 0 or not np.isfinite(xyz).any() or not np.any(xyz):
+            continue  # the file carries no coordinates
+        for d, p in zip(dofs, xyz):
+            if _group_of(job, d) != "shaft" or not np.all(np.isfinite(p)):
+                continue
+            at = model.nodes.get(d.node)
+            if at is None:
+                raise DofMismatchError(f"{path}: channel {d.label}: the shaft model has no node {d.node}")
+            if np.linalg.norm(np.asarray(at) - p) > tol:
+                near = min(model.nodes, key=lambda n: np.linalg.norm(np.asarray(model.nodes[n]) - p))
+                raise DofMismatchError(
+                    f"{path}: channel {d.label} lies at {np.round(p, 4).tolist()} m but model node {d.node} is at "
+                    f"{np.round(np.asarray(at), 4).tolist()} m (node {near} is there): a stale node number? "
+                    "Renumber the channel or name the point by its layout name")
 
 
 def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
@@ -119,11 +213,6 @@ def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
 
 
 # ----------------------------------------------------------------------------- stage 2: setup
-def _group_of(job, dof: Dof) -> str:
-    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
-    return "hull" if lo <= dof.node <= hi else "shaft"
-
-
 def _bearing_connector(bearing, hull_node: int, freq: np.ndarray) -> tuple[Connector, list[str], list[Dof]]:
     """The coupling connector of one shaft bearing (:class:`~hybridfbsm.coupling.BearingSpec`) joined to a hull node.
 
@@ -139,33 +228,105 @@ def _bearing_connector(bearing, hull_node: int, freq: np.ndarray) -> tuple[Conne
 
 
 def setup(inp: Inputs) -> Setup:
-    """Virtual points on the hull, shaft FRFs at the DOFs needed, connectors, assembly."""
+    """Virtual points on the hull, shaft FRFs at the DOFs needed, connectors, assembly.
+
+    The outputs and inputs of the prediction are the test's (hull channels
+    mapped to the global frame), or, in a prediction-only job (no
+    ``[test]``), those of ``[prediction]``.
+    """
     job = inp.job
-    vp = apply_virtual_points(inp.hull_frf, inp.points, keep_others=True)
+    with _Key(job, "[[hull.virtual_points]]"):
+        vp = apply_virtual_points(inp.hull_frf, inp.points, keep_others=True)
     cons, iface_shaft, rows = [], [], {}
-    for spec in job.table("connection"):
+    for k, spec in enumerate(job.table("connection")):
         b = inp.bearings[spec["bearing"]]
         hull_node = int(spec["hull_node"])
         if not any(d.node == hull_node for d in vp.frf.outputs):
-            raise DofMismatchError(f"{job.path}: connection {spec['bearing']!r}: hull node {hull_node} is neither "
-                                   "a virtual point nor a measured node")
-        con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq)
+            raise DofMismatchError(f"{job.path}: [[connection]] #{k + 1} ({spec['bearing']!r}): hull_node = "
+                                   f"{hull_node} is neither a virtual point nor a measured node of the hull")
+        with _Key(job, f"[[connection]] #{k + 1} ({spec['bearing']!r})"):
+            con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq)
         cons.append(con)
         rows[con.name] = dirs
         iface_shaft += shaft_dofs
+    t_out, t_in = _test_dofs(inp) if inp.test_frf is not None else _prediction_dofs(inp, iface_shaft)
+    model = inp.shaft_model
+    wanted = [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft] + t_out + t_in
+    wanted += [_shaft_dof(job, model, x, "[shaft] extra_dofs") for x in job.table("shaft").get("extra_dofs", [])]
+    sweep_outputs = {k: [_shaft_dof(job, model, x, f"[[sweep]] #{k + 1} outputs") for x in sw.get("outputs", [])]
+                     for k, sw in enumerate(job.table("sweep", []))}
+    wanted += [d for dofs in sweep_outputs.values() for d in dofs]
+    shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
+    labels = [d.label for d in shaft_dofs]
+    with _Key(job, "[shaft] config"):
+        shaft_frf = inp.shaft_model.frf(inp.freq, labels, labels, kind="receptance")
+    subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), Substructure("shaft", shaft_frf)]
+    notes = []
+    free = unconnected_bearings(job, inp.bearings)
+    if free:
+        notes.append(f"{job.path}: bearing(s) {', '.join(free)} of {inp.files['shaft'].name} have no "
+                     "[[connection]]: left free (not joined to the hull)")
+        warnings.warn(notes[-1], UserWarning, stacklevel=2)
+    return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows, notes=notes,
+                 input_names=_input_names(job, model, t_in), sweep_outputs=sweep_outputs)
+
+
+def _input_names(job, model, t_in: list) -> dict:
+    """Input label -> name, from ``[test] input_names`` (or ``[prediction]``; keys may be layout names)."""
+    table = "test" if job.spec.get("test") is not None else "prediction"
+    given = {_shaft_dof(job, model, k, f"[{table}] input_names", "shaft").label: v
+             for k, v in job.table(table).get("input_names", {}).items()}
+    return {d.label: given.get(d.label, d.label) for d in t_in}
+
+
+def _group_of(job, dof: Dof) -> str:
+    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+    return "hull" if lo <= dof.node <= hi else "shaft"
+
+
+def _shaft_dof(job, model, label, where: str, group: str = "") -> Dof:
+    """A global DOF from a job label; a shaft node may be named by its layout name ("shaft/stern_bearing:+Y")."""
+    with _Key(job, f"{where}: {label!r}"):
+        text = str(label)
+        grp, _, rest = text.rpartition("/")
+        if (grp or group) == "shaft" or (not grp and rest.rpartition(":")[0].strip() in model.named_nodes):
+            return model.dof(rest).with_group("shaft")
+        return Dof.parse(text, group or None) if group else Dof.parse(text)
+
+
+def _test_dofs(inp: Inputs) -> tuple[list[Dof], list[Dof]]:
+    """Global outputs and inputs of the test FRF; ``[test] input_names`` must name test inputs."""
+    job = inp.job
     t_out = [to_global(inp.hull_frame, d, "hull") if _group_of(job, d) == "hull" else d.with_group("shaft")
              for d in inp.test_frf.outputs]
     t_in = [d.with_group(_group_of(job, d)) for d in inp.test_frf.inputs]
     if any(d.group != "shaft" for d in t_in):
         raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
-    wanted = [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft] + t_out + t_in
-    wanted += [Dof.parse(x, "shaft") for x in job.table("shaft").get("extra_dofs", [])]
-    wanted += [Dof.parse(x) for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
-    shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
-    labels = [d.label for d in shaft_dofs]
-    shaft_frf = inp.shaft_model.frf(inp.freq, labels, labels, kind="receptance")
-    subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), Substructure("shaft", shaft_frf)]
-    return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows)
+    labels = [d.label for d in t_in]
+    for key in job.table("test").get("input_names", {}):
+        label = _shaft_dof(job, inp.shaft_model, key, "[test] input_names", "shaft").label
+        if label not in labels:
+            raise ConfigError(f"{job.path}: [test] input_names: {key!r} is not an input of the test file "
+                              f"{inp.files['test'].name}; its inputs are {labels}")
+    return t_out, t_in
+
+
+def _prediction_dofs(inp: Inputs, iface_shaft: list) -> tuple[list[Dof], list[Dof]]:
+    """Outputs and inputs of a prediction-only job: ``[prediction] inputs`` (shaft) and ``outputs``.
+
+    Outputs default to the inputs and the shaft side of every bearing.
+    """
+    job, model = inp.job, inp.shaft_model
+    pt = job.table("prediction")
+    t_in = [_shaft_dof(job, model, x, "[prediction] inputs", "shaft") for x in pt.get("inputs", [])]
+    if not t_in:
+        raise ConfigError(f"{job.path}: a job without [test] needs [prediction] inputs = [shaft DOF labels]")
+    given = pt.get("outputs")
+    if given:
+        t_out = [_shaft_dof(job, model, x, "[prediction] outputs") for x in given]
+    else:
+        t_out = list(dict.fromkeys(t_in + [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft]))
+    return t_out, t_in
 
 
 # ----------------------------------------------------------------------------- stage 3: prediction
@@ -193,8 +354,12 @@ def _cmif_peaks(frf: FRF, settings: dict):
 
 def find_peaks(res: JobResult) -> PeakResult:
     """Peaks of the predicted and of the test FRFs (first two CMIF curves)."""
+    from .peaks import PeakTable
+
     settings = res.job.table("peaks")
-    return PeakResult(_cmif_peaks(res.prediction.frf, settings), _cmif_peaks(res.inputs.test_frf, settings))
+    test = res.inputs.test_frf
+    return PeakResult(_cmif_peaks(res.prediction.frf, settings),
+                      _cmif_peaks(test, settings) if test is not None else PeakTable.empty())
 
 
 # ----------------------------------------------------------------------------- stage 5: correlation
@@ -299,7 +464,7 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     if inp_name not in inputs_by_name:
         raise ConfigError(f"{where}: input {inp_name!r} is not one of {sorted(inputs_by_name)}")
     inp = inputs_by_name[inp_name]
-    outputs = [Dof.parse(x) for x in sw.get("outputs", [])] or [inp]
+    outputs = getattr(st, "sweep_outputs", {}).get(k) or [Dof.parse(x) for x in sw.get("outputs", [])] or [inp]
     # a swept stiffness replaces the row's complex stiffness: keep each row's loss factor
     base = np.broadcast_to(np.asarray(con.stiffness, complex), (len(st.interface_rows[con.name]),))[rows]
     eta = base.imag / np.where(base.real != 0, base.real, 1.0)
@@ -348,7 +513,8 @@ STAGES: list[Stage] = [
     Stage("setup", lambda r: setup(r.inputs), "virtual points and substructures"),
     Stage("prediction", predict, "coupling the hull and the shaft through the bearings"),
     Stage("peaks", find_peaks, "peaks of the prediction and the test"),
-    Stage("correlation", correlate, "pairing with the test"),
+    Stage("correlation", lambda r: correlate(r) if r.inputs.test_frf is not None else None,
+          "pairing with the test (none in a prediction-only job)"),
     Stage("load_paths", load_paths, "bearing load paths"),
     Stage("sweeps", sweeps, "stiffness sweeps"),
 ]

@@ -135,6 +135,10 @@ def test_check_target_refuses_files_foreign_folders_and_input_folders(tmp_path):
     old.mkdir()
     (old / "report.html").write_text("")
     (old / "figures").mkdir()
+    with pytest.raises(ConfigError, match="no .hybridfbsm-manifest.json"):
+        check_target(old)                               # no manifest: nothing says a report wrote it
+    (old / ".hybridfbsm-manifest.json").write_text(json.dumps({"files": {
+        "report.html": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"}}))  # sha256 of b""
     assert check_target(old) == old.resolve()           # an earlier report may be replaced
     assert keep.read_text() == "mine"
 
