@@ -70,7 +70,7 @@ def _check_manifest(out: Path):
         raise ConfigError(f"{out}: the folder exists and is not a hybridfbsm report (it holds "
                           f"{found[0].relative_to(out).as_posix()!r} and no {MANIFEST}); choose another report "
                           "folder (--out)")
-    folders = {Path(r).parent.as_posix() for r in listed}
+    folders = {Path(r).parent.as_posix() for r in listed} | {"figures", "tables"}
     for p in found:
         rel = p.relative_to(out).as_posix()
         if p.is_dir() and rel in folders:
