@@ -321,7 +321,8 @@ class SweepStudy:
     peaks : list of (n_p,) arrays
         Peak frequencies (Hz) per value.
     tracks : list of SweepTrack
-        Every track of :func:`hybridfbsm.peaks.track_peaks`.
+        Every track of :func:`hybridfbsm.peaks.track_peaks` (followed: those
+        spanning 60 % of the swept range in log value, :meth:`followed`).
     result : SweepResult
         The coupled FRFs per value.
     condition : dict
@@ -340,8 +341,24 @@ class SweepStudy:
     condition: dict
 
     def followed(self, min_share: float = TRACK_MIN_SHARE) -> list[SweepTrack]:
-        """Tracks with a peak at ``min_share`` of the swept values or more."""
-        return [t for t in self.tracks if np.isfinite(t.freq_hz).sum() >= min_share * len(self.values)]
+        """Tracks spanning ``min_share`` of the swept range or more (in log value, so not the sample count)."""
+        x = np.log(np.asarray(self.values, float))
+        width = x[-1] - x[0] if len(x) > 1 else 0.0
+        out = []
+        for t in self.tracks:
+            k = np.flatnonzero(np.isfinite(t.freq_hz))
+            span = (x[k[-1]] - x[k[0]]) / width if width > 0 else 1.0
+            if len(k) and span >= min_share - 1e-9:
+                out.append(t)
+        return out
+
+    def peaks_frame(self):
+        """Every peak at every swept value (value N/m, peak Hz), tracked or not."""
+        import pandas as pd
+
+        rows = [{"stiffness_N_per_m": float(v), "peak_hz": float(f)} for v, p in zip(self.values, self.peaks)
+                for f in np.atleast_1d(p)]
+        return pd.DataFrame(rows, columns=["stiffness_N_per_m", "peak_hz"])
 
     def to_frame(self):
         """The followed tracks: start, end, shift (%) and the frequency at each decade value."""
@@ -357,9 +374,23 @@ class SweepStudy:
         from . import plots
 
         labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in self.followed()]
-        return plots.plot_peak_tracks(self.values, labelled,
-                                      xlabel=f"{self.bearing} {'/'.join(self.directions)} stiffness (N/m)",
-                                      title=f"{self.name}: peaks of the {self.input} response", ax=ax)
+        return draw_sweep(self.values, labelled, self.peaks,
+                          xlabel=f"{self.bearing} {'/'.join(self.directions)} stiffness (N/m)",
+                          title=f"{self.name}: peaks of the {self.input} response", ax=ax)
+
+
+def draw_sweep(values, labelled, peaks, *, xlabel, title="", ax=None):
+    """Followed tracks as lines over every peak of every value as grey dots; never blank while peaks exist."""
+    from . import plots
+
+    fig = plots.plot_peak_tracks(values, labelled, xlabel=xlabel, title=title, ax=ax)
+    axes = fig.axes[0] if ax is None else ax
+    xs = [v for v, p in zip(values, peaks) for _ in np.atleast_1d(p)]
+    ys = [f for p in peaks for f in np.atleast_1d(p)]
+    if xs:
+        axes.semilogx(xs, ys, ".", color="0.6", ms=4, zorder=0, label="peaks at each value")
+        axes.legend(fontsize=7, ncol=2)
+    return fig
 
 
 def sweeps_summary(sweeps: list[SweepStudy]) -> dict:
@@ -367,6 +398,7 @@ def sweeps_summary(sweeps: list[SweepStudy]) -> dict:
     if not sweeps:
         return {}
     return {"sweeps": {s.name: s.to_frame().to_dict(orient="records") for s in sweeps},
+            "sweep_peaks_hz": {s.name: [np.atleast_1d(p).tolist() for p in s.peaks] for s in sweeps},
             "sweep_condition": {s.name: {f"{v:.3g}": c for v, (c, _) in s.condition.items()} for s in sweeps}}
 
 

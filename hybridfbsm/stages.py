@@ -474,7 +474,7 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz for f in res.frfs]
     cond = {float(values[j]): _condition_at(st, con, rows, swept[j], outputs, inp) for j in (0, len(values) - 1)}
     return SweepStudy(sw.get("name", con.name), con.name, dirs, inp_name, values, peaks,
-                      [SweepTrack(t) for t in track_peaks(peaks)], res, cond)
+                      [SweepTrack(t) for t in track_peaks(peaks, values=values)], res, cond)
 
 
 def _condition_at(st: Setup, con: Connector, rows: list, value, outputs, inp: Dof) -> tuple[float, list]:

@@ -14,7 +14,7 @@ import numpy as np
 from . import plots
 from .dofs import Dof
 from .report import Report
-from .results import JobResult, is_decade
+from .results import JobResult, draw_sweep, is_decade
 
 _decade = is_decade  # the name earlier code and tests use
 
@@ -162,18 +162,21 @@ def _sweep_section(rep: Report, res: JobResult):
         vals = sw.values
         name = f"sweep_{k + 1}_{sw.bearing}"  # two sweeps may vary one bearing
         labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in sw.followed()]
-        rep.figure(name, plots.plot_peak_tracks, "Each line follows one peak over the sweep.", vals, labelled,
+        rep.figure(name, draw_sweep, "Each line follows one peak over the sweep; grey dots are every peak at "
+                   "every value.", vals, labelled, sw.peaks,
                    xlabel=f"{sw.bearing} {'/'.join(sw.directions)} stiffness (N/m)",
                    title=f"{sw.name}: peaks of the {sw.input} response")
         table = sw.to_frame()
         rep.table(name, table, f"Peak tracks against {sw.bearing} stiffness ({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
+        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}")
         if len(table):
             big = table.loc[table["shift_percent"].abs().idxmax()]
             rep.text(f"{sw.name}: the most sensitive peak moves from {big.track_start_hz:.1f} to "
                      f"{big.track_end_hz:.1f} Hz ({big.shift_percent:+.0f} %); the median shift of all tracks is "
                      f"{table['shift_percent'].abs().median():.1f} %.")
         else:
-            rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept values.", "warn")
+            rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept range; every peak at every "
+                     "value is in the table below the figure.", "warn")
         _sweep_condition(rep, sw)
 
 
