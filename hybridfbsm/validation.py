@@ -204,7 +204,14 @@ def build_report(res: JobResult) -> Report:
     _inputs_section(rep, res)
     _vp_section(rep, res)
     _substructure_section(rep, res)
-    _coupled_section(rep, res)
+    if res.inputs.test_frf is not None:
+        _coupled_section(rep, res)
+    else:
+        rep.heading("Coupled prediction")
+        rep.text("A prediction-only job, without a test: no comparison. Predicted peaks (Hz): "
+                 + ", ".join(f"{f:.2f}" for f in res.peaks.predicted.frequency_hz) + ".")
+    for note in res.setup.notes:
+        rep.text(note, "warn")
     _bearing_section(rep, res)
     _sweep_section(rep, res)
     _condition_section(rep, res)
