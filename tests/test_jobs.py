@@ -151,7 +151,7 @@ def test_run_job_checks_the_report_folder_before_reading_any_input(tmp_path, mon
 
     monkeypatch.setattr(stages, "read_inputs", fail)
     job = _job_variant(tmp_path, "n = 13", "n = 13")
-    with pytest.raises(ConfigError, match="not a hybridfbsm report"):
+    with pytest.raises(ConfigError, match="would hold the input"):
         jobs.run_job(job, tmp_path, progress=False)     # the folder that holds the job itself
     assert job.is_file()
 
