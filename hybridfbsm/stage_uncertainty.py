@@ -116,6 +116,8 @@ def explain_modes(correlation, peaks: unc.PeakBands) -> list[dict]:
     the samples (first order or Monte Carlo); the job's fitted peak is
     matched to the nearest sampled estimator's peak within 5 %.
     """
+    if correlation is None:  # a prediction-only job pairs nothing
+        return []
     table = correlation.to_frame()
     if table is None:
         table = correlation.frf_frame()
@@ -168,6 +170,8 @@ def _monte_carlo(model, var, cfg, outs, ins, kind, estimator, client, lin, force
 
 
 def _coverage(band, test) -> dict:
+    if test is None:
+        return {"fraction": None, "n": 0, "note": "prediction-only job: no test to cover"}
     if test.coherence is None:
         return {"fraction": None, "n": 0, "note": f"{test.source}: no coherence; coverage not computed"}
     cov = unc.band_coverage(band, test, min_coherence=0.9)

@@ -14,7 +14,7 @@ import numpy as np
 from . import plots
 from .dofs import Dof
 from .report import Report
-from .results import JobResult, is_decade
+from .results import JobResult, draw_sweep, is_decade
 
 _decade = is_decade  # the name earlier code and tests use
 
@@ -162,18 +162,21 @@ def _sweep_section(rep: Report, res: JobResult):
         vals = sw.values
         name = f"sweep_{k + 1}_{sw.bearing}"  # two sweeps may vary one bearing
         labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in sw.followed()]
-        rep.figure(name, plots.plot_peak_tracks, "Each line follows one peak over the sweep.", vals, labelled,
+        rep.figure(name, draw_sweep, "Each line follows one peak over the sweep; grey dots are every peak at "
+                   "every value.", vals, labelled, sw.peaks,
                    xlabel=f"{sw.bearing} {'/'.join(sw.directions)} stiffness (N/m)",
                    title=f"{sw.name}: peaks of the {sw.input} response")
         table = sw.to_frame()
         rep.table(name, table, f"Peak tracks against {sw.bearing} stiffness ({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
+        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}")
         if len(table):
             big = table.loc[table["shift_percent"].abs().idxmax()]
             rep.text(f"{sw.name}: the most sensitive peak moves from {big.track_start_hz:.1f} to "
                      f"{big.track_end_hz:.1f} Hz ({big.shift_percent:+.0f} %); the median shift of all tracks is "
                      f"{table['shift_percent'].abs().median():.1f} %.")
         else:
-            rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept values.", "warn")
+            rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept range; every peak at every "
+                     "value is in the table below the figure.", "warn")
         _sweep_condition(rep, sw)
 
 
@@ -226,6 +229,8 @@ def export_section(rep: Report, res: JobResult):
              f"{len(ex.predicted.outputs)} outputs x {len(ex.predicted.inputs)} inputs; bearing_forces.csv the "
              f"{len(ex.forces)} bearing-row forces per unit input force.", "note")
     rep.attach("export", ex.write)
+
+
 def _uncertainty_section(rep: Report, res: JobResult):
     """Bands from the hull FRFs' measurement noise: figures, noise-dominated values, coverage, modes, shares."""
     u = res.uncertainty
@@ -240,15 +245,17 @@ def _uncertainty_section(rep: Report, res: JobResult):
              f"the virtual points and the coupling (method: {s['method']}); 95 % bands. They cover the random "
              "error of the hull test only: bias errors (sensor mass, calibration, seat flexibility) and model "
              "errors of the shaft and bearings are not in them.", "note")
-    for j, d_in in enumerate(test.inputs):
+    src = test if test is not None else pred  # a prediction-only job: the bands without a test on top
+    for j, d_in in enumerate(src.inputs):
         name = u.input_names[j]
-        for o_label in _show_outputs(test, res.setup.test_outputs, d_in):
-            io = test.outputs.labels.index(o_label)
+        for o_label in _show_outputs(src, res.setup.test_outputs, d_in):
+            io = src.outputs.labels.index(o_label)
             b = u.band
             rep.figure(f"band_{name}_{_file_label(o_label)}", plot_band, "Predicted FRF with its 95 % band from "
-                       "the hull measurement noise, test on top.", b.freq, b.value[:, io, j], b.lower[:, io, j],
-                       b.upper[:, io, j], test.data[:, io, j], title=f"{name} excitation ({d_in.label}) -> {o_label}",
-                       ylabel=_ylabel(pred))
+                       "the hull measurement noise" + (", test on top." if test is not None else "."), b.freq,
+                       b.value[:, io, j], b.lower[:, io, j], b.upper[:, io, j],
+                       None if test is None else test.data[:, io, j],
+                       title=f"{name} excitation ({d_in.label}) -> {o_label}", ylabel=_ylabel(pred))
     nd = u.noise_dominated
     worst_rows = np.argsort(nd.mean(axis=(0, 2)))[::-1][:3]
     rep.text(f"{nd.mean():.1%} of the predicted values are noise-dominated (their 95 % band reaches the value "
@@ -285,7 +292,14 @@ def build_report(res: JobResult) -> Report:
     _inputs_section(rep, res)
     _vp_section(rep, res)
     _substructure_section(rep, res)
-    _coupled_section(rep, res)
+    if res.inputs.test_frf is not None:
+        _coupled_section(rep, res)
+    else:
+        rep.heading("Coupled prediction")
+        rep.text("A prediction-only job, without a test: no comparison. Predicted peaks (Hz): "
+                 + ", ".join(f"{f:.2f}" for f in res.peaks.predicted.frequency_hz) + ".")
+    for note in res.setup.notes:
+        rep.text(note, "warn")
     _bearing_section(rep, res)
     _sweep_section(rep, res)
     _condition_section(rep, res)
