@@ -39,8 +39,13 @@ _SCHEMA = {
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
     "sweep": {"name": (_STR, False), "bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, True),
               "n": (_INT, False), "also": (_LIST, False), "input": (_STR, False), "outputs": (_LIST, False)},
+    "identify": {"bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, False),
+                 "allow_outside_nominal": (bool, False), "loss_factor": ((bool, int, float), False),
+                 "misfit": (_STR, False), "bands": (_LIST, False), "min_coherence": (_NUM, False),
+                 "max_pair_misfit": (_NUM, False), "n_averages": (_INT, False), "floor": (_NUM, False),
+                 "block_hz": (_NUM, False), "max_iterations": (_INT, False), "max_ci_ratio": (_NUM, False)},
 }
-_ARRAYS = {"connection", "sweep", "hull.virtual_points"}
+_ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
 _REQUIRED = ("band", "hull", "shaft", "connection", "test")
 
 
@@ -59,7 +64,8 @@ def _check_table(path: Path, name: str, table, where: str):
                 raise ConfigError(f"{path}: {where}: '{key}' is required (see docs/job.md)")
             continue
         value = table[key]
-        if isinstance(value, bool) or not isinstance(value, kind):
+        takes_bool = kind is bool or isinstance(kind, tuple) and bool in kind
+        if isinstance(value, bool) and not takes_bool or not isinstance(value, kind):
             raise ConfigError(f"{path}: {where}: '{key}' = {value!r} has the wrong type (see docs/job.md)")
 
 

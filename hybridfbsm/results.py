@@ -381,6 +381,7 @@ class JobResult:
     correlation: CorrelationResult | None = None
     load_paths: LoadPaths | None = None
     sweeps: list | None = None
+    identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -398,6 +399,8 @@ class JobResult:
             if part is not None:
                 out.update(part.summary())
         out.update(sweeps_summary(self.sweeps or []))
+        if self.identify is not None:
+            out.update(self.identify.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

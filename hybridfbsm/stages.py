@@ -351,7 +351,14 @@ STAGES: list[Stage] = [
     Stage("correlation", correlate, "pairing with the test"),
     Stage("load_paths", load_paths, "bearing load paths"),
     Stage("sweeps", sweeps, "stiffness sweeps"),
+    Stage("identify", lambda r: _identify(r), "bearing identification ([[identify]])"),
 ]
+
+
+def _identify(res: JobResult):
+    from .bearing_id import identify
+
+    return identify(res)
 
 
 def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None = None,

@@ -1,0 +1,53 @@
+"""Bearing identification: bearing stiffnesses (and loss factors) estimated from the assembly test.
+
+A job's ``[[identify]]`` tables (:mod:`.spec`) name the bearing directions.
+The coupled FRFs for any stiffness come from a low-rank update of the
+nominal coupling (:mod:`.update`), with analytic derivatives; the
+coherence-weighted log-FRF misfit (:mod:`.fit`) is minimised by
+Gauss-Newton / trust region, and each direction gets a 95 % interval or a
+verdict that the test cannot see it (:mod:`.estimate`,
+:mod:`.result`). See ``docs/bearing_id.md``.
+"""
+from __future__ import annotations
+
+from .estimate import ConvergenceWarning, identify_bearings
+from .fit import Misfit, sandwich_covariance, weights
+from .result import BandFit, Estimate, IdentifyResult
+from .spec import IdentifySpec, Parameter, parse_identify
+from .update import ReducedModel, reduced_model
+
+__all__ = ["identify", "identify_job", "identify_bearings", "parse_identify", "IdentifySpec", "Parameter",
+           "IdentifyResult", "BandFit", "Estimate", "ReducedModel", "reduced_model", "Misfit", "weights",
+           "sandwich_covariance", "ConvergenceWarning"]
+
+
+def identify(res) -> IdentifyResult | None:
+    """The job stage: estimate the ``[[identify]]`` directions from the test (None when the job has none)."""
+    spec = parse_identify(res.job, res.setup)
+    if spec is None:
+        return None
+    st = res.setup
+    kind = res.job.table("output").get("kind", "accelerance")
+    return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind)
+
+
+def identify_job(path) -> IdentifyResult:
+    """Read a job file's inputs and run only the identification (what ``hybridfbsm identify`` prints).
+
+    Raises
+    ------
+    ConfigError
+        The job has no ``[[identify]]`` table, or one is wrong.
+    """
+    from ..errors import ConfigError
+    from ..jobs import load_job
+    from ..results import JobResult
+    from ..stages import read_inputs, setup
+
+    job = load_job(path)
+    if not job.table("identify", []):
+        raise ConfigError(f"{job.path}: the job has no [[identify]] table (see docs/bearing_id.md)")
+    res = JobResult(job)
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
+    return identify(res)

@@ -1,0 +1,136 @@
+"""Typed results of a bearing identification: estimates, verdicts, before/after FRFs."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Estimate", "BandFit", "IdentifyResult"]
+
+
+@dataclass
+class Estimate:
+    """One bearing direction: its stiffness estimate (N/m) and 95 % interval, or why it has none.
+
+    ``value``/``ci95_*`` are None when ``identifiable`` is False; ``reason``
+    then says why. ``loss_factor``/``loss_ci95`` are set when the loss
+    factor was estimated.
+    """
+
+    bearing: str
+    direction: str
+    nominal: float
+    identifiable: bool
+    reason: str = ""
+    value: float | None = None
+    ci95_low: float | None = None
+    ci95_high: float | None = None
+    sensitivity: float = 0.0
+    loss_factor: float | None = None
+    loss_ci95: tuple | None = None
+    band_hz: tuple | None = None
+
+    @property
+    def factor(self) -> float | None:
+        """Estimate over nominal."""
+        return None if self.value is None else self.value / self.nominal
+
+    def summary(self) -> dict:
+        """The entry of ``summary.json``'s ``identified`` list."""
+        out = {"bearing": self.bearing, "direction": self.direction, "value": self.value,
+               "ci95_low": self.ci95_low, "ci95_high": self.ci95_high, "identifiable": self.identifiable,
+               "nominal": self.nominal, "factor": self.factor,
+               "factor_ci95": None if self.value is None else [self.ci95_low / self.nominal,
+                                                                self.ci95_high / self.nominal]}
+        if not self.identifiable:
+            out["reason"] = self.reason
+        if self.loss_factor is not None:
+            out["loss_factor"] = self.loss_factor
+            out["loss_factor_ci95"] = list(self.loss_ci95)
+        if self.band_hz is not None:
+            out["band_hz"] = list(self.band_hz)
+        return out
+
+
+@dataclass
+class BandFit:
+    """The fit over one frequency band: estimates, correlation, convergence and before/after misfit."""
+
+    band_hz: tuple
+    estimates: list
+    correlation: np.ndarray
+    labels: list
+    converged: bool
+    message: str
+    history: list
+    cost_nominal: float
+    cost_final: float
+    rms_nominal: float
+    rms_final: float
+    n_points: int
+    n_blocks: int
+    rounds: int
+    predicted_nominal: object = None
+    predicted_updated: object = None
+
+    def summary(self) -> dict:
+        """Fit statistics for ``summary.json``."""
+        return {"band_hz": list(self.band_hz), "converged": self.converged, "evaluations": len(self.history),
+                "cost_nominal": self.cost_nominal, "cost_final": self.cost_final,
+                "rms_log_misfit_nominal": self.rms_nominal, "rms_log_misfit_final": self.rms_final,
+                "points": self.n_points, "frequency_blocks": self.n_blocks, "rounds": self.rounds,
+                "correlation": {"parameters": self.labels, "matrix": np.round(self.correlation, 4).tolist()}}
+
+
+@dataclass
+class IdentifyResult:
+    """Every band's fit, the pairs used and left out, the settings, the warnings."""
+
+    fits: list
+    pairs_used: list
+    pairs_left_out: list
+    settings: dict
+    test: object = None
+    warnings: list = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def estimates(self) -> list:
+        """Every estimate of every band, in order."""
+        return [e for f in self.fits for e in f.estimates]
+
+    def summary(self) -> dict:
+        """``identified`` (the list of estimates) and ``identify`` (fit statistics) for ``summary.json``."""
+        return {"identified": [e.summary() for e in self.estimates],
+                "identify": {"fits": [f.summary() for f in self.fits], "pairs_used": len(self.pairs_used),
+                             "pairs_left_out": [list(p) for p in self.pairs_left_out],
+                             "settings": dict(self.settings), "warnings": list(self.warnings),
+                             "seconds": round(self.seconds, 3),
+                             "ci95": "cluster-robust (sandwich) covariance of the Jacobian over frequency blocks"}}
+
+    def to_frame(self):
+        """The estimates as a table (pandas)."""
+        import pandas as pd
+
+        rows = []
+        for e in self.estimates:
+            band = "" if e.band_hz is None else f"{e.band_hz[0]:g}-{e.band_hz[1]:g}"
+            rows.append({"bearing": e.bearing, "direction": e.direction, "band_hz": band,
+                         "nominal_N_per_m": e.nominal, "estimate_N_per_m": e.value, "factor": e.factor,
+                         "ci95_low": e.ci95_low, "ci95_high": e.ci95_high, "loss_factor": e.loss_factor,
+                         "sensitivity": e.sensitivity, "identifiable": e.identifiable, "reason": e.reason})
+        return pd.DataFrame(rows)
+
+    def plot(self, ax=None):
+        """Convergence history: misfit cost per evaluation, each band (matplotlib Figure)."""
+        from ..plots import _axes
+
+        fig, ax = _axes(ax)
+        for f in self.fits:
+            c = [h[0] for h in f.history]
+            ax.semilogy(np.arange(1, len(c) + 1), c, marker="o", ms=3, label=f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz")
+        ax.set_xlabel("misfit evaluation")
+        ax.set_ylabel("misfit (half sum of squares)")
+        ax.grid(True, which="both", lw=0.3, alpha=0.6)
+        ax.legend(fontsize=8)
+        return fig
