@@ -1,6 +1,7 @@
 """The ``hybridfbsm`` command line.
 
-Subcommands: ``run`` (a job file end to end), ``inspect``, ``convert``,
+Subcommands: ``run`` (a job file end to end), ``identify`` (its bearing
+estimates alone), ``inspect``, ``convert``,
 ``plot`` and ``dofs`` (FRF files), ``modes``, ``frf`` and ``dofs`` (the
 propeller-shaft model). A failing command prints one line on stderr naming
 the file and the fault, and exits 2. See ``docs/cli.md``.
@@ -185,6 +186,31 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_identify(args) -> int:
+    import warnings
+
+    from .bearing_id import identify_job
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = identify_job(args.job)
+    for w in caught:
+        print(f"hybridfbsm identify: warning: {w.message}", file=sys.stderr)
+    rows = [e.summary() for e in res.estimates]
+    if args.json:
+        print(json.dumps(rows, default=_json_default))
+        return 0
+    for r in rows:
+        if not r["identifiable"]:
+            r["value"] = "unidentifiable"
+    print(_table(rows, ["bearing", "direction", "nominal", "value", "factor", "ci95_low", "ci95_high",
+                        "loss_factor"], digits=4))
+    for r in rows:
+        if not r["identifiable"]:
+            print(f"  {r['bearing']} {r['direction']}: {r['reason']}")
+    return 0
+
+
 def _short(labels, n=8):
     labels = list(labels)
     return ", ".join(labels[:n]) + (f", ... ({len(labels)})" if len(labels) > n else "")
@@ -254,6 +280,13 @@ def _add_run(sub):
     r.add_argument("--out", default=None, help="report folder (default: from the job, else ./report)")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_run)
+
+    i = _sub(sub, "identify", "estimate the job's [[identify]] bearing stiffnesses from the assembly test",
+             ["hybridfbsm identify sample_data/shaft_hull_identify_job.toml",
+              "hybridfbsm identify sample_data/shaft_hull_identify_job.toml --json"])
+    i.add_argument("job", help="job file (TOML) with [[identify]] tables; see docs/bearing_id.md")
+    i.add_argument("--json", action="store_true", help="print a JSON list of the estimates")
+    i.set_defaults(func=_cmd_identify)
 
 
 def _add_files(sub):

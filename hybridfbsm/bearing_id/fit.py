@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Misfit", "FitOutcome", "fit", "weights", "sandwich_covariance"]
+__all__ = ["Misfit", "FitOutcome", "fit", "levenberg_marquardt", "weights", "sandwich_covariance"]
 
 
 def weights(coherence: np.ndarray | None, n_averages: int, floor: float, min_coherence: float) -> np.ndarray:
@@ -71,6 +71,7 @@ class Misfit:
         self.mask = self.weight > 0
         self.w = self.weight[self.mask]
         self.test_kept = self.test[self.mask]
+        self.points = np.nonzero(self.mask)
         self.k_real = self.nominal.real.copy()
         self.loss_rows = [j for j, x in enumerate(self.loss) if x is True]
         self.n_p = self.model.k + len(self.loss_rows)
@@ -106,11 +107,11 @@ class Misfit:
         if self._cache[0] is not None and np.array_equal(self._cache[0], p):
             return self._cache[1], self._cache[2]
         d, dd = self.impedance(p)
-        Y, dY = self.model.evaluate_with_derivatives(d)
-        r = self.w * np.log(Y[self.mask] / self.test_kept)  # principal log: the phase error is wrapped
-        glog = dY / Y[:, None]  # d log Y / d d_j, (n_f, k, n_o, n_i)
-        rows = np.array([j if j < self.model.k else self.loss_rows[j - self.model.k] for j in range(self.n_p)])
-        J = (glog[:, rows] * dd[:, :, None, None]).transpose(0, 2, 3, 1)[self.mask] * self.w[:, None]
+        Y, dY = self.model.at_points(d, *self.points)
+        r = self.w * np.log(Y / self.test_kept)  # principal log: the phase error is wrapped
+        rows = [j if j < self.model.k else self.loss_rows[j - self.model.k] for j in range(self.n_p)]
+        # d log Y / d p = (dY / d d_j) (d d_j / d p) / Y
+        J = dY[:, rows] * dd[self.points[0]] * (self.w / Y)[:, None]
         res, jac = np.concatenate([r.real, r.imag]), np.concatenate([J.real, J.imag])
         self._cache = (p.copy(), res, jac)
         self.history.append((float(0.5 * res @ res), p.copy()))
@@ -167,16 +168,56 @@ class FitOutcome:
     history: list
 
 
+def levenberg_marquardt(fun, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_iterations: int,
+                        tol: float = 1e-10) -> tuple[np.ndarray, bool, str, int]:
+    """Levenberg-Marquardt on the normal equations, steps clipped to the box ``[lower, upper]``.
+
+    ``fun(p)`` returns the residuals (n,) and the Jacobian (n, n_p). The
+    n_p x n_p normal equations are used (n_p is small), with Marquardt's
+    diagonal scaling. Converged when the relative decrease of the cost and
+    the step are both below ``tol``, or the projected gradient vanishes.
+
+    Returns
+    -------
+    (p, converged, message, evaluations)
+    """
+    p = np.clip(np.asarray(p0, float), lower, upper)
+    r, J = fun(p)
+    cost, lam, n_eval = 0.5 * r @ r, 1e-3, 1
+    while n_eval < max_iterations:
+        A, g = J.T @ J, J.T @ r
+        free = ~(((p <= lower) & (g > 0)) | ((p >= upper) & (g < 0)))  # at a bound and pushed outwards: held
+        if np.all(np.abs(g[free]) <= tol * max(cost, 1e-300)):
+            return p, True, "projected gradient below tolerance", n_eval
+        diag = np.where(np.diag(A) > 0, np.diag(A), 1.0)
+        step = np.zeros_like(p)
+        Af = A[np.ix_(free, free)] + lam * np.diag(diag[free])
+        step[free] = np.linalg.solve(Af, -g[free])
+        p_new = np.clip(p + step, lower, upper)
+        r_new, J_new = fun(p_new)
+        n_eval += 1
+        cost_new = 0.5 * r_new @ r_new
+        if cost_new <= cost:
+            small = (cost - cost_new) <= tol * cost and np.max(np.abs(p_new - p)) <= np.sqrt(tol)
+            p, r, J, cost = p_new, r_new, J_new, cost_new
+            lam = max(lam / 3.0, 1e-12)
+            if small:
+                return p, True, "cost and step below tolerance", n_eval
+        else:
+            lam *= 4.0
+            if lam > 1e12:
+                return p, True, "no step decreases the cost (a minimum within the bounds)", n_eval
+    return p, False, f"stopped after {max_iterations} evaluations", n_eval
+
+
 def fit(misfit: Misfit, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, active: list, max_iterations: int,
         block_hz: float) -> FitOutcome:
     """Minimise the misfit over the ``active`` parameters (the others stay at ``p0``) within the bounds.
 
-    Trust-region reflective least squares (:func:`scipy.optimize.least_squares`)
-    with the analytic Jacobian of :meth:`Misfit.evaluate`. The returned
-    covariance and sensitivities are over the active parameters.
+    Levenberg-Marquardt (:func:`levenberg_marquardt`) with the analytic
+    Jacobian of :meth:`Misfit.evaluate`. The returned covariance and
+    sensitivities are over the active parameters.
     """
-    from scipy.optimize import least_squares
-
     active = list(active)
     start = len(misfit.history)
     cost0 = misfit.cost(p0)
@@ -186,12 +227,14 @@ def fit(misfit: Misfit, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, ac
         p[active] = x
         return p
 
+    def fun(x):
+        r, J = misfit.evaluate(full(x))
+        return r, J[:, active]
+
     if active:
-        sol = least_squares(lambda x: misfit.evaluate(full(x))[0], p0[active],
-                            jac=lambda x: misfit.evaluate(full(x))[1][:, active],
-                            bounds=(lower[active], upper[active]), method="trf", x_scale=1.0,
-                            max_nfev=max_iterations, xtol=1e-12, ftol=1e-12, gtol=1e-12)
-        p, converged, message, nfev = full(sol.x), sol.status > 0, sol.message, sol.nfev
+        x, converged, message, nfev = levenberg_marquardt(fun, p0[active], lower[active], upper[active],
+                                                          max_iterations)
+        p = full(x)
     else:
         p, converged, message, nfev = p0.copy(), True, "no parameter left to fit", 0
     r, J = misfit.evaluate(p)

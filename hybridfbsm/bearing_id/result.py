@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Estimate", "BandFit", "IdentifyResult"]
+__all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history"]
 
 
 @dataclass
@@ -121,16 +121,61 @@ class IdentifyResult:
                          "sensitivity": e.sensitivity, "identifiable": e.identifiable, "reason": e.reason})
         return pd.DataFrame(rows)
 
+    def pair_frame(self, fit: int = 0):
+        """RMS log misfit (nominal and updated) per output/input pair used, worst nominal first (pandas)."""
+        import pandas as pd
+
+        f = self.fits[fit]
+        test = self.test
+        rows = []
+        for o_label, i_label in self.pairs_used:
+            o, i = test.outputs.labels.index(o_label), test.inputs.labels.index(i_label)
+            band = (test.freq >= f.band_hz[0] - 1e-9) & (test.freq <= f.band_hz[1] + 1e-9)
+            t = test.data[band, o, i]
+            nom = np.log(f.predicted_nominal.data[band, o, i] / t)
+            upd = np.log(f.predicted_updated.data[band, o, i] / t)
+            rows.append({"output": o_label, "input": i_label, "rms_log_nominal": float(np.sqrt(np.mean(abs(nom) ** 2))),
+                         "rms_log_updated": float(np.sqrt(np.mean(abs(upd) ** 2)))})
+        out = pd.DataFrame(rows)
+        return out.sort_values("rms_log_nominal", ascending=False, ignore_index=True) if len(out) else out
+
+    def comparison_panels(self, fit: int = 0, n: int = 4) -> list:
+        """Test, nominal and updated FRF magnitudes of the ``n`` pairs the update improved most.
+
+        Returns panels for :func:`hybridfbsm.plots.plot_frf_panels`: (title, [(label, freq, values)]).
+        """
+        f, test = self.fits[fit], self.test
+        table = self.pair_frame(fit)
+        if not len(table):
+            return []
+        table = table.assign(gain=table.rms_log_nominal - table.rms_log_updated).sort_values("gain", ascending=False)
+        panels = []
+        for _, row in table.head(n).iterrows():
+            o, i = test.outputs.labels.index(row.output), test.inputs.labels.index(row.input)
+            panels.append((f"{row.input} -> {row.output}", [("test", test.freq, test.data[:, o, i]),
+                           ("nominal", f.predicted_nominal.freq, f.predicted_nominal.data[:, o, i]),
+                           ("identified", f.predicted_updated.freq, f.predicted_updated.data[:, o, i])]))
+        return panels
+
     def plot(self, ax=None):
         """Convergence history: misfit cost per evaluation, each band (matplotlib Figure)."""
-        from ..plots import _axes
+        return plot_history(self.histories(), ax=ax)
 
-        fig, ax = _axes(ax)
-        for f in self.fits:
-            c = [h[0] for h in f.history]
-            ax.semilogy(np.arange(1, len(c) + 1), c, marker="o", ms=3, label=f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz")
-        ax.set_xlabel("misfit evaluation")
-        ax.set_ylabel("misfit (half sum of squares)")
-        ax.grid(True, which="both", lw=0.3, alpha=0.6)
-        ax.legend(fontsize=8)
-        return fig
+    def histories(self) -> list:
+        """(band label, misfit per evaluation) of each fit."""
+        return [(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz", [h[0] for h in f.history]) for f in self.fits]
+
+
+def plot_history(histories, ax=None):
+    """Misfit per evaluation, one curve per band: ``histories`` is a list of (label, costs)."""
+    from ..plots import _axes
+
+    fig, ax = _axes(ax)
+    for label, costs in histories:
+        ax.semilogy(np.arange(1, len(costs) + 1), costs, marker="o", ms=3, label=label)
+    ax.set_xlabel("misfit evaluation")
+    ax.set_ylabel("misfit (half sum of squares)")
+    ax.set_title("Bearing identification: convergence", fontsize=10)
+    ax.grid(True, which="both", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=8)
+    return fig

@@ -86,6 +86,29 @@ class ReducedModel:
         dY = -left[:, :, :, None] * right[:, :, None, :]
         return Y, dY
 
+    def at_points(self, d: np.ndarray, f_idx, o_idx, i_idx) -> tuple[np.ndarray, np.ndarray]:
+        """Coupled receptance and its derivatives at chosen (line, output, input) points only.
+
+        Parameters
+        ----------
+        d : (k,) or (n_f, k) complex
+            Row impedances (N/m).
+        f_idx, o_idx, i_idx : (n_pts,) int arrays
+            Line, output and input of each point.
+
+        Returns
+        -------
+        Y : (n_pts,) complex
+        dY : (n_pts, k) complex
+            ``dY[:, j] = dY / dd_j`` at the points (the rank-1 formula).
+        """
+        d, H, X = self._solve(d)
+        left = np.linalg.solve(np.swapaxes(H, 1, 2), np.swapaxes(self.Pe, 1, 2))  # (n_f, k, n_o)
+        right = self.R - self.GA @ X  # (n_f, k, n_i)
+        Y = self.Y0[f_idx, o_idx, i_idx] - np.einsum("pk,pk->p", self.Pe[f_idx, o_idx, :], X[f_idx, :, i_idx])
+        dY = -left[f_idx, :, o_idx] * right[f_idx, :, i_idx]
+        return Y, dY
+
 
 def reduced_model(assembly, rows: dict, outputs, inputs, freq=None) -> tuple[ReducedModel, np.ndarray]:
     """Factor ``assembly`` once with the given connector directions left free.
