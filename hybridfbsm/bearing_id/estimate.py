@@ -48,9 +48,10 @@ def _test_receptance(test_frf: FRF, freq: np.ndarray) -> FRF:
 def _screen(model, nominal, test: FRF, w: np.ndarray, max_pair_misfit: float):
     """Leave out pairs the nominal model cannot represent (median |log ratio| > ``max_pair_misfit``)."""
     Y = model.evaluate(nominal)
-    a = np.abs(np.log(Y / test.data))
+    w = np.where((test.data != 0) & (Y != 0) & np.isfinite(test.data), w, 0.0)  # no log of an exact zero
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.abs(np.log(Y / test.data))
     used, left = [], []
-    w = w.copy()
     for o, do in enumerate(test.outputs):
         for i, di in enumerate(test.inputs):
             keep = w[:, o, i] > 0
@@ -85,7 +86,7 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
     t0 = time.perf_counter()
     params = _ordered(spec)
     s = spec.settings
-    model, nominal = reduced_model(assembly, spec.rows, outputs, inputs)
+    model, nominal = reduced_model(assembly, spec.rows, outputs, inputs, freq=test_frf.freq)
     test = _test_receptance(test_frf, model.freq)
     w = weights(test.coherence, int(s["n_averages"]), float(s["floor"]), float(s["min_coherence"]))
     w = np.broadcast_to(w, test.data.shape).copy()
@@ -148,13 +149,19 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     cost_nominal = misfit.cost(np.concatenate([np.zeros(len(params)), _nominal_loss(params, misfit)]))
     history = []
     for rounds in range(1, MAX_ROUNDS + 1):
-        start = p0.copy()
-        outcome = fit(misfit, start, lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
+        outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
         history += outcome.history
         new = _verdicts(params, misfit, outcome.p, lo, hi, active, outcome, float(s["max_ci_ratio"]))
-        if not new:
-            break
+        if not outcome.converged:  # no refit: report the best point of every direction still fitted
+            best = ", ".join(f"{par.bearing} {par.direction} = {par.nominal * np.exp(outcome.p[j]):.4g} N/m"
+                             for j, par in enumerate(params) if j in active)
+            msg = (f"bearing identification ({limits[0]:g}-{limits[1]:g} Hz) did not converge in "
+                   f"{s['max_iterations']} evaluations ({outcome.message}); best point found: {best or 'none'}")
+            warnings.warn(msg, ConvergenceWarning, stacklevel=3)
+            warn_list.append(msg)
         reasons.update(new)
+        if not new or not outcome.converged:
+            break
         for j in new:
             for c in _columns(params, misfit, j):
                 active.remove(c)
@@ -166,13 +173,6 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     p = outcome.p
     for j in reasons:  # unidentifiable directions stay at their nominal values
         p[j] = 0.0
-    if not outcome.converged:
-        best = ", ".join(f"{par.bearing} {par.direction} = {par.nominal * np.exp(p[j]):.4g} N/m"
-                         for j, par in enumerate(params) if j not in reasons)
-        msg = (f"bearing identification ({limits[0]:g}-{limits[1]:g} Hz) did not converge in "
-               f"{s['max_iterations']} evaluations ({outcome.message}); best point found: {best or 'none'}")
-        warnings.warn(msg, ConvergenceWarning, stacklevel=3)
-        warn_list.append(msg)
     estimates = _estimates(params, misfit, p, active, outcome, reasons, band)
     cov = outcome.cov
     sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None)) if len(active) else np.zeros(0)
