@@ -72,6 +72,7 @@ class Misfit:
         self.w = self.weight[self.mask]
         self.test_kept = self.test[self.mask]
         self.points = np.nonzero(self.mask)
+        self._values = self.model.points(*self.points)
         self.k_real = self.nominal.real.copy()
         self.loss_rows = [j for j, x in enumerate(self.loss) if x is True]
         self.n_p = self.model.k + len(self.loss_rows)
@@ -116,6 +117,12 @@ class Misfit:
         self._cache = (p.copy(), res, jac)
         self.history.append((float(0.5 * res @ res), p.copy()))
         return res, jac
+
+    def residuals(self, p: np.ndarray) -> np.ndarray:
+        """Weighted residuals (n_res,) only (no Jacobian, not recorded in :attr:`history`)."""
+        d, _ = self.impedance(np.asarray(p, float))
+        r = self.w * np.log(self._values(d) / self.test_kept)
+        return np.concatenate([r.real, r.imag])
 
     def cost(self, p: np.ndarray) -> float:
         """Half the sum of squared weighted residuals at ``p``."""

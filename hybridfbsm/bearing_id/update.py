@@ -62,6 +62,8 @@ class ReducedModel:
     def _solve(self, d: np.ndarray):
         d = np.broadcast_to(np.asarray(d, complex), (len(self.freq), self.k))
         H = np.eye(self.k)[None] + d[:, :, None] * self.GA
+        if self.k == 1:  # a scalar per line: no batched LAPACK call
+            return d, H, d[:, :, None] * self.R / H
         X = np.linalg.solve(H, d[:, :, None] * self.R)  # H^-1 D R, (n_f, k, n_i)
         return d, H, X
 
@@ -85,6 +87,20 @@ class ReducedModel:
         right = self.R - self.GA @ X  # (I - GA H^-1 D) R, (n_f, k, n_i)
         dY = -left[:, :, :, None] * right[:, :, None, :]
         return Y, dY
+
+    def values_at(self, d: np.ndarray, f_idx, o_idx, i_idx) -> np.ndarray:
+        """Coupled receptance (n_pts,) at chosen (line, output, input) points, without derivatives."""
+        return self.points(f_idx, o_idx, i_idx)(d)
+
+    def points(self, f_idx, o_idx, i_idx):
+        """A function ``d -> Y`` at fixed (line, output, input) points, with their rows of Y0 and Pe gathered once."""
+        Y0p, Pep = self.Y0[f_idx, o_idx, i_idx], self.Pe[f_idx, o_idx, :]
+
+        def at(d):
+            _, _, X = self._solve(d)
+            return Y0p - np.einsum("pk,pk->p", Pep, X[f_idx, :, i_idx])
+
+        return at
 
     def at_points(self, d: np.ndarray, f_idx, o_idx, i_idx) -> tuple[np.ndarray, np.ndarray]:
         """Coupled receptance and its derivatives at chosen (line, output, input) points only.
