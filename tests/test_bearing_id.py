@@ -9,14 +9,20 @@
 import json
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hybridfbsm.bearing_id import (ConvergenceWarning, IdentifySpec, Misfit, Parameter, identify_bearings,
-                                   parse_identify, reduced_model)
+from hybridfbsm.bearing_id import (
+    ConvergenceWarning,
+    IdentifySpec,
+    Misfit,
+    Parameter,
+    identify_bearings,
+    parse_identify,
+    reduced_model,
+)
 from hybridfbsm.bearing_id.spec import SETTINGS
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
@@ -33,7 +39,7 @@ def _chain(name, nodes, masses, k_ground, k_link):
     dofs = [Dof(n, a) for n in nodes for a in range(3)]
     n = len(dofs)
     M, K = np.zeros((n, n)), np.zeros((n, n))
-    for j, (node, m) in enumerate(zip(nodes, masses)):
+    for j, m in enumerate(masses):
         for a in range(3):
             r = 3 * j + a
             M[r, r] = m
@@ -245,3 +251,19 @@ def test_cli_identify_without_table_is_one_line_error():
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "has no [[identify]] table" in lines[0] and "shaft_hull_job.toml" in lines[0]
+
+
+def test_bands_give_one_estimate_per_band():
+    """Frequency-dependent estimates: each band recovers the (constant) truth on its own lines."""
+    spec = IdentifySpec(_params(loss=False), dict(SETTINGS, min_coherence=0.0, max_pair_misfit=1e9,
+                                                  bands=[[2.0, 60.0], [60.0, 120.0]]))
+    truth = _test_frf(_assembly(TRUE_K1, TRUE_K2))  # loss factors not estimated here: a loss-free truth
+    res = identify_bearings(_assembly(), OUTS, INS, truth, spec, kind="receptance")
+    assert [f.band_hz for f in res.fits] == [(2.0, 60.0), (60.0, 120.0)]
+    rows = res.summary()["identified"]
+    assert len(rows) == 10 and {tuple(r["band_hz"]) for r in rows} == {(2.0, 60.0), (60.0, 120.0)}
+    for r in rows:
+        if r["identifiable"]:
+            k = dict(zip("XYZ", TRUE_K1 if r["bearing"] == "b1" else TRUE_K2 + (0.0,), strict=True))[r["direction"]]
+            assert abs(r["value"] / k - 1) < 1e-6, r
+    assert sum(r["identifiable"] for r in rows) == 8

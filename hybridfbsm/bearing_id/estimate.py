@@ -148,7 +148,7 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     reasons: dict = {}
     cost_nominal = misfit.cost(np.concatenate([np.zeros(len(params)), _nominal_loss(params, misfit)]))
     history = []
-    for rounds in range(1, MAX_ROUNDS + 1):
+    for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (the count is reported)
         outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
         history += outcome.history
         new = _verdicts(params, misfit, outcome.p, lo, hi, active, outcome, float(s["max_ci_ratio"]))

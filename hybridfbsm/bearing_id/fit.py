@@ -87,7 +87,7 @@ class Misfit:
         """Row impedances (n_f, k) and their derivatives (n_f, n_p) w.r.t. each parameter."""
         k = self.model.k
         scale = np.exp(p[:k])
-        eta = dict(zip(self.loss_rows, p[k:]))
+        eta = dict(zip(self.loss_rows, p[k:], strict=True))
         d = np.empty_like(self.nominal)
         dd = np.zeros((len(self.model.freq), self.n_p), complex)
         for j in range(k):
