@@ -267,3 +267,14 @@ def test_bands_give_one_estimate_per_band():
             k = dict(zip("XYZ", TRUE_K1 if r["bearing"] == "b1" else TRUE_K2 + (0.0,), strict=True))[r["direction"]]
             assert abs(r["value"] / k - 1) < 1e-6, r
     assert sum(r["identifiable"] for r in rows) == 8
+
+
+def test_cli_identify_json_prints_the_estimates():
+    proc = subprocess.run([sys.executable, "-m", "hybridfbsm", "identify", str(SAMPLE / "shaft_hull_identify_job.toml"),
+                           "--json"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)
+    assert [(r["bearing"], r["direction"]) for r in rows] == [
+        ("stern_bearing", "Y"), ("stern_bearing", "Z"), ("intermediate_bearing", "Y"), ("intermediate_bearing", "Z"),
+        ("thrust_bearing", "X"), ("thrust_bearing", "Y"), ("thrust_bearing", "Z")]
+    assert all(set(r) >= {"bearing", "direction", "value", "ci95_low", "ci95_high", "identifiable"} for r in rows)

@@ -184,7 +184,8 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     pred_upd = _prediction(misfit, p, test_frf, kind)
     return BandFit(limits, estimates, corr, labels, outcome.converged, str(outcome.message), history,
                    cost_nominal, outcome.cost, float(np.sqrt(2 * cost_nominal / n_pts)),
-                   float(np.sqrt(2 * outcome.cost / n_pts)), n_pts, outcome.n_blocks, rounds, pred_nom, pred_upd)
+                   float(np.sqrt(2 * outcome.cost / n_pts)), n_pts, outcome.n_blocks, rounds, pred_nom, pred_upd,
+                   outcome.singular_values)
 
 
 def _nominal_loss(params, misfit) -> np.ndarray:

@@ -173,6 +173,7 @@ class FitOutcome:
     n_evaluations: int
     sensitivity: np.ndarray
     history: list
+    singular_values: np.ndarray = None
 
 
 def levenberg_marquardt(fun, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_iterations: int,
@@ -248,5 +249,7 @@ def fit(misfit: Misfit, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, ac
     J = J[:, active]
     cov, n_b = sandwich_covariance(J, r, misfit.blocks(block_hz))
     sens = np.linalg.norm(J, axis=0)
+    sv = np.linalg.svd(J, compute_uv=False) if len(active) else np.zeros(0)
     return FitOutcome(p, cov, n_b, float(0.5 * r @ r), cost0, converged, message, nfev,
-                      sens / max(sens.max(), 1e-300) if len(sens) else sens, misfit.history[start:])
+                      sens / max(sens.max(), 1e-300) if len(sens) else sens, misfit.history[start:],
+                      sv / max(sv.max(), 1e-300) if len(sv) else sv)

@@ -72,6 +72,7 @@ class BandFit:
     rounds: int
     predicted_nominal: object = None
     predicted_updated: object = None
+    singular_values: np.ndarray | None = None
 
     def summary(self) -> dict:
         """Fit statistics for ``summary.json``."""
@@ -79,6 +80,8 @@ class BandFit:
                 "cost_nominal": self.cost_nominal, "cost_final": self.cost_final,
                 "rms_log_misfit_nominal": self.rms_nominal, "rms_log_misfit_final": self.rms_final,
                 "points": self.n_points, "frequency_blocks": self.n_blocks, "rounds": self.rounds,
+                "singular_values_relative": [] if self.singular_values is None
+                else [float(x) for x in self.singular_values],
                 "correlation": {"parameters": self.labels, "matrix": np.round(self.correlation, 4).tolist()}}
 
 
