@@ -424,6 +424,7 @@ class JobResult:
     reliability: object | None = None   # hybridfbsm.reliability.ReliabilityResult
     export: object | None = None        # hybridfbsm.export.Export
     uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
+    identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -443,6 +444,8 @@ class JobResult:
             if part is not None:
                 out.update(part.summary())
         out.update(sweeps_summary(self.sweeps or []))
+        if self.identify is not None:
+            out.update(self.identify.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

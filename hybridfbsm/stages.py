@@ -662,6 +662,7 @@ STAGES: list[Stage] = [
     Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
     Stage("export", export, "predictions for export"),
     Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling"),
+    Stage("identify", lambda r: _identify(r), "bearing identification ([[identify]])"),
 ]
 
 
@@ -669,6 +670,12 @@ def _uncertainty(res: JobResult):
     from .stage_uncertainty import uncertainty
 
     return uncertainty(res)
+
+
+def _identify(res: JobResult):
+    from .bearing_id import identify
+
+    return identify(res)
 
 
 def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None = None,
