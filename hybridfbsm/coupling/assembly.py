@@ -2,20 +2,29 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numpy as np
 
-from ..dofs import Dof, DofTable
+from ..dofs import Dof
 from ..errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
 from ..frf import FRF, check_grid, check_kind
 from ..interface import dofs_at
+from ._blocks import _add_block, _full, _labels, _part, _table, _Target
 from .connector import Connector, _solvable
-from .kernels import (SingularInterfaceError, _chunks, interface_condition, interface_system, solve_interface,
-                      sweep_reduced, weak_connector_rows)
-from .results import CoupledResult, SweepResult
-from .sources import Substructure, _MatrixSource, _as_slice, _match_lines
+from .kernels import (
+    SingularInterfaceError,
+    _chunks,
+    interface_condition,
+    interface_system,
+    solve_interface,
+    weak_connector_rows,
+)
+from .results import CoupledResult
+from .sources import Substructure, _match_lines, _MatrixSource
+from .sweep import _Sweeps
+
 
 @dataclass
 class _Plan:
@@ -35,7 +44,7 @@ class _Plan:
     rigid: np.ndarray
 
 
-class Assembly:
+class Assembly(_Sweeps):
     """Substructures joined by connectors.
 
     Parameters
@@ -146,7 +155,7 @@ class Assembly:
         row_names = []
         r = 0
         for con in self.connectors:
-            for ta, tb in zip(con.terms("a"), con.terms("b")):
+            for ta, tb in zip(con.terms("a"), con.terms("b"), strict=True):
                 for side, terms, sgn in (("a", ta, 1.0), ("b", tb, -1.0)):
                     for j, (d, wt) in enumerate(terms):
                         key = (d.node, d.axis)
@@ -170,7 +179,7 @@ class Assembly:
             s.check(cdofs[n] + [ins[k] for k in i_pos], "inputs", why[n] + ["requested input"] * len(i_pos))
             plan_rows[n] = (np.asarray(o_pos, int), rows_d, len(o_pos))
             plan_cols[n] = (np.asarray(i_pos, int), cols_d, len(cdofs[n]))
-            plan_entries[n] = [tuple(np.asarray(v) for v in zip(*e)) for e in entries[n].values() if e]
+            plan_entries[n] = [tuple(np.asarray(v) for v in zip(*e, strict=True)) for e in entries[n].values() if e]
         z, Z, rigid = self._impedance(freq, resample, m, overrides)
         return _Plan(freq, lines, outs, ins, plan_rows, plan_cols, plan_entries, m, row_names, z, Z, rigid)
 
@@ -291,7 +300,7 @@ class Assembly:
                 bad = np.flatnonzero(cond[sl] > cond_warn)
                 if len(bad):
                     shares = weak_connector_rows(A[bad])
-                    for b, sh in zip(bad, shares):
+                    for b, sh in zip(bad, shares, strict=True):
                         weak[sl.start + b] = sh
         messages = _condition_messages(plan.freq, cond, weak, plan.row_names, cond_warn) if diagnostics else []
         for msg in messages:
@@ -304,233 +313,6 @@ class Assembly:
         frf = FRF(plan.freq, data, _table(plan.outputs), _table(plan.inputs), "receptance",
                   source="coupled: " + " + ".join(self.subs)).to_kind(kind)
         return CoupledResult(frf, cond, messages, plan.row_names)
-
-    # -------------------------------------------------------------- sweep
-    def sweep(self, connector: str | Sequence[str], parameter: str, values, outputs, inputs,
-              kind: str = "receptance", freq=None, *, directions=None, resample: bool = False,
-              memory_mb: float | None = 256.0) -> SweepResult:
-        """Coupled FRFs for a list of values of one or more connectors' parameter.
-
-        The substructure FRFs and the base interface solve are reused; each
-        value is a low-rank update of the interface problem
-        (:func:`sweep_reduced`), equal to a fresh coupling to round-off.
-
-        Parameters
-        ----------
-        connector : str or list of str
-            Connector(s) varied together.
-        parameter : {"stiffness", "damping", "scale"}
-            "stiffness" (N/m) or "damping" (N s/m): per-direction connectors;
-            each value is a scalar given to every selected direction, or a
-            sequence with one entry per selected row (all connectors
-            concatenated). "scale": the connectors' whole impedance is
-            multiplied by each value (any form).
-        values : sequence
-        outputs, inputs, kind, freq, resample, memory_mb : as in :meth:`couple`
-        directions : sequence of int or str, optional
-            Rows of each connector that vary: 0-based row numbers, or global
-            directions such as ``["Y", "Z"]`` (matched with the rows' axes on
-            side a); default all.
-
-        Returns
-        -------
-        SweepResult
-        """
-        check_kind(kind)
-        names = [connector] if isinstance(connector, str) else list(connector)
-        if parameter not in ("stiffness", "damping", "scale"):
-            raise ConfigError(f"sweep parameter {parameter!r}: expected 'stiffness', 'damping' or 'scale'")
-        if parameter == "scale" and directions is not None:
-            raise ConfigError("sweep: 'scale' multiplies whole connectors; directions apply to 'stiffness' and "
-                              "'damping' only")
-        values = list(values)
-        if not values:
-            raise ConfigError("sweep: no values")
-        f = self._grid(freq, resample)[0]
-        rows, overrides, C = self._sweep_rows(names, parameter, directions, f, resample)
-        plan = self._plan(outputs, inputs, f, resample, overrides)
-        vals = [np.asarray(v, complex) for v in values]
-        scalar = all(v.ndim == 0 for v in vals)
-        if not scalar and (parameter == "scale" or any(v.shape != (len(rows),) for v in vals)):
-            raise ConfigError(f"sweep: each value must be a scalar or (for stiffness/damping) {len(rows)} numbers")
-        n_v, n_o, n_i = len(vals), len(plan.outputs), len(plan.inputs)
-        data = np.empty((len(f), n_v, n_o, n_i), complex)  # line first: chunks contiguous
-        per_line = self._per_line_bytes(plan) + 16 * n_v * n_o * n_i * 2
-        for sl in _chunks(len(f), per_line, memory_mb):
-            Y_oi, P, G, Q = self._blocks(plan, sl)
-            base = dict(z=_part(plan.z, sl), Z=_part(plan.Z, sl), rigid=plan.rigid, out=data[sl])
-            if scalar:
-                sweep_reduced(Y_oi, P, G, Q, rows, delta=np.array(vals), C=C[sl], **base)
-            else:
-                sweep_reduced(Y_oi, P, G, Q, rows, dZ=np.stack([C[sl] * v[None, :, None] for v in vals]), **base)
-        outs, ins = _table(plan.outputs), _table(plan.inputs)
-        frfs = [FRF(f, data[:, v], outs, ins, "receptance", source=f"sweep {parameter}={values[v]!r}").to_kind(kind)
-                for v in range(n_v)]
-        return SweepResult(values, frfs, names, parameter)
-
-    def _sweep_rows(self, names, parameter, directions, f, resample):
-        """Interface rows a sweep changes, the base impedances without them, and ``C`` with ``dZ = value * C``.
-
-        Returns
-        -------
-        rows : list of int
-            Interface rows of the swept directions (all connectors, in order).
-        overrides : dict
-            Connector name -> (base impedance (n_f, k), rigid mask (k,)) for :meth:`_plan`.
-        C : (n_f, k_swept, k_swept) complex
-            Block-diagonal change per unit value: I (stiffness, N/m), j w I
-            (damping, N s/m) or the connector's impedance (scale).
-        """
-        cons = {c.name: c for c in self.connectors}
-        start = dict(zip(cons, np.cumsum([0] + [c.size for c in self.connectors]).tolist()))
-        rows, overrides, blocks = [], {}, []
-        for n in names:
-            if n not in cons:
-                raise ConfigError(f"sweep: no connector named {n!r}; have {sorted(cons)}")
-            con = cons[n]
-            if parameter == "scale":
-                dirs = np.arange(con.size)
-                if np.any(con.rigid_rows()):
-                    raise ConfigError(f"sweep: connector {n!r} has rigid rows; 'scale' needs an elastic connector")
-                blocks.append(_full(con.impedance(f, resample)))
-                overrides[n] = (np.zeros((len(f), con.size), complex), np.zeros(con.size, bool))
-            else:
-                dirs = self._swept_directions(con, directions)
-                block, overrides[n] = _swept_per_direction(con, parameter, dirs, f, resample)
-                blocks.append(block)
-            rows += [start[n] + int(d) for d in dirs]
-        C = np.zeros((len(f), len(rows), len(rows)), complex)
-        a = 0
-        for cb in blocks:
-            b = cb.shape[1]
-            C[:, a:a + b, a:a + b] = cb
-            a += b
-        return rows, overrides, C
-
-    @staticmethod
-    def _swept_directions(con: Connector, directions) -> np.ndarray:
-        """Row numbers of ``con`` selected by ``directions`` (all rows when None), checked."""
-        dirs = np.arange(con.size) if directions is None else np.asarray(con.rows_of(directions), int)
-        if len(dirs) == 0 or dirs.min() < 0 or dirs.max() >= con.size or len(set(dirs.tolist())) < len(dirs):
-            raise ConfigError(f"sweep: directions {list(dirs)} do not fit connector {con.name!r} with {con.size} "
-                              "rows")
-        return dirs
-
-
-def _swept_per_direction(con: Connector, parameter: str, dirs: np.ndarray, f: np.ndarray, resample: bool):
-    """``C`` block and base (impedance, rigid mask) of a per-direction connector whose ``dirs`` are swept.
-
-    The swept stiffness (or damping) is taken out of the base and enters as
-    ``value * I`` (or ``value * j w I``); the rest of the impedance stays.
-    """
-    if con.rigid:
-        raise ConfigError(f"sweep: connector {con.name!r} is rigid; it has no {parameter} to sweep")
-    if not con.is_diagonal:
-        return _swept_full(con, parameter, dirs, f, resample)
-    w = 2 * np.pi * f
-    Kd, Cd = con.per_direction(f, resample)
-    eye = np.eye(len(dirs))
-    if parameter == "stiffness":
-        Kd[:, dirs] = 0.0
-        block = np.broadcast_to(eye, (len(f),) + eye.shape)
-    else:
-        if np.any(np.isinf(Kd[:, dirs].real)):
-            raise ConfigError(f"sweep: connector {con.name!r} has rigid directions among those swept")
-        Cd[:, dirs] = 0.0
-        block = 1j * w[:, None, None] * eye[None]
-    rigid = np.isinf(Kd.real).all(axis=0)  # rigid rows that are not swept stay rigid
-    return block, (np.where(rigid, 0.0, Kd) + 1j * w[:, None] * Cd, rigid)
-
-
-def _swept_full(con: Connector, parameter: str, dirs: np.ndarray, f: np.ndarray, resample: bool):
-    """As :func:`_swept_per_direction` for a full-matrix connector: the direct terms of ``dirs`` are swept.
-
-    The swept rows' diagonal stiffness (or damping) leaves the base; every
-    cross term stays.
-    """
-    if con.matrix is not None or con.frf is not None:
-        raise ConfigError(f"sweep: connector {con.name!r} is an impedance matrix or FRF; sweep 'scale' instead")
-    Z = con.impedance(f, resample)
-    zero = np.zeros_like(np.asarray(con.stiffness if parameter == "stiffness" else con.damping))
-    part = Z - replace(con, **{parameter: zero}).impedance(f, resample)
-    base = Z.copy()
-    base[:, dirs, dirs] -= part[:, dirs, dirs]
-    eye = np.eye(len(dirs))
-    w = 2 * np.pi * f
-    block = np.broadcast_to(eye, (len(f),) + eye.shape) if parameter == "stiffness" else 1j * w[:, None, None] * eye
-    return block, (base, np.zeros(con.size, bool))
-
-
-def _full(z: np.ndarray) -> np.ndarray:
-    return z if z.ndim == 3 else np.einsum("fk,kl->fkl", z, np.eye(z.shape[1]))
-
-
-def _part(x, sl):
-    return None if x is None else x[sl]
-
-
-def _index_pair(rows: np.ndarray, cols: np.ndarray):
-    """Index for [:, rows, cols]: slices where the positions are contiguous ranges."""
-    r, c = _as_slice(np.asarray(rows, int)), _as_slice(np.asarray(cols, int))
-    if isinstance(r, slice) or isinstance(c, slice):
-        return r, c
-    return r[:, None], c[None, :]
-
-
-class _Target:
-    """An accumulator that is written, not added to, by a first block covering all of it."""
-
-    def __init__(self, shape):
-        self.array = np.empty(shape, complex)
-        self.fresh = True
-
-    def add(self, tr, tc, src, negate: bool):
-        full = all(isinstance(x, slice) and x.start == 0 and x.stop == n
-                   for x, n in ((tr, self.array.shape[1]), (tc, self.array.shape[2])))
-        if self.fresh and full:
-            if negate:
-                np.negative(src, out=self.array)
-            else:
-                np.copyto(self.array, src)
-            self.fresh = False
-            return
-        arr = self.zeroed
-        if negate:
-            arr[:, tr, tc] -= src
-        else:
-            arr[:, tr, tc] += src
-
-    @property
-    def zeroed(self):
-        if self.fresh:
-            self.array[...] = 0.0
-            self.fresh = False
-        return self.array
-
-
-def _add_block(T: _Target, t_rows, t_cols, S: np.ndarray, s_rows, s_cols, w_rows, w_cols):
-    """T[:, t_rows, t_cols] += outer(w_rows, w_cols) * S[:, s_rows, s_cols], with views where possible."""
-    sr, sc = _index_pair(s_rows, s_cols)
-    src = S[:, sr, sc]
-    w = np.outer(w_rows, w_cols)
-    negate = bool(np.all(w == -1))
-    if not negate and not np.all(w == 1):
-        src = src * w[None]
-    tr, tc = _index_pair(t_rows, t_cols)
-    T.add(tr, tc, src, negate)
-
-
-def _labels(dofs) -> list:
-    if isinstance(dofs, (str, Dof)):
-        return [dofs]
-    return list(dofs)
-
-
-def _table(dofs: list[Dof]) -> DofTable:
-    try:
-        return DofTable(dofs)
-    except DofMismatchError as exc:
-        raise DofMismatchError(f"requested DOFs repeat a coordinate: {exc}") from None
 
 
 def _condition_messages(freq, cond, weak: dict, row_names: list, limit: float, shown: int = 8) -> list[str]:
