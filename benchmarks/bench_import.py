@@ -30,9 +30,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from hybridfbsm import importers  # noqa: E402
+from hybridfbsm import FRF, importers  # noqa: E402
 from hybridfbsm.importers import hdf5, uff  # noqa: E402
-from hybridfbsm import FRF  # noqa: E402
 
 DATA = ROOT / "benchmarks" / "_data"
 
@@ -74,13 +73,13 @@ def bench_uff_read(n_funcs: int, n_lines: int) -> list[float]:
     for binary in (False, True):
         path = DATA / f"uff_{n_funcs}x{n_lines}{'_58b' if binary else '_58'}.uff"
         if not path.exists():
-            t, _ = _timed(lambda: uff.write(frf, path, binary=binary))
+            t, _ = _timed(lambda p=path, b=binary: uff.write(frf, p, binary=b))
             print(f"  generated {path.name} ({path.stat().st_size / 1e6:.0f} MB) in {t:.1f} s")
         _warm(path)
         import pyuff
 
-        t_ours, ours = _timed(lambda: importers.read(path), repeat=2)
-        t_pyuff, sets = _timed(lambda: pyuff.UFF(str(path)).read_sets())
+        t_ours, ours = _timed(lambda p=path: importers.read(p), repeat=2)
+        t_pyuff, sets = _timed(lambda p=path: pyuff.UFF(str(p)).read_sets())
         ref = {(s["rsp_node"], s["ref_node"]): s["data"] for s in sets if s["type"] == 58}
         same = all(np.array_equal(ours.data[:, i, j], ref[(o.node, r.node)])
                    for i, o in enumerate(ours.outputs) for j, r in enumerate(ours.inputs))

@@ -37,9 +37,8 @@ import warnings
 import numpy as np
 
 from hybridfbsm.modal import ModalModel
-from hybridfbsm.modal_id import default_max_order, identify
+from hybridfbsm.modal_id import default_max_order, equation_weights, identify
 from hybridfbsm.modal_id.lscf import poles_by_order
-from hybridfbsm.modal_id import equation_weights
 
 
 def make_data(n_out=49, n_in=18, n_f=1000, seed=0):

@@ -76,10 +76,14 @@ def main(argv=None):
 
     t_ours, t_base = [], []
     for _ in range(a.repeat):
-        t0 = time.perf_counter(); y_ours = ours(); t_ours.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        y_ours = ours()
+        t_ours.append(time.perf_counter() - t0)
     for _ in range(max(1, a.repeat // 2)):
         model._eig = None
-        t0 = time.perf_counter(); y_base = baseline(model, freq, dofs); t_base.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        y_base = baseline(model, freq, dofs)
+        t_base.append(time.perf_counter() - t0)
     to, tb = min(t_ours), min(t_base)
     diff = np.abs(y_ours - y_base).max() / np.abs(y_base).max()
     print(f"baseline (dense solve per line, full model): {tb:8.3f} s")

@@ -35,9 +35,9 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hybridfbsm import importers, jobs  # noqa: E402
+from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.coupling import Assembly, Substructure  # noqa: E402
 from hybridfbsm.interface import apply_virtual_points  # noqa: E402
-from hybridfbsm import uncertainty as unc  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,15 @@ coupled FRFs (:mod:`hybridfbsm.coupling`) -> peaks (:mod:`hybridfbsm.peaks`)
 The names below are imported on first use (PEP 562), so that importing the
 package, and ``hybridfbsm --help``, does not load numpy.
 """
-from .errors import (ConfigError, DofMismatchError, FormatError, GridError, HybridFBSMError,
-                     IllConditionedWarning, KindError)
+from .errors import (
+    ConfigError,
+    DofMismatchError,
+    FormatError,
+    GridError,
+    HybridFBSMError,
+    IllConditionedWarning,
+    KindError,
+)
 
 __version__ = "0.1.0"  # the single source of the version (pyproject reads it)
 

@@ -9,8 +9,8 @@ other flips the sign of the data.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -53,7 +53,7 @@ class Dof:
         object.__setattr__(self, "node", int(self.node))
 
     @classmethod
-    def parse(cls, text: str | "Dof", group: str | None = None) -> "Dof":
+    def parse(cls, text: str | Dof, group: str | None = None) -> Dof:
         """Parse ``"101:+X"``, ``"101:RZ"`` or ``"hull/101:-Y"``."""
         if isinstance(text, Dof):
             return text
@@ -65,7 +65,7 @@ class Dof:
         return cls(int(m["node"]), axis, -1 if m["sign"] == "-" else 1, g)
 
     @classmethod
-    def from_uff(cls, node: int, code: int, group: str = "") -> "Dof":
+    def from_uff(cls, node: int, code: int, group: str = "") -> Dof:
         """Build from a UFF node and direction code (+-1..6; 0 is not a direction)."""
         code = int(code)
         if code == 0 or abs(code) > 6:
@@ -101,7 +101,7 @@ class Dof:
         """(group, node, axis): the physical coordinate, sign ignored."""
         return (self.group, self.node, self.axis)
 
-    def with_group(self, group: str) -> "Dof":
+    def with_group(self, group: str) -> Dof:
         """The same DOF in another group (substructure)."""
         return replace(self, group=group)
 
@@ -178,7 +178,7 @@ class DofTable(Sequence):
                 out[i] = d.coord
         return out
 
-    def with_group(self, group: str) -> "DofTable":
+    def with_group(self, group: str) -> DofTable:
         """Every DOF moved to ``group``."""
         return DofTable([d.with_group(group) for d in self._dofs])
 

@@ -9,8 +9,9 @@ Operations return new objects.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
-from typing import Iterable, Literal, get_args
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -160,12 +161,12 @@ class FRF:
         return (f"FRF({self.kind}, {len(self.freq)} lines {self.freq[0]:g}-{self.freq[-1]:g} Hz, "
                 f"{len(self.outputs)} outputs x {len(self.inputs)} inputs, units {self.unit_label})")
 
-    def replace(self, **changes) -> "FRF":
+    def replace(self, **changes) -> FRF:
         """Copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
     # --------------------------------------------------------------- selection
-    def sel(self, outputs: Iterable[DofLike] | None = None, inputs: Iterable[DofLike] | None = None) -> "FRF":
+    def sel(self, outputs: Iterable[DofLike] | None = None, inputs: Iterable[DofLike] | None = None) -> FRF:
         """Select outputs and inputs by DOF (labels or Dof); returns an FRF.
 
         A requested DOF whose sign is opposite to the stored one gets its
@@ -185,7 +186,7 @@ class FRF:
             coh = None if coh is None else coh[:, :, ii]
         return replace(self, data=data, outputs=outs, inputs=ins, coherence=coh)
 
-    def band(self, f_min: float | None = None, f_max: float | None = None) -> "FRF":
+    def band(self, f_min: float | None = None, f_max: float | None = None) -> FRF:
         """Lines with f_min <= f <= f_max (Hz)."""
         lo = -np.inf if f_min is None else f_min
         hi = np.inf if f_max is None else f_max
@@ -196,7 +197,7 @@ class FRF:
         return replace(self, freq=self.freq[keep], data=self.data[keep], coherence=coh)
 
     # -------------------------------------------------------------- conversion
-    def to_kind(self, kind: str, at_zero: Literal["error", "drop"] = "error") -> "FRF":
+    def to_kind(self, kind: str, at_zero: Literal["error", "drop"] = "error") -> FRF:
         """Convert between receptance, mobility and accelerance.
 
         Multiplies by (j omega)^p. Dividing by omega at a 0 Hz line is refused
@@ -215,16 +216,16 @@ class FRF:
         factor = (1j * frf.omega) ** p
         return replace(frf, data=frf.data * factor[:, None, None], kind=kind)
 
-    def scaled(self, factor: float, units: str = "SI") -> "FRF":
+    def scaled(self, factor: float, units: str = "SI") -> FRF:
         """Values multiplied by ``factor`` (e.g. a unit factor), with new units."""
         return replace(self, data=self.data * factor, units=units)
 
     # ------------------------------------------------------------------- grids
-    def same_grid(self, other: "FRF", rtol: float = 1e-9) -> bool:
+    def same_grid(self, other: FRF, rtol: float = 1e-9) -> bool:
         """True when both FRFs have the same frequency lines."""
         return len(self.freq) == len(other.freq) and np.allclose(self.freq, other.freq, rtol=rtol, atol=1e-12)
 
-    def resample(self, freq: np.ndarray) -> "FRF":
+    def resample(self, freq: np.ndarray) -> FRF:
         """Linear interpolation (real and imaginary parts) onto ``freq`` (Hz).
 
         Explicit only: nothing resamples silently. The new grid must lie

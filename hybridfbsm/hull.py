@@ -42,9 +42,9 @@ import numpy as np
 
 from .errors import ConfigError
 from .fe.assembly import ModelBuilder
-from .fe.model import Damping, FEModel
 from .fe.beam import Section, circular_section
 from .fe.config import ConfigReader, damping_from, read_toml
+from .fe.model import Damping, FEModel
 
 #: hull = R @ shaft (shaft x -> hull z, shaft y -> hull x, shaft z -> hull y)
 R_SHAFT_TO_HULL = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -204,9 +204,9 @@ def section(st: Station, cfg: dict) -> tuple[Section, float]:
     r_st = 0.5 * st.diameter - float(stf.get("longitudinal_depth", 0.0)) / 2   # centroid radius of the bars
     I_st = A_st * r_st ** 2 / 2                   # stiffeners spread evenly round the ring
     A = shell.A + eff * A_st
-    I = shell.Iy + eff * I_st
+    I_sec = shell.Iy + eff * I_st
     k = shell.ky * shear_factor * shell.A / A     # the bars carry no shear: keep k G A of the shell only
-    sec = Section(A=A, Iy=I, Iz=I, J=shell.J, E=E, G=shell.G, rho=rho, ky=k, kz=k, Ip=shell.Ip + eff * 2 * I_st)
+    sec = Section(A=A, Iy=I_sec, Iz=I_sec, J=shell.J, E=E, G=shell.G, rho=rho, ky=k, kz=k, Ip=shell.Ip + eff * 2 * I_st)
     return sec, rho * (1 - eff) * A_st
 
 

@@ -16,8 +16,8 @@ alone:
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -70,7 +70,7 @@ class Frame:
 
     @classmethod
     def from_axes(cls, x: str | None = None, y: str | None = None, z: str | None = None,
-                  origin=(0.0, 0.0, 0.0)) -> "Frame":
+                  origin=(0.0, 0.0, 0.0)) -> Frame:
         """Frame from the global directions of the local axes.
 
         ``Frame.from_axes(x="+Z", y="+Y")`` says "the local x axis is the
@@ -89,7 +89,7 @@ class Frame:
         return cls(np.column_stack([given["x"], given["y"], given["z"]]), origin)
 
     @classmethod
-    def from_dict(cls, spec: dict) -> "Frame":
+    def from_dict(cls, spec: dict) -> Frame:
         """From a job-file table: ``{x="+Z", y="+Y", origin=[...]}`` or ``{rotation=[[...]]}``."""
         spec = dict(spec)
         origin = spec.pop("origin", (0.0, 0.0, 0.0))
@@ -242,7 +242,7 @@ class Channel:
         return self.dof.label
 
     @classmethod
-    def make(cls, spec) -> "Channel":
+    def make(cls, spec) -> Channel:
         """From a Channel, a (dof, position, direction) tuple or a dict with those keys.
 
         ``dof`` may be a :class:`~hybridfbsm.dofs.Dof` or a label (a dict may
@@ -349,7 +349,7 @@ class VirtualPoint:
             raise ConfigError(f"virtual point {self.name!r} has neither sensors nor impacts")
 
     @classmethod
-    def from_dict(cls, spec: dict) -> "VirtualPoint":
+    def from_dict(cls, spec: dict) -> VirtualPoint:
         """From a job-file table (keys as the constructor's arguments)."""
         allowed = {"name", "node", "centre", "sensors", "impacts", "n_dof", "sensor_weights",
                    "impact_weights", "group"}
@@ -360,7 +360,7 @@ class VirtualPoint:
 
     @classmethod
     def from_nodes(cls, name: str, node: int, centre, frf: FRF, sensors: Sequence[int] = (),
-                   impacts: Sequence[int] = (), n_dof: int = 6, **kw) -> "VirtualPoint":
+                   impacts: Sequence[int] = (), n_dof: int = 6, **kw) -> VirtualPoint:
         """Virtual point whose channels are all translational DOFs of the given nodes of an FRF.
 
         Positions come from the DOF coordinates of ``frf.outputs`` (sensors)

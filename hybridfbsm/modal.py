@@ -8,8 +8,8 @@ columns are computed.
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
-from typing import Iterable
 
 import numpy as np
 
@@ -83,13 +83,13 @@ class ModalModel:
     def n_modes(self) -> int:
         return len(self.freq_hz)
 
-    def mass_normalised(self) -> "ModalModel":
+    def mass_normalised(self) -> ModalModel:
         """The same model with shapes scaled to unit modal mass."""
         if self.modal_mass is None:
             return self
         return replace(self, shapes=self.shapes / np.sqrt(self.modal_mass)[None, :], modal_mass=None)
 
-    def select(self, modes: Iterable[int]) -> "ModalModel":
+    def select(self, modes: Iterable[int]) -> ModalModel:
         """Keep only the given mode indices (residuals kept as they are)."""
         m = np.asarray(list(modes), int)
         mm = None if self.modal_mass is None else self.modal_mass[m]

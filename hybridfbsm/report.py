@@ -19,8 +19,6 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from typing import Callable
-
 #: the file in a report folder listing what the report wrote (relative paths and SHA-256)
 MANIFEST = ".hybridfbsm-manifest.json"
 

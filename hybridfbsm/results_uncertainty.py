@@ -73,7 +73,8 @@ class UncertaintyResult:
         for j, name in enumerate(self.input_names):
             for r, path in enumerate(self.forces.outputs):
                 row = {"excitation": name, "bearing:direction": path, "share": self.shares["shares"][r, j],
-                       "share_low": self.shares["share_band"][0, r, j], "share_high": self.shares["share_band"][1, r, j]}
+                       "share_low": self.shares["share_band"][0, r, j],
+                       "share_high": self.shares["share_band"][1, r, j]}
                 if self.mc is not None:
                     row.update(mc_share_low=self.mc["shares"]["share_band"][0, r, j],
                                mc_share_high=self.mc["shares"]["share_band"][1, r, j])

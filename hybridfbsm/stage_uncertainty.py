@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
+from . import uncertainty as unc
 from .errors import ConfigError, DofMismatchError, FormatError
 from .results_uncertainty import UncertaintyResult
-from . import uncertainty as unc
 
 METHODS = ("linear", "monte_carlo", "both")
 LEVEL = 0.95
@@ -72,7 +72,8 @@ def _coherence_from(job, hull, path) -> np.ndarray:
     k = np.searchsorted(other.freq, hull.freq)
     k = np.clip(k, 0, len(other.freq) - 1)
     if not np.allclose(other.freq[k], hull.freq, rtol=0, atol=1e-6):
-        raise FormatError(f"{path}: its lines do not include the hull FRFs' lines {hull.freq[0]:g}-{hull.freq[-1]:g} Hz")
+        raise FormatError(f"{path}: its lines do not include the hull FRFs' lines "
+                          f"{hull.freq[0]:g}-{hull.freq[-1]:g} Hz")
     if other.units != "SI":
         raise FormatError(f"{path}: the coherence file gives no units; it must be a copy of {hull.source} with units")
     data = other.to_kind(hull.kind).data[k]

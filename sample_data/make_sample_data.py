@@ -47,14 +47,16 @@ for _p in (ROOT, HERE):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
+from samplegen import lab  # noqa: E402
+from samplegen import truth as tr  # noqa: E402
+from samplegen.labuff import write_lab_uff  # noqa: E402
+
 from hybridfbsm import hull, shaftline  # noqa: E402
 from hybridfbsm.dofs import Dof, DofTable  # noqa: E402
-from hybridfbsm.fe.model import Damping, FEModel  # noqa: E402
 from hybridfbsm.fe.lumped import offset_transform  # noqa: E402
+from hybridfbsm.fe.model import Damping, FEModel  # noqa: E402
 from hybridfbsm.frf import FRF, G0  # noqa: E402
 from hybridfbsm.modal import ModalModel  # noqa: E402
-from samplegen import lab, truth as tr  # noqa: E402
-from samplegen.labuff import write_lab_uff  # noqa: E402
 
 HULL_TOML = HERE / "hull_standin.toml"
 SHAFT_TOML = HERE / "propeller_shaft.toml"

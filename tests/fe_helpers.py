@@ -96,8 +96,8 @@ def beam(n_el: int, length: float, *, first_node: int = 1, group: str = "", rota
     R = np.eye(3) if rotation is None else np.asarray(rotation, float)
     Gm = E / (2 * (1 + nu))
     A = np.pi * diameter ** 2 / 4
-    I = np.pi * diameter ** 4 / 64
-    Ke, Me = beam_element(length / n_el, E, Gm, A, I, I, 2 * I, rho)
+    I_sec = np.pi * diameter ** 4 / 64
+    Ke, Me = beam_element(length / n_el, E, Gm, A, I_sec, I_sec, 2 * I_sec, rho)
     T = np.kron(np.eye(4), R)  # local -> frame: u_frame = T u_local
     Ke, Me = T @ Ke @ T.T, T @ Me @ T.T
     n = 6 * (n_el + 1)

@@ -13,18 +13,17 @@ Forms: spring-point offset, full 6x6 complex K and full C with tilt and cross
 terms, an oil-film journal table against speed (non-symmetric 8 coefficients,
 linear in speed), and an impedance table against frequency.
 """
+import fe_helpers as fe
 import numpy as np
 import pytest
 
-import fe_helpers as fe
-from hybridfbsm import shaftline
+from hybridfbsm import shaftline, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError, GridError
 from hybridfbsm.fe import ModelBuilder, circular_section
 from hybridfbsm.fe.lumped import offset_transform
 from hybridfbsm.shaftline.bearing_table import read_table
-from hybridfbsm import stages
 
 FREQ = np.linspace(3.0, 300.0, 60)
 OUTS = ["shaft/1:+Y", "shaft/1:+Z", "shaft/9:+X", "shaft/3:+RX", "shaft/5:+Y"]

@@ -11,7 +11,12 @@ import pytest
 from scipy import linalg
 
 from hybridfbsm.fe.blade import (
-    HUB_DOFS, BladeArray, BladeSection, blade_from_table3, gyroscopic_frequencies, natural_frequencies,
+    HUB_DOFS,
+    BladeArray,
+    BladeSection,
+    blade_from_table3,
+    gyroscopic_frequencies,
+    natural_frequencies,
 )
 
 BETA_L = np.array([1.875104069, 4.694091133, 7.854757438])

@@ -10,10 +10,10 @@ import pathlib
 import re
 from functools import lru_cache
 
+import fe_helpers as fe
 import numpy as np
 import pytest
 
-import fe_helpers as fe
 from hybridfbsm.coupling import Assembly, Connector, SingularInterfaceError, Substructure, decouple
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning, KindError
@@ -282,7 +282,7 @@ def test_cross_term_bearing_matrix_equals_monolithic():
     ia = [hull.index(8, a) for a in range(3)]
     ib = [hull.n + shaft.index(109, a) for a in range(3)]
     springs = []
-    for name, sn, hn, axes, ks, c in bearings:
+    for _name, sn, hn, axes, ks, c in bearings:
         springs.append(([hull.index(hn, g) for g in axes], [hull.n + shaft.index(sn, g) for g in axes],
                         np.diag(ks), c * np.eye(len(ks))))
     rec = fe.monolithic([hull, shaft], springs + [(ia, ib, Kt, Ct)])[0]

@@ -7,10 +7,10 @@ stiffness and viscous 6x6 damping. The coupled FRFs of the two separate
 FE models, joined through ``Connector.from_bearing``, must equal its
 inverse on every line to 1e-9 (max |Y_fbs - Y_mono| / max |Y_mono| per line).
 """
+import fe_helpers as fe
 import numpy as np
 import pytest
 
-import fe_helpers as fe
 from hybridfbsm import shaftline
 from hybridfbsm.coupling import Assembly, BearingSpec, Connector, Substructure
 from hybridfbsm.dofs import Dof

@@ -6,10 +6,20 @@ beam models from tests/fe_helpers.py.
 """
 import numpy as np
 import pytest
-
 from fe_helpers import beam, chain, monolithic, receptance, rel_err_per_line
-from hybridfbsm.coupling import (couple, couple_reduced, couple_subset, decouple_arrays, elastic_couple,
-                                 interface_condition, interface_system, lmfbs, solve_interface, sweep_reduced)
+
+from hybridfbsm.coupling import (
+    couple,
+    couple_reduced,
+    couple_subset,
+    decouple_arrays,
+    elastic_couple,
+    interface_condition,
+    interface_system,
+    lmfbs,
+    solve_interface,
+    sweep_reduced,
+)
 
 FREQ = np.linspace(0.5, 40.0, 120)
 W = 2 * np.pi * FREQ

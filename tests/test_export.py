@@ -1,10 +1,11 @@
-"""predicted.uff / predicted.h5 / bearing_forces.csv in the report folder read back by our readers, pyuff and inspect."""
+"""predicted.uff / predicted.h5 / bearing_forces.csv in the report folder, read back by our readers,
+pyuff and inspect."""
 import subprocess
 import sys
 
 import numpy as np
-import pyuff
 import pytest
+import pyuff
 
 from hybridfbsm import importers, jobs, report
 from hybridfbsm.errors import UnreliableDofWarning

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hybridfbsm.errors import ConfigError, DofMismatchError, GridError
-from hybridfbsm.fe import ModelBuilder, Damping, circular_section, offset_transform, point_mass
+from hybridfbsm.fe import Damping, ModelBuilder, circular_section, offset_transform, point_mass
 from hybridfbsm.fe.lumped import connector_matrix, diagonal6, skew
 
 E, RHO, NU = 2.06e11, 7800.0, 0.3
@@ -92,7 +92,8 @@ def test_rigid_link_equals_offset_mass():
 
     def model(link):
         a = ModelBuilder()
-        a.add_node(1, (0, 0, 0)); a.add_node(2, (0.5, 0, 0))
+        a.add_node(1, (0, 0, 0))
+        a.add_node(2, (0.5, 0, 0))
         a.add_beam(1, 2, s)
         a.fix(1)
         if link:
@@ -109,7 +110,8 @@ def test_rigid_link_equals_offset_mass():
 
 def test_massless_dof_condensation_springs_in_series():
     a = ModelBuilder()
-    a.add_node(1, (0, 0, 0)); a.add_node(2, (0, 0, 0))
+    a.add_node(1, (0, 0, 0))
+    a.add_node(2, (0, 0, 0))
     a.add_mass(2, 3.0)
     a.add_node(3, (0, 0, 0))       # massless middle point
     a.add_spring(1, None, {"x": 1e9, "y": 1e9, "z": 1e9})

@@ -10,8 +10,13 @@ import pytest
 from scipy.optimize import brentq
 
 from hybridfbsm.fe import ModelBuilder, circular_section, cowper_circular
-from hybridfbsm.fe.beam import (bending_plane, bending_plane_stiffness_by_quadrature, rotation_matrix,
-                                timoshenko_local, beam_global)
+from hybridfbsm.fe.beam import (
+    beam_global,
+    bending_plane,
+    bending_plane_stiffness_by_quadrature,
+    rotation_matrix,
+    timoshenko_local,
+)
 
 E, RHO, NU = 2.06e11, 7800.0, 0.3
 CANTILEVER = [1.8751040687, 4.6940911330, 7.8547574382]

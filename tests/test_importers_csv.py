@@ -4,10 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridfbsm import importers
-from hybridfbsm.importers import csv as fcsv
-from hybridfbsm import FRF
+from hybridfbsm import FRF, importers
 from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
+from hybridfbsm.importers import csv as fcsv
 
 
 def make_frf(n_f=20, kind="mobility", coherence=False, seed=1):

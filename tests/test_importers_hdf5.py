@@ -5,10 +5,9 @@ import h5py
 import numpy as np
 import pytest
 
-from hybridfbsm import importers
-from hybridfbsm.importers import hdf5
-from hybridfbsm import FRF, Dof
+from hybridfbsm import FRF, Dof, importers
 from hybridfbsm.errors import FormatError, GridError, KindError
+from hybridfbsm.importers import hdf5
 
 
 def make_frf(n_f=300, n_o=4, n_i=3, coherence=False, seed=2):

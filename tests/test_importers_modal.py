@@ -4,10 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridfbsm import importers
-from hybridfbsm.importers import modal_fit, uff
-from hybridfbsm import ModalModel
+from hybridfbsm import ModalModel, importers
 from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.importers import modal_fit, uff
 
 
 def make_model(complex_shapes=False, mass=True):

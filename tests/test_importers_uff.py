@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 import pyuff
 
-from hybridfbsm import importers
-from hybridfbsm.importers import uff
-from hybridfbsm import FRF, Dof
+from hybridfbsm import FRF, Dof, importers
 from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
+from hybridfbsm.importers import uff
 
 
 # ----------------------------------------------------------------- helpers

@@ -5,8 +5,7 @@ import pytest
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import ConfigError, DofMismatchError
 from hybridfbsm.frf import FRF
-from hybridfbsm.interface import (Frame, VirtualPoint, apply_virtual_points, dofs_at, frame_map,
-                                  interface_modes)
+from hybridfbsm.interface import Frame, VirtualPoint, apply_virtual_points, dofs_at, frame_map, interface_modes
 
 
 # ------------------------------------------------------------------ frames

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridfbsm import ConfigError, DofMismatchError, FRF, jobs, stages
+from hybridfbsm import FRF, ConfigError, DofMismatchError, jobs, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
 from hybridfbsm.report import MANIFEST, Report, check_target
-from hybridfbsm.results import JobResult, Setup
+from hybridfbsm.results import Setup
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
@@ -22,7 +22,8 @@ def _variant(tmp_path, old="", new="", name="job.toml"):
     text = JOB.read_text()
     assert old in text
     text = text.replace(old, new, 1)
-    for f in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff", "assembly_modal.uff"):
+    for f in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
+              "assembly_modal.uff"):
         text = text.replace(f'"{f}"', f'"{(SAMPLE / f).as_posix()}"')
     path = tmp_path / name
     path.write_text(text)

@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridfbsm import ConfigError, DofMismatchError, GridError
-from hybridfbsm import stages
+from hybridfbsm import ConfigError, DofMismatchError, GridError, stages
 from hybridfbsm.jobs import run_job
 from hybridfbsm.peaks import track_peaks
 
@@ -234,8 +233,7 @@ def test_decade_values_are_exact_powers_of_ten():
 
 
 def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
-    from hybridfbsm import importers
-    from hybridfbsm import jobs
+    from hybridfbsm import importers, jobs
 
     job = jobs.load_job(JOB)
     job.spec["output"]["kind"] = "mobility"

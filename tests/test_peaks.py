@@ -10,8 +10,17 @@ from scipy.signal import find_peaks as sp_find_peaks
 
 from hybridfbsm.errors import GridError, HybridFBSMError
 from hybridfbsm.frf import FRF
-from hybridfbsm.peaks import (PeakError, PeakTable, cmif, find_peaks, noise_level, operating_shapes,
-                              pick_peaks, pick_shapes, sum_indicator)
+from hybridfbsm.peaks import (
+    PeakError,
+    PeakTable,
+    cmif,
+    find_peaks,
+    noise_level,
+    operating_shapes,
+    pick_peaks,
+    pick_shapes,
+    sum_indicator,
+)
 
 # ----------------------------------------------------------------- the model
 # five modes; 95 and 97.85 Hz are 3 % apart with 1 % damping

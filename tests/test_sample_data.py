@@ -78,8 +78,11 @@ def test_truth_solver_equals_the_fe_layers_direct_solve():
     H = hull.build(SAMPLE / "hull_standin.toml")
     model = tr.build_truth(H, {}, [])
     outs, ins = ["46:+Y", "91:+Z", "3:+X"], ["91:+Y", "93:+X"]
-    row = lambda lbl: model.point_row("hull", int(lbl.split(":")[0]), H.nodes[int(lbl.split(":")[0])],
-                                      np.eye(3)["XYZ".index(lbl[-1])])
+
+    def row(lbl):
+        node = int(lbl.split(":")[0])
+        return model.point_row("hull", node, H.nodes[node], np.eye(3)["XYZ".index(lbl[-1])])
+
     f = np.array([3.0, 24.75, 77.5, 140.0, 240.0])
     got = tr.accelerance(model, np.array([row(o) for o in outs]), np.array([row(i) for i in ins]), f)
     ref = hull.build(SAMPLE / "hull_standin.toml", damping=Damping(kind="hysteretic", eta=eta)).frf(

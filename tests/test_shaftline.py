@@ -86,10 +86,10 @@ def test_default_layout_and_mesh(model):
 
 def _analytic_rigid_mass(ref_x=0.0):
     L, D, rho = TABLE1["L"], TABLE1["D"], TABLE1["rho_s"]
-    A, I = np.pi * D**2 / 4, np.pi * D**4 / 64
+    A, I_sec = np.pi * D**2 / 4, np.pi * D**4 / 64
     jd_prop = (TABLE3["J"][1] + TABLE3["J"][2]) / 2      # the config's "mean" choice
-    bodies = [(rho * A * L, L / 2, np.diag([rho * 2 * I * L, rho * I * L + rho * A * L**3 / 12,
-                                            rho * I * L + rho * A * L**3 / 12])),
+    bodies = [(rho * A * L, L / 2, np.diag([rho * 2 * I_sec * L, rho * I_sec * L + rho * A * L**3 / 12,
+                                            rho * I_sec * L + rho * A * L**3 / 12])),
               (TABLE1["m1"], 2.935, np.diag(TABLE1["J1"])), (TABLE1["m2"], 3.44, np.diag(TABLE1["J2"])),
               (TABLE1["m3"], 4.09, np.diag(TABLE1["J3"])), (TABLE1["m0"], 4.09, np.zeros((3, 3))),
               (TABLE3["mass"], 0.0, np.diag([TABLE3["J"][0], jd_prop, jd_prop]))]

@@ -16,11 +16,11 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from uncertainty_case import measured_frf, model  # noqa: E402
 
+from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.coupling import Connector  # noqa: E402
 from hybridfbsm.errors import ConfigError, FormatError  # noqa: E402
 from hybridfbsm.frf import FRF  # noqa: E402
 from hybridfbsm.interface import apply_virtual_points  # noqa: E402
-from hybridfbsm import uncertainty as unc  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUTS = ("hull/4:+X", "shaft/12:+Z", "hull/4:-Y")

@@ -6,7 +6,6 @@ for the first-order draws; the full Monte Carlo (recoupling per sample)
 for the first-order peak and path-share bands; the coherence formula for
 the stage's variance; a refused scheduler for the error path.
 """
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -18,7 +17,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from uncertainty_case import model  # noqa: E402
 
-from hybridfbsm import jobs, stages, stage_uncertainty  # noqa: E402
+from hybridfbsm import jobs, stage_uncertainty, stages  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.errors import ConfigError, FormatError  # noqa: E402
 from hybridfbsm.results import JobResult  # noqa: E402
@@ -132,7 +131,8 @@ def test_sample_job_stage_bands_coverage_and_explained_modes(sample_res):
         assert m["explained"] == (abs(m["error_percent"]) <= m["half_width_percent"])
         assert m["share_explained"] == pytest.approx(min(1, m["half_width_percent"] / abs(m["error_percent"])))
     assert np.allclose(u.shares["shares"].sum(axis=0), 1.0)
-    assert np.all(u.shares["share_band"][0] <= u.shares["shares"]) and np.all(u.shares["shares"] <= u.shares["share_band"][1])
+    low, high = u.shares["share_band"]
+    assert np.all(low <= u.shares["shares"]) and np.all(u.shares["shares"] <= high)
     s = u.summary()["uncertainty"]
     assert abs(s["worst_error_percent"]) == pytest.approx(sample_res.correlation.summary()["max_abs_error_percent"])
 

@@ -33,9 +33,20 @@ Layout
 from .assembly import Assembly, coupled_example, decouple
 from .bearing import BearingSpec
 from .connector import Connector
-from .kernels import (SingularInterfaceError, couple, couple_reduced, couple_subset, decouple_arrays,
-                      elastic_couple, interface_condition, interface_system, lmfbs, solve_interface,
-                      sweep_reduced, weak_connector_rows)
+from .kernels import (
+                      SingularInterfaceError,
+                      couple,
+                      couple_reduced,
+                      couple_subset,
+                      decouple_arrays,
+                      elastic_couple,
+                      interface_condition,
+                      interface_system,
+                      lmfbs,
+                      solve_interface,
+                      sweep_reduced,
+                      weak_connector_rows,
+)
 from .results import CoupledResult, SweepResult
 from .sources import Substructure
 

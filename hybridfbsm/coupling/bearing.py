@@ -10,8 +10,8 @@ DOFs at the spring point, into a coupling connector.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

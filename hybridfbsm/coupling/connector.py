@@ -11,6 +11,7 @@ from ..frf import FRF, check_grid
 from .bearing import BearingSpec
 from .sources import _match_lines
 
+
 @dataclass(frozen=True, eq=False)
 class Connector:
     """An elastic or rigid joint between DOFs of two substructures.
@@ -98,7 +99,7 @@ class Connector:
             raise ConfigError(f"connector {self.name!r}: give matrix or frf, not both")
 
     @classmethod
-    def at_points(cls, name: str, a: tuple, b: tuple, directions="XYZ", tol: float = 1e-3, **kw) -> "Connector":
+    def at_points(cls, name: str, a: tuple, b: tuple, directions="XYZ", tol: float = 1e-3, **kw) -> Connector:
         """Connector located by positions: ``a=("hull", (x, y, z))``, ``b=("shaft", (x, y, z))``.
 
         The nodes nearest to the points (global frame, within ``tol`` m)
@@ -107,7 +108,7 @@ class Connector:
         return cls(name, points=(a[0], tuple(a[1]), b[0], tuple(b[1]), directions, float(tol)), **kw)
 
     @classmethod
-    def from_bearing(cls, spec: BearingSpec, hull_dofs, freq=None) -> "Connector":
+    def from_bearing(cls, spec: BearingSpec, hull_dofs, freq=None) -> Connector:
         """The connector of a bearing: ``spec``'s shaft node to ``hull_dofs`` at the spring point.
 
         The rows are the bearing's active directions at its spring point.

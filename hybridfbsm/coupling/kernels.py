@@ -6,11 +6,12 @@ only the rows and columns asked for.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..errors import HybridFBSMError
+
 
 class SingularInterfaceError(HybridFBSMError, np.linalg.LinAlgError):
     """The interface matrix is singular on some lines (the message names them)."""
@@ -387,12 +388,12 @@ def _sweep_eig(Y0, Pe, GA, R, delta, C, out=None, max_cond: float = 1e6):
         lam[bad] = 0.0
     W = Pe @ V  # (n_f, n_o, k)
     U = np.linalg.solve(V, C @ R)  # (n_f, k, n_i)
-    O = np.ascontiguousarray((W.transpose(0, 2, 1)[:, :, :, None] * U[:, :, None, :]).reshape(n_f, k, n_o * n_i))
+    outer = np.ascontiguousarray((W.transpose(0, 2, 1)[:, :, :, None] * U[:, :, None, :]).reshape(n_f, k, n_o * n_i))
     dT = np.ascontiguousarray(delta.T)[:, None, :]  # (n_f, 1, n_v)
     w = dT / (1.0 + dT * lam[:, :, None])  # (n_f, k, n_v)
     upd = np.empty((n_f, n_v, n_o * n_i), complex) if out is None else out.reshape(n_f, n_v, n_o * n_i)
     # einsum's own loop rather than thousands of tiny (threaded) GEMMs, which stall on a busy machine
-    np.einsum("fkv,fkn->fvn", w, O, out=upd)
+    np.einsum("fkv,fkn->fvn", w, outer, out=upd)
     np.subtract(Y0.reshape(n_f, 1, n_o * n_i), upd, out=upd)
     out = np.moveaxis(upd.reshape(n_f, n_v, n_o, n_i), 1, 0)
     if np.any(bad):

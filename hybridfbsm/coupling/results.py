@@ -7,6 +7,7 @@ import numpy as np
 
 from ..frf import FRF
 
+
 @dataclass(frozen=True, eq=False)
 class CoupledResult:
     """Result of :meth:`Assembly.couple`.

@@ -5,8 +5,8 @@ global frame for the DOFs an assembly asks for.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Sequence
 
 import numpy as np
 
@@ -16,6 +16,7 @@ from ..fe.model import direct_receptance
 from ..frf import FRF, KIND_POWER, unit_factor
 from ..interface import Frame, frame_map
 from ..modal import ModalModel
+
 
 def _match_lines(have: np.ndarray, want: np.ndarray, rtol: float = 1e-9) -> np.ndarray | None:
     """Positions of ``want`` in ``have`` when every line is there, else None."""
@@ -176,13 +177,13 @@ class Substructure:
 
     @classmethod
     def from_modal(cls, name: str, model: ModalModel, *, frame: Frame | None = None,
-                   residuals: bool = True) -> "Substructure":
+                   residuals: bool = True) -> Substructure:
         """Substructure whose receptance is synthesised from modes on demand."""
         model = replace(model, dofs=model.dofs.with_group(name))
         return cls(name, frame=frame, _source=_ModalSource(model, residuals))
 
     @classmethod
-    def from_matrices(cls, name: str, M, K, dofs, C=None, *, frame: Frame | None = None) -> "Substructure":
+    def from_matrices(cls, name: str, M, K, dofs, C=None, *, frame: Frame | None = None) -> Substructure:
         """Substructure from mass (kg), stiffness (N/m) and damping (N s/m) matrices."""
         dofs = (dofs if isinstance(dofs, DofTable) else DofTable(dofs)).with_group(name)
         return cls(name, frame=frame, _source=_MatrixSource(M, K, C, dofs))
@@ -213,7 +214,7 @@ class Substructure:
         """Frequency grid (Hz) of an FRF substructure; None when any grid works."""
         return self._source.freq
 
-    def negated(self) -> "Substructure":
+    def negated(self) -> Substructure:
         """The same substructure entering with -Y (for decoupling)."""
         new = Substructure(self.name, frame=self.frame, _source=self._source)
         new.sign = -self.sign

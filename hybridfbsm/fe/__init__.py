@@ -12,9 +12,9 @@
 - :mod:`.blade`: the harmonic blade-array element (separate module).
 """
 from .assembly import Element, ModelBuilder
-from .model import Damping, Eigen, FEModel, direct_receptance
 from .beam import Section, circular_section, cowper_circular, timoshenko_local
 from .lumped import offset_transform, point_mass
+from .model import Damping, Eigen, FEModel, direct_receptance
 
 __all__ = ["ModelBuilder", "direct_receptance", "Damping", "Eigen", "Element", "FEModel", "Section", "circular_section",
            "cowper_circular", "timoshenko_local", "offset_transform", "point_mass"]

@@ -11,8 +11,8 @@ inertia) are dropped.
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 import scipy.sparse as sp
@@ -203,7 +203,7 @@ class ModelBuilder:
 
     # ------------------------------------------------------------------ build
     def build(self, group: str = "", damping: Damping | None = None, named_nodes: dict | None = None,
-              name: str = "") -> "FEModel":
+              name: str = "") -> FEModel:
         """Assemble into an :class:`FEModel` (sparse matrices, DOF table)."""
         touched = sorted({k for el in self.elements for k in el.keys})
         # full key list: every axis of every touched node, in node order
@@ -219,7 +219,9 @@ class ModelBuilder:
                     continue
                 idx = np.array([pos[k] for k in el.keys])
                 r, c = np.nonzero(A)
-                rows.append(idx[r]); cols.append(idx[c]); vals.append(A[r, c])
+                rows.append(idx[r])
+                cols.append(idx[c])
+                vals.append(A[r, c])
             if not rows:
                 return None
             return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
@@ -230,7 +232,7 @@ class ModelBuilder:
             raise ConfigError("the assembly has no mass or no stiffness")
         # constraint map q_full = T q_red
         slaves = {s: m for m, s in self.links}
-        for s, m in slaves.items():
+        for m in slaves.values():
             if m in slaves:
                 raise ConfigError(f"rigid link chains are not supported (node {m} is itself a slave)")
         active = np.zeros(nf, bool)
@@ -248,7 +250,9 @@ class ModelBuilder:
         rpos = {k: i for i, k in enumerate(red)}
         rows, cols, vals = [], [], []
         for k in red:
-            rows.append(pos[k]); cols.append(rpos[k]); vals.append(1.0)
+            rows.append(pos[k])
+            cols.append(rpos[k])
+            vals.append(1.0)
         for s, m in slaves.items():
             r = self.nodes[s].xyz - self.nodes[m].xyz
             Tl = _lumped.offset_transform(r)
@@ -257,7 +261,9 @@ class ModelBuilder:
                     continue
                 for b in range(6):
                     if Tl[a, b] != 0 and (m, b) in rpos:
-                        rows.append(pos[(s, a)]); cols.append(rpos[(m, b)]); vals.append(Tl[a, b])
+                        rows.append(pos[(s, a)])
+                        cols.append(rpos[(m, b)])
+                        vals.append(Tl[a, b])
         T = sp.coo_matrix((vals, (rows, cols)), shape=(nf, len(red))).tocsr()
         red_mats = [None if A is None else (T.T @ A @ T).tocsr() for A in (Mf, Kf, Cf, Hf)]
         red_mats = [None if A is None else ((A + A.T) * 0.5).tocsr() for A in red_mats]   # exact symmetry

@@ -117,9 +117,9 @@ def circular_section(d_out: float, E: float, rho: float, nu: float = 0.3, d_in: 
     if not (d_out > 0) or not (0 <= d_in < d_out):
         raise ConfigError(f"circular section: need 0 <= d_in < d_out, got d_out={d_out!r}, d_in={d_in!r}")
     A = np.pi / 4 * (d_out ** 2 - d_in ** 2)
-    I = np.pi / 64 * (d_out ** 4 - d_in ** 4)
+    I_sec = np.pi / 64 * (d_out ** 4 - d_in ** 4)
     k = cowper_circular(nu, d_in / d_out) if shear_coefficient == "cowper" else float(shear_coefficient)
-    return Section(A=A, Iy=I, Iz=I, J=2 * I, E=E, G=E / (2 * (1 + nu)), rho=rho, ky=k, kz=k)
+    return Section(A=A, Iy=I_sec, Iz=I_sec, J=2 * I_sec, E=E, G=E / (2 * (1 + nu)), rho=rho, ky=k, kz=k)
 
 
 # ----------------------------------------------------------------------------- shape functions

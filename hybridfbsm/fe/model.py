@@ -19,8 +19,9 @@ The FRF solvers are shared with the rest of the package: the direct solve
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable, Literal
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -263,7 +264,8 @@ class FEModel:
             G = -np.linalg.solve(Kss, K[np.ix_(s, m)])
         except np.linalg.LinAlgError:
             bad = ", ".join(self.dofs[i].label for i in s[:8])
-            raise ConfigError(f"{self.name or 'model'}: DOFs without mass are not held by any stiffness: {bad}")
+            raise ConfigError(f"{self.name or 'model'}: DOFs without mass are not held by any stiffness: "
+                              f"{bad}") from None
         Kc = K[np.ix_(m, m)] + K[np.ix_(m, s)] @ G
         lam, pm = real_modes(Kc, M[np.ix_(m, m)], self.eig_shift)
         phi = np.zeros((self.n_dof, len(lam)))

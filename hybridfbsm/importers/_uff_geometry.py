@@ -86,7 +86,7 @@ class Geometry:
     units: Units | None = None
     source: str = ""
 
-    def merge(self, other: "Geometry") -> "Geometry":
+    def merge(self, other: Geometry) -> Geometry:
         """This geometry completed by ``other`` (this one wins where both define a node or system).
 
         When both files give a dataset 164 with different length factors,
@@ -97,7 +97,7 @@ class Geometry:
         return Geometry({**other.nodes, **self.nodes}, {**other.systems, **self.systems},
                         self.units or other.units, self.source or other.source)
 
-    def _scaled(self, s: float) -> "Geometry":
+    def _scaled(self, s: float) -> Geometry:
         """This geometry with lengths times ``s``: origins, cartesian xyz, cylindrical r and z, spherical r."""
         systems = {n: replace(cs, origin=cs.origin * s) for n, cs in self.systems.items()}
         nodes = {}

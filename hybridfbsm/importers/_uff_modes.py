@@ -14,8 +14,8 @@ from hybridfbsm.errors import DofMismatchError, FormatError
 from hybridfbsm.modal import ModalModel
 
 from . import _io
-from ._uff_records import Record, _File, _floats, _scan
 from ._uff_geometry import _body_lines, _parse_164
+from ._uff_records import Record, _File, _floats, _scan
 from ._uff_write import _fmt_line, _header_151, _nodes_2411
 
 

@@ -303,7 +303,7 @@ def _function_header(f: _File, type_line: bytes, pos: int, number: int, binary: 
     where = f"{f.path}: record {number} (dataset 58{'b' if binary else ''})"
     order, n_bytes = _parse_58b_line(type_line, where) if binary else ("<", 0)
     lines = []
-    for k in range(11):
+    for _ in range(11):
         if pos >= f.size:
             raise FormatError(f"{where}: the file ends inside the 11-line function header")
         raw, pos = f.line(pos)

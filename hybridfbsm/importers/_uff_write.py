@@ -16,8 +16,16 @@ from hybridfbsm.errors import FormatError, GridError
 from hybridfbsm.frf import FRF
 
 from . import _io
-from ._uff_records import (COHERENCE_TYPE, FORCE_SPEC, FREQUENCY_SPEC, FRF_TYPE, FUNCTION_TYPES, KIND_SPEC,
-                           ORD_TYPES, _WIDTHS)
+from ._uff_records import (
+    _WIDTHS,
+    COHERENCE_TYPE,
+    FORCE_SPEC,
+    FREQUENCY_SPEC,
+    FRF_TYPE,
+    FUNCTION_TYPES,
+    KIND_SPEC,
+    ORD_TYPES,
+)
 
 
 # ==================================================================== writer
@@ -29,7 +37,7 @@ def _now() -> datetime.datetime:
     """Time stamp of written files; SOURCE_DATE_EPOCH (seconds, UTC) fixes it for reproducible files."""
     epoch = os.environ.get("SOURCE_DATE_EPOCH")
     if epoch:
-        return datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc)
+        return datetime.datetime.fromtimestamp(int(epoch), datetime.UTC)
     return datetime.datetime.now()
 
 

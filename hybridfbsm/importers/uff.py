@@ -41,9 +41,28 @@ from hybridfbsm.frf import FRF, KINDS, check_grid, check_kind, unit_factor
 from . import _io
 from ._uff_geometry import CoordSystem, Geometry, Units, _geometry, _parse_164, read_geometry, read_units
 from ._uff_modes import mode_numbers, read_modal, write_modal
-from ._uff_records import (COHERENCE_TYPE, FORCE_SPEC, FREQUENCY_SPEC, FRF_TYPE, FUNCTION_TYPES, KIND_SPEC,
-                           ORD_TYPES, SPEC_KIND, SPEC_NAMES, TIME_SPEC, Axis, FunctionHeader, Record, _FORCE_OR_GENERAL,
-                           _MOTION_OR_GENERAL, _NONE, _File, _load, _record_list, _scan)
+from ._uff_records import (
+    _FORCE_OR_GENERAL,
+    _MOTION_OR_GENERAL,
+    _NONE,
+    COHERENCE_TYPE,
+    FORCE_SPEC,
+    FREQUENCY_SPEC,
+    FRF_TYPE,
+    FUNCTION_TYPES,
+    KIND_SPEC,
+    ORD_TYPES,
+    SPEC_KIND,
+    SPEC_NAMES,
+    TIME_SPEC,
+    Axis,
+    FunctionHeader,
+    Record,
+    _File,
+    _load,
+    _record_list,
+    _scan,
+)
 from ._uff_write import write
 
 __all__ = ["read", "write", "summary", "read_functions", "read_headers", "read_geometry", "read_units",
@@ -212,7 +231,8 @@ def _dof(node: int, code: int, what: str, where: str, zero_direction, group: str
     if code == 0:
         if zero_direction is None:
             raise FormatError(f"{where}: {what} direction code 0 (a scalar, no direction) at node {node}; an FRF "
-                              "needs directions +-1..6: read it with importers.read(..., zero_direction='+Z') (for example)")
+                              "needs directions +-1..6: read it with importers.read(..., zero_direction='+Z') "
+                              "(for example)")
         return Dof.parse(f"{node}:{zero_direction}", group)
     if abs(code) > 6:
         raise FormatError(f"{where}: {what} direction code {code} at node {node} is not one of +-1..6")
@@ -359,7 +379,8 @@ def _no_frf_message(path, recs: list[Record]) -> str:
         return (f"{path}: holds no FRF (no dataset 58 record of function type 4); its {len(funcs)} "
                 f"function(s): {kinds}; read them with hybridfbsm.importers.uff.read_functions")
     sets = ", ".join(dict.fromkeys(str(r.dataset) for r in recs))
-    hint = " (geometry: read it with hybridfbsm.importers.uff.read_geometry)" if {15, 2411} & {r.dataset for r in recs} else ""
+    geometry = {15, 2411} & {r.dataset for r in recs}
+    hint = " (geometry: read it with hybridfbsm.importers.uff.read_geometry)" if geometry else ""
     hint = " (mode shapes: read it with importers.read_modal)" if 55 in {r.dataset for r in recs} else hint
     return f"{path}: holds no FRF (no dataset 58); it has datasets {sets}{hint}"
 

@@ -1,8 +1,9 @@
 """Shaft model from a configuration: mesh, propeller, motor, bearings; FRFs of the model."""
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -12,8 +13,8 @@ from ..errors import ConfigError
 from ..fe import beam as _beam
 from ..fe import lumped as _lumped
 from ..fe.assembly import ModelBuilder
-from ..fe.model import FEModel
 from ..fe.config import ConfigReader, damping_from
+from ..fe.model import FEModel
 from ..frf import FRF, KINDS
 from .config import GROUP, _as_config, _dir6, _layout, _matrix6
 

@@ -9,7 +9,6 @@ from ..errors import ConfigError
 from ..fe import lumped as _lumped
 from ..fe.config import ConfigReader, damping_from, read_toml
 
-
 GROUP = "shaft"
 LABELS = ("bending", "longitudinal", "torsion", "blade")
 

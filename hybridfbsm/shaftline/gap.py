@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import copy
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -10,7 +10,6 @@ from ..errors import ConfigError
 from .build import build
 from .config import _as_config
 from .tables import _match, _table4, mode_table, modes_rows
-
 
 # ---------------------------------------------------------------------------- Table 4 gap analysis
 #: single parameters varied by :func:`gap_analysis`: name -> (description, list of (path, mode))

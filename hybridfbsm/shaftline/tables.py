@@ -1,11 +1,10 @@
 """Modes of the shaft model with labels, and the reference (Table 4) frequencies they match."""
 from __future__ import annotations
 
-
 import numpy as np
 
-from ..fe.model import FEModel
 from ..fe.config import ConfigReader
+from ..fe.model import FEModel
 from .build import build
 from .config import LABELS, _as_config
 

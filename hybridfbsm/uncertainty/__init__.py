@@ -9,16 +9,31 @@
 
 See ``docs/uncertainty.md``.
 """
-from .model import HybridModel, connector_forces, path_shares
-from .variance import check_coherence, coherence_variance, frf_variance, noise_model_variance
+from .bands import (
+                    Band,
+                    PeakBands,
+                    PickPeaks,
+                    agreement,
+                    band_coverage,
+                    linear_band,
+                    linear_peak_bands,
+                    linear_share_bands,
+                    noise_dominated,
+                    peak_bands,
+                    robust_std,
+                    sample_band,
+                    sample_std,
+                    share_bands,
+)
 from .linear import FirstOrder, LinearResult, first_order, first_order_forces, linear_force_variance, linear_variance
+from .model import HybridModel, connector_forces, path_shares
 from .montecarlo import ConnectorForces, CoupledFRFs, SchedulerError, monte_carlo, perturbed, stderr_progress
-from .bands import (Band, PeakBands, PickPeaks, agreement, band_coverage, linear_band, noise_dominated,
-                    linear_peak_bands, linear_share_bands, peak_bands, robust_std, sample_band, sample_std,
-                    share_bands)
+from .variance import check_coherence, coherence_variance, frf_variance, noise_model_variance
 
 __all__ = ["HybridModel", "connector_forces", "path_shares", "check_coherence", "coherence_variance",
-           "frf_variance", "noise_model_variance", "FirstOrder", "first_order", "first_order_forces", "LinearResult", "linear_force_variance", "linear_variance",
+           "frf_variance", "noise_model_variance", "FirstOrder", "first_order", "first_order_forces", "LinearResult",
+           "linear_force_variance", "linear_variance",
            "ConnectorForces", "CoupledFRFs", "SchedulerError", "monte_carlo", "perturbed", "stderr_progress",
            "Band", "PeakBands", "PickPeaks", "agreement", "band_coverage", "linear_band", "noise_dominated",
-           "linear_peak_bands", "linear_share_bands", "peak_bands", "robust_std", "sample_band", "sample_std", "share_bands"]
+           "linear_peak_bands", "linear_share_bands", "peak_bands", "robust_std", "sample_band", "sample_std",
+           "share_bands"]

@@ -1,8 +1,8 @@
 """Confidence bands, noise-dominated flags, test coverage, and bands on peaks and path shares."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.stats import norm

@@ -27,7 +27,8 @@ from ..errors import GridError
 from ..frf import KIND_POWER, check_kind
 from .model import HybridModel, connector_impedance, connector_rows, force_dofs, row_names
 
-__all__ = ["LinearResult", "linear_variance", "linear_force_variance", "FirstOrder", "first_order", "first_order_forces"]
+__all__ = ["LinearResult", "linear_variance", "linear_force_variance", "FirstOrder", "first_order",
+           "first_order_forces"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,8 +10,8 @@ substructure (virtual-point reduction and frame rotation, both linear).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numpy as np
 
@@ -59,7 +59,7 @@ class HybridModel:
             object.__setattr__(self, key, tuple(getattr(self, key)))
 
     @classmethod
-    def from_setup(cls, inputs, setup, name: str = "hull") -> "HybridModel":
+    def from_setup(cls, inputs, setup, name: str = "hull") -> HybridModel:
         """From a job's ``jobs.read_inputs`` and ``jobs.setup`` results (read only).
 
         Parameters

@@ -33,8 +33,8 @@ from hybridfbsm.fe.lumped import offset_transform, point_mass
 
 # seat structure: every seat sensor and impact point is a node joined to the seat centre (spoke) and to its
 # nearest neighbours by steel tubes; each point node carries a share of the housing mass
-SEAT = {"bar_diameter_m": 0.065, "bar_inner_diameter_m": 0.050, "neighbours": 2, "point_mass_kg": 0.4, "E_pa": 2.06e11, "rho_kg_m3": 7850.0,
-        "nu": 0.3}
+SEAT = {"bar_diameter_m": 0.065, "bar_inner_diameter_m": 0.050, "neighbours": 2, "point_mass_kg": 0.4,
+        "E_pa": 2.06e11, "rho_kg_m3": 7850.0, "nu": 0.3}
 # structural damping of the truth (the prediction's shaft model has 1 % modal viscous damping instead)
 LOSS = {"hull": 0.03, "shaft": 0.02, "seat": 0.004}
 # the test's bearings: nominal stiffness (propeller_shaft.toml) x factor, complex with the loss factor
