@@ -176,7 +176,7 @@ def _write_hdf5_blocks(out, freq, outs, ins, kind, source, starts, blocks) -> st
     from .importers import hdf5
 
     with hdf5.Writer(out, freq, outs, ins, kind, "SI", source=source) as w:
-        for s, frf in zip(starts, blocks):
+        for s, frf in zip(starts, blocks, strict=True):
             w.write(s, frf.data)
     return (f"FRF({kind}, {len(freq)} lines {freq[0]:g}-{freq[-1]:g} Hz, {len(outs)} outputs x {len(ins)} "
             f"inputs, units {SI_UNITS[kind]})")

@@ -208,7 +208,7 @@ class DofTable(Sequence):
         """
         req = [Dof.parse(d) for d in dofs]
         idx = np.array([self._find(d) for d in req], dtype=int)
-        sign = np.array([d.sign * self._dofs[i].sign for d, i in zip(req, idx)], dtype=float)
+        sign = np.array([d.sign * self._dofs[i].sign for d, i in zip(req, idx, strict=True)], dtype=float)
         return idx, sign
 
     def contains(self, dof: DofLike) -> bool:

@@ -170,7 +170,7 @@ def stations(cfg: dict) -> list[Station]:
         pts = [z0, z1] + req
         pts += [b for b in base[1:-1] if all(abs(b - r) >= min_gap for r in req)]
         pts = sorted(pts)
-        for a, b in zip(pts[:-1], pts[1:]):
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
             zm = 0.5 * (a + b)
             d = d1 + (d2 - d1) * (zm - z0) / L           # stepped cone: diameter at the element middle
             n_long = max(1, int(round(np.pi * d / spacing)))
@@ -369,7 +369,7 @@ def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEMo
     k_lin = float(link.get("translation", 1e12))
     k_rot = float(link.get("rotation", 1e12))
     x_axis, y_axis = _shaft_line_xy(cfg)
-    for nid, s in zip(seat_ids, seats):
+    for nid, s in zip(seat_ids, seats, strict=True):
         z = float(s["z"])
         xyz = np.array([x_axis, y_axis, z])
         asm.add_node(nid, xyz, f"{s['name']}_seat")

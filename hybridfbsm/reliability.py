@@ -118,7 +118,7 @@ class SeatReliability:
 
     def flagged(self, threshold: float = NSR_MAX) -> list[str]:
         """DOF labels whose median NSR exceeds ``threshold``."""
-        return [d for d, v in zip(self.dofs, self.nsr_median) if not v <= threshold]
+        return [d for d, v in zip(self.dofs, self.nsr_median, strict=True) if not v <= threshold]
 
 
 def seat_reliability(frf: FRF, vp: VirtualPoint, reduced: FRF | None = None) -> SeatReliability:
@@ -190,7 +190,7 @@ class ReliabilityResult:
         used = {(f["seat"], f["dof"]) for f in self.flagged}
         rows = []
         for s in self.seats.values():
-            for d, v, r in zip(s.dofs, s.nsr_median, s.reciprocity):
+            for d, v, r in zip(s.dofs, s.nsr_median, s.reciprocity, strict=True):
                 rows.append({"seat": s.seat, "dof": d, "nsr_median": float(v), "non_reciprocity": float(r),
                              "above_threshold": bool(not v <= self.threshold),
                              "used_and_flagged": (s.seat, d) in used, "noise_from": s.source})

@@ -172,7 +172,7 @@ class Report:
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
-                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1)))
+                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1), strict=True))
         else:
             pngs = {k: _png(v) for k, v in todo.items()}
         self._figures.update(pngs)

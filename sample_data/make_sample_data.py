@@ -203,7 +203,7 @@ def monolithic(hull_model: FEModel, shaft_model: FEModel, factors: dict = BEARIN
         i_s, _ = dofs.locate([Dof(con.node_id, a, 1, shaft_model.group) for a in range(6)])
         i_h, _ = dofs.locate([Dof(seat, a, 1, hull_model.group) for a in range(6)])
         used = []
-        for dname, a in zip(con.directions, con.axes):
+        for dname, a in zip(con.directions, con.axes, strict=True):
             k = float(con.stiffness[a, a].real)
             b = np.zeros(n)
             b[i_s] += Ts[a]                     # shaft point motion along shaft axis a
@@ -284,7 +284,7 @@ def setup(seed: int = SEED, errors: dict = lab.ERRORS, seat: dict = tr.SEAT) -> 
     S = shaftline.build(SHAFT_TOML, bearings="free")
     lay = hull_channels(H)
     seqs = np.random.SeedSequence(seed).spawn(len(STREAMS))
-    rngs = {name: np.random.default_rng(s) for name, s in zip(STREAMS, seqs)}
+    rngs = {name: np.random.default_rng(s) for name, s in zip(STREAMS, seqs, strict=True)}
     seats = seat_points(lay)
     ctx = {"hull_model": H, "shaft_model": S, "layout": lay, "rngs": rngs, "seat_points": seats}
     hull_pts = [c for c in lay["outputs"] if c["role"] == "hull point"]
@@ -381,7 +381,7 @@ def modal_fit(t: dict, A: np.ndarray, rng: np.random.Generator, outputs: DofTabl
 def _test_record(t: dict) -> dict:
     return {"sensors": [s["record"] for s in t["sensors"]],
             "calibration": {c["label"] if c.get("group", "hull") == "hull" else f"{c['group']}/{c['label']}":
-                            round(float(k), 6) for c, k in zip(t["outputs"], t["cal_out"])},
+                            round(float(k), 6) for c, k in zip(t["outputs"], t["cal_out"], strict=True)},
             "impacts": [c["record"] for c in t["inputs"]], "hammer_calibration": round(t["cal_in"], 6),
             "n_sensors": len(t["sensors"]), "sensor_mass_total_kg": round(sum(s["mass_kg"] for s in t["sensors"]), 4)}
 

@@ -173,7 +173,7 @@ def monolithic(parts, springs=(), rigid=()):
     M = np.zeros((n, n))
     K = np.zeros((n, n))
     C = np.zeros((n, n))
-    for p, o in zip(parts, offsets):
+    for p, o in zip(parts, offsets, strict=True):
         sl = slice(o, o + p.n)
         M[sl, sl] += p.M
         K[sl, sl] += p.K
@@ -187,7 +187,7 @@ def monolithic(parts, springs=(), rigid=()):
     Bc = np.zeros((sum(len(np.atleast_1d(a)) for a, _ in rigid), n))
     r = 0
     for ia, ib in rigid:
-        for a, b in zip(np.atleast_1d(ia), np.atleast_1d(ib)):
+        for a, b in zip(np.atleast_1d(ia), np.atleast_1d(ib), strict=True):
             Bc[r, a] = 1.0
             Bc[r, b] = -1.0
             r += 1

@@ -83,7 +83,7 @@ def _rigid_hull():
 
 def _couple_rigid(cfg, speed=None):
     specs = shaftline.connectors(cfg, speed_rpm=speed)
-    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull"), freq=FREQ) for s, n in zip(specs, HULL_NODES)]
+    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull"), freq=FREQ) for s, n in zip(specs, HULL_NODES, strict=True)]
     _, shaft = _free_shaft(cfg, cons)
     return Assembly([_rigid_hull(), shaft], cons).couple(OUTS, INS).data
 
@@ -137,7 +137,7 @@ def _monolithic(free, hull, specs, freq, outs, ins):
     for j, f in enumerate(freq):
         w = 2 * np.pi * f
         A = K0 - w ** 2 * M
-        for s, hn in zip(specs, HULL_NODES):
+        for s, hn in zip(specs, HULL_NODES, strict=True):
             Kb, Cb = s.matrices(np.array([f]) if s.frequency_dependent else None)
             Kb, Cb = (x if x.ndim == 2 else x[0] for x in (Kb, Cb))
             Z = Kb + 1j * w * Cb
@@ -154,7 +154,7 @@ def _monolithic(free, hull, specs, freq, outs, ins):
 
 def _flexible_check(cfg, speed, freq):
     specs = shaftline.connectors(cfg, speed_rpm=speed)
-    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull"), freq=freq) for s, n in zip(specs, HULL_NODES)]
+    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull"), freq=freq) for s, n in zip(specs, HULL_NODES, strict=True)]
     free = shaftline.build(cfg, bearings="free")
     hull = _hull_beam(specs)
     labels = sorted({(d.node, d.axis) for d in free.dofs})

@@ -48,7 +48,7 @@ def _blade_points(section, n_elements, n_gauss=8):
     for e in range(n_elements):
         a, b = nodes[e], nodes[e + 1]
         length = b - a
-        for xg, wg in zip(x, w):
+        for xg, wg in zip(x, w, strict=True):
             r = a + 0.5 * length * (1 + xg)
             xi = (r - a) / length
             h, d1, d2 = _hermite(xi, length)
@@ -123,7 +123,7 @@ def _outboard_first_moment(section, r, n_gauss=8):
     x, w = np.polynomial.legendre.leggauss(n_gauss)
     cuts = np.concatenate([[r], section.r[section.r > r]])
     total = 0.0
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         s = 0.5 * (a + b) + 0.5 * (b - a) * x
         total += 0.5 * (b - a) * np.sum(w * np.interp(s, section.r, section.mu) * s)
     return total
@@ -339,7 +339,7 @@ def test_v6_hub_masses():
     array = BladeArray(n_blades, sec, 6)
     # piecewise-linear mu: exact integrals by Simpson's rule on each station interval
     m_b, j_b = 0.0, 0.0
-    for a, b, ma, mb in zip(sec.r[:-1], sec.r[1:], sec.mu[:-1], sec.mu[1:]):
+    for a, b, ma, mb in zip(sec.r[:-1], sec.r[1:], sec.mu[:-1], sec.mu[1:], strict=True):
         mid, mm = 0.5 * (a + b), 0.5 * (ma + mb)
         m_b += (b - a) * (ma + 4 * mm + mb) / 6
         j_b += (b - a) * (ma * a**2 + 4 * mm * mid**2 + mb * b**2) / 6

@@ -64,7 +64,7 @@ def beam_element(section, a, b, n_gauss=8):
     length = b - a
     mass, stiff = np.zeros((12, 12)), np.zeros((12, 12))
     slope = (np.interp(b, section.r, section.psi) - np.interp(a, section.r, section.psi)) / length   # stations on nodes
-    for xg, wg in zip(x, w):
+    for xg, wg in zip(x, w, strict=True):
         r = a + 0.5 * length * (1 + xg)
         wt = 0.5 * length * wg
         g = {k: np.interp(r, section.r, getattr(section, k)) for k in FIELDS}

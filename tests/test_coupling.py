@@ -310,7 +310,7 @@ def test_sweep_equals_direct_coupling_and_moves_axial_mode():
     asm = Assembly(subs(hull, shaft), connectors())
     values = [1e7, 1e8, 1e9]
     sw = asm.sweep("thrust", "stiffness", values, OUTPUTS, INPUTS, freq=FREQ, directions=[0])
-    for v, frf in zip(values, sw.frfs):
+    for v, frf in zip(values, sw.frfs, strict=True):
         bear = [b if b[0] != "thrust" else (b[0], b[1], b[2], b[3], (v,) + b[4][1:], b[5]) for b in BEARINGS]
         direct = Assembly(subs(hull, shaft), connectors(bearings=bear)).couple(OUTPUTS, INPUTS, freq=FREQ).data
         assert fe.rel_err_per_line(frf.data, direct).max() < TOL
@@ -334,7 +334,7 @@ def test_sweep_keeps_rigid_rows_of_the_swept_connector():
     rigid_axial = [b if b[0] != "thrust" else (b[0], b[1], b[2], b[3], (np.inf,) + b[4][1:], b[5]) for b in BEARINGS]
     asm = Assembly(subs(hull, shaft), connectors(bearings=rigid_axial))
     sw = asm.sweep("thrust", "stiffness", [1e6, 4e7], OUTPUTS, INPUTS, freq=FREQ, directions=[1, 2])
-    for v, frf in zip([1e6, 4e7], sw.frfs):
+    for v, frf in zip([1e6, 4e7], sw.frfs, strict=True):
         bear = [b if b[0] != "thrust" else (b[0], b[1], b[2], b[3], (np.inf, v, v), b[5]) for b in BEARINGS]
         direct = Assembly(subs(hull, shaft), connectors(bearings=bear)).couple(OUTPUTS, INPUTS, freq=FREQ).data
         assert fe.rel_err_per_line(frf.data, direct).max() < TOL
@@ -356,7 +356,7 @@ def test_sweep_complex_stiffness_and_damping_equal_monolithic_per_line():
     for memory_mb in (None, 1e-6):
         sw = asm.sweep("thrust", "stiffness", values, OUTPUTS, INPUTS, freq=f, directions=["X"],
                        memory_mb=memory_mb)
-        for v, frf in zip(values, sw.frfs):
+        for v, frf in zip(values, sw.frfs, strict=True):
             # monolithic truth: on the line w the loss part k eta acts as a viscous damper k eta / w
             for j, fj in enumerate(f):
                 c_eq = 50.0 + v.imag / (2 * np.pi * fj)

@@ -155,7 +155,7 @@ def test_shaftline_bearings_reach_the_grounded_model_through_a_rigid_hull():
     hull_nodes = [1001, 1002]
     hull_dofs = [Dof(n, a, 1, "hull") for n in hull_nodes for a in range(6)]
     hull = Substructure.from_matrices("hull", 1e3 * np.eye(12), 1e20 * np.eye(12), hull_dofs)
-    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull")) for s, n in zip(specs_, hull_nodes)]
+    cons = [Connector.from_bearing(s, s.dofs_at(n, "hull")) for s, n in zip(specs_, hull_nodes, strict=True)]
     shaft_dofs = sorted({d for c in cons for d in c.dofs_b} | {Dof(1, 1, 1, "shaft"), Dof(9, 0, 1, "shaft")},
                         key=lambda d: (d.node, d.axis))
     shaft = Substructure("shaft", free.frf(FREQ, [d.label for d in shaft_dofs], [d.label for d in shaft_dofs]))

@@ -142,7 +142,7 @@ def test_monolithic_test_model_equals_elastic_coupling_of_the_substructures(mode
     rows, z = [], []
     for c in cons:
         seat = g.SEAT_OF_BEARING[c.name]
-        for d, a in zip(c.directions, c.axes):
+        for d, a in zip(c.directions, c.axes, strict=True):
             k = c.stiffness[a, a].real
             b = np.zeros(nA + nB)
             b[nA + sd.index(f"{c.node_id}:+{d}")] = 1.0

@@ -192,14 +192,14 @@ def test_files_written_by_pyuff(tmp_path, binary):
     ys = [rng.normal(size=x.size) + 1j * rng.normal(size=x.size) for _ in range(4)]
     p = tmp_path / "pyuff.uff"
     pairs = [(7, 3, 1, 3), (8, -3, 1, 3), (7, 3, 2, -1), (8, -3, 2, -1)]
-    pyuff.UFF(str(p)).write_sets([_pyuff_frf(*pr, y, x, binary) for pr, y in zip(pairs, ys)], mode="add")
+    pyuff.UFF(str(p)).write_sets([_pyuff_frf(*pr, y, x, binary) for pr, y in zip(pairs, ys, strict=True)], mode="add")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pyuff's 58b byte count for complex data
         back = importers.read(p)
     assert back.kind == "accelerance" and back.units == "unknown"
     assert back.outputs.labels == ["7:+Z", "8:-Z"] and back.inputs.labels == ["1:+Z", "2:-X"]
     np.testing.assert_array_equal(back.freq, x)
-    for (i, j), y in zip([(0, 0), (1, 0), (0, 1), (1, 1)], ys):
+    for (i, j), y in zip([(0, 0), (1, 0), (0, 1), (1, 1)], ys, strict=True):
         np.testing.assert_allclose(back.data[:, i, j], y, rtol=1e-10)
     flipped = back.sel(outputs=["8:+Z"], inputs=["2:+X"])
     np.testing.assert_allclose(flipped.data[:, 0, 0], ys[3], rtol=1e-10)  # two sign flips

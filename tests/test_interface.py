@@ -100,9 +100,9 @@ def test_virtual_point_frf_exact_and_consistency_falls_with_noise():
         r = apply_virtual_points(_measured(vp, Y_vp, noise, np.random.default_rng(3)), [vp])
         figs.append((r.sensor["stern seat"].mean, r.impact["stern seat"].mean))
         chans.append(r.sensor["stern seat"].channel.mean())
-    s_fig, i_fig = zip(*figs)
-    assert all(a > b for a, b in zip(s_fig, s_fig[1:])) and all(a > b for a, b in zip(i_fig, i_fig[1:]))
-    assert all(a > b for a, b in zip(chans, chans[1:]))
+    s_fig, i_fig = zip(*figs, strict=True)
+    for falling in (s_fig, i_fig, chans):  # each worse with more noise
+        assert all(a > b for a, b in zip(falling[:-1], falling[1:], strict=True))
     assert s_fig[0] > 0.99 and s_fig[-1] < 0.9
 
 

@@ -133,7 +133,7 @@ class Connector:
         if len(hull) != len(axes):
             raise ConfigError(f"bearing {spec.name!r}: {len(hull)} hull DOFs for its {len(axes)} directions "
                               f"{list(spec.directions)}")
-        for d, a in zip(hull, axes):
+        for d, a in zip(hull, axes, strict=True):
             if d.axis != a:
                 raise ConfigError(f"bearing {spec.name!r}: hull DOF {d.full_label} does not match direction "
                                   f"{AXES[a]} (give them in the order {list(spec.directions)})")

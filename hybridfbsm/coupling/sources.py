@@ -227,7 +227,7 @@ class Substructure:
     def check(self, dofs: Sequence[Dof], role: str, why: Sequence[str]):
         """Raise DofMismatchError when a DOF is missing from the outputs or inputs."""
         table = self.outputs if role == "outputs" else self.inputs
-        for d, reason in zip(dofs, why):
+        for d, reason in zip(dofs, why, strict=True):
             for loc in self.local_dofs([d]):
                 if not table.contains(loc):
                     turned = "" if self.frame is None or self.frame.is_identity else \

@@ -114,7 +114,7 @@ def _quadrature_points(section: BladeSection, nodes: np.ndarray):
     """
     x, w = np.polynomial.legendre.leggauss(GAUSS_POINTS)
     elements, radii, weights = [], [], []
-    for e, (a, b) in enumerate(zip(nodes[:-1], nodes[1:])):
+    for e, (a, b) in enumerate(zip(nodes[:-1], nodes[1:], strict=True)):
         tol = 1e-9 * (b - a)
         inner = section.r[(section.r > a + tol) & (section.r < b - tol)]
         cuts = np.concatenate([[a], inner, [b]])
@@ -344,7 +344,7 @@ class BladeArray:
         n_dof = pats[0].Ur.shape[1]
         skew = np.zeros((n_dof, n_dof))
         mu_w = field.props["mu"] * field.weight
-        for p, (br, bt, bx) in zip(pats, self._spin_rows(order, pats, torsion=True)):
+        for p, (br, bt, bx) in zip(pats, self._spin_rows(order, pats, torsion=True), strict=True):
             for a, b in ((p.Ur, br), (p.Ut, bt), (p.Ux, bx)):
                 s = _weighted_gram(a, mu_w, b)
                 skew += s - s.T
@@ -383,7 +383,7 @@ class BladeArray:
         foreshortening = r_h * float(self.section.outboard_first_moment(r_h)[0])
         mu_w = field.props["mu"] * field.weight
         stiff = np.zeros((n_dof, n_dof))
-        for p, rows in zip(pats, self._spin_rows(order, pats, torsion=False)):
+        for p, rows in zip(pats, self._spin_rows(order, pats, torsion=False), strict=True):
             stiff += _weighted_gram(p.dv, fhat * field.weight) + _weighted_gram(p.dw_tot, fhat * field.weight)
             stiff += foreshortening * np.outer(p.beta, p.beta)
             for b in rows:
@@ -443,7 +443,7 @@ class BladeArray:
             r = self.section.r
             moment += 0.5 * self.n_blades * float(np.sum(
                 [0.5 * (b - a) * (w @ np.interp(0.5 * (a + b) + 0.5 * (b - a) * x, r, self.section.rho_Ip))
-                 for a, b in zip(r[:-1], r[1:])]))
+                 for a, b in zip(r[:-1], r[1:], strict=True)]))
         return moment
 
 

@@ -104,7 +104,7 @@ class Geometry:
         for n, (xyz, def_cs, disp_cs) in self.nodes.items():
             kind = self.systems[def_cs].type if def_cs in self.systems else 0
             mask = {1: (s, 1.0, s), 2: (s, 1.0, 1.0)}.get(kind, (s, s, s))
-            nodes[n] = (tuple(v * m for v, m in zip(xyz, mask)), def_cs, disp_cs)
+            nodes[n] = (tuple(v * m for v, m in zip(xyz, mask, strict=True)), def_cs, disp_cs)
         return Geometry(nodes, systems, self.units, self.source)
 
     def _global(self, number: int, seen=()) -> tuple[np.ndarray, np.ndarray, int]:

@@ -247,7 +247,7 @@ def _long_matrix(path, meta, skip, freq, values, coh, oc, odofs, ic, idofs, allo
     grid = check_grid(freq[rows[0]], where=str(path))
     data = np.full((n_f, n_o, n_i), np.nan, np.complex128)
     cdata = None if coh is None else np.full((n_f, n_o, n_i), np.nan)
-    for p, r in zip(present, rows):
+    for p, r in zip(present, rows, strict=True):
         i, j = divmod(int(p), n_i)
         data[:, i, j] = values[r] * (os_[r] * is_[r])
         if cdata is not None:
@@ -523,7 +523,7 @@ def _long_text(frf: FRF, values, phase_unit, digits):
             if coh:
                 cols.append(_num(frf.coherence[:, i, j], digits))
             pre = f",{o.full_label},{r.full_label},"
-            yield "".join(c[0] + pre + ",".join(c[1:]) + "\n" for c in zip(*cols))
+            yield "".join(c[0] + pre + ",".join(c[1:]) + "\n" for c in zip(*cols, strict=True))
 
 
 def _wide_text(frf: FRF, values, phase_unit, digits):

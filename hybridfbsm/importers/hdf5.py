@@ -283,7 +283,7 @@ def _subset(table: DofTable, req):
     req = [req] if isinstance(req, str) else list(req)
     idx, sign = table.locate(req)
     uniq, inv = np.unique(idx, return_inverse=True)
-    dofs = DofTable([replace(table[i], sign=Dof.parse(r).sign) for i, r in zip(idx, req)])
+    dofs = DofTable([replace(table[i], sign=Dof.parse(r).sign) for i, r in zip(idx, req, strict=True)])
     return uniq, inv, sign, dofs
 
 

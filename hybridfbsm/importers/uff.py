@@ -220,8 +220,8 @@ def _resolve_units(meanings, kind, units, source) -> tuple[str, list]:
         return "SI", factors
     if not any(known):
         return "unknown", [1.0] * len(meanings)
-    a = next(h.record for (h, _), k in zip(meanings, known) if k)
-    b = next(h.record for (h, _), k in zip(meanings, known) if not k)
+    a = next(h.record for (h, _), k in zip(meanings, known, strict=True) if k)
+    b = next(h.record for (h, _), k in zip(meanings, known, strict=True) if not k)
     raise KindError(f"{source}: inconsistent units: record {a} has units but record {b} has none; pass units= "
                     "to declare them for all")
 
@@ -314,7 +314,7 @@ def _fill(f: _File, plans: list[_Plan], lines: slice, factors, allow_missing) ->
     n_f = lines.stop - lines.start
     data = np.empty((n_f, len(outs), len(ins)), np.complex128)
     owner = -np.ones((len(outs), len(ins)), int)
-    for k, (p, ((i, si), (j, sj))) in enumerate(zip(plans, pos)):
+    for k, (p, ((i, si), (j, sj))) in enumerate(zip(plans, pos, strict=True)):
         where = p.head.where(f.path)
         _, y = _load(f, p.head, where, lines)
         _io.check_values(y, where, allow_nan=allow_missing)

@@ -47,7 +47,7 @@ def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
             j = np.argmax(np.where(counts > 1, counts - ideal, -np.inf))
             counts[j] -= 1
     xs = [keys[0]]
-    for a, b, m in zip(keys[:-1], keys[1:], counts):
+    for a, b, m in zip(keys[:-1], keys[1:], counts, strict=True):
         xs.extend(np.linspace(a, b, m + 1)[1:])
     return np.array(xs)
 

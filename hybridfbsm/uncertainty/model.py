@@ -176,7 +176,7 @@ def connector_rows(model: HybridModel):
     """Per connector row: (connector, row index, side-a Dof, side-b Dof), resolved groups."""
     rows = []
     for c in model.connectors:
-        for r, (a, b) in enumerate(zip(c.dofs_a, c.dofs_b)):
+        for r, (a, b) in enumerate(zip(c.dofs_a, c.dofs_b, strict=True)):
             rows.append((c, r, model.owner(a), model.owner(b)))
     return rows
 

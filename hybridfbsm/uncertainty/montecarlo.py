@@ -135,7 +135,7 @@ def _run_local(model, variance, statistic, chunks, workers, report):
         return results
     with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(model, variance, statistic)) as pool:
         results = []
-        for c, res in zip(chunks, pool.map(_worker_chunk, chunks)):
+        for c, res in zip(chunks, pool.map(_worker_chunk, chunks), strict=True):
             results.append(res)
             report(len(c))
         return results
