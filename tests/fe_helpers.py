@@ -173,7 +173,7 @@ def monolithic(parts, springs=(), rigid=()):
     M = np.zeros((n, n))
     K = np.zeros((n, n))
     C = np.zeros((n, n))
-    for p, o in zip(parts, offsets, strict=True):
+    for p, o in zip(parts, offsets[:-1], strict=True):
         sl = slice(o, o + p.n)
         M[sl, sl] += p.M
         K[sl, sl] += p.K
