@@ -42,9 +42,9 @@ import numpy as np
 
 from .errors import ConfigError
 from .fe.assembly import ModelBuilder
-from .fe.model import Damping, FEModel
 from .fe.beam import Section, circular_section
 from .fe.config import ConfigReader, damping_from, read_toml
+from .fe.model import Damping, FEModel
 
 #: hull = R @ shaft (shaft x -> hull z, shaft y -> hull x, shaft z -> hull y)
 R_SHAFT_TO_HULL = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -170,7 +170,7 @@ def stations(cfg: dict) -> list[Station]:
         pts = [z0, z1] + req
         pts += [b for b in base[1:-1] if all(abs(b - r) >= min_gap for r in req)]
         pts = sorted(pts)
-        for a, b in zip(pts[:-1], pts[1:]):
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
             zm = 0.5 * (a + b)
             d = d1 + (d2 - d1) * (zm - z0) / L           # stepped cone: diameter at the element middle
             n_long = max(1, int(round(np.pi * d / spacing)))
@@ -204,9 +204,9 @@ def section(st: Station, cfg: dict) -> tuple[Section, float]:
     r_st = 0.5 * st.diameter - float(stf.get("longitudinal_depth", 0.0)) / 2   # centroid radius of the bars
     I_st = A_st * r_st ** 2 / 2                   # stiffeners spread evenly round the ring
     A = shell.A + eff * A_st
-    I = shell.Iy + eff * I_st
+    I_sec = shell.Iy + eff * I_st
     k = shell.ky * shear_factor * shell.A / A     # the bars carry no shear: keep k G A of the shell only
-    sec = Section(A=A, Iy=I, Iz=I, J=shell.J, E=E, G=shell.G, rho=rho, ky=k, kz=k, Ip=shell.Ip + eff * 2 * I_st)
+    sec = Section(A=A, Iy=I_sec, Iz=I_sec, J=shell.J, E=E, G=shell.G, rho=rho, ky=k, kz=k, Ip=shell.Ip + eff * 2 * I_st)
     return sec, rho * (1 - eff) * A_st
 
 
@@ -369,7 +369,7 @@ def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEMo
     k_lin = float(link.get("translation", 1e12))
     k_rot = float(link.get("rotation", 1e12))
     x_axis, y_axis = _shaft_line_xy(cfg)
-    for nid, s in zip(seat_ids, seats):
+    for nid, s in zip(seat_ids, seats, strict=True):
         z = float(s["z"])
         xyz = np.array([x_axis, y_axis, z])
         asm.add_node(nid, xyz, f"{s['name']}_seat")

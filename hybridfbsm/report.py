@@ -19,8 +19,6 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from typing import Callable
-
 #: the file in a report folder listing what the report wrote (relative paths and SHA-256)
 MANIFEST = ".hybridfbsm-manifest.json"
 
@@ -174,7 +172,7 @@ class Report:
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
-                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1)))
+                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1), strict=True))
         else:
             pngs = {k: _png(v) for k, v in todo.items()}
         self._figures.update(pngs)

@@ -86,7 +86,7 @@ class Geometry:
     units: Units | None = None
     source: str = ""
 
-    def merge(self, other: "Geometry") -> "Geometry":
+    def merge(self, other: Geometry) -> Geometry:
         """This geometry completed by ``other`` (this one wins where both define a node or system).
 
         When both files give a dataset 164 with different length factors,
@@ -97,14 +97,14 @@ class Geometry:
         return Geometry({**other.nodes, **self.nodes}, {**other.systems, **self.systems},
                         self.units or other.units, self.source or other.source)
 
-    def _scaled(self, s: float) -> "Geometry":
+    def _scaled(self, s: float) -> Geometry:
         """This geometry with lengths times ``s``: origins, cartesian xyz, cylindrical r and z, spherical r."""
         systems = {n: replace(cs, origin=cs.origin * s) for n, cs in self.systems.items()}
         nodes = {}
         for n, (xyz, def_cs, disp_cs) in self.nodes.items():
             kind = self.systems[def_cs].type if def_cs in self.systems else 0
             mask = {1: (s, 1.0, s), 2: (s, 1.0, 1.0)}.get(kind, (s, s, s))
-            nodes[n] = (tuple(v * m for v, m in zip(xyz, mask)), def_cs, disp_cs)
+            nodes[n] = (tuple(v * m for v, m in zip(xyz, mask, strict=True)), def_cs, disp_cs)
         return Geometry(nodes, systems, self.units, self.source)
 
     def _global(self, number: int, seen=()) -> tuple[np.ndarray, np.ndarray, int]:

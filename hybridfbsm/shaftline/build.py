@@ -1,8 +1,9 @@
 """Shaft model from a configuration: mesh, propeller, motor, bearings; FRFs of the model."""
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -12,8 +13,8 @@ from ..errors import ConfigError
 from ..fe import beam as _beam
 from ..fe import lumped as _lumped
 from ..fe.assembly import ModelBuilder
-from ..fe.model import FEModel
 from ..fe.config import ConfigReader, damping_from
+from ..fe.model import FEModel
 from ..frf import FRF, KINDS
 from .config import GROUP, _as_config, _dir6, _layout, _matrix6
 
@@ -46,7 +47,7 @@ def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
             j = np.argmax(np.where(counts > 1, counts - ideal, -np.inf))
             counts[j] -= 1
     xs = [keys[0]]
-    for a, b, m in zip(keys[:-1], keys[1:], counts):
+    for a, b, m in zip(keys[:-1], keys[1:], counts, strict=True):
         xs.extend(np.linspace(a, b, m + 1)[1:])
     return np.array(xs)
 
