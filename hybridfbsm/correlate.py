@@ -301,6 +301,111 @@ def pair_modes(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, fr
     raise CorrelationError(f"method must be 'greedy' or 'hungarian', got {method!r}")
 
 
+def subspace_mac(phi_a, phi_b) -> float:
+    """cos^2 of the largest principal angle between the spans of two shape sets.
+
+    For one mode on each side it is their MAC. For a close pair against a
+    close pair it is 1 when the two test shapes span the same plane as the
+    two model shapes, however each side mixes them; with k_a != k_b modes the
+    smaller set is compared with its projection onto the larger span.
+
+    Parameters
+    ----------
+    phi_a : (n_dof, k_a) or (n_dof,) array
+    phi_b : (n_dof, k_b) or (n_dof,) array
+        Shapes at the same DOFs (complex allowed), linearly independent columns.
+
+    Returns
+    -------
+    float in [0, 1]
+    """
+    a, b = _shapes(phi_a, "phi_a"), _shapes(phi_b, "phi_b")
+    _same_dofs(a, b, "phi_a", "phi_b")
+    _norms(a, "phi_a")
+    _norms(b, "phi_b")
+    qa, qb = np.linalg.qr(a)[0], np.linalg.qr(b)[0]
+    s = np.linalg.svd(qa.conj().T @ qb, compute_uv=False)
+    return float(min(1.0, s.min() ** 2))
+
+
+def close_groups(freq, close: float = 0.01) -> list[list[int]]:
+    """Indices of modes chained by relative frequency gaps <= ``close`` (each group sorted by frequency).
+
+    Returns
+    -------
+    list of lists of int
+        Every index once; groups in increasing frequency.
+    """
+    f = np.asarray(freq, float)
+    order = np.argsort(f, kind="stable")
+    groups: list[list[int]] = []
+    for k in order:
+        if groups and f[k] - f[groups[-1][-1]] <= close * f[groups[-1][-1]]:
+            groups[-1].append(int(k))
+        else:
+            groups.append([int(k)])
+    return groups
+
+
+def pair_mode_groups(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, freq_window: float = 0.2,
+                     close: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Pair test and model modes one-to-one, close modes as groups by subspace angles.
+
+    1. Each side's modes are grouped by :func:`close_groups` (relative gap <= ``close``).
+    2. A test group and a model group are candidates when some pair of their
+       modes lies within ``freq_window``; their score is :func:`subspace_mac`
+       of the group shapes (the MAC for two single modes).
+    3. Candidates with score >= ``mac_min`` are taken best first (ties:
+       smaller frequency difference), each group once.
+    4. Inside a taken pair of groups, modes are paired in frequency order when
+       both have as many; otherwise by the greatest total MAC
+       (``linear_sum_assignment``), the surplus modes staying unpaired.
+
+    Returns
+    -------
+    pairs : (n_pairs, 2) int array
+        ``(test_index, model_index)``, sorted by test index.
+    score : (n_pairs,) array
+        The group score (subspace MAC) each pair was admitted with.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    ft, fm = _freqs(f_test, "f_test"), _freqs(f_model, "f_model")
+    a, b = _shapes(phi_test, "phi_test"), _shapes(phi_model, "phi_model")
+    if a.shape[1] != len(ft) or b.shape[1] != len(fm):
+        raise CorrelationError(f"{len(ft)} test and {len(fm)} model frequencies but shapes give "
+                               f"{a.shape[1]} and {b.shape[1]} modes")
+    if not 0 <= mac_min <= 1:
+        raise CorrelationError(f"mac_min must lie in [0, 1], got {mac_min!r}")
+    window = _in_window(ft, fm, freq_window)
+    m = mac(a, b)
+    gt, gm = close_groups(ft, close), close_groups(fm, close)
+    cand = []
+    for p, g in enumerate(gt):
+        for q, h in enumerate(gm):
+            if window[np.ix_(g, h)].any():
+                score = subspace_mac(a[:, g], b[:, h])
+                if score >= mac_min:
+                    gap = abs(np.mean(fm[h]) - np.mean(ft[g])) / np.mean(ft[g])
+                    cand.append((-score, gap, p, q, score))
+    used_t, used_m, pairs, scores = set(), set(), [], []
+    for _, _, p, q, score in sorted(cand):
+        if p in used_t or q in used_m:
+            continue
+        used_t.add(p)
+        used_m.add(q)
+        g, h = gt[p], gm[q]
+        if len(g) == len(h):
+            inner = list(zip(g, h))
+        else:
+            rows, cols = linear_sum_assignment(-m[np.ix_(g, h)])
+            inner = [(g[i], h[j]) for i, j in zip(rows, cols)]
+        pairs += inner
+        scores += [score] * len(inner)
+    order = np.argsort([i for i, _ in pairs], kind="stable")
+    return _as_pairs(pairs), np.asarray(scores, float)[order] if scores else np.zeros(0)
+
+
 def pair_frequencies(f_test, f_model, *, freq_window: float = 0.2) -> np.ndarray:
     """Pair test and model modes one-to-one by frequency alone.
 

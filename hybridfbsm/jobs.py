@@ -37,6 +37,7 @@ _SCHEMA = {
     "test": {"frf": (_STR, True), "modal": (_STR, False), "hull_nodes": (_LIST, False),
              "input_names": (_TABLE, False)},
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
+    "modal": {"max_order": (_INT, False), "weighting": (_STR, False), "close": (_NUM, False)},
     "sweep": {"name": (_STR, False), "bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, True),
               "n": (_INT, False), "also": (_LIST, False), "input": (_STR, False), "outputs": (_LIST, False)},
 }

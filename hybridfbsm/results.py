@@ -8,7 +8,6 @@ axes (imported when called), ``summary()`` gives the part of the job's
 """
 from __future__ import annotations
 
-import string
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,10 +16,28 @@ import numpy as np
 TRACK_MIN_SHARE = 0.6
 
 
-def tags(n: int) -> list[str]:
-    """Letters a, b, ..., z, aa, ab, ... naming ``n`` peaks or modes."""
-    letters = string.ascii_lowercase
-    return [letters[i] if i < 26 else letters[i // 26 - 1] + letters[i % 26] for i in range(n)]
+def mode_tags(n: int, prefix: str) -> list[str]:
+    """The tags of ``n`` modes: ``T1..Tn`` (prefix "T": identified test modes), ``P1..Pn`` (predicted).
+
+    The one naming scheme of the figures, tables and summary: a figure marks
+    the predicted modes P<k>, the tables name test modes T<k> and predicted
+    modes P<k>, and an FRF peak carries the tag of the identified mode it
+    falls on (:func:`nearest_tags`).
+    """
+    return [f"{prefix}{k + 1}" for k in range(n)]
+
+
+def nearest_tags(peaks_hz, modes_hz, tags: list, rel_tol: float = 0.01) -> list[str]:
+    """Tag of the identified mode nearest each peak, "" when none lies within ``rel_tol`` (relative)."""
+    modes_hz = np.asarray(modes_hz, float)
+    out = []
+    for f in np.atleast_1d(np.asarray(peaks_hz, float)):
+        if len(modes_hz) == 0:
+            out.append("")
+            continue
+        k = int(np.argmin(np.abs(modes_hz - f)))
+        out.append(tags[k] if abs(modes_hz[k] - f) <= rel_tol * f else "")
+    return out
 
 
 def is_decade(v: float) -> bool:
@@ -126,11 +143,6 @@ class PeakResult:
     predicted: object
     test: object
 
-    @property
-    def tags(self) -> list[str]:
-        """Tags (a, b, ...) of the predicted peaks, as marked in the figures."""
-        return tags(len(self.predicted))
-
     def to_frame(self):
         """Both tables stacked, with a column ``source`` ("prediction" / "test")."""
         import pandas as pd
@@ -146,67 +158,164 @@ class PeakResult:
                 "test_peaks_hz": self.test.frequency_hz.tolist()}
 
 
+# ----------------------------------------------------------------------------- identified modes
+def _mode_records(est, tags: list) -> list[dict]:
+    return [{"tag": t, "frequency_hz": float(f), "damping": float(z), "mpc": float(c), "mpd_deg": float(d)}
+            for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd)]
+
+
+@dataclass
+class ModalResult:
+    """Modes identified from the test FRFs and from the predicted FRFs (:mod:`hybridfbsm.modal_id`).
+
+    Parameters
+    ----------
+    test : ModalEstimate
+        From the test FRFs in the job's band (shapes at the test outputs).
+    predicted : ModalEstimate
+        From the coupled FRFs at the test's outputs, with the test's inputs
+        and every other translation of the excitation node as references.
+    band : (lo_hz, hi_hz)
+    weighting : str
+        Equation weighting used for the test (the prediction has no noise
+        estimate and uses per-output rms).
+    """
+
+    test: object
+    predicted: object
+    band: tuple
+    weighting: str = "rms"
+
+    @property
+    def test_tags(self) -> list[str]:
+        """T1..Tn, the identified test modes by frequency."""
+        return mode_tags(self.test.n_modes, "T")
+
+    @property
+    def predicted_tags(self) -> list[str]:
+        """P1..Pm, the identified predicted modes by frequency."""
+        return mode_tags(self.predicted.n_modes, "P")
+
+    def to_frame(self):
+        """Both mode lists stacked: source, tag, frequency_hz, damping, mpc, mpd_deg."""
+        import pandas as pd
+
+        rows = [{"source": "test", **r} for r in _mode_records(self.test, self.test_tags)]
+        rows += [{"source": "prediction", **r} for r in _mode_records(self.predicted, self.predicted_tags)]
+        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg"])
+
+    def plot(self, which: str = "test", ax=None):
+        """Stabilisation diagram of the test ("test") or of the prediction ("predicted"); returns the figure."""
+        est = {"test": self.test, "predicted": self.predicted}[which]
+        return est.diagram.plot(ax=ax).figure
+
+    def summary(self) -> dict:
+        """``test_modes`` and ``predicted_modes``: tag, frequency_hz, damping, mpc, mpd_deg each."""
+        return {"test_modes": _mode_records(self.test, self.test_tags),
+                "predicted_modes": _mode_records(self.predicted, self.predicted_tags)}
+
+
 # ----------------------------------------------------------------------------- correlation
 @dataclass
 class CorrelationResult:
-    """Test against prediction: peak pairs by frequency, and modes paired by MAC.
+    """Test against prediction: FRF peaks by frequency, identified modes by frequency and MAC.
 
     Parameters
     ----------
     test_freq, test_damping : (n_t,) arrays
         FRF peaks of the test (Hz, damping ratio).
     model_freq : (n_m,) array
-        Predicted peaks (Hz).
+        Predicted FRF peaks (Hz).
     frf_pairs : (n, 2) int array
         (test peak, predicted peak) pairs by frequency.
-    modes : ModalModel or None
-        Test modes of the modal fit in the band (None without a fit, or when
-        no mode or no predicted peak lies in the band).
-    mac : (n_modes, n_m) array or None
-        MAC of the test shapes against the model shapes (first singular
-        vector of the predicted FRF matrix at each peak).
+    peak_tags, model_peak_tags : lists of str
+        Tag (T<k> / P<k>) of the identified mode each test / predicted peak
+        lies on ("" when none within 1 %).
+    modes : ModalResult or None
+        The identified test and predicted modes.
+    mac : (n_T, n_P) array or None
+        MAC of the identified test shapes against the predicted ones.
     mode_pairs : (n, 2) int array or None
-        (test mode, predicted peak) pairs by MAC within the window.
+        (test mode, predicted mode) pairs
+        (:func:`hybridfbsm.correlate.pair_mode_groups`).
+    pair_score : (n,) array or None
+        Subspace MAC of the group each pair came from (= MAC for single modes).
+    automac_test, automac_predicted : arrays or None
+    file_modes : ModalModel or None
+        Modes of the job's modal file in the band, at the test outputs.
+    file_mac, file_pairs, file_score : arrays or None
+        The modal file's modes against the identified test modes.
     note : str
-        Why no mode pairing was done, when it was not.
+        Why a pairing was not done, when it was not.
     """
 
     test_freq: np.ndarray
     test_damping: np.ndarray
     model_freq: np.ndarray
     frf_pairs: np.ndarray
-    modes: object | None = None
+    peak_tags: list = field(default_factory=list)
+    model_peak_tags: list = field(default_factory=list)
+    modes: ModalResult | None = None
     mac: np.ndarray | None = None
     mode_pairs: np.ndarray | None = None
+    pair_score: np.ndarray | None = None
+    automac_test: np.ndarray | None = None
+    automac_predicted: np.ndarray | None = None
+    file_modes: object | None = None
+    file_mac: np.ndarray | None = None
+    file_pairs: np.ndarray | None = None
+    file_score: np.ndarray | None = None
     note: str = ""
-    modal_given: bool = False
 
     def frf_frame(self):
-        """Test FRF peaks paired with predicted peaks (error % = 100 (model - test) / test)."""
+        """Test FRF peaks paired with predicted peaks (error % = 100 (model - test) / test), mode tags."""
         from .correlate import paired_table
 
-        return paired_table(self.test_freq, self.test_damping, self.model_freq, self.frf_pairs,
-                            tags=tags(len(self.test_freq)))
+        tags = self.peak_tags or [""] * len(self.test_freq)
+        table = paired_table(self.test_freq, self.test_damping, self.model_freq, self.frf_pairs, tags=tags)
+        model_tags = self.model_peak_tags or [""] * len(self.model_freq)
+        table.insert(table.columns.get_loc("model_mode"), "model_tag",
+                     [model_tags[j] for j in table["model_mode"]])
+        return table
 
     def to_frame(self):
-        """Paired test modes (frequency error %, MAC); None without a mode pairing."""
-        from .correlate import paired_table
-
+        """Paired identified modes: tags, frequencies, damping, error %, MAC, subspace MAC; None without modes."""
         if self.mode_pairs is None:
             return None
-        return paired_table(self.modes.freq_hz, self.modes.damping, self.model_freq, self.mode_pairs, self.mac,
-                            tags=tags(self.modes.n_modes))
+        m = self.modes
+        return _pair_table(m.test, m.predicted, self.mode_pairs, self.mac, self.pair_score, m.test_tags,
+                           m.predicted_tags)
+
+    def file_frame(self):
+        """The modal file's modes (F<k>) paired with the identified test modes (T<k>); None without a file."""
+        if self.file_pairs is None:
+            return None
+        from .correlate import paired_table
+
+        fm = self.file_modes
+        table = paired_table(fm.freq_hz, fm.damping, self.modes.test.frequency_hz, self.file_pairs, self.file_mac,
+                             tags=mode_tags(fm.n_modes, "F"))
+        table.insert(table.columns.get_loc("model_mode"), "test_tag",
+                     [self.modes.test_tags[j] for j in table["model_mode"]])
+        table = table.rename(columns={"test_mode": "file_mode", "test_freq_hz": "file_freq_hz",
+                                      "test_damping": "file_damping", "model_mode": "test_mode",
+                                      "model_freq_hz": "test_freq_hz"})
+        table["test_damping"] = self.modes.test.damping[table["test_mode"].to_numpy(int)]
+        table["subspace_mac"] = _score_column(table["file_mode"], self.file_pairs, self.file_score)
+        return table
 
     def plot(self, ax=None):
-        """The MAC matrix as a heat map; returns the figure."""
+        """The MAC of the identified test modes against the predicted modes; returns the figure."""
         from . import plots
 
-        return plots.plot_mac(self.mac, *self.mac_labels(), title="MAC: test modes vs prediction", ax=ax)
+        return plots.plot_mac(self.mac, *self.mac_labels(), title="MAC: identified test vs predicted modes",
+                              ax=ax)
 
     def mac_labels(self) -> tuple[list[str], list[str]]:
-        """Row (tag and Hz of each test mode) and column (Hz of each predicted peak) labels of the MAC."""
-        rows = [f"{t} {f:.1f}" for t, f in zip(tags(self.modes.n_modes), self.modes.freq_hz)]
-        return rows, [f"{f:.1f}" for f in self.model_freq]
+        """Row (T<k> and Hz) and column (P<k> and Hz) labels of the MAC."""
+        m = self.modes
+        return ([f"{t} {f:.1f}" for t, f in zip(m.test_tags, m.test.frequency_hz)],
+                [f"{t} {f:.1f}" for t, f in zip(m.predicted_tags, m.predicted.frequency_hz)])
 
     def errors(self) -> np.ndarray:
         """|frequency error| (%) of the mode pairs."""
@@ -214,16 +323,38 @@ class CorrelationResult:
         return np.abs(table["error_percent"].to_numpy(float)) if table is not None and len(table) else np.array([])
 
     def summary(self) -> dict:
-        """``frf_peak_pairs`` and, with a modal fit, the paired modes and their counts."""
+        """``frf_peak_pairs`` and, with identified modes, the paired modes, their counts and worst figures."""
         out = {"frf_peak_pairs": self.frf_frame().to_dict(orient="records")}
-        if not self.modal_given or len(self.model_freq) == 0:
-            return out
         if self.mode_pairs is None:
-            return {**out, "n_test_modes": 0, "n_paired": 0}
-        err = self.errors()
-        return {**out, "paired_modes": self.to_frame().to_dict(orient="records"),
-                "n_test_modes": int(self.modes.n_modes), "n_paired": int(len(self.mode_pairs)),
-                "max_abs_error_percent": float(err.max()) if len(err) else None}
+            return out
+        table, err = self.to_frame(), self.errors()
+        out.update({"paired_modes": table.to_dict(orient="records"), "n_test_modes": int(self.modes.test.n_modes),
+                    "n_predicted_modes": int(self.modes.predicted.n_modes), "n_paired": int(len(self.mode_pairs)),
+                    "max_abs_error_percent": float(err.max()) if len(err) else None,
+                    "min_pair_mac": float(table["mac"].min()) if len(table) else None})
+        files = self.file_frame()
+        if files is not None:
+            out.update({"modal_file_pairs": files.to_dict(orient="records"),
+                        "n_modal_file_modes": int(self.file_modes.n_modes), "n_modal_file_paired": len(files)})
+        return out
+
+
+def _score_column(index_column, pairs, score) -> list:
+    by_test = {int(i): float(s) for (i, _), s in zip(pairs, score)}
+    return [by_test[int(i)] for i in index_column]
+
+
+def _pair_table(test, model, pairs, mac_matrix, score, test_tags, model_tags):
+    """Paired identified modes: tag, test_mode, test_freq_hz, test_damping, model_tag, model_mode,
+    model_freq_hz, model_damping, error_percent, mac, subspace_mac (by test frequency)."""
+    from .correlate import paired_table
+
+    table = paired_table(test.frequency_hz, test.damping, model.frequency_hz, pairs, mac_matrix, tags=test_tags)
+    table.insert(table.columns.get_loc("model_mode"), "model_tag", [model_tags[j] for j in table["model_mode"]])
+    table.insert(table.columns.get_loc("model_freq_hz") + 1, "model_damping",
+                 model.damping[table["model_mode"].to_numpy(int)])
+    table["subspace_mac"] = _score_column(table["test_mode"], pairs, score)
+    return table
 
 
 # ----------------------------------------------------------------------------- load paths
@@ -378,6 +509,7 @@ class JobResult:
     setup: Setup | None = None
     prediction: Prediction | None = None
     peaks: PeakResult | None = None
+    modes: ModalResult | None = None
     correlation: CorrelationResult | None = None
     load_paths: LoadPaths | None = None
     sweeps: list | None = None
@@ -394,7 +526,7 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
-        for part in (self.peaks, self.correlation, self.load_paths):
+        for part in (self.peaks, self.modes, self.correlation, self.load_paths):
             if part is not None:
                 out.update(part.summary())
         out.update(sweeps_summary(self.sweeps or []))

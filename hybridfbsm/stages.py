@@ -1,6 +1,6 @@
 """The stages of a job, each returning a typed result (:mod:`hybridfbsm.results`).
 
-inputs -> setup -> prediction -> peaks -> correlation -> load paths -> sweeps.
+inputs -> setup -> prediction -> peaks -> modes -> correlation -> load paths -> sweeps.
 Each stage is a function of the :class:`~hybridfbsm.results.JobResult`
 built so far and returns its own result; :data:`STAGES` lists them in
 order and :func:`run_stages` runs them. A notebook user may run them one
@@ -33,8 +33,8 @@ from .dofs import Dof, DofTable
 from .errors import ConfigError, DofMismatchError, GridError, IllConditionedWarning
 from .frf import FRF, unit_factor
 from .interface import Frame, VirtualPoint, apply_virtual_points
-from .results import (CorrelationResult, Inputs, JobResult, LoadPaths, PeakResult, Prediction, Setup, SweepStudy,
-                      SweepTrack)
+from .results import (CorrelationResult, Inputs, JobResult, LoadPaths, ModalResult, PeakResult, Prediction, Setup,
+                      SweepStudy, SweepTrack, nearest_tags)
 
 
 # ----------------------------------------------------------------------------- frames and labels
@@ -197,7 +197,64 @@ def find_peaks(res: JobResult) -> PeakResult:
     return PeakResult(_cmif_peaks(res.prediction.frf, settings), _cmif_peaks(res.inputs.test_frf, settings))
 
 
-# ----------------------------------------------------------------------------- stage 5: correlation
+# ----------------------------------------------------------------------------- stage 5: modes
+#: modal identification settings of a job ([modal] table, docs/job.md)
+MODAL_DEFAULTS = {"max_order": None, "weighting": "rms", "close": 0.01}
+
+
+def modal_settings(job) -> dict:
+    """The job's ``[modal]`` settings with defaults; a ConfigError names the job file and key."""
+    from .modal_id import default_max_order
+
+    s = {**MODAL_DEFAULTS, **job.table("modal")}
+    if s["weighting"] not in ("rms", "coherence", "auto", "none"):
+        raise ConfigError(f"{job.path}: [modal] weighting = {s['weighting']!r}: expected rms, coherence, auto "
+                          "or none")
+    if s["max_order"] is not None and not 2 <= s["max_order"] <= 100:
+        raise ConfigError(f"{job.path}: [modal] max_order = {s['max_order']!r}: expected an integer 2-100 "
+                          f"(default {default_max_order(2)} for two references)")
+    if not 0 <= s["close"] < 0.1:
+        raise ConfigError(f"{job.path}: [modal] close = {s['close']!r}: expected a relative gap 0-0.1")
+    return s
+
+
+def reference_dofs(st: Setup) -> list[Dof]:
+    """The test's inputs plus every other translation of their node(s) that the shaft model has.
+
+    A prediction costs nothing more at another hub direction; an extra
+    reference lets the estimator separate modes that the test's own inputs
+    excite alike (the two bending planes).
+    """
+    shaft = st.assembly.subs["shaft"]
+    have = {(d.node, d.axis) for d in shaft.inputs}
+    refs = list(st.test_inputs)
+    for node in dict.fromkeys(d.node for d in st.test_inputs):
+        for axis in range(3):
+            if (node, axis) in have and not any(d.node == node and d.axis == axis for d in refs):
+                refs.append(Dof(node, axis, 1, "shaft"))
+    return refs
+
+
+def identify_modes_stage(res: JobResult) -> ModalResult:
+    """Modes of the test FRFs and of the predicted FRFs in the job's band (:func:`hybridfbsm.modal_id.identify_modes`)."""
+    from .modal_id import identify_modes, merge_modes
+
+    s = modal_settings(res.job)
+    test = res.inputs.test_frf
+    band = (float(res.inputs.freq[0]), float(res.inputs.freq[-1]))
+    test_est = identify_modes(test, band=band, max_order=s["max_order"], weighting=s["weighting"])
+    refs = reference_dofs(res.setup)
+    kind = res.job.table("output").get("kind", "accelerance")
+    pred = res.prediction.frf
+    pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms")
+    if len(refs) > len(res.setup.test_inputs):  # more references; keep the modes only the test's own show
+        wide = res.setup.assembly.couple(res.setup.test_outputs, refs, kind=kind, diagnostics=False).frf
+        wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms")
+        pred_est = merge_modes(wide, wide_est, pred_est, band, freq_tol=s["close"])
+    return ModalResult(test_est, pred_est, band, s["weighting"])
+
+
+# ----------------------------------------------------------------------------- stage 6: correlation
 def svd_shapes(frf: FRF, peak_freqs) -> np.ndarray:
     """First left singular vector of the FRF matrix at each peak line (n_out, n_peaks)."""
     out = []
@@ -208,8 +265,8 @@ def svd_shapes(frf: FRF, peak_freqs) -> np.ndarray:
     return np.array(out).T if out else np.zeros((len(frf.outputs), 0))
 
 
-def _test_shapes(modal, inp: Inputs) -> np.ndarray:
-    """Test mode shapes on the rows (and signs) of the test FRF outputs, (n_out, n_modes)."""
+def _file_shapes(modal, inp: Inputs) -> np.ndarray:
+    """Shapes of the job's modal file on the rows (and signs) of the test FRF outputs, (n_out, n_modes)."""
     try:
         idx, sign = modal.dofs.locate(inp.test_frf.outputs)
     except DofMismatchError as exc:
@@ -219,33 +276,59 @@ def _test_shapes(modal, inp: Inputs) -> np.ndarray:
 
 
 def correlate(res: JobResult) -> CorrelationResult:
-    """Pair the test's FRF peaks with the predicted ones by frequency, and the test modes by MAC."""
-    from .correlate import mac, pair_frequencies, pair_modes
+    """Pair FRF peaks by frequency; pair identified test modes with identified predicted modes.
+
+    Modes pair one-to-one by frequency and MAC, close modes as groups by
+    subspace angles (:func:`hybridfbsm.correlate.pair_mode_groups`). The
+    modal file of the job, when given, is paired with the identified test
+    modes the same way.
+    """
+    from .correlate import automac, mac, pair_frequencies, pair_mode_groups
 
     settings = res.job.table("peaks")
-    window = float(settings.get("freq_window", 0.1))
+    window, mac_min = float(settings.get("freq_window", 0.1)), float(settings.get("mac_min", 0.6))
+    close = modal_settings(res.job)["close"]
     p_test, p_pred = res.peaks.test, res.peaks.predicted
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz, freq_window=window)
-    out = CorrelationResult(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf,
-                            modal_given=res.inputs.test_modal is not None)
-    modal, pred = res.inputs.test_modal, res.prediction.frf
-    if modal is None or len(p_pred) == 0:
+    out = CorrelationResult(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf)
+    modes = res.modes
+    if modes is None:
         return out
-    keep = (modal.freq_hz >= pred.freq[0]) & (modal.freq_hz <= pred.freq[-1])
-    if not keep.any():
-        out.note = (f"No mode of the modal fit {res.inputs.files['test_modal']} lies in the band "
-                    f"{pred.freq[0]:g}-{pred.freq[-1]:g} Hz: no mode pairing.")
+    out.modes = modes
+    out.peak_tags = nearest_tags(p_test.frequency_hz, modes.test.frequency_hz, modes.test_tags)
+    out.model_peak_tags = nearest_tags(p_pred.frequency_hz, modes.predicted.frequency_hz, modes.predicted_tags)
+    t, p = modes.test, modes.predicted
+    if t.n_modes == 0 or p.n_modes == 0:
+        out.note = (f"No mode identified in the {'test' if t.n_modes == 0 else 'prediction'} in "
+                    f"{modes.band[0]:g}-{modes.band[1]:g} Hz: no mode pairing.")
         return out
-    modal = modal.select(np.flatnonzero(keep))
-    phi_t = _test_shapes(modal, res.inputs)
-    phi_m = svd_shapes(pred, p_pred.frequency_hz)
-    out.modes, out.mac = modal, mac(phi_t, phi_m)
-    out.mode_pairs = pair_modes(modal.freq_hz, phi_t, p_pred.frequency_hz, phi_m,
-                                mac_min=float(settings.get("mac_min", 0.6)), freq_window=window)
+    out.mac, out.automac_test, out.automac_predicted = mac(t.shapes, p.shapes), automac(t.shapes), automac(p.shapes)
+    out.mode_pairs, out.pair_score = pair_mode_groups(t.frequency_hz, t.shapes, p.frequency_hz, p.shapes,
+                                                      mac_min=mac_min, freq_window=window, close=close)
+    _pair_file(out, res, window, mac_min, close)
     return out
 
 
-# ----------------------------------------------------------------------------- stage 6: load paths
+def _pair_file(out: CorrelationResult, res: JobResult, window: float, mac_min: float, close: float):
+    """The job's modal file in the band, paired with the identified test modes."""
+    from .correlate import mac, pair_mode_groups
+
+    modal, (lo, hi) = res.inputs.test_modal, out.modes.band
+    if modal is None:
+        return
+    keep = (modal.freq_hz >= lo) & (modal.freq_hz <= hi)
+    if not keep.any():
+        out.note = (f"No mode of the modal file {res.inputs.files['test_modal']} lies in the band "
+                    f"{lo:g}-{hi:g} Hz: it is not compared.")
+        return
+    modal = modal.select(np.flatnonzero(keep))
+    phi_f, t = _file_shapes(modal, res.inputs), out.modes.test
+    out.file_modes, out.file_mac = modal, mac(phi_f, t.shapes)
+    out.file_pairs, out.file_score = pair_mode_groups(modal.freq_hz, phi_f, t.frequency_hz, t.shapes,
+                                                      mac_min=mac_min, freq_window=window, close=close)
+
+
+# ----------------------------------------------------------------------------- stage 7: load paths
 def bearing_forces(st: Setup, inputs: list) -> dict:
     """Force through each bearing direction per unit input force.
 
@@ -279,7 +362,7 @@ def load_paths(res: JobResult) -> LoadPaths:
     return LoadPaths(res.inputs.freq, bearing_forces(st, st.test_inputs), [names[d.label] for d in st.test_inputs])
 
 
-# ----------------------------------------------------------------------------- stage 7: sweeps
+# ----------------------------------------------------------------------------- stage 8: sweeps
 def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     """The ``k``-th [[sweep]] of the job: coupled FRFs per value, peaks and peak tracks."""
     from .peaks import pick_peaks, track_peaks
@@ -348,6 +431,7 @@ STAGES: list[Stage] = [
     Stage("setup", lambda r: setup(r.inputs), "virtual points and substructures"),
     Stage("prediction", predict, "coupling the hull and the shaft through the bearings"),
     Stage("peaks", find_peaks, "peaks of the prediction and the test"),
+    Stage("modes", identify_modes_stage, "modal identification of the test and the prediction"),
     Stage("correlation", correlate, "pairing with the test"),
     Stage("load_paths", load_paths, "bearing load paths"),
     Stage("sweeps", sweeps, "stiffness sweeps"),
@@ -373,5 +457,6 @@ def run_stages(job, stages: list[Stage] | None = None, result: JobResult | None 
     return res
 
 
-__all__ = ["STAGES", "Stage", "run_stages", "read_inputs", "setup", "predict", "find_peaks", "correlate",
+__all__ = ["STAGES", "Stage", "run_stages", "read_inputs", "setup", "predict", "find_peaks", "identify_modes_stage",
+           "modal_settings", "reference_dofs", "correlate",
            "load_paths", "sweeps", "sweep_study", "bearing_forces", "svd_shapes", "to_global", "sha256"]

@@ -13,8 +13,9 @@ size: docs/sample_data.md):
   position and direction (what the lab believes; a virtual-point job needs it).
 - ``assembly_test.uff`` / ``assembly_test.csv``: a "test" of the assembled
   hull + propeller shaft, measured the same way.
-- ``assembly_modal.uff`` / ``assembly_modal.csv``: an "experimental modal
-  fit" of the assembly truth (its modes in 2-250 Hz, slightly perturbed).
+- ``assembly_modal.uff`` / ``assembly_modal.csv``: the experimental modal
+  fit of ``assembly_test.uff`` in 2-250 Hz, made by
+  ``hybridfbsm.modal_id.identify_modes`` (no truth goes into it).
 - ``assembly_truth.json``: the hidden truth (seeds, bearing factors and loss
   factors, seat structure, sensor masses, position, orientation and
   calibration errors, hammer tilts, H1 and window settings, true modes).
@@ -52,7 +53,6 @@ from hybridfbsm.dofs import Dof, DofTable  # noqa: E402
 from hybridfbsm.fe.model import Damping, FEModel  # noqa: E402
 from hybridfbsm.fe.lumped import offset_transform  # noqa: E402
 from hybridfbsm.frf import FRF, G0  # noqa: E402
-from hybridfbsm.modal import ModalModel  # noqa: E402
 from samplegen import lab, truth as tr  # noqa: E402
 from samplegen.labuff import write_lab_uff  # noqa: E402
 
@@ -61,13 +61,16 @@ SHAFT_TOML = HERE / "propeller_shaft.toml"
 SEED = 2018_1153                      # the study's doi suffix; any fixed number would do
 FREQ = np.arange(1001) * 0.25         # 0 ... 250 Hz, 0.25 Hz lines (the lab grid)
 # independent random streams (SeedSequence(SEED).spawn), so that one part can change without moving the others
-STREAMS = ("hull_test_instruments", "assembly_test_instruments", "hull_test_h1", "assembly_test_h1", "modal_fit")
+STREAMS = ("hull_test_instruments", "assembly_test_instruments", "hull_test_h1", "assembly_test_h1")
 
 # the nominal-bearing helper monolithic() (used by tests of the coupling formula, not by the data any more)
 BEARING_FACTORS = {"stern_bearing": 1.08, "intermediate_bearing": 0.94, "thrust_bearing": 1.05}
 SEAT_OF_BEARING = tr.SEAT_OF_BEARING
-MODAL_FIT = {"band_hz": (2.0, 250.0), "freq_scatter": 0.005, "damping_scatter": 0.005, "shape_noise": 0.02,
-             "visible_share": 0.05}
+#: the modal fit of the assembly test: identify_modes on the written test file, in the job's band, with
+#: per-output rms weighting (see docs/sample_data.md); ``visible_share`` only sorts the truth's modes
+#: into those the test excites and sees (test_visible_modes_hz in the truth), for checking a fit
+MODAL_FIT = {"band_hz": (2.0, 250.0), "estimator": "hybridfbsm.modal_id.identify_modes", "weighting": "rms",
+             "scaling": "mass (driving points 1:+X, 1:+Y)", "visible_share": 0.05}
 
 # seat instrumentation, offsets from the seat centre in the hull frame (m)
 SEAT_SENSORS = [(0.10, 0.06, 0.00), (-0.09, 0.07, 0.04), (0.02, 0.11, -0.08)]      # triaxial, +X +Y +Z
@@ -342,38 +345,43 @@ def _dofs(chans: list[dict]) -> DofTable:
     return DofTable(out)
 
 
-def modal_fit(t: dict, A: np.ndarray, rng: np.random.Generator, outputs: DofTable):
-    """The "experimental modal fit" of the assembly truth and the true values behind it."""
+def true_modes(t: dict, A: np.ndarray) -> dict:
+    """The assembly truth's modes, and those of them the test excites and sees (for checking a fit).
+
+    A mode is "visible" when its resonant accelerance sum_o |phi_o| sum_i |phi_i| / (2 zeta) is more
+    than ``visible_share`` of the measured sum over all channels at its frequency.
+    """
     lam, phi, zeta_all = tr.undamped_modes(t["model"])
     f_all = np.sqrt(lam) / (2 * np.pi)
     lo, hi = MODAL_FIT["band_hz"]
     sel = np.flatnonzero((f_all >= lo) & (f_all <= hi))
-    zeta = zeta_all[sel]
-    # a test identifies only the modes its excitation drives and its sensors see: keep a mode when its
-    # resonant accelerance sum_o |phi_o| sum_i |phi_i| / (2 zeta) is a visible share of the measured one
     So, Si = t["So"], t["Si"]
     lines = np.abs(FREQ[:, None] - f_all[sel][None, :]).argmin(axis=0)
-    resonant = (np.abs(So @ phi[:, sel]).sum(axis=0) * np.abs(Si @ phi[:, sel]).sum(axis=0) / (2 * zeta))
-    seen = resonant > MODAL_FIT["visible_share"] * np.abs(A[lines]).sum(axis=(1, 2))
-    sel, zeta = sel[seen], zeta[seen]
-    shapes = So @ phi[:, sel]                                       # mass-normalised, at the test DOFs
-    scale = np.abs(shapes).max(axis=0)
-    unit = shapes / scale                                           # unit-max shapes ...
-    mmass = 1.0 / scale ** 2                                        # ... with their modal masses (kg)
-    noise = MODAL_FIT["shape_noise"] * rng.standard_normal(unit.shape)
-    unit_n = unit + noise * np.abs(unit).max(axis=0)                # 2 % of the largest component
-    f_fit = f_all[sel] * (1 + MODAL_FIT["freq_scatter"] * rng.uniform(-1, 1, len(sel)))
-    z_fit = zeta * (1 + MODAL_FIT["damping_scatter"] * rng.uniform(-1, 1, len(sel)))
-    order = np.argsort(f_fit, kind="stable")                        # a fit lists its modes by frequency
-    fit = ModalModel(f_fit[order], z_fit[order], unit_n[:, order], outputs, modal_mass=mmass[order],
-                     source="assembly_modal (simulated fit)")
-    true = {"assembly_modes_hz": [round(float(v), 4) for v in f_all[(f_all > 0) & (f_all <= 260)]],
+    resonant = np.abs(So @ phi[:, sel]).sum(axis=0) * np.abs(Si @ phi[:, sel]).sum(axis=0) / (2 * zeta_all[sel])
+    sel = sel[resonant > MODAL_FIT["visible_share"] * np.abs(A[lines]).sum(axis=(1, 2))]
+    return {"assembly_modes_hz": [round(float(v), 4) for v in f_all[(f_all > 0) & (f_all <= 260)]],
             "assembly_modes_above_band": {"count_250_to_1000_hz": int(((f_all > 250) & (f_all <= 1000)).sum()),
                                           "highest_hz": round(float(f_all.max()), 1)},
             "assembly_rigid_body_modes": int((lam == 0).sum()),
-            "modal_fit_true_hz": [round(float(v), 4) for v in f_all[sel][order]],
-            "modal_fit_true_damping": [round(float(v), 6) for v in zeta[order]]}
-    return fit, true
+            "test_visible_modes_hz": [round(float(v), 4) for v in f_all[sel]],
+            "test_visible_modes_damping": [round(float(v), 6) for v in zeta_all[sel]]}
+
+
+def write_modal_fit(out_dir: Path) -> object:
+    """Fit modes to ``assembly_test.uff`` in ``out_dir`` and write ``assembly_modal.uff`` / ``.csv`` there.
+
+    The fit is :func:`hybridfbsm.modal_id.identify_modes` on the file as written (what a lab's
+    modal analysis would see), band and weighting from :data:`MODAL_FIT`; the shapes are
+    mass-normalised through the driving points. Returns the ModalEstimate.
+    """
+    from hybridfbsm import importers
+    from hybridfbsm.modal_id import identify_modes, write_shapes
+
+    test = importers.read(Path(out_dir) / "assembly_test.uff")
+    est = identify_modes(test, band=MODAL_FIT["band_hz"], weighting=MODAL_FIT["weighting"])
+    for name in ("assembly_modal.uff", "assembly_modal.csv"):
+        write_shapes(est, Path(out_dir) / name, scaling="mass")
+    return est
 
 
 def _test_record(t: dict) -> dict:
@@ -425,9 +433,8 @@ def main(out_dir: Path = HERE) -> dict:
     importers.write(frf_a, out_dir / "assembly_test.csv", layout="wide", digits=6)
 
     # ---------------------------------------------------------------- 4: modal fit
-    fit, true_modes = modal_fit(ta, A_a, rngs["modal_fit"], outs_a)
-    importers.write_modal(fit, out_dir / "assembly_modal.uff")
-    importers.write_modal(fit, out_dir / "assembly_modal.csv")
+    write_modal_fit(out_dir)
+    modes_truth = true_modes(ta, A_a)
 
     # ---------------------------------------------------------------- truth sidecar
     bearing_factors = {b: {d: v["factor"] for d, v in dirs.items()} for b, dirs in tr.BEARINGS.items()}
@@ -451,7 +458,7 @@ def main(out_dir: Path = HERE) -> dict:
         "truth_frf": "direct sparse solve of the full truth model at s = i w + sigma (every mode)",
         "hull_test": _test_record(th), "assembly_test": _test_record(ta),
         "modal_fit": {k: list(v) if isinstance(v, tuple) else v for k, v in MODAL_FIT.items()},
-        **true_modes,
+        **modes_truth,
         "hull_modes_hz": [round(float(v), 4) for v in H.eigen().freq_hz if 0 < v <= 260],
         "hull_mass_kg": hull.mass_budget(HULL_TOML),
     }
@@ -467,4 +474,8 @@ def main(out_dir: Path = HERE) -> dict:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
+    if "--modal-only" in sys.argv:  # refit assembly_modal.* from the stored assembly_test.uff
+        args = [a for a in sys.argv[1:] if a != "--modal-only"]
+        print(write_modal_fit(Path(args[0]) if args else HERE))
+    else:
+        main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)

@@ -25,7 +25,7 @@ from .stabilisation import Criteria, StabilisationDiagram, stabilise
 
 __all__ = ["identify", "identify_modes", "identify_file", "modal_rows", "write_shapes", "ModalEstimate",
            "StabilisationDiagram", "Criteria", "SelectionRules", "OrderPoles", "equation_weights",
-           "default_max_order", "contribution", "poles_data"]
+           "default_max_order", "contribution", "poles_data", "merge_modes"]
 
 
 def default_max_order(n_in: int) -> int:
@@ -232,6 +232,56 @@ def _weights(weighting, data, coh, noise_var, where):
     if weighting == "coherence":
         return equation_weights(data, coherence=coh)
     return equation_weights(data, coherence=coh, noise_var=noise_var)
+
+
+def merge_modes(frf: FRF, main: ModalEstimate, other: ModalEstimate, band=None,
+                freq_tol: float = 0.01) -> ModalEstimate:
+    """``main``'s modes plus those of ``other`` that ``main`` lacks, refitted together on ``frf``.
+
+    For two identifications of the same structure with different reference
+    sets (e.g. a prediction at the test's inputs and at every hub
+    direction): a mode of ``other`` is added when no mode of ``main`` lies
+    within ``freq_tol`` (relative) of it. The shapes, participations and
+    residuals of all modes are then one LSFD fit of ``frf`` (the data of
+    ``main``) with the merged poles; the diagram is ``main``'s.
+
+    Parameters
+    ----------
+    frf : FRF
+        The FRF ``main`` was identified from.
+    main, other : ModalEstimate
+    band : (lo_hz, hi_hz), optional
+        The band ``main`` was identified in (default all lines; 0 Hz is dropped).
+    freq_tol : float
+        Relative frequency within which two modes count as the same.
+
+    Returns
+    -------
+    ModalEstimate
+        Modes by increasing frequency; ``extra["added_from_other"]`` holds
+        the frequencies (Hz) taken from ``other``.
+    """
+    f_main = main.frequency_hz
+    new = [k for k, f in enumerate(other.frequency_hz) if not np.any(np.abs(f_main - f) <= freq_tol * f)]
+    if not new:
+        return main
+    poles = np.concatenate([main.poles, other.poles[new]])
+    order = np.argsort(np.abs(poles), kind="stable")
+    poles = poles[order]
+    size = np.concatenate([main.cluster_size, other.cluster_size[new]])[order]
+    sub = frf.band(*(band if band is not None else (None, None)))
+    keep = sub.freq > 0
+    freq, data = sub.freq[keep], sub.data[keep]
+    fit = lsfd(freq, data, poles, power=KIND_POWER[frf.kind])
+    longer = fit.shapes if data.shape[1] >= data.shape[2] else fit.participation
+    if main.diagram is not None:
+        main.diagram.selected_hz = np.abs(poles) / (2 * np.pi)
+    est = ModalEstimate(frequency_hz=np.abs(poles) / (2 * np.pi), damping=-poles.real / np.abs(poles), poles=poles,
+                        shapes=fit.shapes, participation=fit.participation, mpc=mpc(longer), mpd=mpd(longer),
+                        residues=fit.residues, upper_residual=fit.upper_residual, lower_residual=fit.lower_residual,
+                        cluster_size=size, diagram=main.diagram,
+                        extra={**main.extra, "added_from_other": [float(other.frequency_hz[k]) for k in new]})
+    return est.with_dofs(frf.outputs, frf.inputs, frf.kind, frf.units, frf.source)
 
 
 def identify_file(path, band=None, **options) -> ModalEstimate:
