@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: bench line -> stage fields of hybridfbsm.stages.STAGES it sums
 _SPLIT = {"read": ["inputs"], "virtual points": ["setup"], "couple": ["prediction"],
-          "peaks": ["peaks", "correlation", "load_paths"], "sweeps": ["sweeps"]}
+          "peaks": ["peaks", "correlation", "load_paths"], "modal identification": ["modes"],
+          "sweeps": ["sweeps"]}
 
 
 def main():

@@ -1,8 +1,8 @@
 """The ``hybridfbsm`` command line.
 
 Subcommands: ``run`` (a job file end to end), ``inspect``, ``convert``,
-``plot`` and ``dofs`` (FRF files), ``modes``, ``frf`` and ``dofs`` (the
-propeller-shaft model). A failing command prints one line on stderr naming
+``plot``, ``dofs`` and ``modal`` (FRF files), ``modes``, ``frf`` and ``dofs``
+(the propeller-shaft model). A failing command prints one line on stderr naming
 the file and the fault, and exits 2. See ``docs/cli.md``.
 
 Only the standard library is imported at start-up (``hybridfbsm --help``
@@ -177,6 +177,57 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _modal_band(args):
+    """``--band LO HI`` checked: finite, 0 <= LO < HI (Hz); None when not given."""
+    import math
+
+    if args.band is None:
+        return None
+    lo, hi = args.band
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+        raise ConfigError(f"{args.file}: --band {lo:g} {hi:g}: expected 0 <= LO < HI in Hz")
+    return lo, hi
+
+
+def _cmd_modal(args) -> int:
+    from pathlib import Path
+
+    from hybridfbsm import importers
+    from hybridfbsm.modal_id import identify_modes, write_shapes
+
+    band = _modal_band(args)
+    if args.max_order is not None and not 2 <= args.max_order <= 100:
+        raise ConfigError(f"{args.file}: --max-order {args.max_order}: expected 2-100")
+    for opt, out in (("--plot", args.plot), ("--shapes", args.shapes)):
+        if out is not None and Path(out).exists() and not args.force:
+            raise ConfigError(f"{out}: exists; {opt} does not replace a file unless --force is given")
+        if out is not None and Path(out).resolve() == Path(args.file).resolve():
+            raise ConfigError(f"{out}: {opt} names the input file; choose another name")
+    if args.shapes is not None and Path(args.shapes).suffix.lower() not in (".uff", ".unv", ".csv"):
+        raise ConfigError(f"{args.shapes}: --shapes writes .uff/.unv (dataset 55) or .csv (modal table + shapes)")
+    frf = importers.read(args.file)
+    if band is not None and (band[0] >= frf.freq[-1] or band[1] <= frf.freq[0]):
+        raise ConfigError(f"{args.file}: --band {band[0]:g} {band[1]:g} Hz lies outside the file's lines "
+                          f"{frf.freq[0]:g}-{frf.freq[-1]:g} Hz")
+    est = identify_modes(frf, band=band, max_order=args.max_order, weighting=args.weighting)
+    if args.plot is not None:
+        est.diagram.save(args.plot)
+    if args.shapes is not None:
+        write_shapes(est, args.shapes)
+    rows = est.rows()
+    if args.json:
+        print(json.dumps(rows, default=_json_default))
+        return 0
+    span = f"{band[0]:g}-{band[1]:g} Hz" if band else f"{frf.freq[0]:g}-{frf.freq[-1]:g} Hz"
+    print(f"{args.file}: {est.n_modes} modes in {span} ({len(frf.outputs)} outputs x {len(frf.inputs)} references)")
+    print(_table([dict(r, damping_percent=100 * r["damping"]) for r in rows],
+                 ["mode", "frequency_hz", "damping_percent", "mpc", "mpd_deg", "cluster_size"], digits=5))
+    for opt, out in (("diagram", args.plot), ("shapes", args.shapes)):
+        if out is not None:
+            print(f"wrote {opt}: {out}")
+    return 0
+
+
 def _cmd_run(args) -> int:
     from .jobs import run_job
 
@@ -288,6 +339,29 @@ def _add_files(sub):
     pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
     pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
     pl.set_defaults(func=_cmd_plot)
+
+    mo = _sub(sub, "modal", "identify the modes of an FRF file (pLSCF poles, automatic selection, LSFD shapes)",
+              ["hybridfbsm modal sample_data/assembly_test.uff --band 2 250",
+               "hybridfbsm modal sample_data/assembly_test.uff --band 20 130 --json | jq '.[].frequency_hz'",
+               "hybridfbsm modal hammer.uff --plot diagram.png --shapes fit.uff"])
+    mo.add_argument("file", help="FRF file: UFF (.uff/.unv), CSV (.csv) or HDF5 (.h5/.hdf5); never modified")
+    mo.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), default=None,
+                    help="frequency band in Hz (default: every line above 0 Hz)")
+    mo.add_argument("--json", action="store_true",
+                    help="print a JSON list of modes: mode, frequency_hz, damping, mpc, mpd_deg, cluster_size, "
+                         "participation")
+    mo.add_argument("--plot", default=None, metavar="DIAGRAM.png",
+                    help="write the stabilisation diagram to this image (.png/.pdf/.svg)")
+    mo.add_argument("--shapes", default=None, metavar="OUT.uff|OUT.csv",
+                    help="write the modes: UFF dataset 55, or a modal table CSV + <stem>_shapes.csv "
+                         "(read back with importers.read_modal); mass-normalised when an input is also an output")
+    mo.add_argument("--max-order", type=int, default=None,
+                    help="highest model order of the diagram (default: about 320 poles at the top order, <= 60)")
+    mo.add_argument("--weighting", choices=["rms", "coherence", "auto", "none"], default="rms",
+                    help="pole-fit weighting: rms (default) = every output alike; coherence = by the FRF variance "
+                         "(1 - g^2) / g^2 |H|^2 (docs/modal_id.md says when it helps); auto = coherence if present")
+    mo.add_argument("--force", action="store_true", help="replace existing --plot / --shapes files")
+    mo.set_defaults(func=_cmd_modal)
 
 
 def _add_model(sub):

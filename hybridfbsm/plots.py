@@ -150,3 +150,12 @@ def plot_condition(freq, cond, *, threshold=None, title="Interface condition num
     _title(ax, title)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     return fig
+
+
+def plot_stabilisation(diagram, *, title: str = "", ax=None):
+    """A stabilisation diagram (:class:`hybridfbsm.modal_id.StabilisationDiagram`) with a title; returns the figure."""
+    fig, ax = _axes(ax, figsize=(9, 5.5))
+    diagram.plot(ax=ax)
+    if title:
+        _title(ax, title)
+    return fig

@@ -331,7 +331,7 @@ class CorrelationResult:
         out.update({"paired_modes": table.to_dict(orient="records"), "n_test_modes": int(self.modes.test.n_modes),
                     "n_predicted_modes": int(self.modes.predicted.n_modes), "n_paired": int(len(self.mode_pairs)),
                     "max_abs_error_percent": float(err.max()) if len(err) else None,
-                    "min_pair_mac": float(table["mac"].min()) if len(table) else None})
+                    "min_pair_subspace_mac": float(table["subspace_mac"].min()) if len(table) else None})
         files = self.file_frame()
         if files is not None:
             out.update({"modal_file_pairs": files.to_dict(orient="records"),

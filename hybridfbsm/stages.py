@@ -236,7 +236,7 @@ def reference_dofs(st: Setup) -> list[Dof]:
 
 
 def identify_modes_stage(res: JobResult) -> ModalResult:
-    """Modes of the test FRFs and of the predicted FRFs in the job's band (:func:`hybridfbsm.modal_id.identify_modes`)."""
+    """Modes of the test FRFs and of the predicted FRFs in the job's band (:mod:`hybridfbsm.modal_id`)."""
     from .modal_id import identify_modes, merge_modes
 
     s = modal_settings(res.job)

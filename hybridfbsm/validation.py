@@ -72,20 +72,33 @@ def _coupled_section(rep: Report, res: JobResult):
     test, pred = res.inputs.test_frf, res.prediction.frf
     rep.heading("Coupled prediction against the test of the assembly")
     names = res.input_names
-    marks = list(zip(res.peaks.predicted.frequency_hz, res.peaks.tags))
+    marks = _mode_marks(res.modes.predicted.frequency_hz, res.modes.predicted_tags) if res.modes is not None else []
     for j, d_in in enumerate(test.inputs):
         name = names[res.setup.test_inputs[j].label]
         for o_label in _show_outputs(test, res.setup.test_outputs, d_in):
             io = test.outputs.labels.index(o_label)
             curves = [("test", test.freq, test.data[:, io, j]), ("hybrid FBS prediction", pred.freq, pred.data[:, io, j])]
             rep.figure(f"coupled_{name}_{_file_label(o_label)}", plots.plot_frf_magnitudes,
-                       "Peak tags mark the predicted peaks (table below).", curves,
+                       "P<k> marks the identified predicted modes (tables below; test modes are T<k>).", curves,
                        title=f"{name} excitation ({d_in.label}) -> {o_label}", ylabel=_ylabel(pred), peaks=marks)
         _bearing_responses(rep, res, j, d_in, name)
     cor = res.correlation
     rep.table("peak_pairs", cor.frf_frame(), "FRF peaks of the test paired with predicted peaks by frequency "
-              "(error % = 100 (model - test) / test)")
+              "(error % = 100 (model - test) / test); tag / model_tag: the identified test (T<k>) / predicted "
+              "(P<k>) mode within 1 % of the peak")
     _modal_section(rep, res)
+
+
+def _mode_marks(freq_hz, tags, close: float = 0.01) -> list[tuple[float, str]]:
+    """Figure marks of modes: one per group of close modes ("P1-P3" at their mean frequency)."""
+    from .correlate import close_groups
+
+    marks = []
+    for g in close_groups(freq_hz, close) if len(freq_hz) else []:
+        label = tags[g[0]] if len(g) == 1 else f"{tags[g[0]]}-{tags[g[-1]]}" if g == list(range(g[0], g[-1] + 1)) \
+            else ",".join(tags[k] for k in g)
+        marks.append((float(np.mean(np.asarray(freq_hz)[g])), label))
+    return marks
 
 
 def _bearing_responses(rep: Report, res: JobResult, j: int, d_in, name: str):
@@ -122,21 +135,42 @@ def _show_outputs(test, test_outputs, d_in) -> list[str]:
 
 
 def _modal_section(rep: Report, res: JobResult):
-    cor = res.correlation
+    cor, modes = res.correlation, res.modes
+    if modes is None:
+        return
+    rep.heading("Identified modes: test against prediction")
+    rep.text(f"Modes identified (pLSCF, automatic selection, LSFD; docs/modal_id.md) in {modes.band[0]:g}-"
+             f"{modes.band[1]:g} Hz from the test FRFs (T<k>, {modes.weighting} weighting) and from the predicted "
+             f"FRFs at the test's outputs (P<k>), with references "
+             f"{', '.join(d.label for d in modes.predicted.inputs)}.", "note")
+    for which, est, who in (("test", modes.test, "test FRFs"), ("predicted", modes.predicted, "predicted FRFs")):
+        rep.figure(f"stabilisation_{which}", plots.plot_stabilisation, "Poles per model order, by stability "
+                   "label; selected modes as vertical lines.", est.diagram, title=f"Stabilisation diagram: {who}")
+    table = modes.to_frame()
+    rep.table("identified_modes", table, "Identified modes: frequency, damping ratio, MPC (1 = real mode), MPD")
     if cor.note:
         rep.text(cor.note, "warn")
     if cor.mode_pairs is None:
         return
-    table = cor.to_frame()
-    rep.table("paired_modes", table,
-              "Test modes (experimental modal fit) paired one-to-one with predicted peaks by MAC within the "
-              "frequency window; model shapes are the first singular vector of the predicted FRFs at the peak")
-    rep.figure("mac", plots.plot_mac, "", cor.mac, *cor.mac_labels(),
-               title="MAC: test modes vs prediction")
+    pairs = cor.to_frame()
+    rep.table("paired_modes", pairs, "Identified test modes paired one-to-one with identified predicted modes "
+              "within the frequency window; close modes (within the [modal] close gap) are paired as groups by "
+              "subspace angles (subspace_mac = cos^2 of the largest principal angle), mac is the single-vector MAC")
+    rep.figure("mac", plots.plot_mac, "", cor.mac, *cor.mac_labels(), title="MAC: identified test vs predicted modes")
+    rows, cols = cor.mac_labels()
+    rep.figure("automac_test", plots.plot_mac, "", cor.automac_test, rows, rows, title="AutoMAC: test modes")
+    rep.figure("automac_predicted", plots.plot_mac, "", cor.automac_predicted, cols, cols,
+               title="AutoMAC: predicted modes")
     err = cor.errors()
-    rep.text(f"{len(cor.mode_pairs)} of {cor.modes.n_modes} test modes in the band pair with a predicted peak; "
-             f"largest |frequency error| {err.max() if len(err) else float('nan'):.2f} %, mean MAC of the pairs "
-             f"{table['mac'].mean() if len(table) else float('nan'):.3f}.")
+    unpaired = [t for t in modes.test_tags if t not in set(pairs["tag"])]
+    rep.text(f"{len(cor.mode_pairs)} of {modes.test.n_modes} identified test modes pair with an identified predicted "
+             f"mode; largest |frequency error| {err.max() if len(err) else float('nan'):.2f} %, smallest subspace "
+             f"MAC {pairs['subspace_mac'].min() if len(pairs) else float('nan'):.3f}"
+             + (f"; unpaired: {', '.join(unpaired)}." if unpaired else "."), "warn" if unpaired else "")
+    files = cor.file_frame()
+    if files is not None:
+        rep.table("modal_file_vs_test", files, "Modes of the job's modal file (F<k>) paired with the identified "
+                  "test modes (T<k>)")
 
 
 def _bearing_section(rep: Report, res: JobResult):

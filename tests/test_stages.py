@@ -13,11 +13,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hybridfbsm import FRF, ModalModel
+from hybridfbsm import FRF
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
-from hybridfbsm.peaks import PeakTable
-from hybridfbsm.results import JobResult, PeakResult, Setup, SweepStudy, SweepTrack
+from hybridfbsm.results import JobResult, Setup, SweepStudy, SweepTrack
 from hybridfbsm import stages
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,11 +40,17 @@ def _compare(got, ref, where="summary"):
         assert got == ref, f"{where}: {got!r} != {ref!r}"
 
 
-def test_sample_job_summary_equals_the_stored_copy():
+@pytest.fixture(scope="module")
+def sample_run():
     from hybridfbsm import jobs
+
+    return jobs.run(JOB)
+
+
+def test_sample_job_summary_equals_the_stored_copy(sample_run):
     from hybridfbsm.report import _strict
 
-    res = jobs.run(JOB)
+    res = sample_run
     got = json.loads(json.dumps(_strict(res.summary()), default=lambda o: o.item()))
     ref = json.loads(REFERENCE.read_text())
     assert Path(got.pop("job")).name == Path(ref.pop("job")).name  # the folder of the checkout differs
@@ -71,40 +76,31 @@ class _Job:
         return self.spec.get(key, {} if default is None else default)
 
 
-def _rank_one_frf(freq, peaks_hz, shapes):
-    """FRF whose matrix at each peak line is u v^T with u the given shape (n_out, n_peaks)."""
-    n_out = shapes.shape[0]
-    data = np.full((len(freq), n_out, 2), 1e-9, complex)
-    for f, u in zip(peaks_hz, shapes.T):
-        k = int(np.argmin(np.abs(freq - f)))
-        data[k] = np.outer(u, [1.0, 0.5])
-    return FRF(freq, data, [f"{n}:+X" for n in range(1, n_out + 1)], ["1:+X", "2:+X"])
+def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample_run):
+    """Independent truth: the assembly truth's modes (assembly_truth.json, never seen by the estimator).
 
-
-def test_correlation_mac_and_pairs_of_known_vectors():
-    """Model shapes at angle t to the test shapes: MAC = cos^2 t; pairs by frequency and by MAC."""
-    freq = np.linspace(1.0, 100.0, 100)
-    t = np.deg2rad([10.0, 50.0])
-    phi_test = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
-    phi_model = np.array([[np.cos(t[0]), 0.0], [0.0, np.cos(t[1])], [np.sin(t[0]), np.sin(t[1])]])
-    f_model = np.array([20.0, 60.0])
-    f_test = np.array([21.0, 57.0])
-    modes = ModalModel(f_test, np.array([0.01, 0.02]), phi_test, ["1:+X", "2:+X", "3:+X"])
-    res = JobResult(_Job({"peaks": {"mac_min": 0.6, "freq_window": 0.1}}))
-    res.inputs = SimpleNamespace(test_modal=modes, test_frf=SimpleNamespace(outputs=modes.dofs), files={})
-    res.prediction = SimpleNamespace(frf=_rank_one_frf(freq, f_model, phi_model))
-    res.peaks = PeakResult(PeakTable(f_model, np.full(2, np.nan), np.ones(2)),
-                           PeakTable(f_test, np.array([0.01, 0.02]), np.ones(2)))
-    cor = stages.correlate(res)
-    np.testing.assert_allclose(cor.mac, [[np.cos(t[0]) ** 2, 0.0], [0.0, np.cos(t[1]) ** 2]], atol=1e-12)
-    np.testing.assert_array_equal(cor.frf_pairs, [[0, 0], [1, 1]])
-    np.testing.assert_array_equal(cor.mode_pairs, [[0, 0]])  # MAC cos^2(50 deg) = 0.41 < 0.6
+    Every identified test mode lies within 0.2 % of a true mode the test excites
+    (``test_visible_modes_hz``) and pairs with an identified predicted mode; the
+    bending-plane pairs (24.3, 48.6, 56.4 Hz), one mode in the test and two in
+    the prediction, pair by subspace angle.
+    """
+    truth = json.loads((ROOT / "sample_data" / "assembly_truth.json").read_text())
+    visible = np.array(truth["test_visible_modes_hz"])
+    cor, modes = sample_run.correlation, sample_run.modes
+    f_t = modes.test.frequency_hz
+    assert modes.test.n_modes >= 10
+    nearest = np.abs(visible[None, :] - f_t[:, None]).min(axis=1)
+    assert np.all(nearest <= 2e-3 * f_t), dict(zip(modes.test_tags, np.round(nearest, 3)))
     table = cor.to_frame()
-    assert table["error_percent"].tolist() == pytest.approx([100 * (20.0 - 21.0) / 21.0])
-    s = cor.summary()
-    assert s["n_paired"] == 1 and s["n_test_modes"] == 2
-    assert s["max_abs_error_percent"] == pytest.approx(100 / 21.0)
-    assert [r["error_percent"] for r in s["frf_peak_pairs"]] == pytest.approx([-100 / 21.0, 300 / 57.0])
+    assert sorted(table["tag"]) == sorted(modes.test_tags)  # every test mode pairs
+    assert table["subspace_mac"].min() >= 0.9 and table["error_percent"].abs().max() <= 2.5
+    f_p = modes.predicted.frequency_hz
+    for f in (24.33, 48.6, 56.4):
+        row = table.loc[(table["test_freq_hz"] - f).abs().idxmin()]
+        partners = np.abs(f_p - row["model_freq_hz"]) <= 0.01 * row["model_freq_hz"]
+        assert partners.sum() >= 2, f"the prediction does not separate the pair near {f} Hz"
+        assert row["subspace_mac"] >= 0.95
+    assert sample_run.summary()["n_paired"] == modes.test.n_modes
 
 
 # ----------------------------------------------------------------------------- load paths

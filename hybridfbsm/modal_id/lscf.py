@@ -23,6 +23,7 @@ over k, one linear solve and one companion eigenvalue problem per order.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,9 +125,11 @@ def _solve_order(mat: np.ndarray, p: int, n_in: int) -> np.ndarray:
     """Denominator coefficients (P n_in, n_in) of order p with alpha_p = I."""
     pn = p * n_in
     rhs = -mat[:pn, pn:pn + n_in]
-    try:
-        low = sla.solve(mat[:pn, :pn], rhs, assume_a="pos", check_finite=False)
-    except (np.linalg.LinAlgError, sla.LinAlgError):
+    try:  # an order too high for the band's lines makes the matrix singular: least squares then
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", sla.LinAlgWarning)
+            low = sla.solve(mat[:pn, :pn], rhs, assume_a="pos", check_finite=False)
+    except (np.linalg.LinAlgError, sla.LinAlgError, sla.LinAlgWarning):
         low = np.linalg.lstsq(mat[:pn, :pn], rhs, rcond=None)[0]
     return np.vstack([low, np.eye(n_in)])
 
