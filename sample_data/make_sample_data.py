@@ -374,11 +374,15 @@ def write_modal_fit(out_dir: Path) -> object:
     modal analysis would see), band and weighting from :data:`MODAL_FIT`; the shapes are
     mass-normalised through the driving points. Returns the ModalEstimate.
     """
+    from dataclasses import replace
+
     from hybridfbsm import importers
     from hybridfbsm.modal_id import identify_modes, write_shapes
 
+    os.environ.setdefault("SOURCE_DATE_EPOCH", "1544140800")  # fixed UFF time stamps, as in main()
     test = importers.read(Path(out_dir) / "assembly_test.uff")
     est = identify_modes(test, band=MODAL_FIT["band_hz"], weighting=MODAL_FIT["weighting"])
+    est = replace(est, source="assembly_test.uff, hybridfbsm.modal_id.identify_modes 2-250 Hz")  # no local path
     for name in ("assembly_modal.uff", "assembly_modal.csv"):
         write_shapes(est, Path(out_dir) / name, scaling="mass")
     return est

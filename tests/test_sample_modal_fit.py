@@ -1,0 +1,45 @@
+"""The sample's modal file is a real fit of the sample test by hybridfbsm.modal_id, reproduced exactly.
+
+Independent truths: a fresh run of the generator's fit on the stored test file
+(byte-identical files), and the assembly truth's modes (assembly_truth.json),
+which the estimator never sees.
+"""
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from hybridfbsm import importers
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_stored_modal_fit_is_regenerated_exactly_from_the_stored_test(tmp_path):
+    shutil.copy(SAMPLE / "assembly_test.uff", tmp_path)
+    est = _generator().write_modal_fit(tmp_path)
+    for name in ("assembly_modal.uff", "assembly_modal.csv", "assembly_modal_shapes.csv"):
+        assert (tmp_path / name).read_bytes() == (SAMPLE / name).read_bytes(), name
+    np.testing.assert_allclose(importers.read_modal(SAMPLE / "assembly_modal.csv").freq_hz, est.frequency_hz,
+                               rtol=1e-15)
+    # UFF 55 keeps 6 significant digits of the frequency (importers.uff.write_modal)
+    np.testing.assert_allclose(importers.read_modal(SAMPLE / "assembly_modal.uff").freq_hz, est.frequency_hz,
+                               rtol=5e-6)
+
+
+def test_every_fitted_mode_is_a_true_mode_the_test_excites():
+    truth = json.loads((SAMPLE / "assembly_truth.json").read_text())
+    visible = np.array(truth["test_visible_modes_hz"])
+    fit = importers.read_modal(SAMPLE / "assembly_modal.csv")
+    nearest = np.abs(visible[None, :] - fit.freq_hz[:, None]).min(axis=1)
+    assert fit.n_modes >= 10
+    assert np.all(nearest <= 2e-3 * fit.freq_hz), np.round(nearest, 3)
+    assert np.all((fit.damping > 0.005) & (fit.damping < 0.03))
