@@ -301,19 +301,37 @@ def pair_modes(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, fr
     raise CorrelationError(f"method must be 'greedy' or 'hungarian', got {method!r}")
 
 
-def subspace_mac(phi_a, phi_b) -> float:
+def effective_span(phi, rtol: float = 0.1) -> np.ndarray:
+    """Orthonormal basis of the directions a shape set really spans (n_dof, k <= n_modes).
+
+    The columns are scaled to unit norm; singular directions below ``rtol``
+    times the largest singular value are left out, so that nearly collinear
+    shapes (e.g. two poles of one mode) count as one direction and do not
+    lend a span their round-off.
+    """
+    a = _shapes(phi, "shapes")
+    a = a / np.sqrt(_norms(a, "shapes"))
+    u, s, _ = np.linalg.svd(a, full_matrices=False)
+    return u[:, s >= rtol * s[0]]
+
+
+def subspace_mac(phi_a, phi_b, rtol: float = 0.1) -> float:
     """cos^2 of the largest principal angle between the spans of two shape sets.
 
     For one mode on each side it is their MAC. For a close pair against a
     close pair it is 1 when the two test shapes span the same plane as the
-    two model shapes, however each side mixes them; with k_a != k_b modes the
-    smaller set is compared with its projection onto the larger span.
+    two model shapes, however each side mixes them; with spans of different
+    dimension the smaller is compared with its projection onto the larger.
+    Each span is :func:`effective_span` (directions below ``rtol`` of the
+    largest singular value of the unit-normed shapes are left out).
 
     Parameters
     ----------
     phi_a : (n_dof, k_a) or (n_dof,) array
     phi_b : (n_dof, k_b) or (n_dof,) array
-        Shapes at the same DOFs (complex allowed), linearly independent columns.
+        Shapes at the same DOFs (complex allowed).
+    rtol : float
+        Relative singular-value threshold of the spans.
 
     Returns
     -------
@@ -321,9 +339,7 @@ def subspace_mac(phi_a, phi_b) -> float:
     """
     a, b = _shapes(phi_a, "phi_a"), _shapes(phi_b, "phi_b")
     _same_dofs(a, b, "phi_a", "phi_b")
-    _norms(a, "phi_a")
-    _norms(b, "phi_b")
-    qa, qb = np.linalg.qr(a)[0], np.linalg.qr(b)[0]
+    qa, qb = effective_span(a, rtol), effective_span(b, rtol)
     s = np.linalg.svd(qa.conj().T @ qb, compute_uv=False)
     return float(min(1.0, s.min() ** 2))
 

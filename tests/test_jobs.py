@@ -32,7 +32,7 @@ def summary(tmp_path_factory):
 def test_prediction_pairs_with_the_test_within_10_percent(summary):
     assert summary["n_paired"] >= 6
     assert summary["max_abs_error_percent"] < 10.0
-    assert all(row["mac"] >= 0.6 for row in summary["paired_modes"])
+    assert all(row["subspace_mac"] >= 0.6 for row in summary["paired_modes"])  # close groups by subspace angle
 
 
 def test_thrust_bearing_carries_longitudinal_and_stern_the_lateral_load(summary):

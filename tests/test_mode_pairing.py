@@ -170,3 +170,12 @@ def test_correlate_stage_without_modes_keeps_the_peak_pairs():
     cor = stages.correlate(res)
     assert cor.mode_pairs is None and cor.to_frame() is None
     assert list(cor.summary()) == ["frf_peak_pairs"]
+
+
+def test_nearly_collinear_shapes_span_one_direction_only():
+    """Two poles of one mode (shapes 1e-3 apart) must not lend a plane to a vector at 80 degrees."""
+    e1, e2 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    pair = np.column_stack([e1, e1 + 1e-3 * e2])
+    v = np.cos(np.deg2rad(80)) * e1 + np.sin(np.deg2rad(80)) * e2
+    assert subspace_mac(v, pair) == pytest.approx(np.cos(np.deg2rad(80)) ** 2, abs=1e-3)
+    assert subspace_mac(v, pair, rtol=0.0) == pytest.approx(1.0)  # the raw span would take it
