@@ -202,3 +202,34 @@ def test_bad_input_is_named():
         identify(freq, data)
     with pytest.raises(GridError, match="at least 8"):
         identify(freq[:5], data[:5])
+
+
+def test_a_cancelling_near_coincident_pole_is_dropped_and_an_isolated_mode_kept():
+    """One true mode (50 Hz, 1 %) + 1 % noise, fitted with an extra pole 0.01 zeta f away: the residues cancel.
+
+    The rule drops the pole with the smaller cluster; the kept shape is the true one.
+    Far apart (two real modes), nothing is dropped.
+    """
+    from hybridfbsm.modal_id import _drop_cancelling
+    from hybridfbsm.modal_id.lsfd import lsfd
+    from hybridfbsm.modal_id.selection import Selected
+
+    freq = np.linspace(30, 70, 400)
+    w, z = 2 * np.pi * 50.0, 0.01
+    lam = complex(-z * w, w * np.sqrt(1 - z ** 2))
+    phi = np.array([1.0, -0.5, 0.3])
+    jw = 2j * np.pi * freq
+    data = (np.outer(1 / (jw - lam) - 1 / (jw - lam.conjugate()), np.outer(phi, [1.0, 0.4])).reshape(-1, 3, 2)
+            * 1e-3 / (2j * w))  # receptance of one real mode ...
+    rng = np.random.default_rng(3)
+    data = data + 0.01 * np.abs(data).max() * (rng.standard_normal(data.shape) + 1j * rng.standard_normal(data.shape))
+    for shift, expect in ((1e-4 * z, 1), (0.3, 2)):  # relative to f: 0.01 zeta f, then 30 % apart
+        poles = np.array([lam, lam * (1 + shift)])
+        chosen = Selected(poles, np.abs(poles) / (2 * np.pi), -poles.real / np.abs(poles), np.ones((2, 2)),
+                          np.array([20, 10]))
+        fit = lsfd(freq, data, poles)
+        kept, fit = _drop_cancelling(freq, data, chosen, fit, 0, 5.0, True)
+        assert len(kept.poles) == expect
+        if expect == 1:
+            assert kept.poles[0] == lam  # the larger cluster stays
+            assert mac(fit.shapes[:, 0], phi)[0, 0] > 0.9999

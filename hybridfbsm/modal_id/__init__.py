@@ -124,13 +124,38 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
     weak = contribution(freq, data, chosen.poles, fit.residues, power) < rules.min_contribution
     if weak.any():
         chosen = chosen.take(~weak)
-        diagram.selected_hz = chosen.freq_hz
         fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+    chosen, fit = _drop_cancelling(freq, data, chosen, fit, power, rules.max_contribution, residuals)
+    diagram.selected_hz = chosen.freq_hz
     longer = fit.shapes if data.shape[1] >= data.shape[2] else fit.participation
     return ModalEstimate(frequency_hz=chosen.freq_hz, damping=chosen.damping, poles=chosen.poles,
                          shapes=fit.shapes, participation=fit.participation, mpc=mpc(longer),
                          mpd=mpd(longer), residues=fit.residues, upper_residual=fit.upper_residual,
                          lower_residual=fit.lower_residual, cluster_size=chosen.n_members, diagram=diagram)
+
+
+def _drop_cancelling(freq, data, chosen, fit, power, limit, residuals):
+    """Drop, one at a time, a mode of a cancelling near-coincident set, refitting.
+
+    A mode counts when its contribution exceeds ``limit`` and another mode
+    lies within a quarter of its half-power half-width (0.25 zeta f): two
+    poles that close get large residues of opposite sign. Of those, the one
+    with the fewest cluster members goes (ties: the largest contribution).
+    An isolated mode is never dropped here (on phase-distorted data a real
+    mode's contribution can exceed the limit).
+    """
+    while len(chosen.poles) > 1:
+        c = contribution(freq, data, chosen.poles, fit.residues, power)
+        f, z = chosen.freq_hz, chosen.damping
+        gap = np.abs(f[:, None] - f[None, :]) + np.diag(np.full(len(f), np.inf))
+        near = gap.min(axis=1) <= 0.25 * z * f  # a neighbour within a quarter of the half-power half-width
+        over = np.flatnonzero((c > limit) & near)
+        if not len(over):
+            break
+        worst = over[np.lexsort((-c[over], chosen.n_members[over]))[0]]
+        chosen = chosen.take(np.arange(len(chosen.poles)) != worst)
+        fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+    return chosen, fit
 
 
 def poles_data(data: np.ndarray) -> np.ndarray:

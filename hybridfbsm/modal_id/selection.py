@@ -44,6 +44,12 @@ class SelectionRules:
         After the LSFD fit, modes whose own peak response is below this
         fraction of the measured response at their frequency are dropped
         (default 0.25; see :func:`hybridfbsm.modal_id.contribution`).
+    max_contribution : float
+        A mode whose own peak response exceeds this multiple of the measured
+        response, with another mode within 0.25 zeta f, is one of a set of
+        near-coincident poles whose residues cancel: the one with the fewest
+        stable poles in its cluster is dropped and the fit redone, until none
+        is left (default 5).
     """
 
     min_run: int = 1
@@ -53,6 +59,7 @@ class SelectionRules:
     vector_tol: float = 0.05
     min_orders: int | None = None
     min_contribution: float = 0.25
+    max_contribution: float = 5.0
 
 
 @dataclass(frozen=True)
