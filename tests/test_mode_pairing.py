@@ -179,3 +179,27 @@ def test_nearly_collinear_shapes_span_one_direction_only():
     v = np.cos(np.deg2rad(80)) * e1 + np.sin(np.deg2rad(80)) * e2
     assert subspace_mac(v, pair) == pytest.approx(np.cos(np.deg2rad(80)) ** 2, abs=1e-3)
     assert subspace_mac(v, pair, rtol=0.0) == pytest.approx(1.0)  # the raw span would take it
+
+
+@pytest.mark.parametrize("modal, words", [
+    ({"weighting": "coherent"}, "[modal] weighting = 'coherent'"),
+    ({"max_order": 1}, "[modal] max_order = 1"),
+    ({"close": 0.5}, "[modal] close = 0.5"),
+])
+def test_bad_modal_settings_name_the_job_and_key(modal, words):
+    from hybridfbsm.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        stages.modal_settings(_Job({"modal": modal}))
+    assert "stub.toml" in str(err.value) and words in str(err.value)
+
+
+def test_modal_table_is_part_of_the_job_schema(tmp_path):
+    from hybridfbsm.errors import ConfigError
+    from hybridfbsm.jobs import check_job
+
+    spec = {"band": {"f_min": 1, "f_max": 2}, "hull": {"file": "h.uff"}, "shaft": {"config": "s.toml"},
+            "connection": [{"bearing": "b", "hull_node": 1}], "test": {"frf": "t.uff"}}
+    check_job(tmp_path / "j.toml", {**spec, "modal": {"max_order": 30, "weighting": "rms", "close": 0.01}})
+    with pytest.raises(ConfigError, match="max_order"):
+        check_job(tmp_path / "j.toml", {**spec, "modal": {"max_order": 30.5}})
