@@ -149,7 +149,7 @@ def test_seat_frame_local_modes_are_above_the_band(ctx):
 def test_truth_json_holds_every_documented_error_source(truth_json):
     _, tr = _modules()
     j = truth_json
-    assert j["seed"] == 2018_1153 and len(j["random_streams"]) == 5
+    assert j["seed"] == 2018_1153 and len(j["random_streams"]) == 4  # the modal fit draws nothing now
     for b, dirs in tr.BEARINGS.items():
         for d, spec in dirs.items():
             assert j["bearing_factors"][b][d] == spec["factor"] != 1.0
