@@ -127,7 +127,11 @@ def test_sample_job_stage_bands_coverage_and_explained_modes(sample_res):
     # one row per paired mode, errors as the correlation reports them
     table = sample_res.correlation.to_frame()
     assert [m["tag"] for m in u.modes] == list(table["tag"])
+    assert any(m["half_width_percent"] is not None for m in u.modes)
     for m in u.modes:
+        if m["half_width_percent"] is None:  # no sampled peak near the predicted mode: no band, not explained
+            assert not m["explained"] and m["share_explained"] is None
+            continue
         assert m["explained"] == (abs(m["error_percent"]) <= m["half_width_percent"])
         assert m["share_explained"] == pytest.approx(min(1, m["half_width_percent"] / abs(m["error_percent"])))
     assert np.allclose(u.shares["shares"].sum(axis=0), 1.0)
@@ -196,11 +200,12 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
                               'coherence_file = "hull_measured.h5"\nscheduler = "tcp://127.0.0.1:9"')
     out = tmp_path / "report"
     res = JobResult(jobs.load_job(job))
-    for s in stages.STAGES[:-1]:
+    k = next(i for i, s in enumerate(stages.STAGES) if s.field == "uncertainty")
+    for s in stages.STAGES[:k]:
         setattr(res, s.field, s.run(res))
     t0 = time.perf_counter()
     with pytest.raises(unc.SchedulerError, match="127.0.0.1:9"):
-        stages.STAGES[-1].run(res)
+        stages.STAGES[k].run(res)
     assert time.perf_counter() - t0 < 8.0
     with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
         jobs.run_job(job, out, progress=False)
