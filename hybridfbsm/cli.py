@@ -278,8 +278,8 @@ def _table(rows, preferred, digits=None):
 
     cells = [[fmt(r.get(c)) for c in cols] for r in rows]
     widths = [max([len(c)] + [len(row[k]) for row in cells]) for k, c in enumerate(cols)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(cols, widths))]
-    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in cells]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(cols, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in cells]
     return "\n".join(lines)
 
 
@@ -425,7 +425,8 @@ def _add_model(sub):
     f.set_defaults(func=_cmd_frf)
 
     d = _sub(sub, "dofs", "list node numbers, names and coordinates of a shaft configuration or an FRF file",
-             ["hybridfbsm dofs sample_data/propeller_shaft.toml", "hybridfbsm dofs sample_data/hull_measured.h5 --json"])
+             ["hybridfbsm dofs sample_data/propeller_shaft.toml",
+              "hybridfbsm dofs sample_data/hull_measured.h5 --json"])
     d.add_argument("file", help="shaft configuration (.toml: nodes with layout names) or FRF file (its DOFs)")
     d.add_argument("--json", action="store_true", help="print one JSON object")
     d.set_defaults(func=_cmd_dofs)

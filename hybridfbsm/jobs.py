@@ -174,8 +174,10 @@ _VALUE_CHECKS = {
     ("peaks", "prominence"): (_between(0, math.inf), "a number > 0 (noise standard deviations)"),
     ("peaks", "freq_window"): (_between(0, 1), "a fraction in (0, 1]"),
     ("peaks", "mac_min"): (_between(0, 1, lo_open=False), "a MAC value in [0, 1]"),
-    ("sweep", "directions"): (_strings(_DIRECTIONS, nonempty=True), f"a list of directions among {sorted(_DIRECTIONS)}"),
-    ("sweep", "range"): (lambda v: _numbers(2, 0)(v) and v[0] <= v[1], "[low, high], stiffnesses 0 < low <= high (N/m)"),
+    ("sweep", "directions"): (_strings(_DIRECTIONS, nonempty=True),
+                              f"a list of directions among {sorted(_DIRECTIONS)}"),
+    ("sweep", "range"): (lambda v: _numbers(2, 0)(v) and v[0] <= v[1],
+                         "[low, high], stiffnesses 0 < low <= high (N/m)"),
     ("sweep", "n"): (lambda v: 1 <= v <= 1000, "a count from 1 to 1000"),
     ("sweep", "also"): (_numbers(None, 0), "a list of stiffnesses > 0 (N/m)"),
     ("sweep", "outputs"): (_strings(), "a list of DOF labels such as \"shaft/1:+X\""),
@@ -246,7 +248,8 @@ class Job:
 
     def input_paths(self) -> list[Path]:
         """The job file and every input file it names (checked to exist; none is read)."""
-        named = [("hull", "file"), ("shaft", "config")] + ([("test", "frf"), ("test", "modal")] if self.has_test else [])
+        named = [("hull", "file"), ("shaft", "config")]
+        named += [("test", "frf"), ("test", "modal")] if self.has_test else []
         return [self.path] + [p for t, k in named if (p := self.file(t, k, required=False)) is not None]
 
 
@@ -292,7 +295,7 @@ def run(path: str | Path, progress: bool = False) -> JobResult:
     return _run(load_job(path), _Progress(progress, len(STAGES)))
 
 
-def _run(job: Job, prog: "_Progress") -> JobResult:
+def _run(job: Job, prog: _Progress) -> JobResult:
     def on_stage(stage: Stage):
         prog.step(stage.progress)
 

@@ -89,7 +89,7 @@ def plot_frf_panels(panels, *, suptitle="", ylabel="|H|", width=4.0, height=3.4)
     n = len(panels)
     fig, axes = new_figure((width * n, height), ncols=n, sharey=True,
                            margins=dict(left=0.8 / (width * n), right=0.99, bottom=0.15, top=0.82, wspace=0.08))
-    for ax, (title, curves) in zip(axes, panels):
+    for ax, (title, curves) in zip(axes, panels, strict=True):
         plot_frf_magnitudes(curves, title=title, ylabel=ylabel if ax is axes[0] else "", ax=ax)
     fig.suptitle(suptitle, fontsize=10)
     return fig
@@ -104,7 +104,7 @@ def plot_mac(mac, row_labels, col_labels, *, title="MAC", ax=None):
     im = ax.imshow(mac, vmin=0, vmax=1, cmap="viridis", aspect="auto")  # fill the fixed axes box
     ax.set_xticks(range(mac.shape[1]), col_labels, rotation=60, fontsize=7)
     ax.set_yticks(range(mac.shape[0]), row_labels, fontsize=7)
-    for i, j in zip(*np.nonzero(mac >= 0.05)):  # near-zero cells stay blank (dark): fewer texts to draw
+    for i, j in zip(*np.nonzero(mac >= 0.05), strict=True):  # near-zero cells stay blank (dark): fewer texts to draw
         ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=6,
                 color="black" if mac[i, j] > 0.5 else "white")
     ax.set_xlabel("model")

@@ -101,7 +101,7 @@ class Setup:
         for c in self.connectors:
             z = c.impedance(np.array([f_hz]))[0]
             k = z.real if z.ndim == 1 else np.diag(z).real
-            for d, kk, a, b in zip(self.interface_rows[c.name], k, c.dofs_a, c.dofs_b):
+            for d, kk, a, b in zip(self.interface_rows[c.name], k, c.dofs_a, c.dofs_b, strict=True):
                 rows.append({"bearing": c.name, "direction (shaft frame)": d, "stiffness_N_per_m": kk,
                              "hull DOF": a.full_label, "shaft DOF": b.full_label})
         return pd.DataFrame(rows)
@@ -169,7 +169,7 @@ class PeakResult:
 # ----------------------------------------------------------------------------- identified modes
 def _mode_records(est, tags: list) -> list[dict]:
     return [{"tag": t, "frequency_hz": float(f), "damping": float(z), "mpc": float(c), "mpd_deg": float(d)}
-            for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd)]
+            for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd, strict=True)]
 
 
 @dataclass
@@ -322,8 +322,8 @@ class CorrelationResult:
     def mac_labels(self) -> tuple[list[str], list[str]]:
         """Row (T<k> and Hz) and column (P<k> and Hz) labels of the MAC."""
         m = self.modes
-        return ([f"{t} {f:.1f}" for t, f in zip(m.test_tags, m.test.frequency_hz)],
-                [f"{t} {f:.1f}" for t, f in zip(m.predicted_tags, m.predicted.frequency_hz)])
+        return ([f"{t} {f:.1f}" for t, f in zip(m.test_tags, m.test.frequency_hz, strict=True)],
+                [f"{t} {f:.1f}" for t, f in zip(m.predicted_tags, m.predicted.frequency_hz, strict=True)])
 
     def errors(self) -> np.ndarray:
         """|frequency error| (%) of the mode pairs."""
@@ -348,7 +348,7 @@ class CorrelationResult:
 
 
 def _score_column(index_column, pairs, score) -> list:
-    by_test = {int(i): float(s) for (i, _), s in zip(pairs, score)}
+    by_test = {int(i): float(s) for (i, _), s in zip(pairs, score, strict=True)}
     return [by_test[int(i)] for i in index_column]
 
 
@@ -487,8 +487,8 @@ class SweepStudy:
         """Every peak at every swept value (value N/m, peak Hz), tracked or not."""
         import pandas as pd
 
-        rows = [{"stiffness_N_per_m": float(v), "peak_hz": float(f)} for v, p in zip(self.values, self.peaks)
-                for f in np.atleast_1d(p)]
+        rows = [{"stiffness_N_per_m": float(v), "peak_hz": float(f)}
+                for v, p in zip(self.values, self.peaks, strict=True) for f in np.atleast_1d(p)]
         return pd.DataFrame(rows, columns=["stiffness_N_per_m", "peak_hz"])
 
     def to_frame(self):
@@ -496,13 +496,12 @@ class SweepStudy:
         import pandas as pd
 
         rows = [{"track_start_hz": t.start, "track_end_hz": t.end, "shift_percent": t.shift_percent,
-                 **{f"f_at_{v:.0e}": f for v, f in zip(self.values, t.freq_hz) if is_decade(v)}}
+                 **{f"f_at_{v:.0e}": f for v, f in zip(self.values, t.freq_hz, strict=True) if is_decade(v)}}
                 for t in self.followed()]
         return pd.DataFrame(rows).sort_values("track_start_hz") if rows else pd.DataFrame()
 
     def plot(self, ax=None):
         """Followed peak tracks against the swept stiffness (log x); returns the figure."""
-        from . import plots
 
         labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in self.followed()]
         return draw_sweep(self.values, labelled, self.peaks,
@@ -516,7 +515,7 @@ def draw_sweep(values, labelled, peaks, *, xlabel, title="", ax=None):
 
     fig = plots.plot_peak_tracks(values, labelled, xlabel=xlabel, title=title, ax=ax)
     axes = fig.axes[0] if ax is None else ax
-    xs = [v for v, p in zip(values, peaks) for _ in np.atleast_1d(p)]
+    xs = [v for v, p in zip(values, peaks, strict=True) for _ in np.atleast_1d(p)]
     ys = [f for p in peaks for f in np.atleast_1d(p)]
     if xs:
         axes.semilogx(xs, ys, ".", color="0.6", ms=4, zorder=0, label="peaks at each value")

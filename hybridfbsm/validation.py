@@ -77,7 +77,8 @@ def _coupled_section(rep: Report, res: JobResult):
         name = names[res.setup.test_inputs[j].label]
         for o_label in _show_outputs(test, res.setup.test_outputs, d_in):
             io = test.outputs.labels.index(o_label)
-            curves = [("test", test.freq, test.data[:, io, j]), ("hybrid FBS prediction", pred.freq, pred.data[:, io, j])]
+            curves = [("test", test.freq, test.data[:, io, j]),
+                      ("hybrid FBS prediction", pred.freq, pred.data[:, io, j])]
             rep.figure(f"coupled_{name}_{_file_label(o_label)}", plots.plot_frf_magnitudes,
                        "P<k> marks the identified predicted modes (tables below; test modes are T<k>).", curves,
                        title=f"{name} excitation ({d_in.label}) -> {o_label}", ylabel=_ylabel(pred), peaks=marks)
@@ -128,7 +129,7 @@ def _show_outputs(test, test_outputs, d_in) -> list[str]:
     """
     labels = test.outputs.labels
     picks = [d_in.label] if d_in.label in labels else []
-    hull = [d.label for d, g in zip(test.outputs, test_outputs) if g.group == "hull"]
+    hull = [d.label for d, g in zip(test.outputs, test_outputs, strict=True) if g.group == "hull"]
     if hull:
         picks.append(hull[len(hull) // 2])
     return picks
