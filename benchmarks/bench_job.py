@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: bench line -> stage fields of hybridfbsm.stages.STAGES it sums
 _SPLIT = {"read": ["inputs"], "virtual points": ["setup"], "couple": ["prediction"],
           "peaks": ["peaks", "correlation", "load_paths"], "modal identification": ["modes"],
-          "sweeps": ["sweeps"]}
+          "sweeps": ["sweeps"], "uncertainty": ["uncertainty"],
+          "reliability, export, identify": ["reliability", "export", "identify"]}
 
 
 def main():
@@ -45,7 +46,10 @@ def main():
         times[label] = time.perf_counter() - t0
     shutil.rmtree(tmp, ignore_errors=True)
 
-    split = {k: sum(res.timings[f] for f in fields) for k, fields in _SPLIT.items()}
+    split = {k: sum(res.timings.get(f, 0.0) for f in fields) for k, fields in _SPLIT.items()}
+    missed = set(res.timings) - {f for fields in _SPLIT.values() for f in fields}
+    if missed:  # a new stage: count it, and say so
+        split["other stages (" + ", ".join(sorted(missed)) + ")"] = sum(res.timings[f] for f in missed)
     compute = sum(split.values())
     print(f"import hybridfbsm.jobs  {t_import:7.3f} s")
     for k, v in split.items():
