@@ -19,22 +19,48 @@ to :data:`STAGES`.
 """
 from __future__ import annotations
 
-import hashlib
 import time
 import warnings
-from dataclasses import dataclass, replace
-from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .coupling import Assembly, Connector, Substructure
 from .dofs import Dof, DofTable
-from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError, IllConditionedWarning
-from .frf import FRF, unit_factor
-from .interface import Frame, VirtualPoint, apply_virtual_points
-from .results import (CorrelationResult, Inputs, JobResult, LoadPaths, ModalResult, PeakResult, Prediction, Setup,
-                      SweepStudy, SweepTrack, nearest_tags)
+from .errors import ConfigError, DofMismatchError, IllConditionedWarning
+from .frf import FRF
+from .interface import Frame, apply_virtual_points
+from .results import (
+    CorrelationResult,
+    Inputs,
+    JobResult,
+    LoadPaths,
+    ModalResult,
+    PeakResult,
+    Prediction,
+    Setup,
+    SweepStudy,
+    SweepTrack,
+    nearest_tags,
+)
+from .stage_bearings import (  # noqa: F401
+    _bearing_connector,
+    _points,
+    _row_stiffness,
+    _with_row_stiffness,
+    neglected_by_translations_only,
+    reliability,
+)
+from .stage_inputs import (  # noqa: F401  (re-exported: stages is the public entry)
+    _group_of,
+    _in_band,
+    _Key,
+    check_shaft_positions,
+    read_inputs,
+    sha256,
+    unconnected_bearings,
+)
 
 
 # ----------------------------------------------------------------------------- frames and labels
@@ -48,241 +74,7 @@ def to_global(frame: Frame, dof: Dof, group: str) -> Dof:
     return Dof(dof.node, k + 3 * rot, int(np.sign(v[k])), group)
 
 
-def sha256(path: Path) -> str:
-    """SHA-256 of a file, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-# ----------------------------------------------------------------------------- stage 1: inputs
-class _Key:
-    """Context naming the job file and key in any error of reading or parsing one job value.
-
-    A HybridFBSMError keeps its type; a builtin ValueError, TypeError or
-    KeyError (a value numpy or a parser could not take) becomes a ConfigError.
-    """
-
-    def __init__(self, job, where: str):
-        self.job, self.where = job, where
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, kind, exc, tb):
-        if exc is None or not isinstance(exc, (HybridFBSMError, ValueError, TypeError, KeyError)):
-            return False
-        text = str(exc)
-        if isinstance(exc, HybridFBSMError) and str(self.job.path) in text:
-            return False
-        cls = type(exc) if isinstance(exc, HybridFBSMError) else ConfigError
-        raise cls(f"{self.job.path}: {self.where}: {text}") from None
-
-
-def read_inputs(job) -> Inputs:
-    """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
-    from hybridfbsm import importers
-
-    from . import shaftline
-
-    files = {}
-    hull_t = job.table("hull")
-    with _Key(job, "[hull] file"):
-        hull_path = job.file("hull", "file")
-        files["hull"] = hull_path
-        hull = importers.read(hull_path)
-    units = hull_t.get("units")
-    if hull.units == "unknown":
-        if units is None:
-            raise ConfigError(f"{job.path}: [hull] file {hull_path}: the file gives no units; declare them in "
-                              "[hull] units = 'g/N' ...")
-        with _Key(job, f"[hull] units = {units!r}"):
-            hull = hull.scaled(unit_factor(units, hull.kind))
-    elif units is not None:
-        raise ConfigError(f"{job.path}: [hull] units = {units!r}, but {hull_path.name} gives its own units "
-                          "(converted on import); remove the key")
-    band = job.table("band")
-    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
-    if f_min <= 0:
-        raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
-    with _Key(job, "[hull] file"):
-        hull = _in_band(hull, hull_path, f_min, f_max)
-    with _Key(job, "[hull] frame"):
-        frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
-    points = []
-    for k, vp in enumerate(hull_t.get("virtual_points", [])):  # keys and values checked by check_job
-        with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp['name']!r})"):
-            points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
-                                                  vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
-    with _Key(job, "[shaft] config"):
-        shaft_path = job.file("shaft", "config")
-        files["shaft"] = shaft_path
-        cfg = shaftline.load_config(shaft_path)
-        model = shaftline.build(cfg, bearings="free")
-        bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=job.table("shaft").get("speed_rpm"))}
-    _check_connections(job, bearings, shaft_path)
-    test_frf = test_modal = None
-    if job.spec.get("test") is not None:
-        test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
-    return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  {k: sha256(p) for k, p in files.items()})
-
-
-def _check_connections(job, bearings: dict, shaft_path: Path):
-    """Every [[connection]] names a bearing of the shaft, once."""
-    seen = set()
-    for k, con in enumerate(job.table("connection", [])):
-        name = con.get("bearing")
-        if name not in bearings:
-            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is not in "
-                              f"{shaft_path.name}; it has {sorted(bearings)}")
-        if name in seen:
-            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is connected twice")
-        seen.add(name)
-
-
-def unconnected_bearings(job, bearings) -> list[str]:
-    """Bearings of the shaft configuration that no [[connection]] joins to the hull (left free)."""
-    joined = {c.get("bearing") for c in job.table("connection", [])}
-    return [b for b in bearings if b not in joined]
-
-
-def _read_test(job, files: dict, f_min: float, f_max: float, model):
-    """The test FRFs (in the job's kind) and the modal fit, their shaft channels checked against the model."""
-    from hybridfbsm import importers
-
-    with _Key(job, "[test] frf"):
-        files["test"] = job.file("test", "frf")
-        test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
-        if test_frf.units == "unknown":
-            raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
-                              "(unit fields of the UFF, CSV or HDF5 file)")
-        test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
-    with _Key(job, "[test] frf"):
-        check_shaft_positions(job, test_frf, model, files["test"])
-    test_modal = None
-    with _Key(job, "[test] modal"):
-        mp = job.file("test", "modal", required=False)
-        if mp is not None:
-            files["test_modal"] = mp
-            test_modal = importers.read_modal(mp)
-    return test_frf, test_modal
-
-
-def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = None):
-    """Shaft channels of a test file whose coordinates (when the file has them) are not at their model node.
-
-    A layout change renumbers the shaft nodes; a test file that still carries
-    the old numbers would address the wrong DOFs. When the file gives node
-    coordinates (global frame, m), every shaft channel must lie within
-    ``tol`` (``[test] position_tolerance``, default 0.01 m) of the model
-    node of its number.
-
-    Raises
-    ------
-    DofMismatchError
-        Names the channel, both positions and the model node at the file's position.
-    """
-    tol = float(job.table("test").get("position_tolerance", 0.01)) if tol is None else tol
-    for dofs in (frf.outputs, frf.inputs):
-        xyz = np.asarray(dofs.coords, float)
-        if xyz.size == 0 or not np.isfinite(xyz).any() or not np.any(xyz):
-            continue  # the file carries no coordinates
-        for d, p in zip(dofs, xyz):
-            if _group_of(job, d) != "shaft" or not np.all(np.isfinite(p)):
-                continue
-            at = model.nodes.get(d.node)
-            if at is None:
-                raise DofMismatchError(f"{path}: channel {d.label}: the shaft model has no node {d.node}")
-            if np.linalg.norm(np.asarray(at) - p) > tol:
-                near = min(model.nodes, key=lambda n: np.linalg.norm(np.asarray(model.nodes[n]) - p))
-                raise DofMismatchError(
-                    f"{path}: channel {d.label} lies at {np.round(p, 4).tolist()} m but model node {d.node} is at "
-                    f"{np.round(np.asarray(at), 4).tolist()} m (node {near} is there): a stale node number? "
-                    "Renumber the channel or name the point by its layout name")
-
-
-def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
-    """The lines of ``frf`` in the band; a GridError when the file does not cover it."""
-    if frf.freq[0] > f_min + 1e-9 or frf.freq[-1] < f_max - 1e-9:
-        raise GridError(f"{path}: its lines {frf.freq[0]:g}-{frf.freq[-1]:g} Hz do not cover the job's band "
-                        f"{f_min:g}-{f_max:g} Hz")
-    return frf.band(f_min, f_max)
-
-
 # ----------------------------------------------------------------------------- stage 2: setup
-def _bearing_connector(bearing, hull_node: int, freq: np.ndarray, translations_only: bool = False,
-                       vp_dofs: int | None = None) -> tuple[Connector, list[str], list[Dof]]:
-    """The coupling connector of one shaft bearing (:class:`~hybridfbsm.coupling.BearingSpec`) joined to a hull node.
-
-    Offset spring points and full 6x6 matrices are kept
-    (:meth:`~hybridfbsm.coupling.Connector.from_bearing`); the hull side
-    joins at ``hull_node`` (the virtual point at the spring point).
-    ``translations_only`` drops the bearing's rotational rows and columns
-    (:func:`neglected_by_translations_only` says what that neglects).
-    ``vp_dofs`` is the number of DOFs of the virtual point at ``hull_node``
-    (None: a measured node); rotational rows meeting a 3-DOF point are refused.
-
-    Returns
-    -------
-    (Connector, directions, shaft DOFs)
-    """
-    if translations_only:
-        bearing = _translations_of(bearing)
-    rot = [d for d in bearing.directions if d.startswith("R")]
-    if rot and vp_dofs == 3:
-        raise ConfigError(f"connection {bearing.name!r}: the bearing acts in {rot} (rotational rows of its 6x6) "
-                          f"but the virtual point at hull node {hull_node} has 3 DOFs (no {', '.join(rot)}); set "
-                          "n_dof = 6 on the point or translations_only = true on the connection")
-    con = Connector.from_bearing(bearing, bearing.dofs_at(hull_node, "hull"), freq=freq)
-    return con, list(bearing.directions), list(con.dofs_b)
-
-
-def _translations_of(bearing):
-    """The bearing restricted to its translational directions (a new BearingSpec)."""
-    keep = [d for d in bearing.directions if not d.startswith("R")]
-    if not keep:
-        raise ConfigError(f"connection {bearing.name!r}: translations_only leaves no direction (it acts in "
-                          f"{list(bearing.directions)})")
-    return replace(bearing, directions=tuple(keep))
-
-
-def neglected_by_translations_only(bearing, freq: np.ndarray) -> str:
-    """What joining ``bearing`` by translations only neglects, in words (with the largest terms dropped)."""
-    axes = bearing.axes
-    rot = [a for a in axes if a >= 3]
-    if not rot:
-        return f"{bearing.name}: translations only changes nothing (it acts in {list(bearing.directions)})."
-    K, _ = bearing.matrices(bearing.grid(freq))
-    K = np.abs(K if K.ndim == 2 else K[0])
-    from .dofs import AXES
-
-    terms = sorted(((K[i, j], f"K[{AXES[i]},{AXES[j]}]") for i in axes for j in axes if (i >= 3 or j >= 3)
-                    and K[i, j] > 0), reverse=True)[:4]
-    listed = ", ".join(f"{n} = {v:.3g}" for v, n in terms)
-    return (f"{bearing.name}: translations only: joins {[d for d in bearing.directions if not d.startswith('R')]} "
-            f"and neglects the rotational rows {[AXES[a] for a in rot]}: the tilt/torsion stiffness and its cross "
-            f"terms ({listed}; N m/rad, N/rad) and the hull seat's rotations at the spring point. The shaft "
-            "node's rotation still moves the spring point through the rigid offset.")
-
-
-def _points(inp: Inputs) -> list:
-    """The job's virtual points, with noise weights where ``weights = "noise"``."""
-    from .reliability import noise_weights
-
-    how = {vp["name"]: vp.get("weights", "none") for vp in inp.job.table("hull").get("virtual_points", [])}
-    out = []
-    for vp in inp.points:
-        w = how.get(vp.name, "none")
-        if w not in ("none", "noise"):
-            raise ConfigError(f"{inp.job.path}: virtual point {vp.name!r}: weights = {w!r}; expected 'none' or "
-                              "'noise'")
-        out.append(noise_weights(inp.hull_frf, vp) if w == "noise" else vp)
-    return out
-
-
 def setup(inp: Inputs) -> Setup:
     """Virtual points on the hull, shaft FRFs at the DOFs needed, connectors, assembly.
 
@@ -337,11 +129,6 @@ def _input_names(job, model, t_in: list) -> dict:
     given = {_shaft_dof(job, model, k, f"[{table}] input_names", "shaft").label: v
              for k, v in job.table(table).get("input_names", {}).items()}
     return {d.label: given.get(d.label, d.label) for d in t_in}
-
-
-def _group_of(job, dof: Dof) -> str:
-    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
-    return "hull" if lo <= dof.node <= hi else "shaft"
 
 
 def _shaft_dof(job, model, label, where: str, group: str = "") -> Dof:
@@ -573,7 +360,7 @@ def bearing_forces(st: Setup, inputs: list) -> dict:
     forces = {}
     for c in st.connectors:
         rel = np.zeros((len(res.freq), c.size, len(inputs)), complex)
-        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"))):
+        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"), strict=True)):
             for terms, sign in ((ta, 1.0), (tb, -1.0)):
                 for d, w in terms:
                     rel[:, r] += sign * w * res.data[:, pos[d]]
@@ -638,76 +425,10 @@ def _condition_at(st: Setup, con: Connector, rows: list, value, outputs, inp: Do
     return float(np.nanmax(res.cond)), [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
 
 
-def _row_stiffness(con: Connector) -> np.ndarray:
-    """Direct (diagonal) complex stiffness of each row (N/m), at the first line when frequency-dependent."""
-    k = np.asarray(con.stiffness, complex)
-    if con.freq is not None and k.ndim >= 1:
-        k = k[0]
-    if k.ndim == 2:  # a full matrix: its diagonal
-        k = np.diagonal(k)
-    return np.array(np.broadcast_to(k, (con.size,)))
-
-
-def _with_row_stiffness(con: Connector, rows: list, value) -> Connector:
-    """``con`` with the direct stiffness of ``rows`` set to ``value`` (N/m); cross terms and the rest kept."""
-    k = np.array(np.asarray(con.stiffness, complex))
-    full = k.ndim == (3 if con.freq is not None else 2)
-    if not full:
-        k = np.array(np.broadcast_to(k, ((len(con.freq),) if con.freq is not None and k.ndim else ()) + (con.size,)))
-        k[..., rows] = value
-        return replace(con, stiffness=k)
-    idx = np.asarray(rows)
-    k[..., idx, idx] = value
-    return replace(con, stiffness=k)
-
-
 def sweeps(res: JobResult) -> list[SweepStudy]:
     """Every [[sweep]] of the job."""
     by_name = {res.input_names[d.label]: d for d in res.setup.test_inputs}
     return [sweep_study(res.setup, res.job, k, by_name) for k in range(len(res.job.table("sweep", [])))]
-
-
-# ----------------------------------------------------------------------------- stage 8: VP reliability
-def reliability(res: JobResult):
-    """Per-seat reliability of the virtual-point DOFs; warns on connector rows that use noisy DOFs.
-
-    Returns
-    -------
-    hybridfbsm.reliability.ReliabilityResult
-    """
-    from .errors import UnreliableDofWarning
-    from .interface import frame_map
-    from .reliability import NSR_MAX, ReliabilityResult, seat_reliability
-
-    inp, st = res.inputs, res.setup
-    threshold = float(res.job.table("reliability").get("nsr_max", NSR_MAX))
-    points = _points(inp)
-    seats = {vp.name: seat_reliability(inp.hull_frf, vp, st.vp_result.frf) for vp in points}
-    by_node = {vp.node: vp.name for vp in points}
-    out = ReliabilityResult(seats, threshold)
-    band = f"{inp.freq[0]:g}-{inp.freq[-1]:g} Hz"
-    for c in st.connectors:
-        for r, terms in enumerate(c.terms("a")):
-            hull = [d for d, w in terms if d.group == "hull" and w != 0]
-            local, _ = frame_map(inp.hull_frame, hull)
-            for d in local:
-                seat = by_node.get(d.node)
-                if seat is None:
-                    continue
-                s = seats[seat]
-                v = float(s.nsr_median[s.dofs.index(d.label)])
-                if v <= threshold:
-                    continue
-                out.flagged.append({"connector": c.name, "row": st.interface_rows[c.name][r], "seat": seat,
-                                    "dof": d.label, "nsr": v})
-                warnings.warn(f"connector {c.name!r} row {st.interface_rows[c.name][r]} uses DOF {d.label} of seat "
-                              f"{seat!r}: noise-to-signal {v:.3g} (median over {band}) > {threshold:g}; weight the "
-                              "virtual point (weights = 'noise'), add sensors, or couple translations only",
-                              UnreliableDofWarning, stacklevel=2)
-    for spec in res.job.table("connection"):
-        if spec.get("translations_only"):
-            out.notes.append(neglected_by_translations_only(inp.bearings[spec["bearing"]], inp.freq))
-    return out
 
 
 # ----------------------------------------------------------------------------- stage 9: export

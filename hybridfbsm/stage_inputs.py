@@ -1,0 +1,189 @@
+"""Stage 1 of a job: read and check its inputs (:func:`read_inputs` -> :class:`~hybridfbsm.results.Inputs`).
+
+Every value read from the job is wrapped so that an error from deep inside
+(a file, a frame, a DOF) names the job file and the key (:class:`_Key`).
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from .dofs import Dof
+from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError
+from .frf import FRF, unit_factor
+from .interface import Frame, VirtualPoint
+from .results import Inputs
+
+
+def sha256(path: Path) -> str:
+    """SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------- stage 1: inputs
+class _Key:
+    """Context naming the job file and key in any error of reading or parsing one job value.
+
+    A HybridFBSMError keeps its type; a builtin ValueError, TypeError or
+    KeyError (a value numpy or a parser could not take) becomes a ConfigError.
+    """
+
+    def __init__(self, job, where: str):
+        self.job, self.where = job, where
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if exc is None or not isinstance(exc, (HybridFBSMError, ValueError, TypeError, KeyError)):
+            return False
+        text = str(exc)
+        if isinstance(exc, HybridFBSMError) and str(self.job.path) in text:
+            return False
+        cls = type(exc) if isinstance(exc, HybridFBSMError) else ConfigError
+        raise cls(f"{self.job.path}: {self.where}: {text}") from None
+
+
+def read_inputs(job) -> Inputs:
+    """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
+    from hybridfbsm import importers
+
+    from . import shaftline
+
+    files = {}
+    hull_t = job.table("hull")
+    with _Key(job, "[hull] file"):
+        hull_path = job.file("hull", "file")
+        files["hull"] = hull_path
+        hull = importers.read(hull_path)
+    units = hull_t.get("units")
+    if hull.units == "unknown":
+        if units is None:
+            raise ConfigError(f"{job.path}: [hull] file {hull_path}: the file gives no units; declare them in "
+                              "[hull] units = 'g/N' ...")
+        with _Key(job, f"[hull] units = {units!r}"):
+            hull = hull.scaled(unit_factor(units, hull.kind))
+    elif units is not None:
+        raise ConfigError(f"{job.path}: [hull] units = {units!r}, but {hull_path.name} gives its own units "
+                          "(converted on import); remove the key")
+    band = job.table("band")
+    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
+    if f_min <= 0:
+        raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
+    with _Key(job, "[hull] file"):
+        hull = _in_band(hull, hull_path, f_min, f_max)
+    with _Key(job, "[hull] frame"):
+        frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
+    points = []
+    for k, vp in enumerate(hull_t.get("virtual_points", [])):  # keys and values checked by check_job
+        with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp['name']!r})"):
+            points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
+                                                  vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
+    with _Key(job, "[shaft] config"):
+        shaft_path = job.file("shaft", "config")
+        files["shaft"] = shaft_path
+        cfg = shaftline.load_config(shaft_path)
+        model = shaftline.build(cfg, bearings="free")
+        bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=job.table("shaft").get("speed_rpm"))}
+    _check_connections(job, bearings, shaft_path)
+    test_frf = test_modal = None
+    if job.spec.get("test") is not None:
+        test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
+    return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
+                  {k: sha256(p) for k, p in files.items()})
+
+
+def _check_connections(job, bearings: dict, shaft_path: Path):
+    """Every [[connection]] names a bearing of the shaft, once."""
+    seen = set()
+    for k, con in enumerate(job.table("connection", [])):
+        name = con.get("bearing")
+        if name not in bearings:
+            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is not in "
+                              f"{shaft_path.name}; it has {sorted(bearings)}")
+        if name in seen:
+            raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is connected twice")
+        seen.add(name)
+
+
+def unconnected_bearings(job, bearings) -> list[str]:
+    """Bearings of the shaft configuration that no [[connection]] joins to the hull (left free)."""
+    joined = {c.get("bearing") for c in job.table("connection", [])}
+    return [b for b in bearings if b not in joined]
+
+
+def _read_test(job, files: dict, f_min: float, f_max: float, model):
+    """The test FRFs (in the job's kind) and the modal fit, their shaft channels checked against the model."""
+    from hybridfbsm import importers
+
+    with _Key(job, "[test] frf"):
+        files["test"] = job.file("test", "frf")
+        test_frf = _in_band(importers.read(files["test"]), files["test"], f_min, f_max)
+        if test_frf.units == "unknown":
+            raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
+                              "(unit fields of the UFF, CSV or HDF5 file)")
+        test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
+    with _Key(job, "[test] frf"):
+        check_shaft_positions(job, test_frf, model, files["test"])
+    test_modal = None
+    with _Key(job, "[test] modal"):
+        mp = job.file("test", "modal", required=False)
+        if mp is not None:
+            files["test_modal"] = mp
+            test_modal = importers.read_modal(mp)
+    return test_frf, test_modal
+
+
+def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = None):
+    """Shaft channels of a test file whose coordinates (when the file has them) are not at their model node.
+
+    A layout change renumbers the shaft nodes; a test file that still carries
+    the old numbers would address the wrong DOFs. When the file gives node
+    coordinates (global frame, m), every shaft channel must lie within
+    ``tol`` (``[test] position_tolerance``, default 0.01 m) of the model
+    node of its number.
+
+    Raises
+    ------
+    DofMismatchError
+        Names the channel, both positions and the model node at the file's position.
+    """
+    tol = float(job.table("test").get("position_tolerance", 0.01)) if tol is None else tol
+    for dofs in (frf.outputs, frf.inputs):
+        xyz = np.asarray(dofs.coords, float)
+        if xyz.size == 0 or not np.isfinite(xyz).any() or not np.any(xyz):
+            continue  # the file carries no coordinates
+        for d, p in zip(dofs, xyz, strict=True):
+            if _group_of(job, d) != "shaft" or not np.all(np.isfinite(p)):
+                continue
+            at = model.nodes.get(d.node)
+            if at is None:
+                raise DofMismatchError(f"{path}: channel {d.label}: the shaft model has no node {d.node}")
+            if np.linalg.norm(np.asarray(at) - p) > tol:
+                near = min(model.nodes, key=lambda n: np.linalg.norm(np.asarray(model.nodes[n]) - p))
+                raise DofMismatchError(
+                    f"{path}: channel {d.label} lies at {np.round(p, 4).tolist()} m but model node {d.node} is at "
+                    f"{np.round(np.asarray(at), 4).tolist()} m (node {near} is there): a stale node number? "
+                    "Renumber the channel or name the point by its layout name")
+
+
+def _group_of(job, dof: Dof) -> str:
+    """"hull" for a node in the job's ``[test] hull_nodes`` range, else "shaft"."""
+    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+    return "hull" if lo <= dof.node <= hi else "shaft"
+
+
+def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
+    """The lines of ``frf`` in the band; a GridError when the file does not cover it."""
+    if frf.freq[0] > f_min + 1e-9 or frf.freq[-1] < f_max - 1e-9:
+        raise GridError(f"{path}: its lines {frf.freq[0]:g}-{frf.freq[-1]:g} Hz do not cover the job's band "
+                        f"{f_min:g}-{f_max:g} Hz")
+    return frf.band(f_min, f_max)
+
+
