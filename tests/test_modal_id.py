@@ -233,3 +233,47 @@ def test_a_cancelling_near_coincident_pole_is_dropped_and_an_isolated_mode_kept(
         if expect == 1:
             assert kept.poles[0] == lam  # the larger cluster stays
             assert mac(fit.shapes[:, 0], phi)[0, 0] > 0.9999
+
+
+def _modal_receptance(freq, f_hz, zeta, shapes, participations):
+    """Closed-form receptance of real modes: sum_r phi_r L_r^T (1/(jw - lam) - 1/(jw - lam*)) / (2j wd)."""
+    jw = 2j * np.pi * np.asarray(freq)[:, None, None]
+    out = np.zeros((len(freq), len(shapes[0]), len(participations[0])), complex)
+    for f, z, phi, part in zip(f_hz, zeta, shapes, participations, strict=True):
+        w = 2 * np.pi * f
+        lam = complex(-z * w, w * np.sqrt(1 - z ** 2))
+        out += np.outer(phi, part)[None] * (1 / (jw - lam) - 1 / (jw - lam.conjugate())) / (2j * lam.imag)
+    return out
+
+
+def test_a_mode_only_one_reference_excites_is_kept_beside_a_large_mode_of_the_other():
+    """Independent truth: three real modes in closed form, two references.
+
+    A bending mode at 196 Hz and a large one at 216 Hz are excited by reference 2 only;
+    an axial mode at 208 Hz by reference 1 only (the sample assembly's 196/208/216 Hz case).
+    Over the whole FRF matrix the 208 Hz mode is small beside the 216 Hz skirt of reference 2
+    (whole-matrix contribution < 0.25, the weak-mode limit), but it is a clear resonance in its
+    own column: with ``contribution_per_reference`` it is kept and every shape is the true one
+    (the default whole-matrix rule drops it).
+    """
+    from hybridfbsm.modal_id import SelectionRules, contribution
+
+    freq = np.arange(150.0, 250.0, 0.25)
+    lateral = [np.array([0.0, 0.0, 1.0, 0.8, -0.6, 0.3]), np.array([0.0, 0.0, 1.0, -0.5, 0.9, 0.7])]
+    axial = np.array([1.0, 0.9, 0.05, 0.0, 0.0, 0.02])
+    f_hz, zeta = [196.5, 208.0, 216.5], [0.011, 0.011, 0.011]
+    shapes = [lateral[0], axial, lateral[1]]
+    parts = [np.array([0.0, 0.3]), np.array([0.05, 0.0]), np.array([0.0, 1.0])]
+    data = _modal_receptance(freq, f_hz, zeta, shapes, parts) * (2j * np.pi * freq[:, None, None]) ** 2
+    rng = np.random.default_rng(11)
+    data = data + 1e-3 * np.abs(data).mean() * (rng.standard_normal(data.shape) + 1j * rng.standard_normal(data.shape))
+    old = identify(freq, data, power=2, max_order=30)
+    assert not np.any(np.abs(old.frequency_hz - 208.0) < 1.0), old.frequency_hz  # the whole-matrix rule drops it
+    est = identify(freq, data, power=2, max_order=30, rules=SelectionRules(contribution_per_reference=True))
+    assert np.all(np.abs(est.frequency_hz[:, None] - np.array(f_hz)[None]).min(axis=0) <= 2e-3 * np.array(f_hz)), \
+        est.frequency_hz
+    k = [int(np.argmin(np.abs(est.frequency_hz - f))) for f in f_hz]
+    whole = contribution(freq, data, est.poles, est.residues, 2)
+    assert whole[k[1]] < 0.25  # the old whole-matrix rule would have dropped the axial mode
+    for j, phi in zip(k, shapes, strict=True):
+        assert mac(est.shapes[:, j], phi)[0, 0] > 0.99

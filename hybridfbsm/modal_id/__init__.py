@@ -121,7 +121,8 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
     diagram.selected_hz = chosen.freq_hz
     diagram.indicator = (freq, np.abs(data).sum(axis=(1, 2)))
     fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
-    weak = contribution(freq, data, chosen.poles, fit.residues, power) < rules.min_contribution
+    weak = contribution(freq, data, chosen.poles, fit.residues, power,
+                        per_reference=rules.contribution_per_reference) < rules.min_contribution
     if weak.any():
         chosen = chosen.take(~weak)
         fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
@@ -168,19 +169,36 @@ def poles_data(data: np.ndarray) -> np.ndarray:
     return data if data.shape[1] >= data.shape[2] else data.transpose(0, 2, 1)
 
 
-def contribution(freq, data, poles, residues, power: int) -> np.ndarray:
+def contribution(freq, data, poles, residues, power: int, per_reference: bool = False) -> np.ndarray:
     """Peak response of each mode's own term relative to the measured response at its frequency (-).
 
     ``||(j w_d)^q A_r / (j w_d - lambda_r)||_F / ||H(f_r)||_F`` with H on the
     line nearest to the mode; a pole with a small value is a mathematical
     pole that the fit needs little of.
+
+    With ``per_reference`` the ratio is taken per reference (per input
+    column, or per output row when the data has more inputs than outputs,
+    as in :func:`poles_data`) and the largest one is returned: a mode that
+    only one reference excites is then judged against that reference's
+    response, not against the (possibly much larger) response of the other
+    references to a neighbouring mode. On the sample's assembly test the
+    axial mode near 208 Hz, excited by the axial hammer only, has 0.17 over
+    the whole matrix but 0.36 in the axial column.
     """
     out = np.zeros(len(poles))
+    long_axis = 0 if data.shape[1] >= data.shape[2] else 1
     for r, lam in enumerate(poles):
         jw = 1j * lam.imag
         k = np.argmin(np.abs(freq - lam.imag / (2 * np.pi)))
+        own = residues[r] * jw ** power / (jw - lam)
+        if per_reference:
+            ref = np.linalg.norm(data[k], axis=long_axis)
+            mine = np.linalg.norm(own, axis=long_axis)
+            ratio = np.divide(mine, ref, out=np.full(len(ref), np.inf), where=ref > 0)
+            out[r] = ratio.max()
+            continue
         ref = np.linalg.norm(data[k])
-        out[r] = np.linalg.norm(residues[r] * jw ** power / (jw - lam)) / ref if ref > 0 else np.inf
+        out[r] = np.linalg.norm(own) / ref if ref > 0 else np.inf
     return out
 
 

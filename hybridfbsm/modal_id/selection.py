@@ -50,6 +50,12 @@ class SelectionRules:
         near-coincident poles whose residues cancel: the one with the fewest
         stable poles in its cluster is dropped and the fit redone, until none
         is left (default 5).
+    contribution_per_reference : bool
+        Judge ``min_contribution`` per reference (the largest ratio over the
+        input columns, see :func:`hybridfbsm.modal_id.contribution`) instead
+        of over the whole FRF matrix, so that a mode only one reference
+        excites is not dropped beside a large mode of another reference
+        (default False: the whole matrix; docs/modal_id.md, step 6).
     """
 
     min_run: int = 1
@@ -60,6 +66,7 @@ class SelectionRules:
     min_orders: int | None = None
     min_contribution: float = 0.25
     max_contribution: float = 5.0
+    contribution_per_reference: bool = False
 
 
 @dataclass(frozen=True)
