@@ -25,9 +25,13 @@ All of them lie in [0, 1].
 """
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # annotations only: pandas is imported where a table is made
+    import pandas as pd
 
 from .errors import GridError, HybridFBSMError, KindError
 from .frf import FRF
@@ -297,7 +301,7 @@ def pair_modes(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, fr
         return _greedy(m, allowed, rel)
     if method == "hungarian":
         rows, cols = linear_sum_assignment(np.where(allowed, -m, 0.0))
-        return _as_pairs([(i, j) for i, j in zip(rows, cols) if allowed[i, j]])
+        return _as_pairs([(i, j) for i, j in zip(rows, cols, strict=True) if allowed[i, j]])
     raise CorrelationError(f"method must be 'greedy' or 'hungarian', got {method!r}")
 
 
@@ -412,10 +416,10 @@ def pair_mode_groups(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0
         used_m.add(q)
         g, h = gt[p], gm[q]
         if len(g) == len(h):
-            inner = list(zip(g, h))
+            inner = list(zip(g, h, strict=True))
         else:
             rows, cols = linear_sum_assignment(-m[np.ix_(g, h)])
-            inner = [(g[i], h[j]) for i, j in zip(rows, cols)]
+            inner = [(g[i], h[j]) for i, j in zip(rows, cols, strict=True)]
         pairs += inner
         scores += [score] * len(inner)
     order = np.argsort([i for i, _ in pairs], kind="stable")

@@ -3,11 +3,26 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from hybridfbsm.correlate import (
+    TABLE_COLUMNS,
+    CorrelationError,
+    automac,
+    comac,
+    correlate_modes,
+    csac,
+    csac_frf,
+    csf,
+    csf_frf,
+    frac,
+    frac_frf,
+    frequency_error,
+    mac,
+    pair_frequencies,
+    pair_modes,
+    paired_table,
+)
 from hybridfbsm.errors import DofMismatchError, GridError, KindError
 from hybridfbsm.frf import FRF
-from hybridfbsm.correlate import (TABLE_COLUMNS, CorrelationError, automac, comac, correlate_modes, csac,
-                                  csac_frf, csf, csf_frf, frac, frac_frf, frequency_error, mac,
-                                  pair_frequencies, pair_modes, paired_table)
 
 RNG = np.random.default_rng(42)
 

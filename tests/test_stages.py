@@ -13,11 +13,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hybridfbsm import FRF
+from hybridfbsm import FRF, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
 from hybridfbsm.results import JobResult, Setup, SweepStudy, SweepTrack
-from hybridfbsm import stages
 
 ROOT = Path(__file__).resolve().parents[1]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
@@ -32,7 +31,7 @@ def _compare(got, ref, where="summary"):
             _compare(got[k], ref[k], f"{where}/{k}")
     elif isinstance(ref, list):
         assert isinstance(got, list) and len(got) == len(ref), f"{where}: length {len(got)} != {len(ref)}"
-        for i, (g, r) in enumerate(zip(got, ref)):
+        for i, (g, r) in enumerate(zip(got, ref, strict=True)):
             _compare(g, r, f"{where}[{i}]")
     elif isinstance(ref, float) or (isinstance(ref, int) and isinstance(got, float)):
         assert math.isclose(got, ref, rel_tol=1e-9, abs_tol=0.0), f"{where}: {got!r} != {ref!r}"
@@ -90,13 +89,13 @@ def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample
     f_t = modes.test.frequency_hz
     assert modes.test.n_modes >= 10
     nearest = np.abs(visible[None, :] - f_t[:, None]).min(axis=1)
-    assert np.all(nearest <= 2e-3 * f_t), dict(zip(modes.test_tags, np.round(nearest, 3)))
+    assert np.all(nearest <= 2e-3 * f_t), dict(zip(modes.test_tags, np.round(nearest, 3), strict=True))
     table = cor.to_frame()
     # every test mode pairs but one known case: the 196.6 Hz lateral mode, whose predicted partner gets an axial
     # shape because the weak-mode filter drops the 208 Hz axial mode (docs/modal_id.md, selection step 6)
     unpaired = sorted(set(modes.test_tags) - set(table["tag"]))
     f_unpaired = [f_t[modes.test_tags.index(t)] for t in unpaired]
-    assert all(abs(f - 196.6) < 0.005 * 196.6 for f in f_unpaired), dict(zip(unpaired, f_unpaired))
+    assert all(abs(f - 196.6) < 0.005 * 196.6 for f in f_unpaired), dict(zip(unpaired, f_unpaired, strict=True))
     assert table["subspace_mac"].min() >= 0.9 and table["error_percent"].abs().max() <= 2.5
     f_p = modes.predicted.frequency_hz
     for f in (24.33, 48.6, 56.4):
@@ -160,7 +159,7 @@ def test_sweep_tracks_follow_the_closed_form_frequencies():
                            "also": [], "input": "axial", "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
     sw = stages.sweep_study(st, job, 0, {"axial": d_in})
     assert isinstance(sw, SweepStudy) and len(sw.values) == 10
-    for v, peaks in zip(sw.values, sw.peaks):
+    for v, peaks in zip(sw.values, sw.peaks, strict=True):
         M, Kt = np.diag([m1, m2]), np.array([[k1 + v, -v], [-v, v]])
         f_exact = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, Kt)).real)) / (2 * np.pi)
         f_exact = f_exact[f_exact > 2.0]

@@ -73,7 +73,7 @@ class ModalEstimate:
         more = " ..." if self.n_modes > 8 else ""
         return f"ModalEstimate({self.n_modes} modes: {f}{more} Hz{' from ' + self.source if self.source else ''})"
 
-    def with_dofs(self, outputs, inputs, kind: str, units: str = "SI", source: str = "") -> "ModalEstimate":
+    def with_dofs(self, outputs, inputs, kind: str, units: str = "SI", source: str = "") -> ModalEstimate:
         """The same estimate labelled with the FRF's DOFs, kind, units and source."""
         outs, ins = DofTable(outputs), DofTable(inputs)
         if len(outs) != self.shapes.shape[0] or len(ins) != self.participation.shape[0]:
@@ -92,7 +92,7 @@ class ModalEstimate:
             out.append(dict(mode=k + 1, frequency_hz=float(self.frequency_hz[k]), damping=float(self.damping[k]),
                             mpc=float(self.mpc[k]), mpd=float(self.mpd[k]), mpd_deg=float(self.mpd[k]),
                             cluster_size=int(self.cluster_size[k]),
-                            participation={n: float(v) for n, v in zip(names, part)}))
+                            participation={n: float(v) for n, v in zip(names, part, strict=True)}))
         return out
 
     def to_frame(self):

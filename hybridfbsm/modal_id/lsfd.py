@@ -21,7 +21,10 @@ import numpy as np
 
 @dataclass(frozen=True)
 class LsfdFit:
-    """Residues (n_modes, n_out, n_in), shapes (n_out, n_modes), participation (n_in, n_modes), residuals (n_out, n_in)."""
+    """An LSFD fit: residues (n_modes, n_out, n_in), shapes (n_out, n_modes), participation (n_in, n_modes).
+
+    Also the upper and lower residuals (n_out, n_in).
+    """
 
     residues: np.ndarray
     shapes: np.ndarray

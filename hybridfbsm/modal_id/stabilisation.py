@@ -80,8 +80,8 @@ class StabilisationDiagram:
         import pandas as pd
 
         rows = [dict(order=o.order, frequency_hz=f, damping=z, status=STATUS[int(s)], run=int(r))
-                for o, st, ru in zip(self.orders, self.status, self.run)
-                for f, z, s, r in zip(o.freq_hz, o.damping, st, ru)]
+                for o, st, ru in zip(self.orders, self.status, self.run, strict=True)
+                for f, z, s, r in zip(o.freq_hz, o.damping, st, ru, strict=True)]
         return pd.DataFrame(rows, columns=["order", "frequency_hz", "damping", "status", "run"])
 
     def plot(self, ax=None):
@@ -95,8 +95,8 @@ class StabilisationDiagram:
 
             ax = Figure(figsize=(9, 5.5)).add_subplot()
         for code, (marker, colour, label) in _STYLE.items():
-            f = [o.freq_hz[st == code] for o, st in zip(self.orders, self.status)]
-            y = [np.full(len(ff), o.order) for ff, o in zip(f, self.orders)]
+            f = [o.freq_hz[st == code] for o, st in zip(self.orders, self.status, strict=True)]
+            y = [np.full(len(ff), o.order) for ff, o in zip(f, self.orders, strict=True)]
             if f and sum(len(ff) for ff in f):
                 ax.plot(np.concatenate(f), np.concatenate(y), linestyle="none", marker=marker, color=colour,
                         markersize=4, markerfacecolor="none" if code < 4 else colour, label=label)
