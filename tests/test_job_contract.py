@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from job_stub import JobStub
 
 from hybridfbsm import FRF, ConfigError, DofMismatchError, jobs, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
@@ -189,12 +190,7 @@ def _two_dof_setup():
     return st, d_in
 
 
-class _Job:
-    def __init__(self, spec):
-        self.spec, self.path = spec, Path("stub.toml")
-
-    def table(self, key, default=None):
-        return self.spec.get(key, {} if default is None else default)
+_Job = JobStub
 
 
 def _ends(sw):

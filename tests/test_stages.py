@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from job_stub import JobStub
 
 from hybridfbsm import FRF, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
@@ -65,14 +66,7 @@ def test_compare_catches_a_changed_number():
 
 
 # ----------------------------------------------------------------------------- correlation
-class _Job:
-    """The two methods of a Job the stages call, over a plain dict."""
-
-    def __init__(self, spec):
-        self.spec, self.path = spec, Path("stub.toml")
-
-    def table(self, key, default=None):
-        return self.spec.get(key, {} if default is None else default)
+_Job = JobStub
 
 
 def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample_run):
