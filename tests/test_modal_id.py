@@ -233,3 +233,52 @@ def test_a_cancelling_near_coincident_pole_is_dropped_and_an_isolated_mode_kept(
         if expect == 1:
             assert kept.poles[0] == lam  # the larger cluster stays
             assert mac(fit.shapes[:, 0], phi)[0, 0] > 0.9999
+
+
+@pytest.fixture(scope="module")
+def many_references():
+    """18 references, 20 outputs, 7 known modes (100 and 100.1 Hz: 0.1 % apart), 1 % noise."""
+    rng = np.random.default_rng(3)
+    f = np.array([40.0, 72.0, 100.0, 100.1, 131.0, 160.0, 188.0])
+    z = np.array([0.004, 0.006, 0.002, 0.002, 0.005, 0.003, 0.004])
+    dofs = [f"{k + 1}:+X" for k in range(20)]
+    truth = ModalModel(f, z, rng.standard_normal((20, len(f))), dofs)
+    frf = _noisy(truth.frf(np.arange(20, 210, 0.05), dofs, dofs[:18]), 0.01, 4)
+    return truth, frf
+
+
+def _modes_match(est, truth):
+    """Every true mode has an identified mode within 0.05 % in frequency and 10 % in damping."""
+    for f, z in zip(truth.freq_hz, truth.damping, strict=True):
+        k = np.argmin(np.abs(est.frequency_hz - f))
+        assert abs(est.frequency_hz[k] - f) / f < 5e-4, (f, est.frequency_hz)
+        assert abs(est.damping[k] - z) / z < 0.10, (f, z, est.damping[k])
+
+
+def test_many_references_compressed_finds_every_mode_like_uncompressed(many_references, monkeypatch):
+    from hybridfbsm.modal_id import lscf
+
+    truth, frf = many_references
+    basis = lscf.reference_basis(frf.data, np.ones(frf.data.shape[:2]))
+    assert basis.shape == (18, lscf.MAX_REFERENCES)  # 7 modes: more than 6 significant directions
+    np.testing.assert_allclose(basis.T @ basis, np.eye(lscf.MAX_REFERENCES), atol=1e-12)
+    compressed = identify_modes(frf, max_order=40)
+    _modes_match(compressed, truth)
+    assert compressed.n_modes == truth.n_modes
+    assert compressed.diagram.orders[-1].participation.shape[1] == 18  # expanded back: L = V_r L_v
+    assert compressed.participation.shape == (18, truth.n_modes)
+    monkeypatch.setattr(lscf, "MAX_REFERENCES", 18)  # the uncompressed estimator on the same data
+    full = identify_modes(frf, max_order=12)
+    _modes_match(full, truth)
+    np.testing.assert_allclose(compressed.frequency_hz, full.frequency_hz, rtol=5e-4)
+
+
+def test_reference_basis_keeps_only_significant_directions():
+    rng = np.random.default_rng(5)
+    data = rng.standard_normal((50, 10, 2)) @ rng.standard_normal((2, 9))  # rank 2 over 9 references
+    data = data + 1e-6 * rng.standard_normal(data.shape)
+    from hybridfbsm.modal_id.lscf import reference_basis
+
+    basis = reference_basis(data.astype(complex), np.ones((50, 10)))
+    assert basis.shape == (9, 2)
+    assert reference_basis(data[:, :, :6].astype(complex), np.ones((50, 10))) is None  # <= 6: unchanged

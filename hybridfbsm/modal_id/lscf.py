@@ -20,6 +20,14 @@ Cholesky factor of the leading block of R_o, so ``Z_o = L_o^-1 S_o`` is
 computed once and ``M`` of order p is ``T^(p) - sum_o sum_{k<=p} z_ok^T z_ok``
 restricted to its leading ``(p+1) n_in`` rows and columns: an accumulation
 over k, one linear solve and one companion eigenvalue problem per order.
+
+Reference compression: with more than ``MAX_REFERENCES`` references the
+poles are fitted on ``H V_r``, the FRFs projected onto the leading real right
+singular vectors of the weighted FRF matrix (stacked over lines and outputs,
+real and imaginary parts), keeping those with a singular value of at least
+``COMPRESSION_TOL`` times the largest, at most ``MAX_REFERENCES``. H V_r has
+the poles of H; the pole vectors found in the compressed space are expanded
+back as ``L = V_r L_v``. See docs/modal_id.md, "Many references".
 """
 from __future__ import annotations
 
@@ -28,6 +36,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+
+MAX_REFERENCES = 6
+"""More references than this are compressed before the pole fit (and this is the cap of the compressed count)."""
+COMPRESSION_TOL = 1e-2
+"""Relative singular value (to the largest) below which a compressed reference is dropped (-40 dB)."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +147,43 @@ def _solve_order(mat: np.ndarray, p: int, n_in: int) -> np.ndarray:
     return np.vstack([low, np.eye(n_in)])
 
 
-def poles_by_order(freq, data, weights, orders, f_band):
+def reference_basis(data, weights, max_refs: int | None = None, tol: float | None = None):
+    """Real orthonormal basis of the leading right singular vectors of the weighted FRF matrix.
+
+    Parameters
+    ----------
+    data : (n_f, n_out, n_in) complex array
+    weights : (n_f, n_out) array
+        Real equation weights per line and output (as for the pole fit).
+    max_refs : int, optional
+        Cap on the number of vectors kept (default ``MAX_REFERENCES``).
+    tol : float, optional
+        Keep vectors with a singular value >= ``tol`` times the largest
+        (default ``COMPRESSION_TOL``).
+
+    Returns
+    -------
+    (n_in, n_v) array or None
+        None when ``n_in <= max_refs`` (no compression); otherwise the
+        ``n_v = min(max_refs, #significant)`` real right singular vectors of
+        ``[Re(W H); Im(W H)]`` stacked over lines and outputs, by decreasing
+        singular value.
+    """
+    max_refs = MAX_REFERENCES if max_refs is None else int(max_refs)
+    tol = COMPRESSION_TOL if tol is None else float(tol)
+    n_in = data.shape[2]
+    if n_in <= max_refs:
+        return None
+    x = weights[:, :, None] * data
+    gram = np.einsum("foi,foj->ij", x.conj(), x, optimize=True).real  # = [Re x; Im x]^T [Re x; Im x]
+    s2, vecs = np.linalg.eigh(gram)
+    s2, vecs = s2[::-1], vecs[:, ::-1]
+    sv = np.sqrt(np.maximum(s2, 0.0))
+    n_v = int(np.clip(np.count_nonzero(sv >= tol * sv[0]), 1, max_refs))
+    return vecs[:, :n_v]
+
+
+def poles_by_order(freq, data, weights, orders, f_band, max_refs: int | None = None):
     """pLSCF poles for each requested order.
 
     Parameters
@@ -148,11 +197,20 @@ def poles_by_order(freq, data, weights, orders, f_band):
         Polynomial orders (>= 1), increasing.
     f_band : (f_lo, f_hi)
         Only poles with natural frequency in this band (Hz) are kept.
+    max_refs : int, optional
+        With more references than this (default ``MAX_REFERENCES``), the poles are fitted on the
+        compressed references of :func:`reference_basis` (order p then has
+        p n_v poles) and the pole vectors are expanded back to n_in.
 
     Returns
     -------
     list of OrderPoles
+        Participation vectors always have the data's n_in components.
     """
+    basis = reference_basis(data, weights, max_refs)
+    if basis is not None:
+        compressed = poles_by_order(freq, data @ basis, weights, orders, f_band, max_refs=data.shape[2])
+        return [OrderPoles(o.order, o.poles, o.freq_hz, o.damping, o.participation @ basis.T) for o in compressed]
     n_f, n_out, n_in = data.shape
     orders = sorted(int(p) for p in orders)
     p_max = orders[-1]
