@@ -1,12 +1,17 @@
 """Modal identification speed: 49 outputs x 18 references x 1,000 lines, against sdypy-EMA's LSCF.
 
-Run: python benchmarks/bench_modal.py [--orders 60]
+Run: python benchmarks/bench_modal.py [--orders 60] [--poly-orders 60]
 
 Data: 24 modes (two close pairs) synthesised by modal superposition with
 1 % noise. Timed in this process:
 
-* ours, poly-reference: ``identify`` (pLSCF poles for orders 1..N with the
-  18 x 18 matrix denominator, stabilisation, clustering, LSFD), N = --poly-orders;
+* ours, poly-reference: ``identify`` (pLSCF poles for orders 1..N, with the
+  18 references compressed to 6 for the pole fit (docs/modal_id.md, "Many
+  references"), stabilisation, clustering, LSFD on all 18 references),
+  N = --poly-orders (60); the same, poles only;
+* ours, uncompressed: the same identification with the full 18 x 18 matrix
+  denominator at orders 1..--full-orders (18; orders up to 60 take ~85 s),
+  the baseline the compression is measured against;
 * ours, common denominator: the same estimator on the 882 FRFs as 882
   outputs x 1 reference, scalar denominator of orders 1..--orders (poles
   only, and the full identification);
@@ -14,6 +19,8 @@ Data: 24 modes (two close pairs) synthesised by modal superposition with
   (scalar) denominator of orders 2, 4, ..., --orders (sdypy's LSCF is
   single-denominator; it takes no references). Like for like is the
   poles-only common-denominator pair; the printed ratio is sdypy / ours.
+  Also printed: sdypy's poles against our whole poly-reference
+  identification at orders up to 60 (more work on our side).
 
 Peak memory (tracemalloc) is printed for our identification.
 """
@@ -37,7 +44,7 @@ import warnings
 import numpy as np
 
 from hybridfbsm.modal import ModalModel
-from hybridfbsm.modal_id import default_max_order, equation_weights, identify
+from hybridfbsm.modal_id import default_max_order, equation_weights, identify, lscf
 from hybridfbsm.modal_id.lscf import poles_by_order
 
 
@@ -52,7 +59,19 @@ def make_data(n_out=49, n_in=18, n_f=1000, seed=0):
     data = model.frf(freq, dofs, dofs[:n_in]).data
     rms = np.sqrt(np.mean(np.abs(data) ** 2, axis=0))
     data = data + 0.01 * rms * (rng.standard_normal(data.shape) + 1j * rng.standard_normal(data.shape)) / np.sqrt(2)
-    return freq, data, f
+    return freq, data, f, z
+
+
+def _accuracy(est, truth, zeta):
+    """True modes found within 0.05 % (frequency) and 10 % (damping) of the nearest identified mode, worst errors."""
+    if not est.n_modes:
+        return f"0/{len(truth)} true modes"
+    k = np.array([np.argmin(np.abs(est.frequency_hz - f)) for f in truth])
+    df = np.abs(est.frequency_hz[k] - truth) / truth
+    dz = np.abs(est.damping[k] - zeta) / zeta
+    ok = int(np.sum((df < 5e-4) & (dz < 0.10)))
+    return (f"{ok}/{len(truth)} true modes within 0.05 % / 10 % damping (worst {100 * df.max():.3f} % freq, "
+            f"{100 * dz.max():.1f} % damping)")
 
 
 def _time(fn, repeat=1):
@@ -68,23 +87,40 @@ def _time(fn, repeat=1):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--orders", type=int, default=60, help="highest scalar (common-denominator) order")
-    ap.add_argument("--poly-orders", type=int, default=None,
-                    help="highest matrix-polynomial order with 18 references (default: the library default)")
+    ap.add_argument("--poly-orders", type=int, default=60,
+                    help="highest matrix-polynomial order with 18 (compressed) references")
+    ap.add_argument("--full-orders", type=int, default=18,
+                    help="highest order of the uncompressed 18-reference baseline (0: skip it)")
     ap.add_argument("--no-peer", action="store_true", help="skip sdypy-EMA")
     ap.add_argument("--threads", action="store_true", help="keep the BLAS thread settings of the environment")
     args = ap.parse_args()
-    freq, data, truth = make_data()
+    freq, data, truth, zeta = make_data()
     n_f, n_out, n_in = data.shape
-    p_poly = args.poly_orders or default_max_order(n_in)
+    p_poly = args.poly_orders or default_max_order(min(n_in, lscf.MAX_REFERENCES))
+    n_v = lscf.reference_basis(data, equation_weights(data)).shape[1]
     print(f"data: {n_out} outputs x {n_in} references x {n_f} lines, {len(truth)} modes")
 
-    tracemalloc.start()
     t_poly, est = _time(lambda: identify(freq, data, max_order=p_poly))
+    tracemalloc.start()  # a separate run: tracing slows the timed one
+    identify(freq, data, max_order=p_poly)
     peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
     tracemalloc.stop()
-    found = sum(np.min(np.abs(est.frequency_hz - f)) / f < 1e-3 for f in truth)
-    print(f"ours poly-reference identify, orders 1..{p_poly} ({p_poly * n_in} poles at the top): {t_poly:.2f} s, "
-          f"peak memory {peak:.0f} MiB, {est.n_modes} modes, {found}/{len(truth)} true modes within 0.1 %")
+    w = equation_weights(data)
+    t_poly_poles, _ = _time(lambda: poles_by_order(freq, data, w, range(1, p_poly + 1), (freq[0], freq[-1])))
+    print(f"ours poly-reference identify, {n_in} references compressed to {n_v}, orders 1..{p_poly} "
+          f"({p_poly * n_v} poles at the top): {t_poly:.2f} s (poles only {t_poly_poles:.2f} s), "
+          f"peak memory {peak:.0f} MiB, {est.n_modes} modes; {_accuracy(est, truth, zeta)}")
+    if args.full_orders:
+        full_refs = lscf.MAX_REFERENCES
+        lscf.MAX_REFERENCES = n_in  # no compression
+        try:
+            t_full, est_full = _time(lambda: identify(freq, data, max_order=args.full_orders))
+        finally:
+            lscf.MAX_REFERENCES = full_refs
+        print(f"ours poly-reference uncompressed ({n_in} x {n_in} denominator), orders 1..{args.full_orders}: "
+              f"{t_full:.2f} s, {est_full.n_modes} modes; {_accuracy(est_full, truth, zeta)}")
+        print(f"ratio uncompressed orders 1..{args.full_orders} / compressed orders 1..{p_poly}: "
+              f"{t_full / t_poly:.1f}x")
 
     flat = data.reshape(n_f, n_out * n_in, 1)
     w = equation_weights(flat)
@@ -112,7 +148,8 @@ def main():
     t_peer, _ = _time(peer)
     print(f"sdypy-EMA get_poles('lscf'), {n_out * n_in} FRFs, orders 2..{args.orders}: {t_peer:.2f} s")
     print(f"ratio sdypy / ours (poles only, common denominator, like for like): {t_peer / t_cd:.1f}x")
-    print(f"ratio sdypy poles-only / ours full poly-reference identification: {t_peer / t_poly:.1f}x")
+    print(f"ratio sdypy poles-only (orders 2..{args.orders}) / ours full poly-reference identification "
+          f"(orders 1..{p_poly}): {t_peer / t_poly:.1f}x")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from hybridfbsm.errors import FormatError, GridError
 from hybridfbsm.frf import FRF, KIND_POWER
 
 from .estimate import ModalEstimate
-from .lscf import OrderPoles, poles_by_order
+from .lscf import MAX_REFERENCES, OrderPoles, poles_by_order
 from .lsfd import lsfd, mpc, mpd
 from .selection import SelectionRules, select_poles
 from .stabilisation import Criteria, StabilisationDiagram, stabilise
@@ -106,7 +106,7 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
     _check(freq, data, where)
     pole_data = poles_data(data)
     n_in = pole_data.shape[2]
-    max_order = default_max_order(n_in) if max_order is None else int(max_order)
+    max_order = default_max_order(min(n_in, MAX_REFERENCES)) if max_order is None else int(max_order)
     if not 1 <= min_order <= max_order:
         raise ValueError(f"{where}: model orders {min_order}..{max_order} are not a valid range (1 <= min <= max)")
     band = (freq[0], freq[-1]) if band is None else (float(band[0]), float(band[1]))
