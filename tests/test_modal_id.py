@@ -16,7 +16,7 @@ from hybridfbsm.dofs import DofTable
 from hybridfbsm.errors import FormatError, GridError
 from hybridfbsm.frf import FRF
 from hybridfbsm.modal import ModalModel, modes_from_matrices
-from hybridfbsm.modal_id import (Criteria, identify, identify_modes, modal_rows, mpc, mpd, write_shapes)
+from hybridfbsm.modal_id import Criteria, identify, identify_modes, modal_rows, mpc, mpd, write_shapes
 from hybridfbsm.peaks import pick_peaks
 
 REAL = Path(__file__).parent / "data" / "real"
@@ -187,7 +187,8 @@ def test_stability_criteria_change_the_labels(close_modes):
 
 def test_quality_figures_closed_form():
     real = np.array([[1.0], [-2.0], [0.5]])
-    assert mpc(real * np.exp(0.7j))[0] == pytest.approx(1.0) and mpd(real * np.exp(0.7j))[0] == pytest.approx(0, abs=1e-9)
+    assert mpc(real * np.exp(0.7j))[0] == pytest.approx(1.0)
+    assert mpd(real * np.exp(0.7j))[0] == pytest.approx(0, abs=1e-9)
     circle = np.exp(1j * np.linspace(0, np.pi, 4, endpoint=False))[:, None]  # phases 0, 45, 90, 135 deg
     assert mpc(circle)[0] == pytest.approx(0.0, abs=1e-12)
     quad = np.array([[1.0], [1.0j]])  # one component 90 degrees off the other
@@ -277,3 +278,52 @@ def test_a_mode_only_one_reference_excites_is_kept_beside_a_large_mode_of_the_ot
     assert whole[k[1]] < 0.25  # the old whole-matrix rule would have dropped the axial mode
     for j, phi in zip(k, shapes, strict=True):
         assert mac(est.shapes[:, j], phi)[0, 0] > 0.99
+
+
+@pytest.fixture(scope="module")
+def many_references():
+    """18 references, 20 outputs, 7 known modes (100 and 100.1 Hz: 0.1 % apart), 1 % noise."""
+    rng = np.random.default_rng(3)
+    f = np.array([40.0, 72.0, 100.0, 100.1, 131.0, 160.0, 188.0])
+    z = np.array([0.004, 0.006, 0.002, 0.002, 0.005, 0.003, 0.004])
+    dofs = [f"{k + 1}:+X" for k in range(20)]
+    truth = ModalModel(f, z, rng.standard_normal((20, len(f))), dofs)
+    frf = _noisy(truth.frf(np.arange(20, 210, 0.05), dofs, dofs[:18]), 0.01, 4)
+    return truth, frf
+
+
+def _modes_match(est, truth):
+    """Every true mode has an identified mode within 0.05 % in frequency and 10 % in damping."""
+    for f, z in zip(truth.freq_hz, truth.damping, strict=True):
+        k = np.argmin(np.abs(est.frequency_hz - f))
+        assert abs(est.frequency_hz[k] - f) / f < 5e-4, (f, est.frequency_hz)
+        assert abs(est.damping[k] - z) / z < 0.10, (f, z, est.damping[k])
+
+
+def test_many_references_compressed_finds_every_mode_like_uncompressed(many_references, monkeypatch):
+    from hybridfbsm.modal_id import lscf
+
+    truth, frf = many_references
+    basis = lscf.reference_basis(frf.data, np.ones(frf.data.shape[:2]))
+    assert basis.shape == (18, lscf.MAX_REFERENCES)  # 7 modes: more than 6 significant directions
+    np.testing.assert_allclose(basis.T @ basis, np.eye(lscf.MAX_REFERENCES), atol=1e-12)
+    compressed = identify_modes(frf, max_order=40)
+    _modes_match(compressed, truth)
+    assert compressed.n_modes == truth.n_modes
+    assert compressed.diagram.orders[-1].participation.shape[1] == 18  # expanded back: L = V_r L_v
+    assert compressed.participation.shape == (18, truth.n_modes)
+    monkeypatch.setattr(lscf, "MAX_REFERENCES", 18)  # the uncompressed estimator on the same data
+    full = identify_modes(frf, max_order=12)
+    _modes_match(full, truth)
+    np.testing.assert_allclose(compressed.frequency_hz, full.frequency_hz, rtol=5e-4)
+
+
+def test_reference_basis_keeps_only_significant_directions():
+    rng = np.random.default_rng(5)
+    data = rng.standard_normal((50, 10, 2)) @ rng.standard_normal((2, 9))  # rank 2 over 9 references
+    data = data + 1e-6 * rng.standard_normal(data.shape)
+    from hybridfbsm.modal_id.lscf import reference_basis
+
+    basis = reference_basis(data.astype(complex), np.ones((50, 10)))
+    assert basis.shape == (9, 2)
+    assert reference_basis(data[:, :, :6].astype(complex), np.ones((50, 10))) is None  # <= 6: unchanged

@@ -1,16 +1,24 @@
 """Modal identification from measured or predicted FRFs: pLSCF poles, automatic selection, LSFD shapes.
 
->>> est = identify_modes(frf, band=(20, 400))              # doctest: +SKIP
->>> est.to_frame()                                          # doctest: +SKIP
->>> est.diagram.plot(ax)                                    # doctest: +SKIP
->>> model = est.to_modal_model()     # a ModalModel: synthesis, correlation  # doctest: +SKIP
->>> write_shapes(est, "fit.uff")     # UFF 55, or "fit.csv" (table + shapes)  # doctest: +SKIP
+The two modes of a closed-form 2-DOF chain (:func:`hybridfbsm.frf.frf_example`),
+against its eigenvalues:
+
+>>> import numpy as np
+>>> from hybridfbsm.frf import frf_example
+>>> est = identify_modes(frf_example(), band=(2, 60))
+>>> M, K = np.diag([1.0, 0.5]), np.array([[1.5e4, -5e3], [-5e3, 5e3]])
+>>> f_exact = np.sqrt(np.linalg.eigvals(np.linalg.solve(M, K)).real) / (2 * np.pi)
+>>> bool(np.allclose(est.frequency_hz, np.sort(f_exact), rtol=1e-3))
+True
+
+``est.to_frame()`` lists the modes, ``est.diagram.plot(ax)`` draws the
+stabilisation diagram, ``est.to_modal_model()`` gives a
+:class:`~hybridfbsm.modal.ModalModel` and ``write_shapes(est, "fit.uff")``
+writes UFF 55 (or ``"fit.csv"``: table and shapes).
 
 The steps and the selection rules are described in docs/modal_id.md.
 """
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +26,7 @@ from hybridfbsm.errors import FormatError, GridError
 from hybridfbsm.frf import FRF, KIND_POWER
 
 from .estimate import ModalEstimate
-from .lscf import OrderPoles, poles_by_order
+from .lscf import MAX_REFERENCES, OrderPoles, poles_by_order
 from .lsfd import lsfd, mpc, mpd
 from .selection import SelectionRules, select_poles
 from .stabilisation import Criteria, StabilisationDiagram, stabilise
@@ -106,7 +114,7 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
     _check(freq, data, where)
     pole_data = poles_data(data)
     n_in = pole_data.shape[2]
-    max_order = default_max_order(n_in) if max_order is None else int(max_order)
+    max_order = default_max_order(min(n_in, MAX_REFERENCES)) if max_order is None else int(max_order)
     if not 1 <= min_order <= max_order:
         raise ValueError(f"{where}: model orders {min_order}..{max_order} are not a valid range (1 <= min <= max)")
     band = (freq[0], freq[-1]) if band is None else (float(band[0]), float(band[1]))

@@ -79,7 +79,7 @@ class Selected:
     participation: np.ndarray
     n_members: np.ndarray
 
-    def take(self, keep: np.ndarray) -> "Selected":
+    def take(self, keep: np.ndarray) -> Selected:
         """The modes where ``keep`` is True."""
         return Selected(self.poles[keep], self.freq_hz[keep], self.damping[keep], self.participation[keep],
                         self.n_members[keep])
@@ -87,7 +87,7 @@ class Selected:
 
 def _candidates(diagram: StabilisationDiagram, rules: SelectionRules):
     rows = []
-    for o, run in zip(diagram.orders, diagram.run):
+    for o, run in zip(diagram.orders, diagram.run, strict=True):
         ok = (run >= rules.min_run) & (o.damping > 0) & (o.damping < rules.max_damping)
         for k in np.flatnonzero(ok):
             rows.append((o.order, o.freq_hz[k], o.damping[k], o.participation[k]))
