@@ -334,7 +334,7 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     -------
     Path of ``report.html``.
     """
-    from .report import check_target, render
+    from .report import check_target, figure_pool, render
 
     prog = _Progress(progress, len(STAGES) + 1)
     job = load_job(path)
@@ -343,12 +343,17 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     except HybridFBSMError as exc:
         key = "--out" if out_dir is not None else "[output] folder"
         raise type(exc)(f"{job.path}: {key}: {exc}") from None
-    res = _run(job, prog)
-    prog.step(f"figures and tables, written to {out}")
+    pool = figure_pool()  # its workers get ready while the stages compute
     try:
-        return render(res, out)
-    except OSError as exc:
-        raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
+        res = _run(job, prog)
+        prog.step(f"figures and tables, written to {out}")
+        try:
+            return render(res, out, workers=pool)
+        except OSError as exc:
+            raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
 
 
 __all__ = ["Job", "load_job", "check_job", "run", "run_job", "read_inputs", "setup", "to_global", "track_peaks",

@@ -164,9 +164,16 @@ class Report:
         self._figures[name] = draw if not callable(draw) else (draw, args, kwargs)
         self._blocks.append(("img", (name, caption)))
 
-    def render_figures(self, workers: int | None = None) -> dict:
-        """PNG bytes of every figure; drawn in ``workers`` processes (default: up to 2)."""
+    def render_figures(self, workers=None) -> dict:
+        """PNG bytes of every figure; drawn in ``workers`` processes (default: up to 2).
+
+        ``workers`` may also be a running pool (:func:`figure_pool`), which is used and left open.
+        """
         todo = {k: v for k, v in self._figures.items() if not isinstance(v, bytes)}
+        if hasattr(workers, "map"):
+            pngs = dict(zip(todo, workers.map(_png, todo.values(), chunksize=1), strict=True))
+            self._figures.update(pngs)
+            return dict(self._figures)
         workers = min(2, os.cpu_count() or 1, len(todo)) if workers is None else workers
         if workers > 1 and len(todo) > 2:
             from concurrent.futures import ProcessPoolExecutor
@@ -249,6 +256,29 @@ class Report:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         return out / "report.html"
+
+
+def _warm():
+    """Worker start: import the drawing stack once, while the job still computes."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
+def figure_pool(workers: int | None = None):
+    """A started pool of figure workers (None on one core), for :func:`render` after a computation.
+
+    Started before the job computes, the workers import matplotlib in
+    parallel with it; the caller shuts the pool down.
+    """
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    if workers < 2:
+        return None
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_warm)
+    for _ in range(workers):
+        pool.submit(int)  # start every worker now
+    return pool
 
 
 def _context():
