@@ -125,7 +125,7 @@ def _cmd_modes(args) -> int:
         print(json.dumps(rows, default=_json_default))
         return 0
     print(_table(rows, ["index", "frequency_hz", "label", "harmonic_order", "blade_kind", "table4_hz",
-                        "diff_percent", "abaqus_hz"]))
+                        "diff_percent", "abaqus_hz", "beyond_fmax"]))
     return 0
 
 
@@ -174,7 +174,14 @@ def _cmd_plot(args) -> int:
     band = None
     if args.fmin is not None or args.fmax is not None:
         band = (args.fmin, args.fmax)
-    out = quicklook(args.file, args.outputs, args.inputs, args.out, band=band)
+    from .errors import DofMismatchError
+
+    try:
+        out = quicklook(args.file, args.outputs, args.inputs, args.out, band=band)
+    except DofMismatchError as exc:  # a bad --outputs/--inputs label: name the file it was meant for
+        if str(args.file) in str(exc):
+            raise
+        raise DofMismatchError(f"{args.file}: {exc}") from None
     print(f"wrote {out}")
     return 0
 

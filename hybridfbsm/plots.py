@@ -62,9 +62,14 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
     for label, freq, values in curves:
         ax.semilogy(freq, np.abs(values), lw=1.1, label=label)
     if peaks:
-        for f, tag in peaks:
+        span = max(float(np.ptp([c[1][-1] for c in curves] + [c[1][0] for c in curves])), 1e-12)
+        last = [-np.inf] * 4  # the right end of the last tag in each of 4 rows (Hz)
+        for f, tag in sorted(peaks):
             ax.axvline(f, color="0.6", lw=0.6, ls=":")
-            ax.text(f, 0.98, tag, ha="center", va="top", fontsize=8, transform=ax.get_xaxis_transform())
+            width = 0.011 * span * len(str(tag))  # about one character per 1.1 % of the axis
+            row = next((r for r in range(4) if f - width / 2 > last[r]), 3)  # stagger tags that would overlap
+            last[row] = f + width / 2
+            ax.text(f, 0.98 - 0.055 * row, tag, ha="center", va="top", fontsize=8, transform=ax.get_xaxis_transform())
     _log_minor(ax.yaxis)
     if logx:
         ax.set_xscale("log")

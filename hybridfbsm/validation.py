@@ -65,7 +65,7 @@ def _ylabel(frf) -> str:
 
 
 def _file_label(label: str) -> str:
-    return label.replace(":", "_").replace("+", "p").replace("-", "m")
+    return label.replace(":", "_").replace("+", "p").replace("-", "m").replace(" ", "_")
 
 
 def _coupled_section(rep: Report, res: JobResult):
