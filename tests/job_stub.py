@@ -11,3 +11,27 @@ class JobStub:
     def table(self, key, default=None):
         """The job's table ``key`` (``default``, else an empty dict, when absent)."""
         return self.spec.get(key, {} if default is None else default)
+
+
+#: the 2-DOF sweep case: grounded hull oscillator (m1 on k1, loss eta) and a free shaft mass m2
+TWO_DOF = {"m1": 50.0, "k1": 2e6, "m2": 10.0, "eta": 0.01}
+
+
+def two_dof_setup(freq):
+    """A stage ``Setup`` of the 2-DOF case joined by connector "b" (5e5 N/m); returns (setup, shaft input DOF)."""
+    import numpy as np
+
+    from hybridfbsm import FRF
+    from hybridfbsm.coupling import Assembly, Connector, Substructure
+    from hybridfbsm.dofs import Dof
+    from hybridfbsm.results import Setup
+
+    w2 = (2 * np.pi * freq) ** 2
+    m1, k1, m2, eta = (TWO_DOF[k] for k in ("m1", "k1", "m2", "eta"))
+    hull = FRF(freq, (1.0 / (k1 * (1 + 1j * eta) - w2 * m1))[:, None, None], ["1:+X"], ["1:+X"])
+    shaft = FRF(freq, (-1.0 / (w2 * m2))[:, None, None], ["2:+X"], ["2:+X"])
+    con = Connector("b", ["hull/1:+X"], ["shaft/2:+X"], stiffness=[5e5])
+    d_in = Dof.parse("shaft/2:+X")
+    st = Setup(Assembly([Substructure("hull", hull), Substructure("shaft", shaft)], [con]), [con], None, [],
+               [d_in], {"b": ["X"]})
+    return st, d_in

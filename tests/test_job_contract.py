@@ -7,13 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from job_stub import JobStub
+from job_stub import JobStub, two_dof_setup
 
-from hybridfbsm import FRF, ConfigError, DofMismatchError, jobs, stages
-from hybridfbsm.coupling import Assembly, Connector, Substructure
+from hybridfbsm import ConfigError, DofMismatchError, jobs, stages
 from hybridfbsm.dofs import Dof
 from hybridfbsm.report import MANIFEST, Report, check_target
-from hybridfbsm.results import Setup
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
@@ -178,16 +176,7 @@ def test_a_prediction_only_job_runs_every_stage_and_renders(tmp_path):
 
 # ----------------------------------------------------------------------------- item 12: tracking
 def _two_dof_setup():
-    freq = np.linspace(2.0, 250.0, 5000)
-    w2 = (2 * np.pi * freq) ** 2
-    m1, k1, m2, eta = 50.0, 2e6, 10.0, 0.01
-    hull = FRF(freq, (1.0 / (k1 * (1 + 1j * eta) - w2 * m1))[:, None, None], ["1:+X"], ["1:+X"])
-    shaft = FRF(freq, (-1.0 / (w2 * m2))[:, None, None], ["2:+X"], ["2:+X"])
-    con = Connector("b", ["hull/1:+X"], ["shaft/2:+X"], stiffness=[5e5])
-    d_in = Dof.parse("shaft/2:+X")
-    st = Setup(Assembly([Substructure("hull", hull), Substructure("shaft", shaft)], [con]), [con], None, [],
-               [d_in], {"b": ["X"]})
-    return st, d_in
+    return two_dof_setup(np.linspace(2.0, 250.0, 5000))
 
 
 _Job = JobStub

@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from job_stub import JobStub
+from job_stub import TWO_DOF, JobStub, two_dof_setup
 
 from hybridfbsm import FRF, stages
 from hybridfbsm.coupling import Assembly, Connector, Substructure
@@ -140,15 +140,8 @@ def test_load_paths_of_two_masses_against_the_closed_form():
 # ----------------------------------------------------------------------------- sweeps
 def test_sweep_tracks_follow_the_closed_form_frequencies():
     """Grounded hull oscillator + free shaft mass joined by a swept spring k: peaks at the 2-DOF eigenvalues."""
-    freq = np.linspace(2.0, 60.0, 1200)
-    w2 = (2 * np.pi * freq) ** 2
-    m1, k1, m2, eta = 50.0, 2e6, 10.0, 0.01
-    hull = FRF(freq, (1.0 / (k1 * (1 + 1j * eta) - w2 * m1))[:, None, None], ["1:+X"], ["1:+X"])
-    shaft = FRF(freq, (-1.0 / (w2 * m2))[:, None, None], ["2:+X"], ["2:+X"])
-    con = Connector("b", ["hull/1:+X"], ["shaft/2:+X"], stiffness=[5e5])
-    d_in = Dof.parse("shaft/2:+X")
-    st = Setup(Assembly([Substructure("hull", hull), Substructure("shaft", shaft)], [con]), [con], None, [], [d_in],
-               {"b": ["X"]})
+    st, d_in = two_dof_setup(np.linspace(2.0, 60.0, 1200))
+    m1, k1, m2 = TWO_DOF["m1"], TWO_DOF["k1"], TWO_DOF["m2"]
     job = _Job({"sweep": [{"name": "s", "bearing": "b", "directions": ["X"], "range": [1e5, 1e6], "n": 10,
                            "also": [], "input": "axial", "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
     sw = stages.sweep_study(st, job, 0, {"axial": d_in})
