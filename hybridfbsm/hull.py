@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -318,16 +317,14 @@ def mass_budget(config_or_path) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------------------- build
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "sample_data" / "hull_standin.toml"
-
-
-def build(config_or_path=DEFAULT_CONFIG, damping: Damping | None = None) -> FEModel:
+def build(config_or_path, damping: Damping | None = None) -> FEModel:
     """Free-free FE model of the hull stand-in.
 
     Parameters
     ----------
     config_or_path : str, Path or dict
-        The TOML configuration (see ``sample_data/hull_standin.toml``).
+        The TOML configuration (the repository's ``sample_data/hull_standin.toml``
+        is one; an installed package carries no configuration, so there is no default).
     damping : Damping, optional
         Overrides the ``[damping]`` table of the configuration.
 
