@@ -248,8 +248,18 @@ def reference_dofs(st: Setup) -> list[Dof]:
 
 
 def identify_modes_stage(res: JobResult) -> ModalResult:
-    """Modes of the test FRFs and of the predicted FRFs in the job's band (:mod:`hybridfbsm.modal_id`)."""
-    from .modal_id import identify_modes, merge_modes
+    """Modes of the test FRFs and of the predicted FRFs in the job's band (:mod:`hybridfbsm.modal_id`).
+
+    The test keeps the default selection (a mode must carry a quarter of the
+    whole measured response at its frequency). The prediction is noise-free
+    and its extra references exist to excite modes the others do not, so its
+    weak-mode rule is judged per reference
+    (``SelectionRules(contribution_per_reference=True)``): a mode one
+    reference excites is not dropped beside a large mode of another, and a
+    predicted close pair keeps both poles (docs/modal_id.md, "Test and
+    prediction in a job").
+    """
+    from .modal_id import SelectionRules, identify_modes, merge_modes
 
     s = modal_settings(res.job)
     test = res.inputs.test_frf
@@ -258,10 +268,11 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
     refs = reference_dofs(res.setup)
     kind = res.job.table("output").get("kind", "accelerance")
     pred = res.prediction.frf
-    pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms")
+    per_ref = SelectionRules(contribution_per_reference=True)
+    pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
     if len(refs) > len(res.setup.test_inputs):  # more references; keep the modes only the test's own show
         wide = res.setup.assembly.couple(res.setup.test_outputs, refs, kind=kind, diagnostics=False).frf
-        wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms")
+        wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
         pred_est = merge_modes(wide, wide_est, pred_est, band, freq_tol=s["close"])
     return ModalResult(test_est, pred_est, band, s["weighting"])
 

@@ -327,3 +327,36 @@ def test_reference_basis_keeps_only_significant_directions():
     basis = reference_basis(data.astype(complex), np.ones((50, 10)))
     assert basis.shape == (9, 2)
     assert reference_basis(data[:, :, :6].astype(complex), np.ones((50, 10))) is None  # <= 6: unchanged
+
+
+def _subset(est, keep):
+    """An estimate reduced to the modes where ``keep`` is True (the fields merge_modes reads)."""
+    from dataclasses import replace
+
+    return replace(est, frequency_hz=est.frequency_hz[keep], poles=est.poles[keep],
+                   cluster_size=est.cluster_size[keep], extra={})
+
+
+def test_merge_completes_a_close_pair_that_main_finds_only_half_of():
+    """Independent truth: the closed-form modes (85.8, 86.2 and 120 Hz) that synthesised the FRFs.
+
+    ``main`` holds 86.2 and 120 Hz only; ``other`` holds all three. 85.8 Hz lies within the 1 %
+    tolerance of 86.2 Hz, but 86.2 Hz is matched with its own counterpart (one-to-one), so 85.8 Hz
+    is added, and the refitted shapes are the true ones.
+    """
+    from hybridfbsm.modal_id import merge_modes
+
+    rng = np.random.default_rng(5)
+    f = np.array([85.8, 86.2, 120.0])
+    dofs = [f"{k + 1}:+X" for k in range(8)]
+    truth = ModalModel(f, np.array([0.007, 0.007, 0.01]), rng.standard_normal((8, 3)), dofs)
+    frf = truth.frf(np.arange(60, 150, 0.05), dofs, dofs[:2])
+    full = identify_modes(frf, max_order=20)
+    assert np.allclose(full.frequency_hz, f, rtol=1e-3), full.frequency_hz
+    main = _subset(full, np.abs(full.frequency_hz - 85.8) > 0.1)
+    merged = merge_modes(frf, main, full, freq_tol=0.01)
+    assert np.allclose(merged.frequency_hz, f, rtol=1e-3) and merged.extra["added_from_other"] == \
+        pytest.approx([full.frequency_hz[0]])
+    assert np.all(np.diag(mac(merged.shapes, truth.shapes)) > 0.99)
+    same = merge_modes(frf, full, full, freq_tol=0.01)  # nothing missing: nothing added
+    assert same is full

@@ -85,11 +85,8 @@ def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample
     nearest = np.abs(visible[None, :] - f_t[:, None]).min(axis=1)
     assert np.all(nearest <= 2e-3 * f_t), dict(zip(modes.test_tags, np.round(nearest, 3), strict=True))
     table = cor.to_frame()
-    # every test mode pairs but one known case: the 196.6 Hz lateral mode, whose predicted partner gets an axial
-    # shape because the weak-mode filter drops the 208 Hz axial mode (docs/modal_id.md, selection step 6)
     unpaired = sorted(set(modes.test_tags) - set(table["tag"]))
-    f_unpaired = [f_t[modes.test_tags.index(t)] for t in unpaired]
-    assert all(abs(f - 196.6) < 0.005 * 196.6 for f in f_unpaired), dict(zip(unpaired, f_unpaired, strict=True))
+    assert not unpaired, dict(zip(unpaired, [f_t[modes.test_tags.index(t)] for t in unpaired], strict=True))
     assert table["subspace_mac"].min() >= 0.9 and table["error_percent"].abs().max() <= 2.5
     f_p = modes.predicted.frequency_hz
     for f in (24.33, 48.6, 56.4):
@@ -97,7 +94,7 @@ def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample
         partners = np.abs(f_p - row["model_freq_hz"]) <= 0.01 * row["model_freq_hz"]
         assert partners.sum() >= 2, f"the prediction does not separate the pair near {f} Hz"
         assert row["subspace_mac"] >= 0.95
-    assert sample_run.summary()["n_paired"] == modes.test.n_modes - len(unpaired) >= 11
+    assert sample_run.summary()["n_paired"] == modes.test.n_modes >= 12
 
 
 # ----------------------------------------------------------------------------- load paths

@@ -291,8 +291,11 @@ def merge_modes(frf: FRF, main: ModalEstimate, other: ModalEstimate, band=None,
 
     For two identifications of the same structure with different reference
     sets (e.g. a prediction at the test's inputs and at every hub
-    direction): a mode of ``other`` is added when no mode of ``main`` lies
-    within ``freq_tol`` (relative) of it. The shapes, participations and
+    direction): the modes of ``other`` are matched one-to-one with those of
+    ``main`` within ``freq_tol`` (relative), nearest pairs first, and an
+    unmatched mode of ``other`` is added. One-to-one, so that a close pair
+    that ``other`` resolves but ``main`` finds only half of (one pole) is
+    completed rather than taken as present. The shapes, participations and
     residuals of all modes are then one LSFD fit of ``frf`` (the data of
     ``main``) with the merged poles; the diagram is ``main``'s.
 
@@ -312,8 +315,7 @@ def merge_modes(frf: FRF, main: ModalEstimate, other: ModalEstimate, band=None,
         Modes by increasing frequency; ``extra["added_from_other"]`` holds
         the frequencies (Hz) taken from ``other``.
     """
-    f_main = main.frequency_hz
-    new = [k for k, f in enumerate(other.frequency_hz) if not np.any(np.abs(f_main - f) <= freq_tol * f)]
+    new = _unmatched(main.frequency_hz, other.frequency_hz, freq_tol)
     if not new:
         return main
     poles = np.concatenate([main.poles, other.poles[new]])
@@ -333,6 +335,20 @@ def merge_modes(frf: FRF, main: ModalEstimate, other: ModalEstimate, band=None,
                         cluster_size=size, diagram=main.diagram,
                         extra={**main.extra, "added_from_other": [float(other.frequency_hz[k]) for k in new]})
     return est.with_dofs(frf.outputs, frf.inputs, frf.kind, frf.units, frf.source)
+
+
+def _unmatched(f_main, f_other, freq_tol: float) -> list[int]:
+    """Indices of ``f_other`` left over by a one-to-one, nearest-first match with ``f_main`` within ``freq_tol``."""
+    gap = np.abs(f_other[:, None] - f_main[None, :]) / np.maximum(f_other[:, None], 1e-300)
+    used_o, used_m = set(), set()
+    for k in np.argsort(gap, axis=None, kind="stable"):
+        o, m = np.unravel_index(k, gap.shape)
+        if gap[o, m] > freq_tol:
+            break
+        if o not in used_o and m not in used_m:
+            used_o.add(int(o))
+            used_m.add(int(m))
+    return [k for k in range(len(f_other)) if k not in used_o]
 
 
 def identify_file(path, band=None, **options) -> ModalEstimate:
