@@ -95,6 +95,23 @@ def _candidates(diagram: StabilisationDiagram, rules: SelectionRules):
 
 
 def _distance(f, z, vec, rules):
+    """Selection distance of every candidate pair; pairs farther than ``freq_tol`` apart get 2 (> the cut at 1).
+
+    Candidates are split where the sorted frequencies leave a relative gap
+    above ``freq_tol``; a pair across such a gap is farther than 1 whatever
+    its damping and vector, so only the blocks of each run are computed.
+    Complete linkage cut at 1 gives the same clusters as with the full matrix.
+    """
+    out = np.full((len(f), len(f)), 2.0)
+    order = np.argsort(f, kind="stable")
+    fs = f[order]
+    breaks = np.flatnonzero(np.diff(fs) / np.maximum(fs[1:], 1e-300) > rules.freq_tol) + 1
+    for idx in np.split(order, breaks):
+        out[np.ix_(idx, idx)] = _block_distance(f[idx], z[idx], vec[idx], rules)
+    return out
+
+
+def _block_distance(f, z, vec, rules):
     df = np.abs(f[:, None] - f[None, :]) / np.maximum(f[:, None], f[None, :]) / rules.freq_tol
     dz = np.abs(z[:, None] - z[None, :]) / np.maximum(z[:, None], z[None, :]) / rules.damping_tol
     num = np.abs(vec.conj() @ vec.T) ** 2
