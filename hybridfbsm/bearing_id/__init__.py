@@ -12,13 +12,14 @@ from __future__ import annotations
 
 from .estimate import ConvergenceWarning, identify_bearings
 from .fit import Misfit, sandwich_covariance, weights
+from .instrument import InstrumentBootstrap, Tolerances
 from .result import BandFit, Estimate, IdentifyResult
-from .spec import IdentifySpec, Parameter, parse_identify
+from .spec import TOLERANCES, IdentifySpec, Parameter, parse_identify
 from .update import ReducedModel, reduced_model
 
 __all__ = ["identify", "identify_job", "identify_bearings", "parse_identify", "IdentifySpec", "Parameter",
            "IdentifyResult", "BandFit", "Estimate", "ReducedModel", "reduced_model", "Misfit", "weights",
-           "sandwich_covariance", "ConvergenceWarning"]
+           "sandwich_covariance", "ConvergenceWarning", "InstrumentBootstrap", "Tolerances"]
 
 
 def identify(res) -> IdentifyResult | None:
@@ -28,7 +29,21 @@ def identify(res) -> IdentifyResult | None:
         return None
     st = res.setup
     kind = res.job.table("output").get("kind", "accelerance")
-    return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind)
+    return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind,
+                             _instrument(res, spec))
+
+
+def _instrument(res, spec) -> InstrumentBootstrap | None:
+    """The instrument bootstrap of the job's tolerances (None when they are all 0 or there are no draws)."""
+    from ..uncertainty import HybridModel
+
+    s = spec.settings
+    tol = Tolerances(*(float(s[k]) for k in TOLERANCES))
+    if not tol.any or not s["instrument_draws"]:
+        return None
+    st = res.setup
+    return InstrumentBootstrap(HybridModel.from_setup(res.inputs, st), res.inputs.shaft_model, res.inputs.freq,
+                               st.test_outputs, st.test_inputs, tol, int(s["instrument_draws"]))
 
 
 def identify_job(path) -> IdentifyResult:

@@ -65,7 +65,8 @@ def _screen(model, nominal, test: FRF, w: np.ndarray, max_pair_misfit: float):
     return w, used, left
 
 
-def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str = "accelerance") -> IdentifyResult:
+def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str = "accelerance",
+                      instrument=None) -> IdentifyResult:
     """Estimate the ``spec``'s bearing directions from the test FRFs.
 
     Parameters
@@ -78,6 +79,9 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
     spec : IdentifySpec
     kind : str
         Kind of the before/after FRFs kept for the report.
+    instrument : InstrumentBootstrap, optional
+        Adds the tests' instrument tolerances to every covariance (None: the
+        residuals' sandwich covariance only).
 
     Returns
     -------
@@ -98,7 +102,8 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
         in_band = (model.freq >= lo - 1e-9) & (model.freq <= hi + 1e-9)
         misfit = Misfit(model, nominal, test.data, w * in_band[:, None, None], loss)
         band = (float(lo), float(hi)) if s["bands"] else None
-        out.fits.append(_fit_band(misfit, params, s, band, (float(lo), float(hi)), test_frf, kind, out.warnings))
+        out.fits.append(_fit_band(misfit, params, s, band, (float(lo), float(hi)), test_frf, kind, out.warnings,
+                                  instrument))
     out.seconds = time.perf_counter() - t0
     return out
 
@@ -142,7 +147,7 @@ def _verdicts(params, misfit, p, lo, hi, active, outcome, max_ci_ratio) -> dict:
     return reasons
 
 
-def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list) -> BandFit:
+def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list, instrument=None) -> BandFit:
     p0, lo, hi = _bounds(params, misfit)
     active = list(range(misfit.n_p))
     reasons: dict = {}
@@ -150,6 +155,9 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     history = []
     for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (the count is reported)
         outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
+        outcome.cov_residual = outcome.cov
+        if instrument is not None:
+            outcome.cov = outcome.cov + instrument.covariance(misfit, params, outcome.p, active)
         history += outcome.history
         new = _verdicts(params, misfit, outcome.p, lo, hi, active, outcome, float(s["max_ci_ratio"]))
         if not outcome.converged:  # no refit: report the best point of every direction still fitted

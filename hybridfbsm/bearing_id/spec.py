@@ -9,7 +9,9 @@ Each table names one connected bearing and its directions::
     loss_factor = true             # estimate a loss factor per direction (or a number: fix it)
 
 Fit settings (``misfit``, ``bands``, ``min_coherence``, ``max_pair_misfit``,
-``n_averages``, ``floor``, ``block_hz``, ``max_iterations``) may be given in
+``n_averages``, ``floor``, ``block_hz``, ``max_iterations``, ``max_ci_ratio``, the
+instrument tolerances ``orientation_deg``, ``position_mm``, ``tilt_deg``,
+``impact_position_mm`` and ``instrument_draws``) may be given in
 any of the tables; two tables that give different values are an error.
 All the tables are estimated together, in one misfit.
 """
@@ -21,11 +23,15 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["Parameter", "IdentifySpec", "SETTINGS", "parse_identify"]
+__all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "parse_identify"]
 
 #: fit settings and their defaults (see docs/bearing_id.md)
 SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5,
-            "floor": 0.02, "block_hz": 10.0, "max_iterations": 100, "max_ci_ratio": 1.2}
+            "floor": 0.02, "block_hz": 10.0, "max_iterations": 100, "max_ci_ratio": 1.2,
+            "orientation_deg": 2.5, "position_mm": 2.0, "tilt_deg": 3.0, "impact_position_mm": 3.0,
+            "instrument_draws": 48}
+#: the settings that are instrument tolerances (see :class:`.instrument.Tolerances`)
+TOLERANCES = ("orientation_deg", "position_mm", "tilt_deg", "impact_position_mm")
 
 
 @dataclass
@@ -85,6 +91,15 @@ def _settings(job, tables) -> dict:
             raise ConfigError(f"{job.path}: [[identify]] bands = {bands!r}: expected [[lo, hi], ...] in Hz, lo < hi")
     if not 0 <= out["min_coherence"] < 1:
         raise ConfigError(f"{job.path}: [[identify]] min_coherence = {out['min_coherence']!r}: expected 0 <= x < 1")
+    for key in TOLERANCES:
+        v = out[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 30:
+            raise ConfigError(f"{job.path}: [[identify]] {key} = {v!r}: expected a tolerance from 0 to 30 "
+                              f"({'deg' if key.endswith('deg') else 'mm'})")
+    v = out["instrument_draws"]
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ConfigError(f"{job.path}: [[identify]] instrument_draws = {v!r}: expected an integer >= 0 "
+                          "(0: no instrument term in the intervals)")
     return out
 
 
