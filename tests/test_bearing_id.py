@@ -237,6 +237,10 @@ def test_sample_bearings_within_3_percent(sample_run):
         assert e["identifiable"], e
         assert abs(e["factor"] / truth[key[0]][key[1]] - 1) < 0.03, (key, e["factor"])
         assert e["ci95_low"] < e["value"] < e["ci95_high"]
+        # the interval holds the hidden factor, once the tests' instrument tolerances are in it
+        low, high = e["factor_ci95"]
+        assert low <= truth[key[0]][key[1]] <= high, (key, e["factor_ci95"])
+        assert e["sd_log"]["instrument"] > 0 and e["sd_log"]["residual"] > 0, (key, e["sd_log"])
     # nothing excites the Z plane (only through weak cross-coupling buried in the sensors' errors)
     for key in [("stern_bearing", "Z"), ("intermediate_bearing", "Z"), ("thrust_bearing", "Z")]:
         e = seen[key]

@@ -155,7 +155,6 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     history = []
     for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (the count is reported)
         outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
-        outcome.cov_residual = outcome.cov
         if instrument is not None:
             outcome.cov = outcome.cov + instrument.covariance(misfit, params, outcome.p, active)
         history += outcome.history
@@ -222,6 +221,8 @@ def _estimates(params, misfit, p, active, outcome, reasons, band) -> list:
         e = Estimate(par.bearing, par.direction, par.nominal, True, "", float(value),
                      float(value * np.exp(-Z95 * sd)), float(value * np.exp(Z95 * sd)),
                      float(outcome.sensitivity[pos[j]]), band_hz=band)
+        residual = float(np.sqrt(max(outcome.cov_residual[pos[j], pos[j]], 0.0)))
+        e.sd_log = {"residual": residual, "instrument": float(np.sqrt(max(sd ** 2 - residual ** 2, 0.0)))}
         if j in misfit.loss_rows:
             c = pos[len(params) + misfit.loss_rows.index(j)]
             sl = np.sqrt(max(outcome.cov[c, c], 0.0))

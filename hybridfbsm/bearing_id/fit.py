@@ -174,6 +174,11 @@ class FitOutcome:
     sensitivity: np.ndarray
     history: list
     singular_values: np.ndarray = None
+    cov_residual: np.ndarray = None
+
+    def __post_init__(self):
+        if self.cov_residual is None:  # the residuals' part of ``cov`` (other terms may be added to ``cov``)
+            self.cov_residual = self.cov
 
 
 def levenberg_marquardt(fun, p0: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_iterations: int,

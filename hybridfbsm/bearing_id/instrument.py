@@ -37,6 +37,7 @@ import numpy as np
 
 from ..coupling import Connector, Substructure
 from ..dofs import Dof
+from ..uncertainty.linear import _sensitivities
 
 __all__ = ["Tolerances", "InstrumentBootstrap", "rotations"]
 
@@ -98,6 +99,18 @@ def _hits(rng, directions: np.ndarray, tol: Tolerances):
     return np.einsum("cij,cj->ci", rotations(rv), directions), offset
 
 
+def _left(A: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``A @ X[f]`` for every line (A (m, n), X (n_f, n, k)) as one matrix product."""
+    n_f, n, k = X.shape
+    return (A @ np.moveaxis(X, 0, 1).reshape(n, n_f * k)).reshape(-1, n_f, k).transpose(1, 0, 2)
+
+
+def _right(X: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``X[f] @ B`` for every line (X (n_f, m, n), B (n, k)) as one matrix product."""
+    n_f, m, n = X.shape
+    return (X.reshape(n_f * m, n) @ B).reshape(n_f, m, -1)
+
+
 def _idm(directions: np.ndarray, positions: np.ndarray, centre) -> np.ndarray:
     """Rigid interface modes ``[e, r x e]`` of channels (n, 6)."""
     return np.hstack([directions, np.cross(positions - np.asarray(centre, float), directions)])
@@ -129,7 +142,20 @@ class InstrumentBootstrap:
         labels = list(dict.fromkeys([d.label for d in shaft.outputs] + [d.label for d in shaft.inputs]
                                     + [d.label for d in self.ext_out + self.ext_in if d.group == "shaft"]))
         wide = Substructure("shaft", shaft_model.frf(self.freq, labels, labels, kind="receptance"), frame=shaft.frame)
-        self.hybrid = replace(hybrid, others=tuple(wide if s.name == "shaft" else s for s in hybrid.others))
+        self.hybrid = hybrid
+        self._terms = self._hull_terms()
+        # the test's DOFs among the extended ones (a DOF given with sign -1 is the +1 one negated)
+        self._out_pos, so = self._positions(self.outputs, self.ext_out)
+        self._in_pos, si = self._positions(self.inputs, self.ext_in)
+        self._signs = so[None, :, None] * si[None, None, :]
+        self.wide = replace(hybrid, others=tuple(wide if s.name == "shaft" else s for s in hybrid.others))
+
+    @staticmethod
+    def _positions(dofs, ext) -> tuple[list, np.ndarray]:
+        """Index into ``ext`` and sign of every DOF of ``dofs``."""
+        pos = {d: k for k, d in enumerate(ext)}
+        idx = [pos[d] if d in pos else pos[Dof(d.node, d.axis, 1, d.group)] for d in dofs]
+        return idx, np.array([1.0 if d in pos else float(d.sign) for d in dofs])
 
     @staticmethod
     def _extended(dofs, shaft_model) -> list:
@@ -166,31 +192,72 @@ class InstrumentBootstrap:
         return M
 
     # ---------------------------------------------------------------- the hull test
-    def _hull_error(self, rng, H: np.ndarray) -> np.ndarray:
-        """The measured hull FRFs' change (n_f, n_ch, n_imp) for one draw of the virtual points' channels."""
+    def _hull_terms(self) -> list:
+        """Per virtual point and side: (side, point, sensor of each channel, channel rows or columns, signs)."""
         frf = self.hybrid.measured
-        dH = np.zeros_like(H)
+        terms = []
         for vp in self.hybrid.points:
             if vp.n_dof != 6:
                 continue
             if vp.sensors:
                 io, so = frf.outputs.locate([c.dof for c in vp.sensors])
-                e = np.array([c.direction for c in vp.sensors])
-                p = np.array([c.position for c in vp.sensors])
                 nodes = list(dict.fromkeys(c.dof.node for c in vp.sensors))
-                n, dp = _sensors(rng, e, self.tol, np.array([nodes.index(c.dof.node) for c in vp.sensors], int))
-                dR = _idm(n, p + dp, vp.centre) - _idm(e, p, vp.centre)
-                q = vp.T_u @ (H[:, io, :] * so[None, :, None])             # seat motion per hit (n_f, 6, n_imp)
-                dH[:, io, :] += so[None, :, None] * (dR @ q)
+                terms.append(("sensors", vp, np.array([nodes.index(c.dof.node) for c in vp.sensors], int), io, so))
             if vp.impacts:
                 ii, si = frf.inputs.locate([c.dof for c in vp.impacts])
-                e = np.array([c.direction for c in vp.impacts])
-                p = np.array([c.position for c in vp.impacts])
-                n, dp = _hits(rng, e, self.tol)
-                dR = _idm(n, p + dp, vp.centre) - _idm(e, p, vp.centre)
-                g = (H[:, :, ii] * si[None, None, :]) @ vp.T_f.T            # response per seat load (n_f, n_ch, 6)
-                dH[:, :, ii] += si[None, None, :] * (g @ dR.T)
-        return dH
+                terms.append(("impacts", vp, None, ii, si))
+        return terms
+
+    def _hull_draw(self, rng) -> list:
+        """One draw: per term of :meth:`_hull_terms`, ``dR = R' - R`` of its channels (n_channels, 6)."""
+        out = []
+        for side, vp, per, _, _ in self._terms:
+            chans = vp.sensors if side == "sensors" else vp.impacts
+            e = np.array([c.direction for c in chans])
+            p = np.array([c.position for c in chans])
+            n, dp = _sensors(rng, e, self.tol, per) if side == "sensors" else _hits(rng, e, self.tol)
+            out.append(_idm(n, p + dp, vp.centre) - _idm(e, p, vp.centre))
+        return out
+
+    def _hull_error(self, rng, shape) -> np.ndarray:
+        """The change (n_f, n_out, n_in) of the hull FRFs after the virtual points, for one draw.
+
+        On the measured FRFs a draw changes a point's sensor rows by
+        ``S dR_u q`` (``q = T_u S H`` its seat motion, ``S`` the channel
+        signs) and its impact columns by ``g dR_f^T S`` (``g = H S T_f^T`` the
+        response to its seat loads); here they are taken through the virtual
+        points (``T_out . T_in^T``).
+        """
+        H = self.hybrid.measured.data
+        T_out, _, T_in, _ = self.hybrid._transforms()
+        dH = np.zeros_like(H)
+        for (side, vp, _, idx, sign), dR in zip(self._terms, self._hull_draw(rng), strict=True):
+            if side == "sensors":
+                q = _left(vp.T_u * sign[None, :], H[:, idx, :])
+                dH[:, idx, :] += sign[None, :, None] * _left(dR, q)
+            else:
+                g = _right(H[:, :, idx] * sign[None, None, :], vp.T_f.T)
+                dH[:, :, idx] += _right(g, dR.T) * sign[None, None, :]
+        return _right(_left(T_out, dH), T_in.T)
+
+    def _hull_maps(self, left: np.ndarray, right: np.ndarray) -> list:
+        """Per term, the two factors that take its ``dR`` to the coupled receptance's change, to first order.
+
+        ``left`` (n_f, n_o, n_ch) and ``right`` (n_f, n_imp, n_i) map a change of
+        the measured FRFs to the coupled receptance
+        (:func:`hybridfbsm.uncertainty.linear` sensitivities). A sensor term
+        gives ``(left S) dR_u (q right)``, an impact term ``(left g) dR_f^T (S right)``.
+        """
+        H = self.hybrid.measured.data
+        maps = []
+        for side, vp, _, idx, sign in self._terms:
+            if side == "sensors":
+                q = _left(vp.T_u * sign[None, :], H[:, idx, :])
+                maps.append((left[:, :, idx] * sign[None, None, :], q @ right))
+            else:
+                g = _right(H[:, :, idx] * sign[None, None, :], vp.T_f.T)
+                maps.append((left @ g, right[:, idx, :] * sign[None, :, None]))
+        return maps
 
     # ---------------------------------------------------------------- the covariance
     def connectors(self, misfit, params, p: np.ndarray) -> list:
@@ -224,21 +291,26 @@ class InstrumentBootstrap:
         """
         if not active or self.n_draws < 1 or not self.tol.any:
             return np.zeros((len(active), len(active)))
-        model = replace(self.hybrid, connectors=tuple(self.connectors(misfit, params, p)))
-        Y_ext = model.couple(self.ext_out, self.ext_in).data                 # receptance, (n_f, n_eo, n_ei)
+        cons = tuple(self.connectors(misfit, params, p))
+        Y_ext = replace(self.wide, connectors=cons).couple(self.ext_out, self.ext_in).data  # (n_f, n_eo, n_ei)
+        model = replace(self.hybrid, connectors=cons)
+        freq, left, right = _sensitivities(model, self.outputs, self.inputs)
+        maps = self._hull_maps(left * model.kind_factor(freq)[:, None, None], right)
         _, J = misfit.evaluate(p)
         step = np.linalg.pinv(J[:, active].T @ J[:, active]) @ J[:, active].T
         f, o, i = misfit.points
-        H = model.measured.data
+        Y0 = Y_ext[:, self._out_pos][:, :, self._in_pos] * self._signs
         rng = np.random.default_rng(self.seed)
         errors = np.empty((self.n_draws, len(active)))
         for b in range(self.n_draws):
             Mo = self._test_mixing(rng, self.outputs, self.ext_out, hits=False)
             Mi = self._test_mixing(rng, self.inputs, self.ext_in, hits=True)
-            T = np.einsum("ab,fbc,dc->fad", Mo, Y_ext, Mi)[f, o, i]
-            Y = model.couple(self.outputs, self.inputs, measured=model.with_data(H + self._hull_error(rng, H)))
+            T = _left(Mo, _right(Y_ext, Mi.T))[f, o, i]
+            Y = Y0.copy()
+            for (side, *_), (L, R), dR in zip(self._terms, maps, self._hull_draw(rng), strict=True):
+                Y += _right(L, dR if side == "sensors" else dR.T) @ R
             with np.errstate(divide="ignore", invalid="ignore"):
-                r = misfit.w * np.log(Y.data[f, o, i] / T)
+                r = misfit.w * np.log(Y[f, o, i] / T)
             r = np.where(np.isfinite(r), r, 0.0)
             errors[b] = -step @ np.concatenate([r.real, r.imag])
         return errors.T @ errors / self.n_draws

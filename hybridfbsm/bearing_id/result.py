@@ -5,7 +5,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history"]
+__all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history", "CI95_METHOD"]
+
+#: how the 95 % intervals are made (summary.json, report)
+CI95_METHOD = ("cluster-robust (sandwich) covariance of the Jacobian over frequency blocks, plus the instrument "
+               "tolerances of both tests (sensor misalignment and position, hammer tilt and hit position) by a "
+               "first-order parametric bootstrap; docs/bearing_id.md")
 
 
 @dataclass
@@ -14,7 +19,9 @@ class Estimate:
 
     ``value``/``ci95_*`` are None when ``identifiable`` is False; ``reason``
     then says why. ``loss_factor``/``loss_ci95`` are set when the loss
-    factor was estimated.
+    factor was estimated. ``sd_log`` splits the standard deviation of
+    ``log(value)`` into its ``residual`` (sandwich) and ``instrument``
+    (tolerances) parts; the interval is ``value x exp(+-1.96 sqrt(sum of squares))``.
     """
 
     bearing: str
@@ -29,6 +36,7 @@ class Estimate:
     loss_factor: float | None = None
     loss_ci95: tuple | None = None
     band_hz: tuple | None = None
+    sd_log: dict | None = None
 
     @property
     def factor(self) -> float | None:
@@ -49,6 +57,8 @@ class Estimate:
             out["loss_factor_ci95"] = list(self.loss_ci95)
         if self.band_hz is not None:
             out["band_hz"] = list(self.band_hz)
+        if self.sd_log is not None:
+            out["sd_log"] = dict(self.sd_log)
         return out
 
 
@@ -109,7 +119,7 @@ class IdentifyResult:
                              "pairs_left_out": [list(p) for p in self.pairs_left_out],
                              "settings": dict(self.settings), "warnings": list(self.warnings),
                              "seconds": round(self.seconds, 3),
-                             "ci95": "cluster-robust (sandwich) covariance of the Jacobian over frequency blocks"}}
+                             "ci95": CI95_METHOD}}
 
     def to_frame(self):
         """The estimates as a table (pandas)."""
@@ -120,8 +130,11 @@ class IdentifyResult:
             band = "" if e.band_hz is None else f"{e.band_hz[0]:g}-{e.band_hz[1]:g}"
             rows.append({"bearing": e.bearing, "direction": e.direction, "band_hz": band,
                          "nominal_N_per_m": e.nominal, "estimate_N_per_m": e.value, "factor": e.factor,
-                         "ci95_low": e.ci95_low, "ci95_high": e.ci95_high, "loss_factor": e.loss_factor,
-                         "sensitivity": e.sensitivity, "identifiable": e.identifiable, "reason": e.reason})
+                         "ci95_low": e.ci95_low, "ci95_high": e.ci95_high,
+                         "sd_log_residual": None if e.sd_log is None else e.sd_log["residual"],
+                         "sd_log_instrument": None if e.sd_log is None else e.sd_log["instrument"],
+                         "loss_factor": e.loss_factor, "sensitivity": e.sensitivity, "identifiable": e.identifiable,
+                         "reason": e.reason})
         return pd.DataFrame(rows)
 
     def pair_frame(self, fit: int = 0):

@@ -29,7 +29,7 @@ __all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "parse_identif
 SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5,
             "floor": 0.02, "block_hz": 10.0, "max_iterations": 100, "max_ci_ratio": 1.2,
             "orientation_deg": 2.5, "position_mm": 2.0, "tilt_deg": 3.0, "impact_position_mm": 3.0,
-            "instrument_draws": 48}
+            "instrument_draws": 100}
 #: the settings that are instrument tolerances (see :class:`.instrument.Tolerances`)
 TOLERANCES = ("orientation_deg", "position_mm", "tilt_deg", "impact_position_mm")
 
