@@ -453,8 +453,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: BLAS thread pools the CLI sizes to one thread (unless the environment sets them)
+BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def single_thread_blas():
+    """One BLAS thread per process, unless the environment says otherwise; before numpy loads.
+
+    A job makes many small linear-algebra calls (per-line SVDs and solves
+    of a few dozen rows) and draws its figures in worker processes: BLAS
+    threads gain nothing there and, on a busy machine, spin against each
+    other and the workers (the sample job took twice the CPU time with
+    OpenBLAS's default threads on two cores). Without effect once numpy is
+    loaded.
+    """
+    if "numpy" not in sys.modules:
+        for var in BLAS_THREAD_VARS:
+            os.environ.setdefault(var, "1")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    single_thread_blas()
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

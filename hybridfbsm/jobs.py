@@ -295,13 +295,23 @@ def run(path: str | Path, progress: bool = False) -> JobResult:
     return _run(load_job(path), _Progress(progress, len(STAGES)))
 
 
-def _run(job: Job, prog: _Progress) -> JobResult:
+def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
+    """The stages in order; with a running ``pool``, the uncertainty stage's first-order part runs in
+    a worker from the moment the prediction exists, beside the stages in between."""
+    from . import stage_uncertainty
+
+    ahead = {}
+
     def on_stage(stage: Stage):
         prog.step(stage.progress)
+        if pool is not None and res.prediction is not None and "uncertainty" not in ahead:
+            ahead["uncertainty"] = stage_uncertainty.start(res, pool)
 
+    stages = [Stage(s.field, lambda r: stage_uncertainty.finish(r, ahead.get("uncertainty")), s.progress)
+              if s.field == "uncertainty" else s for s in STAGES]
     res = JobResult(job, _version())
     try:
-        return run_stages(job, result=res, on_stage=on_stage)
+        return run_stages(job, stages, result=res, on_stage=on_stage)
     except HybridFBSMError as exc:
         if str(job.path) in str(exc):
             raise
@@ -345,7 +355,7 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
         raise type(exc)(f"{job.path}: {key}: {exc}") from None
     pool = figure_pool()  # its workers get ready while the stages compute
     try:
-        res = _run(job, prog)
+        res = _run(job, prog, pool)
         prog.step(f"figures and tables, written to {out}")
         try:
             return render(res, out, workers=pool)

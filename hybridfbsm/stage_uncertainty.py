@@ -197,6 +197,24 @@ def uncertainty(res) -> UncertaintyResult | None:
 
 
 def _run(res, cfg, client) -> UncertaintyResult:
+    out, model, var = _first_order_part(res, cfg)
+    _finish(out, res)
+    if cfg["method"] != "linear":
+        st = res.setup
+        outs, ins = [d.full_label for d in st.test_outputs], [d.full_label for d in st.test_inputs]
+        out.mc = _monte_carlo(model, var, cfg, outs, ins, res.prediction.frf.kind, peak_estimator(res.job, len(ins)),
+                              client, out.frf, out.forces, res.inputs.test_frf)
+        if cfg["method"] == "monte_carlo":  # the Monte Carlo peaks explain the errors
+            out.modes = explain_modes(res.correlation, out.mc["peaks"])
+    return out
+
+
+def _first_order_part(res, cfg):
+    """Everything of the stage but the Monte Carlo and the pairing with the test's modes.
+
+    Needs only the job, inputs, setup and prediction of ``res``. Returns the
+    result (``modes`` empty), the model and the variance.
+    """
     st, inp = res.setup, res.inputs
     hull, var, source = measured_variance(res, cfg)
     base = unc.HybridModel.from_setup(inp, st)
@@ -219,12 +237,72 @@ def _run(res, cfg, client) -> UncertaintyResult:
     out = UncertaintyResult({"method": cfg["method"], "variance_from": source, "n_samples": n, "seed": seed,
                              "level": LEVEL, "where": where},
                             lin, band, unc.noise_dominated(band), _coverage(band, inp.test_frf), forces, shares,
-                            peaks, explain_modes(res.correlation, peaks), names)
-    if cfg["method"] != "linear":
-        out.mc = _monte_carlo(model, var, cfg, outs, ins, kind, estimator, client, lin, forces, inp.test_frf)
-        if cfg["method"] == "monte_carlo":  # the Monte Carlo peaks explain the errors
-            out.modes = explain_modes(res.correlation, out.mc["peaks"])
+                            peaks, [], names)
+    return out, model, var
+
+
+def _finish(out: UncertaintyResult, res):
+    """Pair the first-order peak bands with the test's modes (needs the correlation stage)."""
+    out.modes = explain_modes(res.correlation, out.peaks)
+
+
+# ----------------------------------------------------------------------------- ahead, in a worker
+def start(res, pool):
+    """Start the stage's first-order part in ``pool`` as soon as the prediction exists.
+
+    Returns a future for :func:`finish`, or None when the stage has nothing
+    to start early (no ``[uncertainty]``, a Monte Carlo, a settings error:
+    these run in the stage itself). The inputs, setup and prediction are
+    pickled here, so later stages cannot change what the worker sees.
+    """
+    import pickle
+
+    try:
+        cfg = settings(res.job)
+    except ConfigError:
+        return None  # reported by the stage, in its turn
+    if pool is None or cfg is None or cfg["method"] != "linear":
+        return None
+    parts = (res.job, res.version, res.inputs, res.setup, res.prediction)
+    return pool.submit(_worker, pickle.dumps(parts, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _worker(payload: bytes):
+    """In a worker process: the first-order part and the warnings it raised."""
+    import pickle
+    import warnings
+
+    from .results import JobResult
+
+    job, version, inputs, setup, prediction = pickle.loads(payload)
+    res = JobResult(job, version)
+    res.inputs, res.setup, res.prediction = inputs, setup, prediction
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = _first_order_part(res, settings(job))[0]
+    return out, [(str(w.message), w.category) for w in caught]
+
+
+def finish(res, future) -> UncertaintyResult | None:
+    """The stage's result: from the ``future`` of :func:`start` when there is one, else computed here.
+
+    The worker's warnings are raised again here; a worker that died is
+    replaced by computing the stage in this process.
+    """
+    import warnings
+    from concurrent.futures.process import BrokenProcessPool
+
+    if future is None:
+        return uncertainty(res)
+    try:
+        out, caught = future.result()
+    except BrokenProcessPool:
+        return uncertainty(res)
+    for message, category in caught:
+        warnings.warn(message, category, stacklevel=2)
+    _finish(out, res)
     return out
 
 
-__all__ = ["uncertainty", "settings", "measured_variance", "peak_estimator", "explain_modes", "METHODS"]
+__all__ = ["uncertainty", "start", "finish", "settings", "measured_variance", "peak_estimator", "explain_modes",
+           "METHODS"]

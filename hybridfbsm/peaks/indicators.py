@@ -54,12 +54,23 @@ def _svd(data: np.ndarray, tracked: bool):
     if data.ndim != 3:
         raise PeakError(f"cmif needs data of shape (n_f, n_out, n_in), got {data.shape}")
     u, s, vh = np.linalg.svd(data, full_matrices=False)
-    if not tracked:
+    if not tracked or s.shape[1] < 2 or len(s) < 2:
         return u, s, vh
+    # the best matching of line k's vectors to line k-1's, as found from the unordered vectors; the
+    # order of line k composes the steps before it (the matching does not depend on how rows are numbered)
+    overlap = np.abs(np.einsum("kai,kaj->kij", u[:-1].conj(), u[1:]))  # (n_f - 1, r_prev, r_new)
+    if s.shape[1] == 2:  # two curves: keep or swap, whichever overlaps more
+        swap = overlap[:, 0, 1] + overlap[:, 1, 0] > overlap[:, 0, 0] + overlap[:, 1, 1]
+        step = np.where(swap[:, None], [1, 0], [0, 1])
+    else:
+        step = np.array([linear_sum_assignment(-o)[1] for o in overlap])
+    order = np.empty((len(s), s.shape[1]), dtype=int)
+    order[0] = np.arange(s.shape[1])
     for k in range(1, len(s)):
-        overlap = np.abs(u[k - 1].conj().T @ u[k])  # (r_prev, r_new)
-        _, cols = linear_sum_assignment(-overlap)
-        u[k], s[k], vh[k] = u[k][:, cols], s[k][cols], vh[k][cols, :]
+        order[k] = step[k - 1][order[k - 1]]
+    u = np.take_along_axis(u, order[:, None, :], axis=2)
+    s = np.take_along_axis(s, order, axis=1)
+    vh = np.take_along_axis(vh, order[:, :, None], axis=1)
     return u, s, vh
 
 

@@ -236,10 +236,25 @@ class FirstOrder:
         """``E|dY|^2`` of each value (equals :func:`linear_variance`'s)."""
         return (np.abs(self.left) ** 2) @ (2 * self.sigma ** 2) @ (np.abs(self.right) ** 2)
 
-    def samples(self, n_samples: int, seed: int = 0):
-        """``n_samples`` samples, sample k drawn from ``SeedSequence(seed).spawn(n)[k]`` (generator)."""
-        for s in np.random.SeedSequence(seed).spawn(int(n_samples)):
-            yield self.sample(np.random.default_rng(s))
+    def samples(self, n_samples: int, seed: int = 0, chunk: int = 16):
+        """``n_samples`` samples, sample k drawn from ``SeedSequence(seed).spawn(n)[k]`` (generator).
+
+        The same draws as :meth:`sample` with those generators, multiplied
+        by ``left`` ``chunk`` samples at a time (one matrix product per line
+        for all of them instead of one per sample).
+        """
+        chol = self._chol()
+        n_f, n_p, n_i = chol.shape[:3]
+        seeds = np.random.SeedSequence(seed).spawn(int(n_samples))
+        for start in range(0, len(seeds), chunk):
+            group = seeds[start:start + chunk]
+            z = np.array([np.random.default_rng(s).standard_normal(chol.shape[:-1] + (2,)).view(np.complex128)[..., 0]
+                          for s in group]) * np.sqrt(0.5)           # (c, n_f, n_p, n_i)
+            x = (chol @ z[..., None])[..., 0]                       # (c, n_f, n_p, n_i)
+            x = x.transpose(1, 2, 3, 0).reshape(n_f, n_p, -1)       # (n_f, n_p, n_i c)
+            y = (self.left @ x).reshape(n_f, -1, n_i, len(group))
+            for c in range(len(group)):
+                yield self.value + y[..., c]
 
 
 def first_order(model: HybridModel, variance: np.ndarray, outputs, inputs, kind: str = "receptance") -> FirstOrder:
