@@ -9,6 +9,7 @@ import numpy as np
 from ..errors import GridError
 from ..frf import FRF, check_grid
 from .indicators import _svd, noise_level, sum_indicator
+from .maxima import local_maxima, prominences, widths
 from .refine import _fit_table, _half_bandwidth, _halfpower, _parabola
 from .table import _DB, _TINY, PeakError, PeakTable, _concat
 
@@ -36,23 +37,22 @@ def _check_signal(freq, h) -> tuple[np.ndarray, np.ndarray]:
 def _candidates(mag, sigma, sigma_db, prominence, smooth):
     """Lines of the significant local maxima and their significance."""
     from scipy.ndimage import uniform_filter1d
-    from scipy.signal import find_peaks as _sp_find_peaks
-    from scipy.signal import peak_prominences
 
     sm = uniform_filter1d(mag, smooth, mode="nearest") if smooth > 1 else mag
     # the ends count as high ground: a peak must come down on both sides
     wall = 2.0 * sm.max() + 1.0
     sm_p = np.concatenate([[wall], sm, [wall]])
     ys_p = _DB * np.log(np.maximum(sm_p, _TINY))
-    idx, props = _sp_find_peaks(sm_p, prominence=0.0, width=0.0, rel_height=0.5)
+    idx = local_maxima(sm_p)
     if len(idx) == 0:
         return idx, np.zeros(0), np.zeros(0)
-    prom_db = peak_prominences(ys_p, idx)[0]
-    width = props["widths"]
-    idx = idx - 1
-    snr = np.minimum(props["prominences"] / sigma[idx], prom_db / sigma_db[idx])
+    prom, left, right = prominences(sm_p, idx)
+    # dB is monotone in the magnitude: the same bases, the prominence in dB between them
+    prom_db = ys_p[idx] - np.maximum(ys_p[left], ys_p[right])
+    snr = np.minimum(prom / sigma[idx - 1], prom_db / sigma_db[idx - 1])
     keep = snr >= prominence
-    idx, snr, width = idx[keep], snr[keep], width[keep]
+    width = widths(sm_p, idx[keep], prom[keep], left[keep], right[keep], rel_height=0.5)
+    idx, snr = idx[keep] - 1, snr[keep]
     # the raw maximum near the smoothed one, away from the very ends
     r = smooth // 2
     lows = np.maximum(idx - r, 0)

@@ -5,7 +5,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import norm
 
 from ..errors import DofMismatchError, FormatError, GridError
 from ..frf import FRF
@@ -40,6 +39,17 @@ class Band:
     level: float = 0.95
 
 
+def _z(level: float) -> float:
+    """Two-sided normal quantile of a confidence level (1.96 for 0.95).
+
+    ``scipy.special.ndtri`` is ``scipy.stats.norm.ppf`` without the import
+    of scipy.stats (about a second).
+    """
+    from scipy.special import ndtri
+
+    return float(ndtri(0.5 + level / 2.0))
+
+
 def linear_band(res: LinearResult, level: float = 0.95) -> Band:
     """Band on ``|value|`` from the first-order variance: ``|Y| +- z sqrt(E|dY|^2 / 2)``.
 
@@ -47,8 +57,7 @@ def linear_band(res: LinearResult, level: float = 0.95) -> Band:
     ``z`` is the two-sided normal quantile (1.96 for 95 %). The lower end
     is clipped at 0.
     """
-    z = norm.ppf(0.5 + level / 2.0)
-    half = z * np.sqrt(res.variance / 2.0)
+    half = _z(level) * np.sqrt(res.variance / 2.0)
     mag = np.abs(res.value)
     return Band(res.freq, mag, np.maximum(mag - half, 0.0), mag + half, level)
 
@@ -323,7 +332,7 @@ def linear_share_bands(first: FirstOrder, n_samples: int, seed: int = 0, level: 
     """
     shares0 = path_shares(first.value)
     std = np.array([path_shares(s) for s in first.samples(n_samples, seed)]).std(axis=0)
-    half = norm.ppf(0.5 + level / 2.0) * std
+    half = _z(level) * std
     return {"shares": shares0, "share_band": np.array([shares0 - half, shares0 + half]), "share_std": std}
 
 
