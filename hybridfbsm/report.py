@@ -292,12 +292,46 @@ def _context():
 DPI = 110
 
 
+#: zlib level of the PNG figures: 6 (the default) costs a third of the drawing time for 5 % smaller files
+PNG_COMPRESSION = 3
+
+
 def _png(spec) -> bytes:
     """PNG bytes of a figure, or of ``(draw, args, kwargs)`` drawn first."""
     fig = spec[0](*spec[1], **spec[2]) if isinstance(spec, tuple) else spec
+    _plain_powers(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
+    fig.savefig(buf, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     return buf.getvalue()
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_label(value: float, pos=None) -> str:
+    """A log-axis tick label as plain text: ``10\u207b\u2076``, ``2\u00d710\u00b3``."""
+    import math
+
+    if not value > 0:
+        return ""
+    exp = math.floor(math.log10(value) + 1e-9)
+    mantissa = value / 10.0 ** exp
+    power = "10" + str(exp).translate(_SUPERSCRIPT)
+    return power if abs(mantissa - 1) < 1e-6 else f"{mantissa:.3g}\u00d7{power}"
+
+
+def _plain_powers(fig):
+    """Label the decades of log axes as plain text instead of matplotlib's mathtext.
+
+    Each distinct mathtext label is parsed (pyparsing) once per process:
+    about a seventh of the report's drawing time, for the same look.
+    """
+    from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation
+
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log" and type(axis.get_major_formatter()) is LogFormatterSciNotation:
+                axis.set_major_formatter(FuncFormatter(_power_label))
 
 
 def render(result, out_dir: str | os.PathLike, workers: int | None = None) -> Path:
