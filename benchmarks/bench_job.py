@@ -1,22 +1,33 @@
-"""Time split of the sample job: read, virtual points, couple, peaks, sweeps, report.
+"""Time split of the sample job: read, virtual points, couple, peaks, sweeps, report; and the whole CLI run.
 
 Runs the stages of sample_data/shaft_hull_job.toml once, then writes the
 report twice: figures drawn in this process (the baseline) and in the
 default worker pool. Prints seconds per stage, the ratio report/compute for
-both, and the peak memory of this process.
+both, and the peak memory of this process. Then times the whole command
+``hybridfbsm run JOB --out TMP`` in a subprocess (best and median of
+``--repeat`` runs) against the 8 s target; that run overlaps the
+uncertainty stage with the others and the figures with nothing else, so it
+is less than import + compute + report above. BLAS runs on one thread, as
+in the CLI (unless the environment sets it).
 
-    python benchmarks/bench_job.py [JOB] [--out DIR]
+    python benchmarks/bench_job.py [JOB] [--out DIR] [--repeat N]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import shutil
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: wall-time target of the whole sample job (issue 8), s
+TARGET_S = 8.0
 
 #: bench line -> stage fields of hybridfbsm.stages.STAGES it sums
 _SPLIT = {"read": ["inputs"], "virtual points": ["setup"], "couple": ["prediction"],
@@ -30,7 +41,11 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("job", nargs="?", default=str(ROOT / "sample_data" / "shaft_hull_job.toml"))
     p.add_argument("--out", default=None, help="report folder (default: a temporary folder, removed)")
+    p.add_argument("--repeat", type=int, default=3, help="runs of the whole CLI command (default 3; 0: none)")
     args = p.parse_args()
+    from hybridfbsm.cli import single_thread_blas
+
+    single_thread_blas()  # as the CLI does, before numpy loads
     t0 = time.perf_counter()
     from hybridfbsm import jobs
     from hybridfbsm.report import render
@@ -59,6 +74,28 @@ def main():
         print(f"{k:<30s} {v:7.3f} s   report/compute = {v / compute:5.2f}")
     print(f"pool / baseline report time = {times['report, worker pool'] / times['report, 1 process (baseline)']:.2f}")
     print(f"peak memory (this process) {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    if args.repeat > 0:
+        walls = cli_wall_times(args.job, args.repeat)
+        print(f"whole job, hybridfbsm run JOB --out TMP: best {min(walls):.2f} s, median "
+              f"{statistics.median(walls):.2f} s of {len(walls)} ({', '.join(f'{w:.2f}' for w in walls)}); "
+              f"target {TARGET_S:g} s: {'met' if min(walls) <= TARGET_S else 'NOT met'} (best / target = "
+              f"{min(walls) / TARGET_S:.2f})")
+
+
+def cli_wall_times(job: str, repeat: int) -> list[float]:
+    """Wall seconds of ``python -m hybridfbsm run JOB --out TMP --quiet`` (this checkout first on the path)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+    walls = []
+    for _ in range(repeat):
+        tmp = Path(tempfile.mkdtemp())
+        try:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "hybridfbsm", "run", job, "--out", str(tmp / "report"), "--quiet"],
+                           check=True, env=env, stdout=subprocess.DEVNULL)
+            walls.append(time.perf_counter() - t0)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return walls
 
 
 if __name__ == "__main__":
