@@ -210,3 +210,63 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
         jobs.run_job(job, out, progress=False)
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
+
+
+# ------------------------------------------------------------------ ahead, in a figure worker
+def _close(a, b, where="summary"):
+    """Equal structure, strings and ints; floats to 1e-9 (relative)."""
+    if isinstance(a, dict):
+        assert sorted(a) == sorted(b), where
+        for k in a:
+            _close(a[k], b[k], f"{where}/{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{where}[{i}]")
+    elif isinstance(a, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=0.0, nan_ok=True), where
+    else:
+        assert a == b, where
+
+
+def test_stage_started_in_a_worker_equals_the_stage_here(sample_res, monkeypatch):
+    import warnings
+
+    from hybridfbsm.report import figure_pool
+
+    here = stage_uncertainty.uncertainty(sample_res)
+    part = stage_uncertainty._first_order_part
+
+    def warning_part(res, cfg):  # a warning raised in the worker must reach the caller
+        warnings.warn("from the worker", UserWarning, stacklevel=1)
+        return part(res, cfg)
+
+    monkeypatch.setattr(stage_uncertainty, "_first_order_part", warning_part)
+    pool = figure_pool(2)  # forked now: the workers have the patched function
+    try:
+        future = stage_uncertainty.start(sample_res, pool)
+        assert future is not None
+        with pytest.warns(UserWarning, match="from the worker"):
+            there = stage_uncertainty.finish(sample_res, future)
+    finally:
+        pool.shutdown()
+    _close(there.summary(), here.summary())
+    assert np.allclose(there.frf.variance, here.frf.variance, rtol=1e-9, atol=0)
+    assert np.array_equal(there.noise_dominated, here.noise_dominated)
+    assert [m["tag"] for m in there.modes] == [m["tag"] for m in here.modes]
+
+
+def test_stage_not_started_ahead_runs_in_its_turn(sample_res, monkeypatch):
+    class NoPool:
+        def submit(self, *a):
+            raise AssertionError("nothing is to be started")
+
+    spec = dict(sample_res.job.spec)
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "both"}      # a Monte Carlo: not ahead
+    monkeypatch.setattr(sample_res.job, "spec", spec)
+    assert stage_uncertainty.start(sample_res, NoPool()) is None
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "exact"}     # an error: reported by the stage
+    assert stage_uncertainty.start(sample_res, NoPool()) is None
+    with pytest.raises(ConfigError, match="method = 'exact'"):
+        stage_uncertainty.finish(sample_res, None)
+    assert stage_uncertainty.start(sample_res, None) is None
