@@ -307,8 +307,13 @@ def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
         if pool is not None and res.prediction is not None and "uncertainty" not in ahead:
             ahead["uncertainty"] = stage_uncertainty.start(res, pool)
 
-    stages = [Stage(s.field, lambda r: stage_uncertainty.finish(r, ahead.get("uncertainty")), s.progress)
-              if s.field == "uncertainty" else s for s in STAGES]
+    def collect_uncertainty(r: JobResult):
+        future = ahead.get("uncertainty")
+        if future is not None and not future.done():
+            _warm_report()  # while the worker finishes
+        return stage_uncertainty.finish(r, future)
+
+    stages = [Stage(s.field, collect_uncertainty, s.progress) if s.field == "uncertainty" else s for s in STAGES]
     res = JobResult(job, _version())
     try:
         return run_stages(job, stages, result=res, on_stage=on_stage)
@@ -316,6 +321,16 @@ def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
         if str(job.path) in str(exc):
             raise
         raise type(exc)(f"{job.path}: {exc}") from None
+
+
+def _warm_report():
+    """Import what writing the report needs here (pandas, matplotlib's figure and Agg canvas: ~1 s)."""
+    import pandas  # noqa: F401
+
+    from . import validation  # noqa: F401
+    from .report import _warm
+
+    _warm()
 
 
 def _version() -> str:
