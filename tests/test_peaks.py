@@ -354,3 +354,22 @@ def test_all_zero_signal_has_no_peak():
     freq = np.linspace(1.0, 100.0, 200)
     assert len(find_peaks(freq, np.zeros(200))) == 0
     assert len(find_peaks(freq, np.zeros(200, complex))) == 0
+
+
+@pytest.mark.parametrize("shape", [(400, 12, 2), (300, 8, 3), (60, 1, 4), (1, 5, 2)])
+def test_tracked_cmif_follows_the_greatest_overlap_line_by_line(shape):
+    """Tracked curves: at each line the order that best matches the previous line's (reordered) vectors."""
+    from scipy.optimize import linear_sum_assignment
+
+    from hybridfbsm.peaks.indicators import _svd
+
+    rng = np.random.default_rng(sum(shape))
+    data = np.cumsum(rng.standard_normal(shape) + 1j * rng.standard_normal(shape), axis=0)  # smooth, crossing curves
+    u, s, vh = np.linalg.svd(data, full_matrices=False)
+    for k in range(1, len(s)):  # the definition, one line at a time
+        cols = linear_sum_assignment(-np.abs(u[k - 1].conj().T @ u[k]))[1]
+        u[k], s[k], vh[k] = u[k][:, cols], s[k][cols], vh[k][cols, :]
+    got = _svd(data, tracked=True)
+    for a, b in zip(got, (u, s, vh), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert len(s) < 2 or s.shape[1] < 2 or not np.all(np.diff(s, axis=1) <= 0)  # tracking did reorder some lines

@@ -59,15 +59,16 @@ def _svd(data: np.ndarray, tracked: bool):
     # the best matching of line k's vectors to line k-1's, as found from the unordered vectors; the
     # order of line k composes the steps before it (the matching does not depend on how rows are numbered)
     overlap = np.abs(np.einsum("kai,kaj->kij", u[:-1].conj(), u[1:]))  # (n_f - 1, r_prev, r_new)
-    if s.shape[1] == 2:  # two curves: keep or swap, whichever overlaps more
+    if s.shape[1] == 2:  # two curves: keep or swap, whichever overlaps more; line k is swapped an odd number of times
         swap = overlap[:, 0, 1] + overlap[:, 1, 0] > overlap[:, 0, 0] + overlap[:, 1, 1]
-        step = np.where(swap[:, None], [1, 0], [0, 1])
+        odd = np.concatenate([[0], np.cumsum(swap)]) % 2
+        order = np.where(odd[:, None] == 1, [1, 0], [0, 1])
     else:
         step = np.array([linear_sum_assignment(-o)[1] for o in overlap])
-    order = np.empty((len(s), s.shape[1]), dtype=int)
-    order[0] = np.arange(s.shape[1])
-    for k in range(1, len(s)):
-        order[k] = step[k - 1][order[k - 1]]
+        order = np.empty((len(s), s.shape[1]), dtype=int)
+        order[0] = np.arange(s.shape[1])
+        for k in range(1, len(s)):
+            order[k] = step[k - 1][order[k - 1]]
     u = np.take_along_axis(u, order[:, None, :], axis=2)
     s = np.take_along_axis(s, order, axis=1)
     vh = np.take_along_axis(vh, order[:, :, None], axis=1)
