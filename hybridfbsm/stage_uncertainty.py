@@ -229,9 +229,8 @@ def _first_order_part(res, cfg):
     forces = unc.LinearResult(ff.freq, ff.value, ff.variance(), ff.outputs, ff.inputs, "force")
     n, seed = cfg["n_samples"], cfg["seed"]
     estimator = peak_estimator(res.job, len(ins))
-    peaks = unc.linear_peak_bands(first, res.prediction.frf, N_FIRST_ORDER, seed, estimator=estimator,
-                                  window=PEAK_WINDOW, level=LEVEL)
-    shares = unc.linear_share_bands(ff, N_FIRST_ORDER, seed, LEVEL)
+    peaks, shares = unc.linear_peak_and_share_bands(first, ff, res.prediction.frf, N_FIRST_ORDER, seed,
+                                                    estimator=estimator, window=PEAK_WINDOW, level=LEVEL)
     names = [res.input_names[d.label] for d in st.test_inputs]
     where = "linear" if cfg["method"] == "linear" else (cfg["scheduler"] or f"{cfg['workers'] or 'all'} local workers")
     out = UncertaintyResult({"method": cfg["method"], "variance_from": source, "n_samples": n, "seed": seed,

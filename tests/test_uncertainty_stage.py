@@ -19,7 +19,7 @@ from uncertainty_case import model  # noqa: E402
 
 from hybridfbsm import jobs, stage_uncertainty, stages  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
-from hybridfbsm.errors import ConfigError, FormatError  # noqa: E402
+from hybridfbsm.errors import ConfigError, DofMismatchError, FormatError  # noqa: E402
 from hybridfbsm.results import JobResult  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,6 +210,28 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
         jobs.run_job(job, out, progress=False)
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
+
+
+def test_peak_and_share_bands_from_one_set_of_draws_equal_the_two_apart(synthetic):
+    m, v = synthetic
+    est = unc.PickPeaks("sum", (("refine", "halfpower"),))
+    fo = unc.first_order(m, v, OUTS, INS, kind="accelerance")
+    ff = unc.first_order_forces(m, v, INS)
+    template = m.couple(list(OUTS), list(INS), kind="accelerance")
+    peaks, shares = unc.linear_peak_and_share_bands(fo, ff, template, 50, seed=4, estimator=est)
+    apart_p = unc.linear_peak_bands(fo, template, 50, seed=4, estimator=est)
+    apart_s = unc.linear_share_bands(ff, 50, seed=4)
+    for name in ("frequency", "damping", "frequency_band", "damping_band", "frequency_std", "damping_std", "found"):
+        np.testing.assert_allclose(getattr(peaks, name), getattr(apart_p, name), rtol=1e-12, atol=0)
+    for key in apart_s:
+        np.testing.assert_allclose(shares[key], apart_s[key], rtol=1e-12, atol=1e-15)
+    assert np.all(apart_s["share_std"] > 0) and np.isfinite(apart_p.frequency_std).any()
+    # maps of other variances share no draws: sampled apart, still the two functions' results
+    other = unc.first_order_forces(m, 2 * v, INS)
+    with pytest.raises(DofMismatchError, match="same lines, measured variance"):
+        fo.joint(other)
+    _, shares2 = unc.linear_peak_and_share_bands(fo, other, template, 50, seed=4, estimator=est)
+    np.testing.assert_allclose(shares2["share_std"], unc.linear_share_bands(other, 50, seed=4)["share_std"], rtol=1e-12)
 
 
 # ------------------------------------------------------------------ ahead, in a figure worker

@@ -48,8 +48,6 @@ def cmif(data: np.ndarray, tracked: bool = False) -> np.ndarray:
 
 def _svd(data: np.ndarray, tracked: bool):
     """SVD per line, (u, s, vh), optionally reordered to track singular vectors."""
-    from scipy.optimize import linear_sum_assignment
-
     data = np.asarray(data)
     if data.ndim != 3:
         raise PeakError(f"cmif needs data of shape (n_f, n_out, n_in), got {data.shape}")
@@ -64,6 +62,8 @@ def _svd(data: np.ndarray, tracked: bool):
         odd = np.concatenate([[0], np.cumsum(swap)]) % 2
         order = np.where(odd[:, None] == 1, [1, 0], [0, 1])
     else:
+        from scipy.optimize import linear_sum_assignment
+
         step = np.array([linear_sum_assignment(-o)[1] for o in overlap])
         order = np.empty((len(s), s.shape[1]), dtype=int)
         order[0] = np.arange(s.shape[1])

@@ -16,6 +16,7 @@ from .bands import (
                     agreement,
                     band_coverage,
                     linear_band,
+                    linear_peak_and_share_bands,
                     linear_peak_bands,
                     linear_share_bands,
                     noise_dominated,
@@ -35,5 +36,5 @@ __all__ = ["HybridModel", "connector_forces", "path_shares", "check_coherence", 
            "linear_force_variance", "linear_variance",
            "ConnectorForces", "CoupledFRFs", "SchedulerError", "monte_carlo", "perturbed", "stderr_progress",
            "Band", "PeakBands", "PickPeaks", "agreement", "band_coverage", "linear_band", "noise_dominated",
-           "linear_peak_bands", "linear_share_bands", "peak_bands", "robust_std", "sample_band", "sample_std",
-           "share_bands"]
+           "linear_peak_bands", "linear_share_bands", "linear_peak_and_share_bands", "peak_bands", "robust_std",
+           "sample_band", "sample_std", "share_bands"]

@@ -14,7 +14,7 @@ from .montecarlo import ConnectorForces, CoupledFRFs, monte_carlo
 
 __all__ = ["Band", "linear_band", "sample_band", "sample_std", "robust_std", "agreement", "noise_dominated",
            "band_coverage", "PickPeaks", "PeakBands", "peak_bands", "share_bands", "linear_peak_bands",
-           "linear_share_bands"]
+           "linear_share_bands", "linear_peak_and_share_bands"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -308,6 +308,50 @@ def linear_peak_bands(first: FirstOrder, template: FRF, n_samples: int, seed: in
     return _peak_stats(f0, z0, samples, window, level)
 
 
+def linear_peak_and_share_bands(first: FirstOrder, forces: FirstOrder, template: FRF, n_samples: int,
+                                seed: int = 0, *, estimator: Callable | None = None, window: float = 0.05,
+                                level: float = 0.95) -> tuple[PeakBands, dict]:
+    """:func:`linear_peak_bands` and :func:`linear_share_bands` from one set of draws.
+
+    ``first`` (:func:`first_order`) and ``forces``
+    (:func:`first_order_forces`) of one model and variance share their
+    measured side, and the two functions with the same seed draw the same
+    measured errors: here each is drawn once and carried to both
+    (:meth:`FirstOrder.joint`). The results equal the two functions'
+    (to round-off); maps that do not share their measured side are
+    sampled apart.
+
+    Returns
+    -------
+    (PeakBands, dict)
+        As :func:`linear_peak_bands` and :func:`linear_share_bands`.
+    """
+    try:
+        joint = first.joint(forces)
+    except DofMismatchError:
+        return (linear_peak_bands(first, template, n_samples, seed, estimator=estimator, window=window, level=level),
+                linear_share_bands(forces, n_samples, seed, level))
+    est = estimator or PickPeaks()
+    if template.shape != first.value.shape:
+        raise DofMismatchError(f"{template.source or 'template FRF'}: shape {template.shape} differs from the "
+                               f"first-order values' {first.value.shape}")
+    n_out = first.value.shape[1]
+    f0, z0 = est(template.replace(data=first.value))
+    peaks, shares = [], []
+    for d in joint.samples(n_samples, seed):
+        peaks.append(est(template.replace(data=np.ascontiguousarray(d[:, :n_out]))))
+        shares.append(path_shares(d[:, n_out:]))
+    return _peak_stats(f0, z0, peaks, window, level), _linear_shares(path_shares(forces.value), np.array(shares),
+                                                                     level)
+
+
+def _linear_shares(shares0, shares, level) -> dict:
+    """First-order share band ``share +- z std`` from the samples' shares."""
+    std = shares.std(axis=0)
+    half = _z(level) * std
+    return {"shares": shares0, "share_band": np.array([shares0 - half, shares0 + half]), "share_std": std}
+
+
 def _share_stats(shares0, shares, level) -> dict:
     band = np.percentile(shares, [50 * (1 - level), 50 * (1 + level)], axis=0)
     return {"shares": shares0, "share_band": band, "share_std": shares.std(axis=0)}
@@ -330,10 +374,8 @@ def linear_share_bands(first: FirstOrder, n_samples: int, seed: int = 0, level: 
     dict
         ``shares`` nominal (m, n_in), ``share_band`` (2, m, n_in), ``share_std`` (m, n_in).
     """
-    shares0 = path_shares(first.value)
-    std = np.array([path_shares(s) for s in first.samples(n_samples, seed)]).std(axis=0)
-    half = _z(level) * std
-    return {"shares": shares0, "share_band": np.array([shares0 - half, shares0 + half]), "share_std": std}
+    shares = np.array([path_shares(s) for s in first.samples(n_samples, seed)])
+    return _linear_shares(path_shares(first.value), shares, level)
 
 
 def share_bands(model: HybridModel, variance: np.ndarray, inputs, n_samples: int, seed: int = 0,

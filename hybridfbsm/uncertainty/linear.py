@@ -236,6 +236,25 @@ class FirstOrder:
         """``E|dY|^2`` of each value (equals :func:`linear_variance`'s)."""
         return (np.abs(self.left) ** 2) @ (2 * self.sigma ** 2) @ (np.abs(self.right) ** 2)
 
+    def joint(self, other: FirstOrder) -> FirstOrder:
+        """One map for the outputs of both (``self``'s first), for draws that serve both.
+
+        ``other`` must have the same lines, measured variance and input side
+        (``right``), as :func:`first_order` and :func:`first_order_forces`
+        of one model and variance have; a sample of the joint map is then
+        the samples of both with the same draws, side by side. ``kind`` is
+        ``self``'s.
+        """
+        from ..errors import DofMismatchError
+
+        same = (np.array_equal(self.freq, other.freq) and np.array_equal(self.right, other.right)
+                and np.array_equal(self.sigma, other.sigma))
+        if not same:
+            raise DofMismatchError("joint first-order maps need the same lines, measured variance and inputs")
+        return FirstOrder(self.freq, np.concatenate([self.value, other.value], axis=1),
+                          np.concatenate([self.left, other.left], axis=1), self.right, self.sigma,
+                          self.outputs + other.outputs, self.inputs, self.kind)
+
     def samples(self, n_samples: int, seed: int = 0, chunk: int = 16):
         """``n_samples`` samples, sample k drawn from ``SeedSequence(seed).spawn(n)[k]`` (generator).
 
