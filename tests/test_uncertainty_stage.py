@@ -251,12 +251,12 @@ def _close(a, b, where="summary"):
         assert a == b, where
 
 
-def test_stage_started_in_a_worker_equals_the_stage_here(sample_res, monkeypatch):
+def test_stage_started_in_a_worker_equals_the_stored_summary(sample_res, monkeypatch):
+    import json
     import warnings
 
-    from hybridfbsm.report import figure_pool
+    from hybridfbsm.report import _strict, figure_pool
 
-    here = stage_uncertainty.uncertainty(sample_res)
     part = stage_uncertainty._first_order_part
 
     def warning_part(res, cfg):  # a warning raised in the worker must reach the caller
@@ -272,10 +272,11 @@ def test_stage_started_in_a_worker_equals_the_stage_here(sample_res, monkeypatch
             there = stage_uncertainty.finish(sample_res, future)
     finally:
         pool.shutdown()
-    _close(there.summary(), here.summary())
-    assert np.allclose(there.frf.variance, here.frf.variance, rtol=1e-9, atol=0)
-    assert np.array_equal(there.noise_dominated, here.noise_dominated)
-    assert [m["tag"] for m in there.modes] == [m["tag"] for m in here.modes]
+    # the summary stored from the stage run in its turn (tests/test_stages.py compares the whole job's)
+    ref = json.loads((ROOT / "tests" / "data" / "sample_summary_reference.json").read_text())["uncertainty"]
+    got = json.loads(json.dumps(_strict(there.summary()["uncertainty"]), default=lambda o: o.item()))
+    _close(got, ref)
+    assert len(got["modes"]) > 5 and got["path_shares"]
 
 
 def test_stage_not_started_ahead_runs_in_its_turn(sample_res, monkeypatch):
