@@ -19,7 +19,7 @@ from uncertainty_case import model  # noqa: E402
 
 from hybridfbsm import jobs, stage_uncertainty, stages  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
-from hybridfbsm.errors import ConfigError, FormatError  # noqa: E402
+from hybridfbsm.errors import ConfigError, DofMismatchError, FormatError  # noqa: E402
 from hybridfbsm.results import JobResult  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,3 +210,86 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
         jobs.run_job(job, out, progress=False)
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
+
+
+def test_peak_and_share_bands_from_one_set_of_draws_equal_the_two_apart(synthetic):
+    m, v = synthetic
+    est = unc.PickPeaks("sum", (("refine", "halfpower"),))
+    fo = unc.first_order(m, v, OUTS, INS, kind="accelerance")
+    ff = unc.first_order_forces(m, v, INS)
+    template = m.couple(list(OUTS), list(INS), kind="accelerance")
+    peaks, shares = unc.linear_peak_and_share_bands(fo, ff, template, 50, seed=4, estimator=est)
+    apart_p = unc.linear_peak_bands(fo, template, 50, seed=4, estimator=est)
+    apart_s = unc.linear_share_bands(ff, 50, seed=4)
+    for name in ("frequency", "damping", "frequency_band", "damping_band", "frequency_std", "damping_std", "found"):
+        np.testing.assert_allclose(getattr(peaks, name), getattr(apart_p, name), rtol=1e-12, atol=0)
+    for key in apart_s:
+        np.testing.assert_allclose(shares[key], apart_s[key], rtol=1e-12, atol=1e-15)
+    assert np.all(apart_s["share_std"] > 0) and np.isfinite(apart_p.frequency_std).any()
+    # maps of other variances share no draws: sampled apart, still the two functions' results
+    other = unc.first_order_forces(m, 2 * v, INS)
+    with pytest.raises(DofMismatchError, match="same lines, measured variance"):
+        fo.joint(other)
+    _, shares2 = unc.linear_peak_and_share_bands(fo, other, template, 50, seed=4, estimator=est)
+    np.testing.assert_allclose(shares2["share_std"], unc.linear_share_bands(other, 50, seed=4)["share_std"], rtol=1e-12)
+
+
+# ------------------------------------------------------------------ ahead, in a figure worker
+def _close(a, b, where="summary"):
+    """Equal structure, strings and ints; floats to 1e-9 (relative)."""
+    if isinstance(a, dict):
+        assert sorted(a) == sorted(b), where
+        for k in a:
+            _close(a[k], b[k], f"{where}/{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{where}[{i}]")
+    elif isinstance(a, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=0.0, nan_ok=True), where
+    else:
+        assert a == b, where
+
+
+def test_stage_started_in_a_worker_equals_the_stored_summary(sample_res, monkeypatch):
+    import json
+    import warnings
+
+    from hybridfbsm.report import _strict, figure_pool
+
+    part = stage_uncertainty._first_order_part
+
+    def warning_part(res, cfg):  # a warning raised in the worker must reach the caller
+        warnings.warn("from the worker", UserWarning, stacklevel=1)
+        return part(res, cfg)
+
+    monkeypatch.setattr(stage_uncertainty, "_first_order_part", warning_part)
+    pool = figure_pool(2)  # forked now: the workers have the patched function
+    try:
+        future = stage_uncertainty.start(sample_res, pool)
+        assert future is not None
+        with pytest.warns(UserWarning, match="from the worker"):
+            there = stage_uncertainty.finish(sample_res, future)
+    finally:
+        pool.shutdown()
+    # the summary stored from the stage run in its turn (tests/test_stages.py compares the whole job's)
+    ref = json.loads((ROOT / "tests" / "data" / "sample_summary_reference.json").read_text())["uncertainty"]
+    got = json.loads(json.dumps(_strict(there.summary()["uncertainty"]), default=lambda o: o.item()))
+    _close(got, ref)
+    assert len(got["modes"]) > 5 and got["path_shares"]
+
+
+def test_stage_not_started_ahead_runs_in_its_turn(sample_res, monkeypatch):
+    class NoPool:
+        def submit(self, *a):
+            raise AssertionError("nothing is to be started")
+
+    spec = dict(sample_res.job.spec)
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "both"}      # a Monte Carlo: not ahead
+    monkeypatch.setattr(sample_res.job, "spec", spec)
+    assert stage_uncertainty.start(sample_res, NoPool()) is None
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "exact"}     # an error: reported by the stage
+    assert stage_uncertainty.start(sample_res, NoPool()) is None
+    with pytest.raises(ConfigError, match="method = 'exact'"):
+        stage_uncertainty.finish(sample_res, None)
+    assert stage_uncertainty.start(sample_res, None) is None
