@@ -39,6 +39,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from hybridfbsm import jobs, stages  # noqa: E402
 from hybridfbsm.bearing_id import Misfit, identify_bearings, parse_identify, reduced_model, weights  # noqa: E402
 from hybridfbsm.bearing_id.estimate import _ordered, _screen  # noqa: E402
+from hybridfbsm.bearing_id.fit import weighted_log_ratio  # noqa: E402
 from hybridfbsm.coupling import Assembly  # noqa: E402
 
 JOB = os.path.join(os.path.dirname(__file__), "..", "sample_data", "shaft_hull_identify_job.toml")
@@ -91,8 +92,7 @@ def main(argv=None) -> int:
             new.append(replace(c, stiffness=z))
         asm = Assembly(list(st.assembly.subs.values()), new)
         Y = asm.couple(st.test_outputs, st.test_inputs, kind="receptance", freq=inp.freq, diagnostics=False).data
-        r = misfit.w * np.log(Y[misfit.mask] / misfit.test_kept)
-        return np.concatenate([r.real, r.imag])
+        return weighted_log_ratio(Y[misfit.mask] / misfit.test_kept, misfit.w)
 
     r_fast, r_full = misfit.residuals(p), recouple(d)
     diff = np.max(np.abs(r_fast - r_full)) / np.max(np.abs(r_full))
@@ -128,8 +128,7 @@ def main(argv=None) -> int:
             bearings[par.bearing] = replace(b, stiffness=K)
         st2 = stages.setup(replace(inp, bearings=bearings))
         Y = st2.assembly.couple(st2.test_outputs, st2.test_inputs, kind="receptance", diagnostics=False).data
-        r = misfit.w * np.log(Y[misfit.mask] / misfit.test_kept)
-        return np.concatenate([r.real, r.imag])
+        return weighted_log_ratio(Y[misfit.mask] / misfit.test_kept, misfit.w)
 
     diff2 = np.max(np.abs(pipeline(d) - r_full)) / np.max(np.abs(r_full))
     t_pipe = _median_time(lambda: pipeline(d), 3)

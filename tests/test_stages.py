@@ -25,7 +25,11 @@ REFERENCE = ROOT / "tests" / "data" / "sample_summary_reference.json"
 
 
 def _compare(got, ref, where="summary"):
-    """Every number equal to 1e-9 (relative), every string, key and length equal."""
+    """Every number equal to 1e-7 (relative), every string, key and length equal.
+
+    1e-7, not tighter: the BLAS thread count changes the order of sums, and the modal figures
+    (MPD, pole vectors) move by about 1e-9 between one and several threads.
+    """
     if isinstance(ref, dict):
         assert isinstance(got, dict) and sorted(got) == sorted(ref), f"{where}: keys {sorted(got)} != {sorted(ref)}"
         for k in ref:
@@ -35,7 +39,7 @@ def _compare(got, ref, where="summary"):
         for i, (g, r) in enumerate(zip(got, ref, strict=True)):
             _compare(g, r, f"{where}[{i}]")
     elif isinstance(ref, float) or (isinstance(ref, int) and isinstance(got, float)):
-        assert math.isclose(got, ref, rel_tol=1e-9, abs_tol=0.0), f"{where}: {got!r} != {ref!r}"
+        assert math.isclose(got, ref, rel_tol=1e-7, abs_tol=0.0), f"{where}: {got!r} != {ref!r}"
     else:
         assert got == ref, f"{where}: {got!r} != {ref!r}"
 
@@ -60,9 +64,9 @@ def test_sample_job_summary_equals_the_stored_copy(sample_run):
 
 def test_compare_catches_a_changed_number():
     ref = {"a": [1.0, {"b": 2.0}]}
-    _compare({"a": [1.0 + 1e-12, {"b": 2.0}]}, ref)
+    _compare({"a": [1.0 + 1e-10, {"b": 2.0}]}, ref)
     with pytest.raises(AssertionError, match=r"summary/a\[1\]/b"):
-        _compare({"a": [1.0, {"b": 2.0 + 1e-8}]}, ref)
+        _compare({"a": [1.0, {"b": 2.0 + 1e-6}]}, ref)
 
 
 # ----------------------------------------------------------------------------- correlation

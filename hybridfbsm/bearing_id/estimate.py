@@ -227,7 +227,7 @@ def _estimates(params, misfit, p, active, outcome, reasons, band) -> list:
             c = pos[len(params) + misfit.loss_rows.index(j)]
             sl = np.sqrt(max(outcome.cov[c, c], 0.0))
             eta = float(p[len(params) + misfit.loss_rows.index(j)])
-            e.loss_factor, e.loss_ci95 = eta, (eta - Z95 * sl, eta + Z95 * sl)
+            e.loss_factor, e.loss_ci95 = eta, (float(eta - Z95 * sl), float(eta + Z95 * sl))
         out.append(e)
     return out
 

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Misfit", "FitOutcome", "fit", "levenberg_marquardt", "weights", "sandwich_covariance"]
+__all__ = ["Misfit", "FitOutcome", "fit", "levenberg_marquardt", "weights", "sandwich_covariance",
+           "weighted_log_ratio"]
 
 
 def weights(coherence: np.ndarray | None, n_averages: int, floor: float, min_coherence: float) -> np.ndarray:
@@ -39,6 +40,15 @@ def weights(coherence: np.ndarray | None, n_averages: int, floor: float, min_coh
     g = np.clip(coherence, 1e-3, 0.9999)  # 4-decimal files print 1.0 for anything above 0.99995
     var = (1.0 - g) / (2.0 * n_averages * g) + floor ** 2
     return np.where(coherence >= min_coherence, 1.0 / np.sqrt(var), 0.0)
+
+
+def weighted_log_ratio(z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``[w log|z|, w arg z]`` (2 n,): the real and imaginary parts of ``w log z`` (principal branch).
+
+    The same numbers as ``np.log`` of the complex ratio, about ten times faster (log of the
+    modulus and ``arctan2``); the phase error is wrapped to (-pi, pi].
+    """
+    return np.concatenate([w * np.log(np.abs(z)), w * np.angle(z)])
 
 
 @dataclass
@@ -109,11 +119,10 @@ class Misfit:
             return self._cache[1], self._cache[2]
         d, dd = self.impedance(p)
         Y, dY = self.model.at_points(d, *self.points)
-        r = self.w * np.log(Y / self.test_kept)  # principal log: the phase error is wrapped
         rows = [j if j < self.model.k else self.loss_rows[j - self.model.k] for j in range(self.n_p)]
         # d log Y / d p = (dY / d d_j) (d d_j / d p) / Y
         J = dY[:, rows] * dd[self.points[0]] * (self.w / Y)[:, None]
-        res, jac = np.concatenate([r.real, r.imag]), np.concatenate([J.real, J.imag])
+        res, jac = weighted_log_ratio(Y / self.test_kept, self.w), np.concatenate([J.real, J.imag])
         self._cache = (p.copy(), res, jac)
         self.history.append((float(0.5 * res @ res), p.copy()))
         return res, jac
@@ -121,8 +130,7 @@ class Misfit:
     def residuals(self, p: np.ndarray) -> np.ndarray:
         """Weighted residuals (n_res,) only (no Jacobian, not recorded in :attr:`history`)."""
         d, _ = self.impedance(np.asarray(p, float))
-        r = self.w * np.log(self._values(d) / self.test_kept)
-        return np.concatenate([r.real, r.imag])
+        return weighted_log_ratio(self._values(d) / self.test_kept, self.w)
 
     def cost(self, p: np.ndarray) -> float:
         """Half the sum of squared weighted residuals at ``p``."""

@@ -38,6 +38,7 @@ import numpy as np
 from ..coupling import Connector, Substructure
 from ..dofs import Dof
 from ..uncertainty.linear import _sensitivities
+from .fit import weighted_log_ratio
 
 __all__ = ["Tolerances", "InstrumentBootstrap", "rotations"]
 
@@ -310,7 +311,6 @@ class InstrumentBootstrap:
             for (side, *_), (L, R), dR in zip(self._terms, maps, self._hull_draw(rng), strict=True):
                 Y += _right(L, dR if side == "sensors" else dR.T) @ R
             with np.errstate(divide="ignore", invalid="ignore"):
-                r = misfit.w * np.log(Y[f, o, i] / T)
-            r = np.where(np.isfinite(r), r, 0.0)
-            errors[b] = -step @ np.concatenate([r.real, r.imag])
+                r = weighted_log_ratio(Y[f, o, i] / T, misfit.w)
+            errors[b] = -step @ np.where(np.isfinite(r), r, 0.0)
         return errors.T @ errors / self.n_draws
