@@ -20,8 +20,8 @@ and lines the identification keeps):
     recoupling (1 + 14 couplings);
 (c) the whole identification (every stage before it excluded) in seconds.
 
-Times are medians of ``--repeat`` runs in this process; peak memory is the
-additional tracemalloc peak of one evaluation.
+Times are medians of ``--repeat`` runs in this process, with one BLAS thread as
+in the CLI; peak memory is the additional tracemalloc peak of one evaluation.
 """
 from __future__ import annotations
 
@@ -32,9 +32,13 @@ import time
 import tracemalloc
 from dataclasses import replace
 
-import numpy as np
-
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from hybridfbsm.cli import single_thread_blas  # noqa: E402
+
+single_thread_blas()  # as the CLI does, before numpy loads
+
+import numpy as np  # noqa: E402
 
 from hybridfbsm import jobs, stages  # noqa: E402
 from hybridfbsm.bearing_id import Misfit, identify_bearings, parse_identify, reduced_model, weights  # noqa: E402
@@ -100,8 +104,9 @@ def main(argv=None) -> int:
     t_full = _median_time(lambda: recouple(d), max(3, args.repeat // 4))
     print(f"sample job: {k} free bearing directions, {misfit.n_residuals} real residuals "
           f"({int(misfit.mask.sum())} kept line x pair points of {misfit.mask.size})")
-    print(f"(a) misfit evaluation: low-rank {1e3 * t_fast:.2f} ms, recoupling from scratch {1e3 * t_full:.2f} ms: "
-          f"ratio {t_full / t_fast:.1f}x; residuals agree to {diff:.1e} (relative)")
+    print(f"(a) misfit evaluation: low-rank {1e3 * t_fast:.2f} ms, lean recoupling of the prepared substructures "
+          f"(new Assembly + couple) {1e3 * t_full:.2f} ms: ratio {t_full / t_fast:.1f}x; residuals agree to "
+          f"{diff:.1e} (relative)")
     print(f"    peak memory of one evaluation: low-rank {_peak_mb(lambda: misfit.residuals(p)):.1f} MB, "
           f"recoupling {_peak_mb(lambda: recouple(d)):.1f} MB")
 
@@ -132,8 +137,9 @@ def main(argv=None) -> int:
 
     diff2 = np.max(np.abs(pipeline(d) - r_full)) / np.max(np.abs(r_full))
     t_pipe = _median_time(lambda: pipeline(d), 3)
-    print(f"    against the pipeline (stages.setup + coupling) {1e3 * t_pipe:.0f} ms: ratio {t_pipe / t_fast:.0f}x "
-          f"(7 free), {t_pipe / t1:.0f}x (1 free); residuals agree to {diff2:.1e}")
+    print(f"    against recoupling from scratch (the pipeline: stages.setup with the new bearings + coupling) "
+          f"{1e3 * t_pipe:.0f} ms: ratio {t_pipe / t_fast:.0f}x (7 free), {t_pipe / t1:.0f}x (1 free); target 20x; "
+          f"residuals agree to {diff2:.1e}")
 
     def jac_fd():
         base = recouple(d)
