@@ -168,9 +168,11 @@ class IdentifyResult:
         panels = []
         for _, row in table.head(n).iterrows():
             o, i = test.outputs.labels.index(row.output), test.inputs.labels.index(row.input)
-            panels.append((f"{row.input} -> {row.output}", [("test", test.freq, test.data[:, o, i]),
-                           ("nominal", f.predicted_nominal.freq, f.predicted_nominal.data[:, o, i]),
-                           ("identified", f.predicted_updated.freq, f.predicted_updated.data[:, o, i])]))
+            # the test is drawn last, so that the identified curve, which follows it closely, does not hide it
+            panels.append((f"{row.input} -> {row.output}", [
+                ("nominal", f.predicted_nominal.freq, f.predicted_nominal.data[:, o, i]),
+                ("identified", f.predicted_updated.freq, f.predicted_updated.data[:, o, i]),
+                ("test", test.freq, test.data[:, o, i])]))
         return panels
 
     def plot(self, ax=None):
