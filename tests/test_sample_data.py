@@ -187,3 +187,35 @@ def test_docs_table_names_every_error_source_and_setting():
     for dirs in tr.BEARINGS.values():
         for spec in dirs.values():
             assert f"{spec['factor']:.2f}" in DOC and f"{100 * spec['loss']:g} %" in DOC
+
+
+def test_modal_identification_finds_every_mode_the_monolithic_truth_excites(gen, ctx):
+    """Independent truth: the monolithic FE model of the sample assembly and its modes (samplegen).
+
+    The assembly test's channels are read from the truth without noise. A mode counts as one the test
+    excites when its own resonant response ``||S_o phi|| ||S_i phi|| / (2 zeta)`` is at least the
+    estimator's documented weak-mode share of the response at its frequency (docs/modal_id.md, step 6).
+    Each has an identified mode within 0.2 %, or, inside a close pair, within the pair's span.
+    """
+    from samplegen import truth as tr
+
+    from hybridfbsm.modal_id import SelectionRules, identify_modes
+
+    freq = np.arange(2.0, 250.01, 0.25)
+    frf = gen.clean_frf(ctx, "assembly", freq)                      # accelerance, SI, the test's channels
+    est = identify_modes(frf, band=(2.0, 250.0))
+    t = ctx["assembly"]
+    lam, phi, zeta = tr.undamped_modes(t["model"])
+    f = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
+    band = np.flatnonzero((f >= 2.0) & (f <= 250.0))
+    lines = np.abs(freq[:, None] - f[band][None, :]).argmin(axis=0)
+    own = np.linalg.norm(t["So"] @ phi[:, band], axis=0) * np.linalg.norm(t["Si"] @ phi[:, band], axis=0)
+    share = own / (2 * zeta[band]) / np.linalg.norm(frf.data[lines], axis=(1, 2))
+    excited = band[share >= SelectionRules().min_contribution]
+    assert len(excited) >= 11, np.round(f[excited], 2)
+    for m in excited:
+        others = np.delete(f[band], np.flatnonzero(band == m))
+        pair = np.abs(others - f[m]).min() / f[m]
+        tol = max(2e-3, 1.05 * pair) if pair < 5e-3 else 2e-3
+        err = np.abs(est.frequency_hz - f[m]).min() / f[m]
+        assert err <= tol, (round(float(f[m]), 3), round(float(err), 5), np.round(est.frequency_hz, 2))
