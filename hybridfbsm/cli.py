@@ -262,11 +262,24 @@ def _cmd_identify(args) -> int:
     for r in rows:
         if not r["identifiable"]:
             r["value"] = "unidentifiable"
-    print(_table(rows, ["bearing", "direction", "nominal", "value", "factor", "ci95_low", "ci95_high",
-                        "loss_factor"], digits=4))
+            continue
+        r["factor_95"] = "{:.4g}-{:.4g}".format(*r["factor_ci95"])
+        if "loss_factor_ci95" in r:
+            r["loss_95"] = "{:.3g}-{:.3g}".format(*r["loss_factor_ci95"])
+        r["sd_residual"], r["sd_instrument"] = r["sd_log"]["residual"], r["sd_log"]["instrument"]
+    print(_table(rows, ["bearing", "direction", "nominal", "value", "factor", "factor_95", "loss_factor", "loss_95",
+                        "sd_residual", "sd_instrument"], digits=4))
     for r in rows:
         if not r["identifiable"]:
             print(f"  {r['bearing']} {r['direction']}: {r['reason']}")
+    for k, f in enumerate(res.fits):
+        print(f"fit {k + 1} ({f.band_hz[0]:g}-{f.band_hz[1]:g} Hz): {'converged' if f.converged else 'NOT converged'} "
+              f"after {len(f.history)} evaluations in {f.rounds} round(s); RMS weighted log misfit "
+              f"{f.rms_nominal:.3g} -> {f.rms_final:.3g}; {len(res.pairs_used)} test pairs used, "
+              f"{len(res.pairs_left_out)} left out")
+    from .bearing_id.result import ci95_method
+
+    print(f"95 % intervals (factor on the nominal; sd_* of log k): {ci95_method(res.settings, res.instrument)}")
     return 0
 
 

@@ -54,7 +54,8 @@ _SCHEMA = {
                  "max_pair_misfit": (_NUM, False), "n_averages": (_INT, False), "floor": (_NUM, False),
                  "block_hz": (_NUM, False), "max_iterations": (_INT, False), "max_ci_ratio": (_NUM, False),
                  "orientation_deg": (_NUM, False), "position_mm": (_NUM, False), "tilt_deg": (_NUM, False),
-                 "impact_position_mm": (_NUM, False), "instrument_draws": (_INT, False)},
+                 "impact_position_mm": (_NUM, False), "instrument_draws": (_INT, False),
+                 "instrument_seed": (_INT, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
 _REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job

@@ -53,14 +53,15 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
 
     Parameters
     ----------
-    curves : list of (label, freq_hz, values)
-        ``values`` complex or real, one per line of ``freq_hz``.
+    curves : list of (label, freq_hz, values) or (label, freq_hz, values, style)
+        ``values`` complex or real, one per line of ``freq_hz``; ``style`` a dict of
+        matplotlib line properties (default: line width 1.1, the next colour).
     peaks : list of (freq_hz, tag), optional
         Vertical markers with tags (a, b, ...) above the curves.
     """
     fig, ax = _axes(ax)
-    for label, freq, values in curves:
-        ax.semilogy(freq, np.abs(values), lw=1.1, label=label)
+    for label, freq, values, *style in curves:
+        ax.semilogy(freq, np.abs(values), **{"lw": 1.1, "label": label, **(style[0] if style else {})})
     if peaks:
         span = max(float(np.ptp([c[1][-1] for c in curves] + [c[1][0] for c in curves])), 1e-12)
         last = [-np.inf] * 4  # the right end of the last tag in each of 4 rows (Hz)

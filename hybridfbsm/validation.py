@@ -331,13 +331,12 @@ def _identify_section(rep: Report, res: JobResult):
     rep.heading("Bearing identification")
     for msg in idn.warnings:
         rep.text(msg, "warn")
-    s = idn.settings
+    from .bearing_id.result import ci95_method
+
     rep.table("identified", idn.to_frame(), "Estimated bearing stiffnesses (N/m), factor on the nominal and 95 % "
-              "interval: the residuals' scatter (cluster-robust covariance of the Jacobian over frequency blocks of "
-              f"{s['block_hz']:g} Hz) and the tests' instrument tolerances (sensors {s['orientation_deg']:g} deg rms "
-              f"and {s['position_mm']:g} mm, hits {s['tilt_deg']:g} deg and {s['impact_position_mm']:g} mm; "
-              f"{s['instrument_draws']} draws), with the standard deviation of log(k) from each. Directions the "
-              "test cannot see have no value and a reason.")
+              f"interval: {ci95_method(idn.settings, idn.instrument)}. sd_log_* split the standard deviation of "
+              "log(k) into the residual and the instrument parts. Directions the test cannot see have no value and "
+              "a reason.")
     for k, f in enumerate(idn.fits):
         rep.text(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz: {'converged' if f.converged else 'NOT converged'} "
                  f"({f.message}) after {len(f.history)} evaluations in {f.rounds} round(s); RMS weighted log misfit "

@@ -191,12 +191,32 @@ def _with_identify(job, tables):
      "allow_outside_nominal"),
     ({"bearing": "stern_bearing", "directions": ["Y"], "misfit": "modal"}, r"only 'frf'"),
     ({"bearing": "stern_bearing", "directions": ["Y"], "range": [5e7, 2e7]}, r"0 < low < high"),
+    ({"bearing": "stern_bearing", "directions": ["Y"], "orientation_deg": -1}, r"orientation_deg = -1: .*0 to 30"),
+    ({"bearing": "stern_bearing", "directions": ["Y"], "instrument_draws": 5}, r"instrument_draws = 5: .*>= 20"),
+    ({"bearing": "stern_bearing", "directions": ["Y"], "instrument_seed": -2}, r"instrument_seed = -2"),
 ])
 def test_bad_identify_tables(sample_setup, table, message):
     job, st = sample_setup
     with pytest.raises(ConfigError, match=message) as exc:
         parse_identify(_with_identify(job, [table]), st)
     assert "[[identify]]" in str(exc.value) and str(job.path) in str(exc.value)
+
+
+def test_without_the_instrument_term_the_summary_says_residual_scatter_only(synthetic):
+    """identify_bearings without an InstrumentBootstrap: sandwich intervals, and the summary says so."""
+    assert "residual scatter only" in synthetic.summary()["identify"]["ci95"]
+    assert all(e.sd_log["instrument"] == 0.0 for e in synthetic.estimates if e.identifiable)
+
+
+@pytest.mark.parametrize("extra", [{"instrument_draws": 0},
+                                   {"orientation_deg": 0, "position_mm": 0, "tilt_deg": 0, "impact_position_mm": 0}])
+def test_job_settings_can_switch_the_instrument_term_off(sample_setup, extra):
+    """No draws, or every tolerance zero: no bootstrap (the sample run's test covers the default, with it)."""
+    from hybridfbsm.bearing_id import _instrument
+
+    job, st = sample_setup
+    spec = parse_identify(_with_identify(job, [{"bearing": "thrust_bearing", "directions": ["X"], **extra}]), st)
+    assert _instrument(type("R", (), {"setup": st})(), spec) is None
 
 
 def test_range_outside_nominal_allowed_when_said(sample_setup):
@@ -241,6 +261,7 @@ def test_sample_bearings_within_3_percent(sample_run):
         low, high = e["factor_ci95"]
         assert low <= truth[key[0]][key[1]] <= high, (key, e["factor_ci95"])
         assert e["sd_log"]["instrument"] > 0 and e["sd_log"]["residual"] > 0, (key, e["sd_log"])
+    assert "parametric bootstrap of 100 draws" in sample_run.summary()["identify"]["ci95"]
     # nothing excites the Z plane (only through weak cross-coupling buried in the sensors' errors)
     for key in [("stern_bearing", "Z"), ("intermediate_bearing", "Z"), ("thrust_bearing", "Z")]:
         e = seen[key]

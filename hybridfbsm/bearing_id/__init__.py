@@ -43,7 +43,8 @@ def _instrument(res, spec) -> InstrumentBootstrap | None:
         return None
     st = res.setup
     return InstrumentBootstrap(HybridModel.from_setup(res.inputs, st), res.inputs.shaft_model, res.inputs.freq,
-                               st.test_outputs, st.test_inputs, tol, int(s["instrument_draws"]))
+                               st.test_outputs, st.test_inputs, tol, int(s["instrument_draws"]),
+                               int(s["instrument_seed"]))
 
 
 def identify_job(path) -> IdentifyResult:

@@ -97,7 +97,7 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
     w, used, left = _screen(model, nominal, test, w, float(s["max_pair_misfit"]))
     loss = [p.loss for p in params]
     bands = s["bands"] or [[float(model.freq[0]), float(model.freq[-1])]]
-    out = IdentifyResult([], used, left, dict(s), test_frf)
+    out = IdentifyResult([], used, left, dict(s), test_frf, instrument=instrument is not None)
     for lo, hi in bands:
         in_band = (model.freq >= lo - 1e-9) & (model.freq <= hi + 1e-9)
         misfit = Misfit(model, nominal, test.data, w * in_band[:, None, None], loss)
@@ -152,11 +152,12 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     active = list(range(misfit.n_p))
     reasons: dict = {}
     cost_nominal = misfit.cost(np.concatenate([np.zeros(len(params)), _nominal_loss(params, misfit)]))
-    history = []
+    history, starts = [], []
     for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (the count is reported)
         outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
         if instrument is not None:
             outcome.cov = outcome.cov + instrument.covariance(misfit, params, outcome.p, active)
+        starts.append(len(history))
         history += outcome.history
         new = _verdicts(params, misfit, outcome.p, lo, hi, active, outcome, float(s["max_ci_ratio"]))
         if not outcome.converged:  # no refit: report the best point of every direction still fitted
@@ -192,7 +193,7 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
     return BandFit(limits, estimates, corr, labels, outcome.converged, str(outcome.message), history,
                    cost_nominal, outcome.cost, float(np.sqrt(2 * cost_nominal / n_pts)),
                    float(np.sqrt(2 * outcome.cost / n_pts)), n_pts, outcome.n_blocks, rounds, pred_nom, pred_upd,
-                   outcome.singular_values)
+                   outcome.singular_values, starts)
 
 
 def _nominal_loss(params, misfit) -> np.ndarray:

@@ -5,12 +5,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history", "CI95_METHOD"]
+__all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history", "ci95_method"]
 
-#: how the 95 % intervals are made (summary.json, report)
-CI95_METHOD = ("cluster-robust (sandwich) covariance of the Jacobian over frequency blocks, plus the instrument "
-               "tolerances of both tests (sensor misalignment and position, hammer tilt and hit position) by a "
-               "first-order parametric bootstrap; docs/bearing_id.md")
+
+def ci95_method(settings: dict, instrument: bool) -> str:
+    """How the 95 % intervals were made (``instrument``: with the instrument term), for summary.json and the report."""
+    out = f"cluster-robust (sandwich) covariance of the Jacobian over frequency blocks of {settings['block_hz']:g} Hz"
+    if not instrument:
+        return out + ("; the instrument tolerances are left out (all zero, no draws, or no bootstrap given): "
+                      "residual scatter only")
+    return (out + ", plus the instrument tolerances of both tests (sensors {orientation_deg:g} deg rms and "
+            "{position_mm:g} mm, hits {tilt_deg:g} deg and {impact_position_mm:g} mm) by a first-order parametric "
+            "bootstrap of {instrument_draws} draws (seed {instrument_seed}); docs/bearing_id.md").format(**settings)
 
 
 @dataclass
@@ -83,6 +89,7 @@ class BandFit:
     predicted_nominal: object = None
     predicted_updated: object = None
     singular_values: np.ndarray | None = None
+    round_starts: list = field(default_factory=list)
 
     def summary(self) -> dict:
         """Fit statistics for ``summary.json``."""
@@ -106,6 +113,7 @@ class IdentifyResult:
     test: object = None
     warnings: list = field(default_factory=list)
     seconds: float = 0.0
+    instrument: bool = False
 
     @property
     def estimates(self) -> list:
@@ -119,7 +127,7 @@ class IdentifyResult:
                              "pairs_left_out": [list(p) for p in self.pairs_left_out],
                              "settings": dict(self.settings), "warnings": list(self.warnings),
                              "seconds": round(self.seconds, 3),
-                             "ci95": CI95_METHOD}}
+                             "ci95": ci95_method(self.settings, self.instrument)}}
 
     def to_frame(self):
         """The estimates as a table (pandas)."""
@@ -129,13 +137,18 @@ class IdentifyResult:
         for e in self.estimates:
             band = "" if e.band_hz is None else f"{e.band_hz[0]:g}-{e.band_hz[1]:g}"
             rows.append({"bearing": e.bearing, "direction": e.direction, "band_hz": band,
-                         "nominal_N_per_m": e.nominal, "estimate_N_per_m": e.value, "factor": e.factor,
-                         "ci95_low": e.ci95_low, "ci95_high": e.ci95_high,
+                         "nominal_N_per_m": e.nominal, "estimate_N_per_m": e.value,
+                         "ci95_low_N_per_m": e.ci95_low, "ci95_high_N_per_m": e.ci95_high, "factor": e.factor,
+                         "factor_ci95_low": None if e.value is None else e.ci95_low / e.nominal,
+                         "factor_ci95_high": None if e.value is None else e.ci95_high / e.nominal,
                          "sd_log_residual": None if e.sd_log is None else e.sd_log["residual"],
                          "sd_log_instrument": None if e.sd_log is None else e.sd_log["instrument"],
-                         "loss_factor": e.loss_factor, "sensitivity": e.sensitivity, "identifiable": e.identifiable,
-                         "reason": e.reason})
-        return pd.DataFrame(rows)
+                         "loss_factor": e.loss_factor,
+                         "loss_ci95_low": None if e.loss_ci95 is None else e.loss_ci95[0],
+                         "loss_ci95_high": None if e.loss_ci95 is None else e.loss_ci95[1],
+                         "sensitivity": e.sensitivity, "identifiable": e.identifiable, "reason": e.reason})
+        frame = pd.DataFrame(rows)
+        return frame.drop(columns="band_hz") if not any(r["band_hz"] for r in rows) else frame
 
     def pair_frame(self, fit: int = 0):
         """RMS log misfit (nominal and updated) per output/input pair used, worst nominal first (pandas)."""
@@ -168,11 +181,14 @@ class IdentifyResult:
         panels = []
         for _, row in table.head(n).iterrows():
             o, i = test.outputs.labels.index(row.output), test.inputs.labels.index(row.input)
-            # the test is drawn last, so that the identified curve, which follows it closely, does not hide it
+            # the test as a wide grey band under thin prediction lines: the identified curve follows it
+            # closely, and neither may hide the other
             panels.append((f"{row.input} -> {row.output}", [
-                ("nominal", f.predicted_nominal.freq, f.predicted_nominal.data[:, o, i]),
-                ("identified", f.predicted_updated.freq, f.predicted_updated.data[:, o, i]),
-                ("test", test.freq, test.data[:, o, i])]))
+                ("test", test.freq, test.data[:, o, i], {"color": "0.55", "lw": 3.0, "alpha": 0.6}),
+                ("nominal", f.predicted_nominal.freq, f.predicted_nominal.data[:, o, i],
+                 {"color": "C1", "lw": 0.9, "ls": "--"}),
+                ("identified", f.predicted_updated.freq, f.predicted_updated.data[:, o, i],
+                 {"color": "C0", "lw": 1.0})]))
         return panels
 
     def plot(self, ax=None):
@@ -180,17 +196,26 @@ class IdentifyResult:
         return plot_history(self.histories(), ax=ax)
 
     def histories(self) -> list:
-        """(band label, misfit per evaluation) of each fit."""
-        return [(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz", [h[0] for h in f.history]) for f in self.fits]
+        """(band label, misfit per evaluation, index of each round's first evaluation) of each fit."""
+        return [(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz", [h[0] for h in f.history], list(f.round_starts))
+                for f in self.fits]
 
 
 def plot_history(histories, ax=None):
-    """Misfit per evaluation, one curve per band: ``histories`` is a list of (label, costs)."""
+    """Misfit per evaluation, one curve per band: ``histories`` is a list of (label, costs[, round starts]).
+
+    A new round (after a verdict, with the unidentifiable directions set back to their nominal
+    values, so the misfit jumps up) starts at a dotted line.
+    """
     from ..plots import _axes
 
     fig, ax = _axes(ax)
-    for label, costs in histories:
+    for label, costs, *starts in histories:
         ax.semilogy(np.arange(1, len(costs) + 1), costs, marker="o", ms=3, label=label)
+        for k, s in enumerate((starts[0] if starts else [])[1:], start=2):
+            ax.axvline(s + 0.5, color="0.5", lw=0.8, ls=":")
+            ax.text(s + 1, 0.97, f"round {k}: unidentifiable directions at nominal", rotation=90, va="top",
+                    fontsize=7, color="0.35", transform=ax.get_xaxis_transform())
     ax.set_xlabel("misfit evaluation")
     ax.set_ylabel("misfit (half sum of squares)")
     ax.set_title("Bearing identification: convergence", fontsize=10)

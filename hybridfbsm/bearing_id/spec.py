@@ -11,7 +11,7 @@ Each table names one connected bearing and its directions::
 Fit settings (``misfit``, ``bands``, ``min_coherence``, ``max_pair_misfit``,
 ``n_averages``, ``floor``, ``block_hz``, ``max_iterations``, ``max_ci_ratio``, the
 instrument tolerances ``orientation_deg``, ``position_mm``, ``tilt_deg``,
-``impact_position_mm`` and ``instrument_draws``) may be given in
+``impact_position_mm``, ``instrument_draws`` and ``instrument_seed``) may be given in
 any of the tables; two tables that give different values are an error.
 All the tables are estimated together, in one misfit.
 """
@@ -29,7 +29,9 @@ __all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "parse_identif
 SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5,
             "floor": 0.02, "block_hz": 10.0, "max_iterations": 100, "max_ci_ratio": 1.2,
             "orientation_deg": 2.5, "position_mm": 2.0, "tilt_deg": 3.0, "impact_position_mm": 3.0,
-            "instrument_draws": 100}
+            "instrument_draws": 100, "instrument_seed": 0}
+#: fewest instrument draws: the covariance's relative scatter is about sqrt(2 / n), 32 % at 20
+MIN_DRAWS = 20
 #: the settings that are instrument tolerances (see :class:`.instrument.Tolerances`)
 TOLERANCES = ("orientation_deg", "position_mm", "tilt_deg", "impact_position_mm")
 
@@ -97,9 +99,12 @@ def _settings(job, tables) -> dict:
             raise ConfigError(f"{job.path}: [[identify]] {key} = {v!r}: expected a tolerance from 0 to 30 "
                               f"({'deg' if key.endswith('deg') else 'mm'})")
     v = out["instrument_draws"]
+    if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or v >= MIN_DRAWS):
+        raise ConfigError(f"{job.path}: [[identify]] instrument_draws = {v!r}: expected 0 (no instrument term in "
+                          f"the intervals) or an integer >= {MIN_DRAWS} (fewer draws give an unstable covariance)")
+    v = out["instrument_seed"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise ConfigError(f"{job.path}: [[identify]] instrument_draws = {v!r}: expected an integer >= 0 "
-                          "(0: no instrument term in the intervals)")
+        raise ConfigError(f"{job.path}: [[identify]] instrument_seed = {v!r}: expected an integer >= 0")
     return out
 
 
