@@ -14,7 +14,7 @@ import math
 import sys
 import time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import ConfigError, HybridFBSMError
@@ -220,6 +220,10 @@ class Job:
     def __post_init__(self):
         self.base = self.path.parent
         check_job(self.path, self.spec)
+        if self.spec.get("identify"):  # its settings' values, before any input is read (bearings: at setup)
+            from .bearing_id.spec import check_settings
+
+            check_settings(self)
 
     def table(self, key: str, default=None) -> dict:
         """A table of the job (``{}`` or ``default`` when absent)."""
@@ -306,7 +310,7 @@ def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
     ahead = {}
 
     def on_stage(stage: Stage):
-        prog.step(stage.progress)
+        prog.step(stage.progress_line(job))
         if pool is not None and res.prediction is not None and "uncertainty" not in ahead:
             ahead["uncertainty"] = stage_uncertainty.start(res, pool)
 
@@ -316,7 +320,7 @@ def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
             _warm_report()  # while the worker finishes
         return stage_uncertainty.finish(r, future)
 
-    stages = [Stage(s.field, collect_uncertainty, s.progress) if s.field == "uncertainty" else s for s in STAGES]
+    stages = [replace(s, run=collect_uncertainty) if s.field == "uncertainty" else s for s in STAGES]
     res = JobResult(job, _version())
     try:
         return run_stages(job, stages, result=res, on_stage=on_stage)

@@ -458,11 +458,25 @@ def export(res: JobResult):
 # ----------------------------------------------------------------------------- the sequence
 @dataclass(frozen=True)
 class Stage:
-    """One step of a job: ``run(result_so_far)`` returns the value stored in ``JobResult.<field>``."""
+    """One step of a job: ``run(result_so_far)`` returns the value stored in ``JobResult.<field>``.
+
+    ``skipped(job)``, when given, returns why the stage has nothing to do for that job (for the
+    progress line), or None.
+    """
 
     field: str
     run: Callable[[JobResult], object]
     progress: str
+    skipped: Callable[[object], str | None] | None = None
+
+    def progress_line(self, job) -> str:
+        """The progress text of this stage for ``job`` (says when the stage is skipped, and why)."""
+        why = self.skipped(job) if self.skipped is not None else None
+        return self.progress if why is None else f"{self.progress}: skipped, {why}"
+
+
+def _without(key: str, label: str) -> Callable[[object], str | None]:
+    return lambda job: None if job.spec.get(key) else f"the job has no {label}"
 
 
 STAGES: list[Stage] = [
@@ -471,15 +485,16 @@ STAGES: list[Stage] = [
     Stage("prediction", predict, "coupling the hull and the shaft through the bearings"),
     Stage("peaks", find_peaks, "peaks of the prediction and the test"),
     Stage("modes", lambda r: identify_modes_stage(r) if r.inputs.test_frf is not None else None,
-          "modal identification of the test and the prediction (none in a prediction-only job)"),
+          "modal identification of the test and the prediction", _without("test", "[test]")),
     Stage("correlation", lambda r: correlate(r) if r.inputs.test_frf is not None else None,
-          "pairing with the test (none in a prediction-only job)"),
+          "pairing with the test", _without("test", "[test]")),
     Stage("load_paths", load_paths, "bearing load paths"),
-    Stage("sweeps", sweeps, "stiffness sweeps"),
+    Stage("sweeps", sweeps, "stiffness sweeps", _without("sweep", "[[sweep]]")),
     Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
     Stage("export", export, "predictions for export"),
-    Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling"),
-    Stage("identify", lambda r: _identify(r), "bearing identification ([[identify]])"),
+    Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling",
+          _without("uncertainty", "[uncertainty]")),
+    Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
 ]
 
 

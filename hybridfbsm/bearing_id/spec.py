@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "parse_identify"]
+__all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "check_settings", "parse_identify"]
 
 #: fit settings and their defaults (see docs/bearing_id.md)
 SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5,
@@ -106,6 +106,11 @@ def _settings(job, tables) -> dict:
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ConfigError(f"{job.path}: [[identify]] instrument_seed = {v!r}: expected an integer >= 0")
     return out
+
+
+def check_settings(job) -> dict:
+    """The fit settings of the job's ``[[identify]]`` tables, checked (a ConfigError names the key)."""
+    return _settings(job, job.table("identify", []))
 
 
 def _range(job, k: int, t: dict, name: str, d: str, nominal: float) -> tuple:
