@@ -310,7 +310,7 @@ class CorrelationResult:
                                       "model_freq_hz": "test_freq_hz"})
         table["test_damping"] = self.modes.test.damping[table["test_mode"].to_numpy(int)]
         table["subspace_mac"] = _score_column(table["file_mode"], self.file_pairs, self.file_score)
-        return table
+        return table.drop(columns=["file_mode", "test_mode"])  # 0-based indices; the F<k> and T<k> tags name them
 
     def plot(self, ax=None):
         """The MAC of the identified test modes against the predicted modes; returns the figure."""
@@ -353,8 +353,8 @@ def _score_column(index_column, pairs, score) -> list:
 
 
 def _pair_table(test, model, pairs, mac_matrix, score, test_tags, model_tags):
-    """Paired identified modes: tag, test_mode, test_freq_hz, test_damping, model_tag, model_mode,
-    model_freq_hz, model_damping, error_percent, mac, subspace_mac (by test frequency)."""
+    """Paired identified modes: tag, test_freq_hz, test_damping, model_tag, model_freq_hz, model_damping,
+    error_percent, mac, subspace_mac (by test frequency; the T<k> and P<k> tags name the modes)."""
     from .correlate import paired_table
 
     table = paired_table(test.frequency_hz, test.damping, model.frequency_hz, pairs, mac_matrix, tags=test_tags)
@@ -362,7 +362,7 @@ def _pair_table(test, model, pairs, mac_matrix, score, test_tags, model_tags):
     table.insert(table.columns.get_loc("model_freq_hz") + 1, "model_damping",
                  model.damping[table["model_mode"].to_numpy(int)])
     table["subspace_mac"] = _score_column(table["test_mode"], pairs, score)
-    return table
+    return table.drop(columns=["test_mode", "model_mode"])
 
 
 # ----------------------------------------------------------------------------- load paths
