@@ -78,7 +78,27 @@ def _check_table(path: Path, name: str, table, where: str):
         value = table[key]
         takes_bool = kind is bool or isinstance(kind, tuple) and bool in kind
         if isinstance(value, bool) and not takes_bool or not isinstance(value, kind):
-            raise ConfigError(f"{path}: {where}: '{key}' = {value!r} has the wrong type (see docs/job.md)")
+            doc = "docs/bearing_id.md" if name == "identify" else "docs/job.md"
+            raise ConfigError(f"{path}: {where}: '{key}' = {_toml(value)} has the wrong type: expected "
+                              f"{_expected(kind)} (see {doc})")
+
+
+def _expected(kind) -> str:
+    """A schema type in the words of TOML."""
+    kinds = set(kind) if isinstance(kind, tuple) else {kind}
+    words = {bool: "true or false", int: "an integer", float: "a number", str: "a string", list: "an array",
+             dict: "a table"}
+    if {int, float} <= kinds:
+        kinds -= {int}
+    names = [words[k] for k in (bool, int, float, str, list, dict) if k in kinds]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def _toml(value) -> str:
+    """A value as it is written in a TOML file (true/false, quoted strings)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if not isinstance(value, str) else '"' + value.replace('"', '\\"') + '"'
 
 
 def check_job(path: Path, spec: dict):

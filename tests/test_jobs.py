@@ -78,7 +78,7 @@ def _job_variant(tmp_path, old, new):
     ("hull_nodes = [1000, 1999]", "hull_nodes = [1000]", ConfigError, r"hull_nodes = \[1000\]"),
     ("prominence = 6.0", "prominance = 6.0", ConfigError, r"\[peaks\]: unknown keys \['prominance'\]"),
     ('modal = "assembly_modal.uff"', 'modl = "assembly_modal.uff"', ConfigError, "modl"),
-    ("mac_min = 0.6", 'mac_min = "0.6"', ConfigError, "'mac_min' = '0.6' has the wrong type"),
+    ("mac_min = 0.6", 'mac_min = "0.6"', ConfigError, "'mac_min' = \"0.6\" has the wrong type: expected a number"),
     ('kind = "accelerance"', 'kind = "acceleration"', ConfigError, "acceleration"),
     ('frame = { x = "+Y", y = "+Z" }', 'frame = { x = "+Y", y = "+Z" }\nunits = "g/N"', ConfigError,
      "gives its own units"),

@@ -84,27 +84,30 @@ def _settings(job, tables) -> dict:
                                       f"[[identify]] #{given[key][0] + 1}; the tables are fitted together")
                 given[key] = (k, t[key])
                 out[key] = t[key]
+    def at(key: str) -> str:  # where the value was given: "job.toml: [[identify]] #2: key = value"
+        return f"{_where(job, given[key][0]) if key in given else f'{job.path}: [[identify]]'}: {key} = {out[key]!r}"
+
     if out["misfit"] != "frf":
-        raise ConfigError(f"{job.path}: [[identify]] misfit = {out['misfit']!r}: only 'frf' (log-magnitude and "
-                          "phase, coherence-weighted) is available; the modal misfit is not implemented")
-    if out["bands"] is not None:
-        bands = out["bands"]
-        if not all(isinstance(b, list) and len(b) == 2 and 0 < b[0] < b[1] for b in bands) or not bands:
-            raise ConfigError(f"{job.path}: [[identify]] bands = {bands!r}: expected [[lo, hi], ...] in Hz, lo < hi")
+        raise ConfigError(f"{at('misfit')}: only 'frf' (log-magnitude and phase, coherence-weighted) is available; "
+                          "the modal misfit is not implemented")
+    bands = out["bands"]
+    if bands is not None and (not bands or not all(isinstance(b, list) and len(b) == 2 and 0 < b[0] < b[1]
+                                                   for b in bands)):
+        raise ConfigError(f"{at('bands')}: expected [[lo, hi], ...] in Hz, lo < hi")
     if not 0 <= out["min_coherence"] < 1:
-        raise ConfigError(f"{job.path}: [[identify]] min_coherence = {out['min_coherence']!r}: expected 0 <= x < 1")
+        raise ConfigError(f"{at('min_coherence')}: expected 0 <= x < 1")
     for key in TOLERANCES:
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 30:
-            raise ConfigError(f"{job.path}: [[identify]] {key} = {v!r}: expected a tolerance from 0 to 30 "
-                              f"({'deg' if key.endswith('deg') else 'mm'})")
+            unit = "deg" if key.endswith("deg") else "mm"
+            raise ConfigError(f"{at(key)}: expected a tolerance from 0 to 30 ({unit})")
     v = out["instrument_draws"]
     if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or v >= MIN_DRAWS):
-        raise ConfigError(f"{job.path}: [[identify]] instrument_draws = {v!r}: expected 0 (no instrument term in "
-                          f"the intervals) or an integer >= {MIN_DRAWS} (fewer draws give an unstable covariance)")
+        raise ConfigError(f"{at('instrument_draws')}: expected 0 (no instrument term in the intervals) or an integer "
+                          f">= {MIN_DRAWS} (fewer draws give an unstable covariance)")
     v = out["instrument_seed"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise ConfigError(f"{job.path}: [[identify]] instrument_seed = {v!r}: expected an integer >= 0")
+        raise ConfigError(f"{at('instrument_seed')}: expected an integer >= 0")
     return out
 
 
