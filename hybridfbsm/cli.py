@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -207,6 +208,8 @@ def _cmd_modal(args) -> int:
     band = _modal_band(args)
     if args.max_order is not None and not 2 <= args.max_order <= 100:
         raise ConfigError(f"{args.file}: --max-order {args.max_order}: expected 2-100")
+    if not (math.isfinite(args.window_decay) and args.window_decay >= 0):
+        raise ConfigError(f"{args.file}: --window-decay {args.window_decay:g}: expected a rate >= 0 in 1/s")
     for opt, out in (("--plot", args.plot), ("--shapes", args.shapes)):
         if out is not None and Path(out).exists() and not args.force:
             raise ConfigError(f"{out}: exists; {opt} does not replace a file unless --force is given")
@@ -218,7 +221,8 @@ def _cmd_modal(args) -> int:
     if band is not None and (band[0] >= frf.freq[-1] or band[1] <= frf.freq[0]):
         raise ConfigError(f"{args.file}: --band {band[0]:g} {band[1]:g} Hz lies outside the file's lines "
                           f"{frf.freq[0]:g}-{frf.freq[-1]:g} Hz")
-    est = identify_modes(frf, band=band, max_order=args.max_order, weighting=args.weighting)
+    est = identify_modes(frf, band=band, max_order=args.max_order, weighting=args.weighting,
+                         window_decay=args.window_decay)
     if args.plot is not None:
         est.diagram.save(args.plot)
     if args.shapes is not None:
@@ -414,6 +418,10 @@ def _add_files(sub):
     mo.add_argument("--weighting", choices=["rms", "coherence", "auto", "none"], default="rms",
                     help="pole-fit weighting: rms (default) = every output alike; coherence = by the FRF variance "
                          "(1 - g^2) / g^2 |H|^2 (docs/modal_id.md says when it helps); auto = coherence if present")
+    mo.add_argument("--window-decay", type=float, default=0.0, metavar="SIGMA",
+                    help="decay rate (1/s) of the exponential window the responses were measured with, "
+                         "ln(1 / end value) / record length (e.g. 25 %% at the end of 4 s: 0.3466); the damping it "
+                         "adds is taken out of the modes (default 0: no window)")
     mo.add_argument("--force", action="store_true", help="replace existing --plot / --shapes files")
     mo.set_defaults(func=_cmd_modal)
 

@@ -38,7 +38,7 @@ _SCHEMA = {
     "connection": {"bearing": (_STR, True), "hull_node": (_INT, True), "translations_only": (bool, False)},
     "reliability": {"nsr_max": (_NUM, False)},
     "test": {"frf": (_STR, True), "modal": (_STR, False), "hull_nodes": (_LIST, False),
-             "input_names": (_TABLE, False), "position_tolerance": (_NUM, False)},
+             "input_names": (_TABLE, False), "position_tolerance": (_NUM, False), "window_decay": (_NUM, False)},
     "prediction": {"inputs": (_LIST, True), "outputs": (_LIST, False), "input_names": (_TABLE, False)},
     "peaks": {"prominence": (_NUM, False), "freq_window": (_NUM, False), "mac_min": (_NUM, False)},
     "modal": {"max_order": (_INT, False), "weighting": (_STR, False), "close": (_NUM, False)},

@@ -227,6 +227,10 @@ def modal_settings(job) -> dict:
                           f"(default {default_max_order(2)} for two references)")
     if not 0 <= s["close"] < 0.1:
         raise ConfigError(f"{job.path}: [modal] close = {s['close']!r}: expected a relative gap 0-0.1")
+    s["window_decay"] = job.table("test").get("window_decay", 0.0)
+    if not (np.isfinite(s["window_decay"]) and s["window_decay"] >= 0):
+        raise ConfigError(f"{job.path}: [test] window_decay = {s['window_decay']!r}: expected the exponential "
+                          "window's decay rate >= 0 in 1/s (ln(1 / end value) / record length)")
     return s
 
 
@@ -264,7 +268,8 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
     s = modal_settings(res.job)
     test = res.inputs.test_frf
     band = (float(res.inputs.freq[0]), float(res.inputs.freq[-1]))
-    test_est = identify_modes(test, band=band, max_order=s["max_order"], weighting=s["weighting"])
+    test_est = identify_modes(test, band=band, max_order=s["max_order"], weighting=s["weighting"],
+                              window_decay=s["window_decay"])
     refs = reference_dofs(res.setup)
     kind = res.job.table("output").get("kind", "accelerance")
     pred = res.prediction.frf

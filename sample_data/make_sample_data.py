@@ -373,8 +373,9 @@ def write_modal_fit(out_dir: Path) -> object:
     """Fit modes to ``assembly_test.uff`` in ``out_dir`` and write ``assembly_modal.uff`` / ``.csv`` there.
 
     The fit is :func:`hybridfbsm.modal_id.identify_modes` on the file as written (what a lab's
-    modal analysis would see), band and weighting from :data:`MODAL_FIT`; the shapes are
-    mass-normalised through the driving points. Returns the ModalEstimate.
+    modal analysis would see), band and weighting from :data:`MODAL_FIT`, with the damping of the
+    test's exponential window taken out (``lab.window_sigma()``, as a lab corrects for its own
+    window); the shapes are mass-normalised through the driving points. Returns the ModalEstimate.
     """
     from dataclasses import replace
 
@@ -383,7 +384,8 @@ def write_modal_fit(out_dir: Path) -> object:
 
     os.environ.setdefault("SOURCE_DATE_EPOCH", "1544140800")  # fixed UFF time stamps, as in main()
     test = importers.read(Path(out_dir) / "assembly_test.uff")
-    est = identify_modes(test, band=MODAL_FIT["band_hz"], weighting=MODAL_FIT["weighting"])
+    est = identify_modes(test, band=MODAL_FIT["band_hz"], weighting=MODAL_FIT["weighting"],
+                         window_decay=lab.window_sigma())
     est = replace(est, source="assembly_test.uff, hybridfbsm.modal_id.identify_modes 2-250 Hz")  # no local path
     for name in ("assembly_modal.uff", "assembly_modal.csv"):
         write_shapes(est, Path(out_dir) / name, scaling="mass")

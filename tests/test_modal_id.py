@@ -360,3 +360,25 @@ def test_merge_completes_a_close_pair_that_main_finds_only_half_of():
     assert np.all(np.diag(mac(merged.shapes, truth.shapes)) > 0.99)
     same = merge_modes(frf, full, full, freq_tol=0.01)  # nothing missing: nothing added
     assert same is full
+
+
+def test_window_correction_recovers_the_unwindowed_damping():
+    """Closed form: modal superposition evaluated at s = j w + sigma is the FRF of an exponentially windowed
+    response; the corrected modes carry the true damping, the uncorrected ones sigma / w_n too much."""
+    rng = np.random.default_rng(2)
+    f, z = np.array([40.0, 90.0, 150.0]), np.array([0.004, 0.006, 0.003])
+    wn = 2 * np.pi * f
+    phi = rng.standard_normal((6, 3))
+    freq = np.arange(20.0, 180.0, 0.05)
+    sigma = np.log(4.0) / 4.0                                    # 25 % at the end of a 4 s record
+    s = 1j * 2 * np.pi * freq + sigma
+    H = np.einsum("or,ir,fr->foi", phi, phi[:2], 1.0 / (s[:, None] ** 2 + 2 * z * wn * s[:, None] + wn ** 2))
+    frf = FRF(freq, H, [f"{k + 1}:+X" for k in range(6)], ["1:+X", "2:+X"], "receptance")
+    raw = identify_modes(frf, max_order=12)
+    fixed = identify_modes(frf, max_order=12, window_decay=sigma)
+    np.testing.assert_allclose(raw.damping, z + sigma / wn, rtol=0.02)  # the window's damping is there
+    np.testing.assert_allclose(fixed.damping, z, rtol=0.02)
+    np.testing.assert_allclose(fixed.frequency_hz, f, rtol=1e-4)
+    assert fixed.extra["window_decay_per_s"] == sigma
+    with pytest.raises(ValueError, match="window decay"):
+        raw.window_corrected(-1.0)

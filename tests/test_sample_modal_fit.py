@@ -43,3 +43,17 @@ def test_every_fitted_mode_is_a_true_mode_the_test_excites():
     assert fit.n_modes >= 10
     assert np.all(nearest <= 2e-3 * fit.freq_hz), np.round(nearest, 3)
     assert np.all((fit.damping > 0.005) & (fit.damping < 0.03))
+
+
+def test_window_corrected_test_modes_carry_the_truth_damping():
+    """The assembly test was measured with an exponential window (assembly_truth.json): with its decay
+    taken out, the damping of the identified modes is the truth's."""
+    from hybridfbsm.modal_id import identify_modes
+
+    truth = json.loads((SAMPLE / "assembly_truth.json").read_text())
+    visible, zeta = np.array(truth["test_visible_modes_hz"]), np.array(truth["test_visible_modes_damping"])
+    est = identify_modes(importers.read(SAMPLE / "assembly_test.uff"), band=(20.0, 60.0), weighting="rms",
+                         window_decay=truth["window_sigma_per_s"])
+    near = np.abs(visible[None, :] - est.frequency_hz[:, None]).argmin(axis=1)
+    assert est.n_modes >= 5
+    np.testing.assert_allclose(est.damping, zeta[near], rtol=0.03)

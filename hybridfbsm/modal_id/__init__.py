@@ -226,7 +226,8 @@ def _check(freq, data, where):
 
 def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_order: int = 1,
                    weighting: str = "auto", noise_var=None, criteria: Criteria = Criteria(),
-                   rules: SelectionRules = SelectionRules(), residuals: bool = True) -> ModalEstimate:
+                   rules: SelectionRules = SelectionRules(), residuals: bool = True,
+                   window_decay: float = 0.0) -> ModalEstimate:
     """Identify the modes of an FRF object in a band.
 
     Parameters
@@ -245,6 +246,9 @@ def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_ord
         accepted when n_out >= n_in).
     criteria, rules, residuals
         As for :func:`identify`.
+    window_decay : float
+        Decay rate (1/s) of an exponential window on the measured responses; the damping it
+        adds is taken out of the modes (:meth:`ModalEstimate.window_corrected`). 0: none.
 
     Returns
     -------
@@ -266,6 +270,8 @@ def identify_modes(frf: FRF, band=None, max_order: int | None = None, *, min_ord
     est = identify(freq, data, power=KIND_POWER[frf.kind], max_order=max_order, min_order=min_order,
                    band=(freq[0], freq[-1]), weights=weights, criteria=criteria, rules=rules,
                    residuals=residuals, where=where)
+    if window_decay:
+        est = est.window_corrected(window_decay)
     return est.with_dofs(frf.outputs, frf.inputs, frf.kind, frf.units, frf.source)
 
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridfbsm.dofs import DofTable
-from hybridfbsm.errors import DofMismatchError
+from hybridfbsm.errors import ConfigError, DofMismatchError
 from hybridfbsm.frf import FRF, check_grid, check_kind
 from hybridfbsm.modal import ModalModel
 
@@ -72,6 +72,27 @@ class ModalEstimate:
         f = ", ".join(f"{x:.4g}" for x in self.frequency_hz[:8])
         more = " ..." if self.n_modes > 8 else ""
         return f"ModalEstimate({self.n_modes} modes: {f}{more} Hz{' from ' + self.source if self.source else ''})"
+
+    def window_corrected(self, decay: float) -> ModalEstimate:
+        """The modes with the damping of an exponential response window taken out.
+
+        A response multiplied by ``exp(-decay t)`` has the FRF ``H(j w + decay)``: every pole
+        moves by ``-decay`` (rad/s) and keeps its residue. The corrected poles are
+        ``lambda + decay``; frequency and damping follow from them, and the residues (and so
+        the synthesised FRF of the unwindowed structure) stay.
+
+        Parameters
+        ----------
+        decay : float
+            Decay rate of the window (1/s): ``ln(1 / w_end) / T`` for a window falling to
+            ``w_end`` at the end of a record of ``T`` s (e.g. 25 % over 4 s: 0.3466).
+        """
+        decay = float(decay)
+        if not np.isfinite(decay) or decay < 0:
+            raise ConfigError(f"window decay = {decay!r}: expected a rate >= 0 (1/s)")
+        poles = self.poles + decay
+        return replace(self, poles=poles, frequency_hz=np.abs(poles) / (2 * np.pi), damping=-poles.real / np.abs(poles),
+                       extra={**self.extra, "window_decay_per_s": decay})
 
     def with_dofs(self, outputs, inputs, kind: str, units: str = "SI", source: str = "") -> ModalEstimate:
         """The same estimate labelled with the FRF's DOFs, kind, units and source."""
