@@ -180,10 +180,9 @@ class InstrumentBootstrap:
             nodes = list(dict.fromkeys(dofs[c].node for c in shaft))
             n, dp = _sensors(rng, e, self.tol, np.array([nodes.index(dofs[c].node) for c in shaft], int))
         M = np.zeros((len(dofs), len(ext)))
-        for c, d in enumerate(dofs):
-            if c not in shaft:
-                key = d if d in pos else Dof(d.node, d.axis, 1, d.group)
-                M[c, pos[key]] = 1.0 if d in pos else d.sign
+        idx, sign = self._positions(dofs, ext)
+        others = np.setdiff1d(np.arange(len(dofs)), shaft)  # hull channels and rotations: read as they are
+        M[others, np.asarray(idx, int)[others]] = sign[others]
         for k, c in enumerate(shaft):
             coef = np.concatenate([n[k], np.cross(dp[k], n[k])])  # u(p + dp) = u + theta x dp
             for a in range(6):  # a node without rotations (a lumped point) reads its translations only
