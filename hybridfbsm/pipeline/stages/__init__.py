@@ -1,0 +1,1 @@
+"""One module per stage: ``run(res: JobResult) -> <Result>`` and the result class."""
