@@ -80,7 +80,9 @@ class Setup:
     ``[prediction]`` in a job without a test). ``notes`` are facts the user
     must see (e.g. a bearing left without ``[[connection]]``);
     ``input_names`` maps an input label to its name; ``sweep_outputs`` the
-    index of a ``[[sweep]]`` to its output DOFs (layout names resolved).
+    index of a ``[[sweep]]`` to its output DOFs (layout names resolved);
+    ``points`` the virtual points as applied (with the job's weights): every
+    later stage that reduces the hull again takes them from here.
     """
 
     assembly: object
@@ -92,6 +94,7 @@ class Setup:
     notes: list = field(default_factory=list)
     input_names: dict = field(default_factory=dict)
     sweep_outputs: dict = field(default_factory=dict)
+    points: tuple = ()
 
     def connector_frame(self, f_hz: float):
         """Connectors as a table: one row per bearing direction, stiffness (N/m) at ``f_hz``."""

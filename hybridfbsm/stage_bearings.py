@@ -125,7 +125,7 @@ def reliability(res: JobResult):
 
     inp, st = res.inputs, res.setup
     threshold = float(res.job.table("reliability").get("nsr_max", NSR_MAX))
-    points = _points(inp)
+    points = st.points or _points(inp)
     seats = {vp.name: seat_reliability(inp.hull_frf, vp, st.vp_result.frf) for vp in points}
     by_node = {vp.node: vp.name for vp in points}
     out = ReliabilityResult(seats, threshold)

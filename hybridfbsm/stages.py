@@ -120,7 +120,8 @@ def setup(inp: Inputs) -> Setup:
                      "[[connection]]: left free (not joined to the hull)")
         warnings.warn(notes[-1], UserWarning, stacklevel=2)
     return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows, notes=notes,
-                 input_names=_input_names(job, model, t_in), sweep_outputs=sweep_outputs)
+                 input_names=_input_names(job, model, t_in), sweep_outputs=sweep_outputs,
+                 points=tuple(points))
 
 
 def _input_names(job, model, t_in: list) -> dict:

@@ -70,7 +70,8 @@ class HybridModel:
             Name of the measured substructure in the job's assembly.
         """
         others = [s for n, s in setup.assembly.subs.items() if n != name]
-        return cls(inputs.hull_frf, name, inputs.points, others, setup.connectors, inputs.hull_frame)
+        points = getattr(setup, "points", ()) or inputs.points  # the weighted points the prediction used
+        return cls(inputs.hull_frf, name, points, others, setup.connectors, inputs.hull_frame)
 
     # ------------------------------------------------------------- coupling
     def reduced(self, measured: FRF | None = None) -> FRF:
