@@ -26,6 +26,7 @@ All of them lie in [0, 1].
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -367,26 +368,116 @@ def close_groups(freq, close: float = 0.01) -> list[list[int]]:
     return groups
 
 
-def pair_mode_groups(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, freq_window: float = 0.2,
-                     close: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """Pair test and model modes one-to-one, close modes as groups by subspace angles.
+def _neighbours(f: np.ndarray, close: float) -> list[np.ndarray]:
+    """Per mode, the modes of the same side within ``close`` (relative) of it, itself included."""
+    return [np.flatnonzero(np.abs(f - fk) <= close * fk) for fk in f]
 
-    1. Each side's modes are grouped by :func:`close_groups` (relative gap <= ``close``).
-    2. A test group and a model group are candidates when some pair of their
-       modes lies within ``freq_window``; their score is :func:`subspace_mac`
-       of the group shapes (the MAC for two single modes).
-    3. Candidates with score >= ``mac_min`` are taken best first (ties:
-       smaller frequency difference), each group once.
-    4. Inside a taken pair of groups, modes are paired in frequency order when
-       both have as many; otherwise by the greatest total MAC
-       (``linear_sum_assignment``), the surplus modes staying unpaired.
 
-    Returns
-    -------
+def _onto_span(v: np.ndarray, basis: np.ndarray) -> float:
+    """cos^2 of the angle between vector ``v`` and the span of the orthonormal ``basis``."""
+    v = v / np.linalg.norm(v)
+    return float(min(1.0, np.sum(np.abs(basis.conj().T @ v) ** 2)))
+
+
+def close_mode_scores(f_test, phi_test, f_model, phi_model, close: float = 0.01) -> np.ndarray:
+    """Shape agreement of every test mode with every model mode, close modes as spans, (n_t, n_m).
+
+    ``score[i, j]`` is the largest of: the MAC of the two shapes; cos^2 of
+    the angle of test shape i to the span of the model modes within
+    ``close`` of model mode j; cos^2 of model shape j to the span of the
+    test modes within ``close`` of test mode i. Isolated modes score their
+    MAC; a member of a close pair scores high against either member of the
+    other side's pair however each side mixes the two, and a single mode
+    against a pair as well.
+    """
+    ft, fm = _freqs(f_test, "f_test"), _freqs(f_model, "f_model")
+    a, b = _shapes(phi_test, "phi_test"), _shapes(phi_model, "phi_model")
+    score = mac(a, b)
+    span_m = [effective_span(b[:, n]) if len(n) > 1 else None for n in _neighbours(fm, close)]
+    span_t = [effective_span(a[:, n]) if len(n) > 1 else None for n in _neighbours(ft, close)]
+    for i in range(len(ft)):
+        for j in range(len(fm)):
+            if span_m[j] is not None:
+                score[i, j] = max(score[i, j], _onto_span(a[:, i], span_m[j]))
+            if span_t[i] is not None:
+                score[i, j] = max(score[i, j], _onto_span(b[:, j], span_t[i]))
+    return score
+
+
+#: why a mode stays unpaired (:class:`Pairing`)
+NO_PARTNER, MAC_LOW, CLAIMED = "no partner in window", "MAC below threshold", "claimed by a closer partner"
+
+
+@dataclass
+class Pairing:
+    """One-to-one pairing of test and model modes, with the reason each unpaired mode is unpaired.
+
+    Attributes
+    ----------
     pairs : (n_pairs, 2) int array
         ``(test_index, model_index)``, sorted by test index.
     score : (n_pairs,) array
-        The group score (subspace MAC) each pair was admitted with.
+        The shape score each pair was admitted with (:func:`close_mode_scores`).
+    test_reason, model_reason : lists of str
+        Per test / model mode: "" when paired, else :data:`NO_PARTNER`,
+        :data:`MAC_LOW` or :data:`CLAIMED` followed by the details
+        (best score, the partner that took the mode's candidate).
+    """
+
+    pairs: np.ndarray
+    score: np.ndarray
+    test_reason: list = field(default_factory=list)
+    model_reason: list = field(default_factory=list)
+
+
+def _reasons(n, allowed, window, score, partner_of, other_partner, mac_min, names):
+    """Reason per mode of one side (rows of the matrices) that it stays unpaired."""
+    out = []
+    for i in range(n):
+        if partner_of.get(i) is not None:
+            out.append("")
+        elif not window[i].any():
+            out.append(NO_PARTNER)
+        elif not allowed[i].any():
+            j = int(np.argmax(np.where(window[i], score[i], -1.0)))
+            out.append(f"{MAC_LOW} ({score[i, j]:.2f} < {mac_min:g} with {names(j)})")
+        else:
+            taken = [f"{names(j)} paired with {other_partner(j)}" for j in np.flatnonzero(allowed[i])]
+            out.append(f"{CLAIMED} ({'; '.join(taken)})")
+    return out
+
+
+def pair_modes_global(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, freq_window: float = 0.2,
+                      close: float = 0.01, test_tags=None, model_tags=None) -> Pairing:
+    """Pair test and model modes one-to-one over the whole band; say why any mode stays unpaired.
+
+    1. A test and a model mode are candidates when the model frequency lies
+       within ``freq_window`` of the test frequency.
+    2. A candidate is admissible unless the shapes say it is another mode:
+       :func:`close_mode_scores` ``>= mac_min`` (the MAC for isolated modes,
+       the angle to the other side's close-mode span for close modes).
+    3. Among admissible pairs, the one-to-one set (``linear_sum_assignment``)
+       with the most pairs is taken; among those, the greatest total of
+       score + MAC - (relative frequency error / ``freq_window``)^2. So a mode
+       identified on both sides within the window is paired whenever its
+       partner is not needed by another mode, and the two members of a
+       close pair present on both sides both pair (in frequency order when
+       the shapes are mixed alike).
+
+    Parameters
+    ----------
+    f_test, phi_test, f_model, phi_model
+        As in :func:`pair_modes`.
+    mac_min, freq_window : float
+        Least score of a pair; largest relative frequency difference.
+    close : float
+        Relative gap within which modes of one side count as close.
+    test_tags, model_tags : sequences of str, optional
+        Names used in the reasons (default ``T<k>``/``P<k>``, 1-based).
+
+    Returns
+    -------
+    Pairing
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -399,31 +490,36 @@ def pair_mode_groups(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0
         raise CorrelationError(f"mac_min must lie in [0, 1], got {mac_min!r}")
     window = _in_window(ft, fm, freq_window)
     m = mac(a, b)
-    gt, gm = close_groups(ft, close), close_groups(fm, close)
-    cand = []
-    for p, g in enumerate(gt):
-        for q, h in enumerate(gm):
-            if window[np.ix_(g, h)].any():
-                score = subspace_mac(a[:, g], b[:, h])
-                if score >= mac_min:
-                    gap = abs(np.mean(fm[h]) - np.mean(ft[g])) / np.mean(ft[g])
-                    cand.append((-score, gap, p, q, score))
-    used_t, used_m, pairs, scores = set(), set(), [], []
-    for _, _, p, q, score in sorted(cand):
-        if p in used_t or q in used_m:
-            continue
-        used_t.add(p)
-        used_m.add(q)
-        g, h = gt[p], gm[q]
-        if len(g) == len(h):
-            inner = list(zip(g, h, strict=True))
-        else:
-            rows, cols = linear_sum_assignment(-m[np.ix_(g, h)])
-            inner = [(g[i], h[j]) for i, j in zip(rows, cols, strict=True)]
-        pairs += inner
-        scores += [score] * len(inner)
-    order = np.argsort([i for i, _ in pairs], kind="stable")
-    return _as_pairs(pairs), np.asarray(scores, float)[order] if scores else np.zeros(0)
+    score = close_mode_scores(ft, a, fm, b, close)
+    allowed = window & (score >= mac_min)
+    rel = np.abs(fm[None, :] - ft[:, None]) / ft[:, None]
+    # 10: one pair more outweighs any score; the squared error keeps a close pair in frequency order
+    gain = np.where(allowed, 10.0 + score + m - (rel / freq_window) ** 2, 0.0)
+    rows, cols = linear_sum_assignment(-gain)
+    pairs = sorted((int(i), int(j)) for i, j in zip(rows, cols, strict=True) if allowed[i, j])
+    t_name = (lambda i: test_tags[i]) if test_tags is not None else (lambda i: f"T{i + 1}")
+    m_name = (lambda j: model_tags[j]) if model_tags is not None else (lambda j: f"P{j + 1}")
+    of_t, of_m = dict(pairs), {j: i for i, j in pairs}
+    return Pairing(_as_pairs(pairs), np.array([score[i, j] for i, j in pairs], float),
+                   _reasons(len(ft), allowed, window, score, of_t, lambda j: t_name(of_m[j]), mac_min, m_name),
+                   _reasons(len(fm), allowed.T, window.T, score.T, of_m, lambda i: m_name(of_t[i]), mac_min,
+                            t_name))
+
+
+def pair_mode_groups(f_test, phi_test, f_model, phi_model, *, mac_min: float = 0.6, freq_window: float = 0.2,
+                     close: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs and scores of :func:`pair_modes_global` (kept for callers of the earlier group pairing).
+
+    Returns
+    -------
+    pairs : (n_pairs, 2) int array
+        ``(test_index, model_index)``, sorted by test index.
+    score : (n_pairs,) array
+        The shape score of each pair (:func:`close_mode_scores`).
+    """
+    p = pair_modes_global(f_test, phi_test, f_model, phi_model, mac_min=mac_min, freq_window=freq_window,
+                          close=close)
+    return p.pairs, p.score
 
 
 def pair_frequencies(f_test, f_model, *, freq_window: float = 0.2) -> np.ndarray:

@@ -245,9 +245,10 @@ class CorrelationResult:
         MAC of the identified test shapes against the predicted ones.
     mode_pairs : (n, 2) int array or None
         (test mode, predicted mode) pairs
-        (:func:`hybridfbsm.correlate.pair_mode_groups`).
+        (:func:`hybridfbsm.correlate.pair_modes_global`).
     pair_score : (n,) array or None
-        Subspace MAC of the group each pair came from (= MAC for single modes).
+        Shape score of each pair (:func:`hybridfbsm.correlate.close_mode_scores`:
+        the MAC for isolated modes, the angle to the other side's close-mode span).
     automac_test, automac_predicted : arrays or None
     file_modes : ModalModel or None
         Modes of the job's modal file in the band, at the test outputs.
@@ -255,6 +256,10 @@ class CorrelationResult:
         The modal file's modes against the identified test modes.
     note : str
         Why a pairing was not done, when it was not.
+    unpaired : list of dict
+        Every identified mode left unpaired: ``side`` ("test" or
+        "prediction"), ``tag``, ``freq_hz`` and ``reason`` (no partner in
+        window, MAC below threshold, claimed by a closer partner).
     """
 
     test_freq: np.ndarray
@@ -274,6 +279,7 @@ class CorrelationResult:
     file_pairs: np.ndarray | None = None
     file_score: np.ndarray | None = None
     note: str = ""
+    unpaired: list = field(default_factory=list)
 
     def frf_frame(self):
         """Test FRF peaks paired with predicted peaks (error % = 100 (model - test) / test), mode tags."""
@@ -339,7 +345,8 @@ class CorrelationResult:
         out.update({"paired_modes": table.to_dict(orient="records"), "n_test_modes": int(self.modes.test.n_modes),
                     "n_predicted_modes": int(self.modes.predicted.n_modes), "n_paired": int(len(self.mode_pairs)),
                     "max_abs_error_percent": float(err.max()) if len(err) else None,
-                    "min_pair_subspace_mac": float(table["subspace_mac"].min()) if len(table) else None})
+                    "min_pair_subspace_mac": float(table["subspace_mac"].min()) if len(table) else None,
+                    "unpaired_modes": [r for r in self.unpaired if r["side"] == "test"]})
         files = self.file_frame()
         if files is not None:
             out.update({"modal_file_pairs": files.to_dict(orient="records"),

@@ -306,12 +306,14 @@ def _file_shapes(modal, inp: Inputs) -> np.ndarray:
 def correlate(res: JobResult) -> CorrelationResult:
     """Pair FRF peaks by frequency; pair identified test modes with identified predicted modes.
 
-    Modes pair one-to-one by frequency and MAC, close modes as groups by
-    subspace angles (:func:`hybridfbsm.correlate.pair_mode_groups`). The
-    modal file of the job, when given, is paired with the identified test
-    modes the same way.
+    Modes pair one-to-one over the band by frequency and MAC, close modes
+    by their angle to the other side's close-mode span
+    (:func:`hybridfbsm.correlate.pair_modes_global`); every mode left
+    unpaired gets its reason (``CorrelationResult.unpaired``). The modal
+    file of the job, when given, is paired with the identified test modes
+    the same way.
     """
-    from .correlate import automac, mac, pair_frequencies, pair_mode_groups
+    from .correlate import automac, mac, pair_frequencies, pair_modes_global
 
     settings = res.job.table("peaks")
     window, mac_min = float(settings.get("freq_window", 0.1)), float(settings.get("mac_min", 0.6))
@@ -331,10 +333,23 @@ def correlate(res: JobResult) -> CorrelationResult:
                     f"{modes.band[0]:g}-{modes.band[1]:g} Hz: no mode pairing.")
         return out
     out.mac, out.automac_test, out.automac_predicted = mac(t.shapes, p.shapes), automac(t.shapes), automac(p.shapes)
-    out.mode_pairs, out.pair_score = pair_mode_groups(t.frequency_hz, t.shapes, p.frequency_hz, p.shapes,
-                                                      mac_min=mac_min, freq_window=window, close=close)
+    pairing = pair_modes_global(t.frequency_hz, t.shapes, p.frequency_hz, p.shapes, mac_min=mac_min,
+                                freq_window=window, close=close, test_tags=modes.test_tags,
+                                model_tags=modes.predicted_tags)
+    out.mode_pairs, out.pair_score = pairing.pairs, pairing.score
+    out.unpaired = _unpaired_rows(pairing, modes)
     _pair_file(out, res, window, mac_min, close)
     return out
+
+
+def _unpaired_rows(pairing, modes) -> list[dict]:
+    """One row per unpaired test or predicted mode: side, tag, frequency (Hz) and the reason."""
+    rows = []
+    for side, est, tags, reasons in (("test", modes.test, modes.test_tags, pairing.test_reason),
+                                     ("prediction", modes.predicted, modes.predicted_tags, pairing.model_reason)):
+        rows += [{"side": side, "tag": tags[k], "freq_hz": float(est.frequency_hz[k]), "reason": r}
+                 for k, r in enumerate(reasons) if r]
+    return rows
 
 
 def _pair_file(out: CorrelationResult, res: JobResult, window: float, mac_min: float, close: float):

@@ -155,8 +155,10 @@ def _modal_section(rep: Report, res: JobResult):
         return
     pairs = cor.to_frame()
     rep.table("paired_modes", pairs, "Identified test modes paired one-to-one with identified predicted modes "
-              "within the frequency window; close modes (within the [modal] close gap) are paired as groups by "
-              "subspace angles (subspace_mac = cos^2 of the largest principal angle), mac is the single-vector MAC")
+              "within the frequency window, over the whole band (the most pairs, then the best shapes); "
+              "subspace_mac is the shape score a pair was admitted with: the MAC for isolated modes, for close "
+              "modes (within the [modal] close gap) cos^2 of the angle to the other side's close-mode span; mac is "
+              "the single-vector MAC")
     rep.figure("mac", plots.plot_mac, "", cor.mac, *cor.mac_labels(), title="MAC: identified test vs predicted modes")
     rows, cols = cor.mac_labels()
     rep.figure("automac_test", plots.plot_mac, "", cor.automac_test, rows, rows, title="AutoMAC: test modes")
@@ -168,6 +170,12 @@ def _modal_section(rep: Report, res: JobResult):
              f"mode; largest |frequency error| {err.max() if len(err) else float('nan'):.2f} %, smallest subspace "
              f"MAC {pairs['subspace_mac'].min() if len(pairs) else float('nan'):.3f}"
              + (f"; unpaired: {', '.join(unpaired)}." if unpaired else "."), "warn" if unpaired else "")
+    if cor.unpaired:
+        import pandas as pd
+
+        rep.table("unpaired_modes", pd.DataFrame(cor.unpaired), "Identified modes left unpaired and why: no "
+                  "partner in the frequency window, MAC below threshold (the shapes say another mode), or claimed "
+                  "by a closer partner (the candidate went to another mode)")
     files = cor.file_frame()
     if files is not None:
         rep.table("modal_file_vs_test", files, "Modes of the job's modal file (F<k>) paired with the identified "
