@@ -172,6 +172,12 @@ def _mode_records(est, tags: list) -> list[dict]:
             for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd, strict=True)]
 
 
+def _found_by(est) -> list[str]:
+    """Per mode: "selection", or how :func:`hybridfbsm.modal_id.revisit.revisit_peaks` added it."""
+    how = {round(float(r["frequency_hz"]), 9): r["how"] for r in est.extra.get("revisited", [])}
+    return [how.get(round(float(f), 9), "selection") for f in est.frequency_hz]
+
+
 @dataclass
 class ModalResult:
     """Modes identified from the test FRFs and from the predicted FRFs (:mod:`hybridfbsm.modal_id`).
@@ -208,9 +214,12 @@ class ModalResult:
         """Both mode lists stacked: source, tag, frequency_hz, damping, mpc, mpd_deg."""
         import pandas as pd
 
-        rows = [{"source": "test", **r} for r in _mode_records(self.test, self.test_tags)]
-        rows += [{"source": "prediction", **r} for r in _mode_records(self.predicted, self.predicted_tags)]
-        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg"])
+        rows = [{"source": "test", **r, "found_by": h}
+                for r, h in zip(_mode_records(self.test, self.test_tags), _found_by(self.test), strict=True)]
+        rows += [{"source": "prediction", **r, "found_by": h}
+                 for r, h in zip(_mode_records(self.predicted, self.predicted_tags), _found_by(self.predicted),
+                                 strict=True)]
+        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg", "found_by"])
 
     def plot(self, which: str = "test", ax=None):
         """Stabilisation diagram of the test ("test") or of the prediction ("predicted"); returns the figure."""
@@ -220,7 +229,9 @@ class ModalResult:
     def summary(self) -> dict:
         """``test_modes`` and ``predicted_modes``: tag, frequency_hz, damping, mpc, mpd_deg each."""
         return {"test_modes": _mode_records(self.test, self.test_tags),
-                "predicted_modes": _mode_records(self.predicted, self.predicted_tags)}
+                "predicted_modes": _mode_records(self.predicted, self.predicted_tags),
+                "revisited_peaks": {"test": list(self.test.extra.get("revisited", [])),
+                                    "prediction": list(self.predicted.extra.get("revisited", []))}}
 
 
 # ----------------------------------------------------------------------------- correlation

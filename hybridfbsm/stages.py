@@ -262,8 +262,13 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
     reference excites is not dropped beside a large mode of another, and a
     predicted close pair keeps both poles (docs/modal_id.md, "Test and
     prediction in a job").
+
+    On both sides, an FRF peak of the peaks stage with no mode near it is
+    refitted in its own band, or kept as a mode estimate
+    (:func:`hybridfbsm.modal_id.revisit.revisit_peaks`).
     """
     from .modal_id import SelectionRules, identify_modes, merge_modes
+    from .modal_id.revisit import revisit_peaks
 
     s = modal_settings(res.job)
     test = res.inputs.test_frf
@@ -279,6 +284,12 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
         wide = res.setup.assembly.couple(res.setup.test_outputs, refs, kind=kind, diagnostics=False).frf
         wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
         pred_est = merge_modes(wide, wide_est, pred_est, band, freq_tol=s["close"])
+        pred = wide
+    if res.peaks is not None:  # a clear peak without a mode is looked at again (docs/modal_id.md)
+        pk = res.peaks
+        test_est = revisit_peaks(test, test_est, pk.test.frequency_hz, pk.test.damping, band,
+                                 window_decay=s["window_decay"])
+        pred_est = revisit_peaks(pred, pred_est, pk.predicted.frequency_hz, pk.predicted.damping, band)
     return ModalResult(test_est, pred_est, band, s["weighting"])
 
 

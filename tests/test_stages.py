@@ -101,6 +101,25 @@ def test_sample_job_pairs_every_identified_test_mode_close_pairs_included(sample
     assert sample_run.summary()["n_paired"] == modes.test.n_modes >= 12
 
 
+def test_sample_job_every_frf_peak_has_an_identified_mode_on_both_sides(sample_run):
+    """No visible mode dropped: each CMIF peak of the test and of the prediction lies within two half-power
+    half-widths of an identified mode of its side. On the sample the test's peak at 207.2 Hz (the truth's pair
+    206.90 / 207.69 Hz, assembly_truth.json) had none: the selection dropped it as weak over the whole matrix;
+    it is now kept (a peak estimate) and pairs with the predicted 207.8 Hz mode."""
+    from hybridfbsm.modal_id.revisit import missing_peaks
+
+    for est, peaks in ((sample_run.modes.test, sample_run.peaks.test),
+                       (sample_run.modes.predicted, sample_run.peaks.predicted)):
+        assert missing_peaks(est.frequency_hz, peaks.frequency_hz, peaks.damping) == []
+    truth = np.array(json.loads((ROOT / "sample_data" / "assembly_truth.json").read_text())["test_visible_modes_hz"])
+    added = sample_run.modes.test.extra["revisited"]
+    assert [round(r["peak_hz"]) for r in added] == [207]
+    assert np.abs(truth - added[0]["frequency_hz"]).min() <= 2e-3 * added[0]["frequency_hz"]
+    table = sample_run.correlation.to_frame()
+    row = table.loc[(table["test_freq_hz"] - 207.17).abs().idxmin()]
+    assert abs(row["test_freq_hz"] - 207.17) < 0.01 and row["mac"] > 0.95
+
+
 # ----------------------------------------------------------------------------- load paths
 def _two_masses(freq, m_hull, m_shaft, K):
     w2 = (2 * np.pi * freq) ** 2
