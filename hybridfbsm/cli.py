@@ -228,10 +228,13 @@ def _cmd_modal(args) -> int:
     if args.shapes is not None:
         write_shapes(est, args.shapes)
     rows = est.rows()
-    if args.json:
-        print(json.dumps(rows, default=_json_default))
+    weak = est.extra.get("weak_poles", [])
+    if args.json:  # the modes ("weak": false), then the weak poles the selection set aside ("weak": true)
+        print(json.dumps([dict(r, weak=False) for r in rows] + weak, default=_json_default))
         return 0
     span = f"{band[0]:g}-{band[1]:g} Hz" if band else f"{frf.freq[0]:g}-{frf.freq[-1]:g} Hz"
+    for w in weak:
+        print(f"weak pole, not a mode: {w['frequency_hz']:.5g} Hz ({w['reason']})")
     print(f"{args.file}: {est.n_modes} modes in {span} ({len(frf.outputs)} outputs x {len(frf.inputs)} references)")
     print(_table([dict(r, damping_percent=100 * r["damping"]) for r in rows],
                  ["mode", "frequency_hz", "damping_percent", "mpc", "mpd_deg", "cluster_size"], digits=5))

@@ -231,7 +231,9 @@ class ModalResult:
         return {"test_modes": _mode_records(self.test, self.test_tags),
                 "predicted_modes": _mode_records(self.predicted, self.predicted_tags),
                 "revisited_peaks": {"test": list(self.test.extra.get("revisited", [])),
-                                    "prediction": list(self.predicted.extra.get("revisited", []))}}
+                                    "prediction": list(self.predicted.extra.get("revisited", []))},
+                "weak_poles": {"test": list(self.test.extra.get("weak_poles", [])),
+                               "prediction": list(self.predicted.extra.get("weak_poles", []))}}
 
 
 # ----------------------------------------------------------------------------- correlation

@@ -148,7 +148,13 @@ def _modal_section(rep: Report, res: JobResult):
         rep.figure(f"stabilisation_{which}", plots.plot_stabilisation, "Poles per model order, by stability "
                    "label; selected modes as vertical lines.", est.diagram, title=f"Stabilisation diagram: {who}")
     table = modes.to_frame()
-    rep.table("identified_modes", table, "Identified modes: frequency, damping ratio, MPC (1 = real mode), MPD")
+    rep.table("identified_modes", table, "Identified modes: frequency, damping ratio, MPC (1 = real mode), MPD; "
+              "found_by: the automatic selection, or a peak without a mode looked at again (docs/modal_id.md)")
+    weak = [(who, w) for who, est in (("test", modes.test), ("prediction", modes.predicted))
+            for w in est.extra.get("weak_poles", [])]
+    if weak:
+        rep.text("Weak poles set aside (not modes): " + "; ".join(
+            f"{who} {w['frequency_hz']:.2f} Hz ({w['reason']})" for who, w in weak) + ".", "note")
     if cor.note:
         rep.text(cor.note, "warn")
     if cor.mode_pairs is None:

@@ -28,7 +28,7 @@ from hybridfbsm.frf import FRF, KIND_POWER
 from .estimate import ModalEstimate
 from .lscf import MAX_REFERENCES, OrderPoles, poles_by_order
 from .lsfd import lsfd, mpc, mpd
-from .selection import SelectionRules, select_poles
+from .selection import SelectionRules, select_poles, weak_poles
 from .stabilisation import Criteria, StabilisationDiagram, stabilise
 
 __all__ = ["identify", "identify_modes", "identify_file", "modal_rows", "write_shapes", "ModalEstimate",
@@ -135,12 +135,21 @@ def identify(freq, data, *, power: int = 0, max_order: int | None = None, min_or
         chosen = chosen.take(~weak)
         fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
     chosen, fit = _drop_cancelling(freq, data, chosen, fit, power, rules.max_contribution, residuals)
-    diagram.selected_hz = chosen.freq_hz
     longer = fit.shapes if data.shape[1] >= data.shape[2] else fit.participation
+    why = weak_poles(chosen, mpc(longer), rules)
+    dropped = [{"frequency_hz": float(chosen.freq_hz[k]), "damping": float(chosen.damping[k]),
+                "n_orders": int(chosen.n_orders[k]), "mpc": float(mpc(longer)[k]), "reason": r, "weak": True}
+               for k, r in enumerate(why) if r]
+    if dropped:
+        chosen = chosen.take(np.array([not r for r in why]))
+        fit = lsfd(freq, data, chosen.poles, power=power, upper=residuals, lower=residuals)
+        longer = fit.shapes if data.shape[1] >= data.shape[2] else fit.participation
+    diagram.selected_hz = chosen.freq_hz
     return ModalEstimate(frequency_hz=chosen.freq_hz, damping=chosen.damping, poles=chosen.poles,
                          shapes=fit.shapes, participation=fit.participation, mpc=mpc(longer),
                          mpd=mpd(longer), residues=fit.residues, upper_residual=fit.upper_residual,
-                         lower_residual=fit.lower_residual, cluster_size=chosen.n_members, diagram=diagram)
+                         lower_residual=fit.lower_residual, cluster_size=chosen.n_members, diagram=diagram,
+                         extra={"weak_poles": dropped} if dropped else {})
 
 
 def _drop_cancelling(freq, data, chosen, fit, power, limit, residuals):

@@ -15,6 +15,11 @@ Rules (see docs/modal_id.md):
    vector is that of the member nearest to the median.
 5. Kept clusters closer than the tolerances to a larger kept cluster (a
    mode split in two by scatter) are dropped.
+
+After the LSFD fit (:func:`hybridfbsm.modal_id.identify`), :func:`weak_poles`
+tells apart the poles that are not modes: stable in far fewer orders than
+the file's other modes, or with a damping far from their neighbours' and a
+low MPC.
 """
 from __future__ import annotations
 
@@ -56,6 +61,16 @@ class SelectionRules:
         of over the whole FRF matrix, so that a mode only one reference
         excites is not dropped beside a large mode of another reference
         (default False: the whole matrix; docs/modal_id.md, step 6).
+    stable_share : float
+        After the fit, a mode whose cluster is stable in fewer than this
+        share of the orders in which the other selected modes are stable
+        (the median of their distinct-order counts) is a weak pole, not a
+        mode (default 0.25; docs/modal_id.md, step 8).
+    damping_factor, weak_mpc : float
+        A mode whose damping is more than ``damping_factor`` times (or less
+        than 1 / that) the median damping of its nearest four selected
+        neighbours, and whose MPC is below ``weak_mpc``, is a weak pole too
+        (defaults 5 and 0.99).
     """
 
     min_run: int = 1
@@ -67,22 +82,28 @@ class SelectionRules:
     min_contribution: float = 0.25
     max_contribution: float = 5.0
     contribution_per_reference: bool = False
+    stable_share: float = 0.25
+    damping_factor: float = 5.0
+    weak_mpc: float = 0.99
 
 
 @dataclass(frozen=True)
 class Selected:
-    """Modes picked from a diagram: poles (rad/s), frequency (Hz), damping, pole vectors, cluster sizes."""
+    """Modes picked from a diagram: poles (rad/s), frequency (Hz), damping, pole vectors, cluster sizes,
+    and the number of distinct model orders each cluster's poles come from."""
 
     poles: np.ndarray
     freq_hz: np.ndarray
     damping: np.ndarray
     participation: np.ndarray
     n_members: np.ndarray
+    n_orders: np.ndarray | None = None
 
     def take(self, keep: np.ndarray) -> Selected:
         """The modes where ``keep`` is True."""
+        orders = None if self.n_orders is None else self.n_orders[keep]
         return Selected(self.poles[keep], self.freq_hz[keep], self.damping[keep], self.participation[keep],
-                        self.n_members[keep])
+                        self.n_members[keep], orders)
 
 
 def _candidates(diagram: StabilisationDiagram, rules: SelectionRules):
@@ -161,7 +182,7 @@ def select_poles(diagram: StabilisationDiagram, rules: SelectionRules = Selectio
             continue
         fm, zm = np.median(f[idx]), np.median(z[idx])
         best = idx[np.argmin(np.abs(f[idx] - fm) / fm + np.abs(z[idx] - zm) / zm)]
-        modes.append((fm, zm, vec[best], len(idx)))
+        modes.append((fm, zm, vec[best], len(idx), len(np.unique(order[idx]))))
     modes = _drop_duplicates(modes, rules)
     if not modes:
         return _empty(n_in)
@@ -170,7 +191,8 @@ def select_poles(diagram: StabilisationDiagram, rules: SelectionRules = Selectio
     zm = np.array([m[1] for m in modes])
     wn = 2 * np.pi * fm
     poles = -zm * wn + 1j * wn * np.sqrt(1 - zm ** 2)
-    return Selected(poles, fm, zm, np.array([m[2] for m in modes]), np.array([m[3] for m in modes]))
+    return Selected(poles, fm, zm, np.array([m[2] for m in modes]), np.array([m[3] for m in modes]),
+                    np.array([m[4] for m in modes]))
 
 
 def _drop_duplicates(modes, rules):
@@ -186,4 +208,35 @@ def _drop_duplicates(modes, rules):
 
 def _empty(n_in: int) -> Selected:
     return Selected(np.zeros(0, complex), np.zeros(0), np.zeros(0), np.zeros((0, n_in), complex),
-                    np.zeros(0, int))
+                    np.zeros(0, int), np.zeros(0, int))
+
+
+def weak_poles(chosen: Selected, mpc_values: np.ndarray, rules: SelectionRules) -> list[str]:
+    """Per selected mode, why it is a weak pole rather than a mode ("" for a mode).
+
+    1. Stability share: the mode's distinct stable orders against the
+       median of the other selected modes' counts; below
+       ``rules.stable_share`` it is weak.
+    2. Damping and MPC: damping more than ``rules.damping_factor`` times
+       (or below 1 / that) the median of its four nearest selected
+       neighbours' (by frequency), with MPC below ``rules.weak_mpc``.
+
+    Both need at least two other selected modes to compare with.
+    """
+    n = len(chosen.poles)
+    out = [""] * n
+    if n < 3 or chosen.n_orders is None:
+        return out
+    f, z, no = chosen.freq_hz, chosen.damping, chosen.n_orders.astype(float)
+    for k in range(n):
+        others = np.delete(np.arange(n), k)
+        share = no[k] / np.median(no[others])
+        near = others[np.argsort(np.abs(f[others] - f[k]), kind="stable")[:4]]
+        ratio = z[k] / np.median(z[near])
+        why = []
+        if share < rules.stable_share:
+            why.append(f"stable in {int(no[k])} orders, {share:.2f} of the other modes' {np.median(no[others]):g}")
+        if (ratio > rules.damping_factor or ratio < 1 / rules.damping_factor) and mpc_values[k] < rules.weak_mpc:
+            why.append(f"damping {ratio:.1f} x its neighbours' with MPC {mpc_values[k]:.2f}")
+        out[k] = "; ".join(why)
+    return out
