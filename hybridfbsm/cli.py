@@ -274,8 +274,9 @@ def _cmd_identify(args) -> int:
         if "loss_factor_ci95" in r:
             r["loss_95"] = "{:.3g}-{:.3g}".format(*r["loss_factor_ci95"])
         r["sd_residual"], r["sd_instrument"] = r["sd_log"]["residual"], r["sd_log"]["instrument"]
+        r["sd_model_form"] = r["sd_log"].get("model_form", 0.0)
     print(_table(rows, ["bearing", "direction", "nominal", "value", "factor", "factor_95", "loss_factor", "loss_95",
-                        "sd_residual", "sd_instrument"], digits=4))
+                        "sd_residual", "sd_instrument", "sd_model_form"], digits=4))
     for r in rows:
         if not r["identifiable"]:
             print(f"  {r['bearing']} {r['direction']}: {r['reason']}")
@@ -286,7 +287,8 @@ def _cmd_identify(args) -> int:
               f"{len(res.pairs_left_out)} left out")
     from .bearing_id.result import ci95_method
 
-    print(f"95 % intervals (factor on the nominal; sd_* of log k): {ci95_method(res.settings, res.instrument)}")
+    method = ci95_method(res.settings, res.instrument, res.model_form)
+    print(f"95 % intervals (factor on the nominal; sd_* of log k): {method}")
     return 0
 
 

@@ -347,9 +347,10 @@ def _identify_section(rep: Report, res: JobResult):
         rep.text(msg, "warn")
     from .bearing_id.result import ci95_method
 
+    method = ci95_method(idn.settings, idn.instrument, idn.model_form)
     rep.table("identified", idn.to_frame(), "Estimated bearing stiffnesses (N/m), factor on the nominal and 95 % "
-              f"interval: {ci95_method(idn.settings, idn.instrument)}. sd_log_* split the standard deviation of "
-              "log(k) into the residual and the instrument parts. Directions the test cannot see have no value and "
+              f"interval: {method}. sd_log_* split the standard deviation of log(k) into the residual, instrument "
+              "and model-form (shaft tolerance) parts. Directions the test cannot see have no value and "
               "a reason.")
     for k, f in enumerate(idn.fits):
         rep.text(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz: {'converged' if f.converged else 'NOT converged'} "

@@ -30,7 +30,17 @@ def identify(res) -> IdentifyResult | None:
     st = res.setup
     kind = res.job.table("output").get("kind", "accelerance")
     return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind,
-                             _instrument(res, spec))
+                             _instrument(res, spec), _shaft_scaled(res))
+
+
+def _shaft_scaled(res):
+    """``c`` -> the job's assembly with the shaft model's frequencies scaled by ``c`` (for the model-form term)."""
+    from .modelform import scaled_shaft_assembly
+
+    st, model = res.setup, res.inputs.shaft_model
+    shaft = st.assembly.subs["shaft"]
+    outs, ins = [d.label for d in shaft.outputs], [d.label for d in shaft.inputs]
+    return scaled_shaft_assembly(st.assembly, lambda f: model.frf(f, outs, ins, kind="receptance"))
 
 
 def _instrument(res, spec) -> InstrumentBootstrap | None:

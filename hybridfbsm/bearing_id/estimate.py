@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import GridError
 from ..frf import FRF
 from .fit import Misfit, fit, weights
+from .modelform import ShaftTolerance
 from .result import BandFit, Estimate, IdentifyResult
 from .update import reduced_model
 
@@ -66,7 +67,7 @@ def _screen(model, nominal, test: FRF, w: np.ndarray, max_pair_misfit: float):
 
 
 def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str = "accelerance",
-                      instrument=None) -> IdentifyResult:
+                      instrument=None, shaft_scaled=None) -> IdentifyResult:
     """Estimate the ``spec``'s bearing directions from the test FRFs.
 
     Parameters
@@ -82,6 +83,11 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
     instrument : InstrumentBootstrap, optional
         Adds the tests' instrument tolerances to every covariance (None: the
         residuals' sandwich covariance only).
+    shaft_scaled : callable, optional
+        ``shaft_scaled(c)`` -> ``assembly`` with the shaft's frequencies
+        scaled by ``c`` (:func:`.modelform.scaled_shaft_assembly`): with the
+        setting ``shaft_tolerance`` > 0 the stated shaft-model tolerance is
+        added to every covariance (:class:`.modelform.ShaftTolerance`).
 
     Returns
     -------
@@ -98,12 +104,16 @@ def identify_bearings(assembly, outputs, inputs, test_frf: FRF, spec, kind: str 
     loss = [p.loss for p in params]
     bands = s["bands"] or [[float(model.freq[0]), float(model.freq[-1])]]
     out = IdentifyResult([], used, left, dict(s), test_frf, instrument=instrument is not None)
+    shaft = None
+    if shaft_scaled is not None and float(s.get("shaft_tolerance", 0.0)) > 0:
+        shaft = ShaftTolerance(float(s["shaft_tolerance"]), shaft_scaled, spec.rows, outputs, inputs)
+    out.model_form = shaft is not None
     for lo, hi in bands:
         in_band = (model.freq >= lo - 1e-9) & (model.freq <= hi + 1e-9)
         misfit = Misfit(model, nominal, test.data, w * in_band[:, None, None], loss)
         band = (float(lo), float(hi)) if s["bands"] else None
         out.fits.append(_fit_band(misfit, params, s, band, (float(lo), float(hi)), test_frf, kind, out.warnings,
-                                  instrument))
+                                  instrument, shaft))
     out.seconds = time.perf_counter() - t0
     return out
 
@@ -147,7 +157,8 @@ def _verdicts(params, misfit, p, lo, hi, active, outcome, max_ci_ratio) -> dict:
     return reasons
 
 
-def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list, instrument=None) -> BandFit:
+def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list, instrument=None,
+              shaft=None) -> BandFit:
     p0, lo, hi = _bounds(params, misfit)
     active = list(range(misfit.n_p))
     reasons: dict = {}
@@ -157,6 +168,10 @@ def _fit_band(misfit: Misfit, params, s, band, limits, test_frf, kind, warn_list
         outcome = fit(misfit, p0.copy(), lo, hi, active, int(s["max_iterations"]), float(s["block_hz"]))
         if instrument is not None:
             outcome.cov = outcome.cov + instrument.covariance(misfit, params, outcome.p, active)
+        outcome.cov_model_form = np.zeros_like(outcome.cov)
+        if shaft is not None:
+            outcome.cov_model_form = shaft.covariance(misfit, outcome.p, active)
+            outcome.cov = outcome.cov + outcome.cov_model_form
         starts.append(len(history))
         history += outcome.history
         new = _verdicts(params, misfit, outcome.p, lo, hi, active, outcome, float(s["max_ci_ratio"]))
@@ -223,7 +238,10 @@ def _estimates(params, misfit, p, active, outcome, reasons, band) -> list:
                      float(value * np.exp(-Z95 * sd)), float(value * np.exp(Z95 * sd)),
                      float(outcome.sensitivity[pos[j]]), band_hz=band)
         residual = float(np.sqrt(max(outcome.cov_residual[pos[j], pos[j]], 0.0)))
-        e.sd_log = {"residual": residual, "instrument": float(np.sqrt(max(sd ** 2 - residual ** 2, 0.0)))}
+        form = float(np.sqrt(max(outcome.cov_model_form[pos[j], pos[j]], 0.0)))
+        e.sd_log = {"residual": residual,
+                    "instrument": float(np.sqrt(max(sd ** 2 - residual ** 2 - form ** 2, 0.0))),
+                    "model_form": form}
         if j in misfit.loss_rows:
             c = pos[len(params) + misfit.loss_rows.index(j)]
             sl = np.sqrt(max(outcome.cov[c, c], 0.0))

@@ -8,12 +8,16 @@ import numpy as np
 __all__ = ["Estimate", "BandFit", "IdentifyResult", "plot_history", "ci95_method"]
 
 
-def ci95_method(settings: dict, instrument: bool) -> str:
-    """How the 95 % intervals were made (``instrument``: with the instrument term), for summary.json and the report."""
+def ci95_method(settings: dict, instrument: bool, model_form: bool = False) -> str:
+    """How the 95 % intervals were made (``instrument``: with the instrument term; ``model_form``: with the shaft
+    tolerance), for summary.json and the report."""
     out = f"cluster-robust (sandwich) covariance of the Jacobian over frequency blocks of {settings['block_hz']:g} Hz"
+    if model_form:
+        out += (f", plus the shaft model's stated frequency tolerance ({100 * settings['shaft_tolerance']:g} %, "
+                "shaft_tolerance) propagated to first order")
     if not instrument:
-        return out + ("; the instrument tolerances are left out (all zero, no draws, or no bootstrap given): "
-                      "residual scatter only")
+        return out + ("; the instrument tolerances are left out (all zero, no draws, or no bootstrap given)"
+                      + ("" if model_form else ": residual scatter only"))
     return (out + ", plus the instrument tolerances of both tests (sensors {orientation_deg:g} deg rms and "
             "{position_mm:g} mm, hits {tilt_deg:g} deg and {impact_position_mm:g} mm) by a first-order parametric "
             "bootstrap of {instrument_draws} draws (seed {instrument_seed}); docs/bearing_id.md").format(**settings)
@@ -114,6 +118,7 @@ class IdentifyResult:
     warnings: list = field(default_factory=list)
     seconds: float = 0.0
     instrument: bool = False
+    model_form: bool = False
 
     @property
     def estimates(self) -> list:
@@ -127,7 +132,7 @@ class IdentifyResult:
                              "pairs_left_out": [list(p) for p in self.pairs_left_out],
                              "settings": dict(self.settings), "warnings": list(self.warnings),
                              "seconds": round(self.seconds, 3),
-                             "ci95": ci95_method(self.settings, self.instrument)}}
+                             "ci95": ci95_method(self.settings, self.instrument, self.model_form)}}
 
     def to_frame(self):
         """The estimates as a table (pandas)."""
@@ -143,6 +148,7 @@ class IdentifyResult:
                          "factor_ci95_high": None if e.value is None else e.ci95_high / e.nominal,
                          "sd_log_residual": None if e.sd_log is None else e.sd_log["residual"],
                          "sd_log_instrument": None if e.sd_log is None else e.sd_log["instrument"],
+                         "sd_log_model_form": None if e.sd_log is None else e.sd_log.get("model_form", 0.0),
                          "loss_factor": e.loss_factor,
                          "loss_ci95_low": None if e.loss_ci95 is None else e.loss_ci95[0],
                          "loss_ci95_high": None if e.loss_ci95 is None else e.loss_ci95[1],

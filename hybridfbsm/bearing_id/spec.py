@@ -29,7 +29,7 @@ __all__ = ["Parameter", "IdentifySpec", "SETTINGS", "TOLERANCES", "check_setting
 SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5,
             "floor": 0.02, "block_hz": 10.0, "max_iterations": 100, "max_ci_ratio": 1.2,
             "orientation_deg": 2.5, "position_mm": 2.0, "tilt_deg": 3.0, "impact_position_mm": 3.0,
-            "instrument_draws": 100, "instrument_seed": 0}
+            "instrument_draws": 100, "instrument_seed": 0, "shaft_tolerance": 0.01}
 #: fewest instrument draws: the covariance's relative scatter is about sqrt(2 / n), 32 % at 20
 MIN_DRAWS = 20
 #: the settings that are instrument tolerances (see :class:`.instrument.Tolerances`)
@@ -105,6 +105,10 @@ def _settings(job, tables) -> dict:
     if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or v >= MIN_DRAWS):
         raise ConfigError(f"{at('instrument_draws')}: expected 0 (no instrument term in the intervals) or an integer "
                           f">= {MIN_DRAWS} (fewer draws give an unstable covariance)")
+    v = out["shaft_tolerance"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 0.1:
+        raise ConfigError(f"{at('shaft_tolerance')}: expected the shaft model's relative frequency tolerance, "
+                          "0 to 0.1 (0.01 = 1 %; 0 leaves the model-form term out)")
     v = out["instrument_seed"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ConfigError(f"{at('instrument_seed')}: expected an integer >= 0")
