@@ -185,10 +185,19 @@ class Report:
         self._figures.update(pngs)
         return dict(self._figures)
 
-    def table(self, name: str, frame, caption: str = "", float_format="{:.4g}"):
-        """Add a table (saved as ``name``.csv and shown)."""
+    #: tables with more rows than this are linked, not shown inline (the report reads at a glance)
+    MAX_INLINE_ROWS = 40
+
+    def table(self, name: str, frame, caption: str = "", float_format="{:.4g}", inline: bool | None = None):
+        """Add a table: saved as ``tables/name.csv``, shown inline when short.
+
+        ``inline=None`` shows it when it has at most :attr:`MAX_INLINE_ROWS`
+        rows; ``inline=False`` always links it (per-value tables such as a
+        sweep's every peak at every value).
+        """
         self._tables[name] = frame
-        self._blocks.append(("table", (name, caption, float_format)))
+        show = len(frame) <= self.MAX_INLINE_ROWS if inline is None else bool(inline)
+        self._blocks.append(("table", (name, caption, float_format, show)))
 
     def _html(self) -> str:
         parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
@@ -211,10 +220,16 @@ class Report:
                 parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
                              f"<figcaption class='note'>{html.escape(caption)}</figcaption></figure>")
             elif kind == "table":
-                name, caption, ffmt = payload
-                table = self._tables[name].to_html(index=False, float_format=ffmt.format, na_rep="",
-                                                   border=0)
-                parts.append(f"{table}<p class='note'>{html.escape(caption)} ({name}.csv)</p>")
+                name, caption, ffmt, show = payload
+                link = f"<a href='tables/{html.escape(name)}.csv'>tables/{html.escape(name)}.csv</a>"
+                if show:
+                    table = self._tables[name].to_html(index=False, float_format=ffmt.format, na_rep="",
+                                                       border=0)
+                    parts.append(f"{table}<p class='note'>{html.escape(caption)} ({link})</p>")
+                else:
+                    n = len(self._tables[name])
+                    parts.append(f"<p class='note'>{html.escape(caption)}: {n} rows in {link} (not shown "
+                                 "here).</p>")
         parts.append("</body></html>")
         return "\n".join(parts)
 

@@ -217,7 +217,8 @@ def _sweep_section(rep: Report, res: JobResult):
                    title=f"{sw.name}: peaks of the {sw.input} response")
         table = sw.to_frame()
         rep.table(name, table, f"Peak tracks against {sw.bearing} stiffness ({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
-        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}")
+        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}",
+                  inline=False)
         if len(table):
             big = table.loc[table["shift_percent"].abs().idxmax()]
             rep.text(f"{sw.name}: the most sensitive peak moves from {big.track_start_hz:.1f} to "
@@ -225,7 +226,7 @@ def _sweep_section(rep: Report, res: JobResult):
                      f"{table['shift_percent'].abs().median():.1f} %.")
         else:
             rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept range; every peak at every "
-                     "value is in the table below the figure.", "warn")
+                     f"value is in tables/{name}_peaks.csv.", "warn")
         _sweep_condition(rep, sw)
 
 
