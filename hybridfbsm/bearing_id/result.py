@@ -30,8 +30,9 @@ class Estimate:
     ``value``/``ci95_*`` are None when ``identifiable`` is False; ``reason``
     then says why. ``loss_factor``/``loss_ci95`` are set when the loss
     factor was estimated. ``sd_log`` splits the standard deviation of
-    ``log(value)`` into its ``residual`` (sandwich) and ``instrument``
-    (tolerances) parts; the interval is ``value x exp(+-1.96 sqrt(sum of squares))``.
+    ``log(value)`` into its ``residual`` (sandwich), ``instrument``
+    (tolerances) and ``model_form`` (stated shaft-model tolerance) parts; the
+    interval is ``value x exp(+-1.96 sqrt(sum of squares))``.
     """
 
     bearing: str
