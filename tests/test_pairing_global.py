@@ -132,3 +132,45 @@ def test_a_close_pair_present_on_both_sides_pairs_both_members_whatever_the_grou
     p = pair_modes_global(*args, mac_min=0.6, freq_window=0.1, close=0.01)
     np.testing.assert_array_equal(p.pairs, [[0, 0], [1, 1]])
     np.testing.assert_allclose(p.score, 1.0, atol=1e-12)
+
+
+def _modal_sum(freq, fr, phi, part, zeta=0.005, noise=0.0, seed=0):
+    """Accelerance of real modes (shapes ``phi``, participations ``part``), plus complex noise of ``noise`` x mean."""
+    rng = np.random.default_rng(seed)
+    s = 2j * np.pi * freq
+    h = np.zeros((len(freq), phi.shape[0], part.shape[0]), complex)
+    for k, f in enumerate(fr):
+        w = 2 * np.pi * f
+        lam = complex(-zeta * w, w * np.sqrt(1 - zeta ** 2))
+        a = np.outer(phi[:, k], part[:, k]) / (2j * w)
+        h += s[:, None, None] ** 2 * (a / (s - lam)[:, None, None] + a.conj() / (s - np.conj(lam))[:, None, None])
+    return h + noise * np.abs(h).mean() * (rng.standard_normal(h.shape) + 1j * rng.standard_normal(h.shape))
+
+
+def test_modes_identified_from_the_frfs_of_the_case_all_pair():
+    """The same case through the FRFs: the test's (1 % noise, hull rows read in the turned frame) and the
+    prediction's, two references; every mode is identified on both sides and all 14 pair (before: 12, the
+    10.29 Hz and the 38.0 Hz modes left out)."""
+    from hybridfbsm import FRF
+    from hybridfbsm.modal_id import identify_modes
+
+    phi = _truth_shapes()
+    rng = np.random.default_rng(5)
+    part = np.abs(rng.standard_normal((2, 14))) + 0.3
+    part[:, 1], part[:, 2], part[:, 6], part[:, 7] = [1.0, 0.2], [0.2, 1.0], [1.0, 0.3], [0.3, 1.0]
+    hull_global = [stages.to_global(HULL_FRAME, Dof.parse(x, "hull"), "hull") for x in HULL_ROWS]
+    sign = np.array([1.0] * 6 + [d.sign for d in hull_global])[:, None]
+    freq = np.arange(1, 6001) * 0.025
+    pred_phi = _mix(phi + 0.01 * rng.standard_normal(phi.shape), 6, 7, np.deg2rad(40))
+    ins = ["1:+X", "1:+Y"]
+    test = FRF(freq, _modal_sum(freq, F_TEST, phi * sign, part, noise=0.01), SHAFT_ROWS +
+               [f"hull/{x}" for x in HULL_ROWS], ins, kind="accelerance")
+    pred = FRF(freq, _modal_sum(freq, F_PRED, pred_phi * sign, part), SHAFT_ROWS +
+               [f"hull/{d.label}" for d in hull_global], ins, kind="accelerance")
+    t_est = identify_modes(test, band=(4, 130), weighting="rms")
+    p_est = identify_modes(pred, band=(4, 130), weighting="rms")
+    np.testing.assert_allclose(t_est.frequency_hz, F_TEST, rtol=5e-4)
+    np.testing.assert_allclose(p_est.frequency_hz, F_PRED, rtol=5e-4)
+    cor = stages.correlate(_result(t_est, p_est))
+    np.testing.assert_array_equal(cor.mode_pairs, np.column_stack([np.arange(14), np.arange(14)]))
+    assert cor.to_frame()["subspace_mac"].min() > 0.99 and cor.unpaired == []
