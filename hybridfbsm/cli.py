@@ -228,10 +228,13 @@ def _cmd_modal(args) -> int:
     if args.shapes is not None:
         write_shapes(est, args.shapes)
     rows = est.rows()
-    if args.json:
-        print(json.dumps(rows, default=_json_default))
+    weak = est.extra.get("weak_poles", [])
+    if args.json:  # the modes ("weak": false), then the weak poles the selection set aside ("weak": true)
+        print(json.dumps([dict(r, weak=False) for r in rows] + weak, default=_json_default))
         return 0
     span = f"{band[0]:g}-{band[1]:g} Hz" if band else f"{frf.freq[0]:g}-{frf.freq[-1]:g} Hz"
+    for w in weak:
+        print(f"weak pole, not a mode: {w['frequency_hz']:.5g} Hz ({w['reason']})")
     print(f"{args.file}: {est.n_modes} modes in {span} ({len(frf.outputs)} outputs x {len(frf.inputs)} references)")
     print(_table([dict(r, damping_percent=100 * r["damping"]) for r in rows],
                  ["mode", "frequency_hz", "damping_percent", "mpc", "mpd_deg", "cluster_size"], digits=5))
@@ -271,8 +274,9 @@ def _cmd_identify(args) -> int:
         if "loss_factor_ci95" in r:
             r["loss_95"] = "{:.3g}-{:.3g}".format(*r["loss_factor_ci95"])
         r["sd_residual"], r["sd_instrument"] = r["sd_log"]["residual"], r["sd_log"]["instrument"]
+        r["sd_model_form"] = r["sd_log"].get("model_form", 0.0)
     print(_table(rows, ["bearing", "direction", "nominal", "value", "factor", "factor_95", "loss_factor", "loss_95",
-                        "sd_residual", "sd_instrument"], digits=4))
+                        "sd_residual", "sd_instrument", "sd_model_form"], digits=4))
     for r in rows:
         if not r["identifiable"]:
             print(f"  {r['bearing']} {r['direction']}: {r['reason']}")
@@ -283,7 +287,8 @@ def _cmd_identify(args) -> int:
               f"{len(res.pairs_left_out)} left out")
     from .bearing_id.result import ci95_method
 
-    print(f"95 % intervals (factor on the nominal; sd_* of log k): {ci95_method(res.settings, res.instrument)}")
+    method = ci95_method(res.settings, res.instrument, res.model_form)
+    print(f"95 % intervals (factor on the nominal; sd_* of log k): {method}")
     return 0
 
 

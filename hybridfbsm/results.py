@@ -175,6 +175,12 @@ def _mode_records(est, tags: list) -> list[dict]:
             for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd, strict=True)]
 
 
+def _found_by(est) -> list[str]:
+    """Per mode: "selection", or how :func:`hybridfbsm.modal_id.revisit.revisit_peaks` added it."""
+    how = {round(float(r["frequency_hz"]), 9): r["how"] for r in est.extra.get("revisited", [])}
+    return [how.get(round(float(f), 9), "selection") for f in est.frequency_hz]
+
+
 @dataclass
 class ModalResult:
     """Modes identified from the test FRFs and from the predicted FRFs (:mod:`hybridfbsm.modal_id`).
@@ -211,9 +217,12 @@ class ModalResult:
         """Both mode lists stacked: source, tag, frequency_hz, damping, mpc, mpd_deg."""
         import pandas as pd
 
-        rows = [{"source": "test", **r} for r in _mode_records(self.test, self.test_tags)]
-        rows += [{"source": "prediction", **r} for r in _mode_records(self.predicted, self.predicted_tags)]
-        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg"])
+        rows = [{"source": "test", **r, "found_by": h}
+                for r, h in zip(_mode_records(self.test, self.test_tags), _found_by(self.test), strict=True)]
+        rows += [{"source": "prediction", **r, "found_by": h}
+                 for r, h in zip(_mode_records(self.predicted, self.predicted_tags), _found_by(self.predicted),
+                                 strict=True)]
+        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg", "found_by"])
 
     def plot(self, which: str = "test", ax=None):
         """Stabilisation diagram of the test ("test") or of the prediction ("predicted"); returns the figure."""
@@ -223,7 +232,11 @@ class ModalResult:
     def summary(self) -> dict:
         """``test_modes`` and ``predicted_modes``: tag, frequency_hz, damping, mpc, mpd_deg each."""
         return {"test_modes": _mode_records(self.test, self.test_tags),
-                "predicted_modes": _mode_records(self.predicted, self.predicted_tags)}
+                "predicted_modes": _mode_records(self.predicted, self.predicted_tags),
+                "revisited_peaks": {"test": list(self.test.extra.get("revisited", [])),
+                                    "prediction": list(self.predicted.extra.get("revisited", []))},
+                "weak_poles": {"test": list(self.test.extra.get("weak_poles", [])),
+                               "prediction": list(self.predicted.extra.get("weak_poles", []))}}
 
 
 # ----------------------------------------------------------------------------- correlation
@@ -248,9 +261,10 @@ class CorrelationResult:
         MAC of the identified test shapes against the predicted ones.
     mode_pairs : (n, 2) int array or None
         (test mode, predicted mode) pairs
-        (:func:`hybridfbsm.correlate.pair_mode_groups`).
+        (:func:`hybridfbsm.correlate.pair_modes_global`).
     pair_score : (n,) array or None
-        Subspace MAC of the group each pair came from (= MAC for single modes).
+        Shape score of each pair (:func:`hybridfbsm.correlate.close_mode_scores`:
+        the MAC for isolated modes, the angle to the other side's close-mode span).
     automac_test, automac_predicted : arrays or None
     file_modes : ModalModel or None
         Modes of the job's modal file in the band, at the test outputs.
@@ -258,6 +272,10 @@ class CorrelationResult:
         The modal file's modes against the identified test modes.
     note : str
         Why a pairing was not done, when it was not.
+    unpaired : list of dict
+        Every identified mode left unpaired: ``side`` ("test" or
+        "prediction"), ``tag``, ``freq_hz`` and ``reason`` (no partner in
+        window, MAC below threshold, claimed by a closer partner).
     """
 
     test_freq: np.ndarray
@@ -277,6 +295,7 @@ class CorrelationResult:
     file_pairs: np.ndarray | None = None
     file_score: np.ndarray | None = None
     note: str = ""
+    unpaired: list = field(default_factory=list)
 
     def frf_frame(self):
         """Test FRF peaks paired with predicted peaks (error % = 100 (model - test) / test), mode tags."""
@@ -342,7 +361,8 @@ class CorrelationResult:
         out.update({"paired_modes": table.to_dict(orient="records"), "n_test_modes": int(self.modes.test.n_modes),
                     "n_predicted_modes": int(self.modes.predicted.n_modes), "n_paired": int(len(self.mode_pairs)),
                     "max_abs_error_percent": float(err.max()) if len(err) else None,
-                    "min_pair_subspace_mac": float(table["subspace_mac"].min()) if len(table) else None})
+                    "min_pair_subspace_mac": float(table["subspace_mac"].min()) if len(table) else None,
+                    "unpaired_modes": [r for r in self.unpaired if r["side"] == "test"]})
         files = self.file_frame()
         if files is not None:
             out.update({"modal_file_pairs": files.to_dict(orient="records"),

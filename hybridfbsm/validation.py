@@ -148,15 +148,23 @@ def _modal_section(rep: Report, res: JobResult):
         rep.figure(f"stabilisation_{which}", plots.plot_stabilisation, "Poles per model order, by stability "
                    "label; selected modes as vertical lines.", est.diagram, title=f"Stabilisation diagram: {who}")
     table = modes.to_frame()
-    rep.table("identified_modes", table, "Identified modes: frequency, damping ratio, MPC (1 = real mode), MPD")
+    rep.table("identified_modes", table, "Identified modes: frequency, damping ratio, MPC (1 = real mode), MPD; "
+              "found_by: the automatic selection, or a peak without a mode looked at again (docs/modal_id.md)")
+    weak = [(who, w) for who, est in (("test", modes.test), ("prediction", modes.predicted))
+            for w in est.extra.get("weak_poles", [])]
+    if weak:
+        rep.text("Weak poles set aside (not modes): " + "; ".join(
+            f"{who} {w['frequency_hz']:.2f} Hz ({w['reason']})" for who, w in weak) + ".", "note")
     if cor.note:
         rep.text(cor.note, "warn")
     if cor.mode_pairs is None:
         return
     pairs = cor.to_frame()
     rep.table("paired_modes", pairs, "Identified test modes paired one-to-one with identified predicted modes "
-              "within the frequency window; close modes (within the [modal] close gap) are paired as groups by "
-              "subspace angles (subspace_mac = cos^2 of the largest principal angle), mac is the single-vector MAC")
+              "within the frequency window, over the whole band (the most pairs, then the best shapes); "
+              "subspace_mac is the shape score a pair was admitted with: the MAC for isolated modes, for close "
+              "modes (within the [modal] close gap) cos^2 of the angle to the other side's close-mode span; mac is "
+              "the single-vector MAC")
     rep.figure("mac", plots.plot_mac, "", cor.mac, *cor.mac_labels(), title="MAC: identified test vs predicted modes")
     rows, cols = cor.mac_labels()
     rep.figure("automac_test", plots.plot_mac, "", cor.automac_test, rows, rows, title="AutoMAC: test modes")
@@ -168,6 +176,12 @@ def _modal_section(rep: Report, res: JobResult):
              f"mode; largest |frequency error| {err.max() if len(err) else float('nan'):.2f} %, smallest subspace "
              f"MAC {pairs['subspace_mac'].min() if len(pairs) else float('nan'):.3f}"
              + (f"; unpaired: {', '.join(unpaired)}." if unpaired else "."), "warn" if unpaired else "")
+    if cor.unpaired:
+        import pandas as pd
+
+        rep.table("unpaired_modes", pd.DataFrame(cor.unpaired), "Identified modes left unpaired and why: no "
+                  "partner in the frequency window, MAC below threshold (the shapes say another mode), or claimed "
+                  "by a closer partner (the candidate went to another mode)")
     files = cor.file_frame()
     if files is not None:
         rep.table("modal_file_vs_test", files, "Modes of the job's modal file (F<k>) paired with the identified "
@@ -203,7 +217,8 @@ def _sweep_section(rep: Report, res: JobResult):
                    title=f"{sw.name}: peaks of the {sw.input} response")
         table = sw.to_frame()
         rep.table(name, table, f"Peak tracks against {sw.bearing} stiffness ({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
-        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}")
+        rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}",
+                  inline=False)
         if len(table):
             big = table.loc[table["shift_percent"].abs().idxmax()]
             rep.text(f"{sw.name}: the most sensitive peak moves from {big.track_start_hz:.1f} to "
@@ -211,7 +226,7 @@ def _sweep_section(rep: Report, res: JobResult):
                      f"{table['shift_percent'].abs().median():.1f} %.")
         else:
             rep.text(f"{sw.name}: no peak could be followed over 60 % of the swept range; every peak at every "
-                     "value is in the table below the figure.", "warn")
+                     f"value is in tables/{name}_peaks.csv.", "warn")
         _sweep_condition(rep, sw)
 
 
@@ -263,7 +278,13 @@ def export_section(rep: Report, res: JobResult):
     rep.text(f"predicted.uff (UFF 151/164/2411/58) and predicted.h5 hold the coupled {ex.predicted.kind} at "
              f"{len(ex.predicted.outputs)} outputs x {len(ex.predicted.inputs)} inputs; bearing_forces.csv the "
              f"{len(ex.forces)} bearing-row forces per unit input force.", "note")
-    rep.attach("export", ex.write)
+    u = res.uncertainty
+    if u is not None:
+        rep.text("predicted.h5 also holds the first-order bands per value: std (standard deviation of the complex "
+                 "value), lower_95 and upper_95 (the 95 % band on its magnitude), NaN where there is no band "
+                 "(docs/formats.md); mode_frequency_bands.csv and peak_frequency_bands.csv give the 95 % "
+                 "frequency bands per paired mode and per predicted peak.", "note")
+    rep.attach("export", lambda folder: ex.write(folder, u))
 
 
 def _uncertainty_section(rep: Report, res: JobResult):
@@ -333,9 +354,10 @@ def _identify_section(rep: Report, res: JobResult):
         rep.text(msg, "warn")
     from .bearing_id.result import ci95_method
 
+    method = ci95_method(idn.settings, idn.instrument, idn.model_form)
     rep.table("identified", idn.to_frame(), "Estimated bearing stiffnesses (N/m), factor on the nominal and 95 % "
-              f"interval: {ci95_method(idn.settings, idn.instrument)}. sd_log_* split the standard deviation of "
-              "log(k) into the residual and the instrument parts. Directions the test cannot see have no value and "
+              f"interval: {method}. sd_log_* split the standard deviation of log(k) into the residual, instrument "
+              "and model-form (shaft tolerance) parts. Directions the test cannot see have no value and "
               "a reason.")
     for k, f in enumerate(idn.fits):
         rep.text(f"{f.band_hz[0]:g}-{f.band_hz[1]:g} Hz: {'converged' if f.converged else 'NOT converged'} "
