@@ -39,3 +39,7 @@ class IllConditionedWarning(UserWarning):
 
 class UnreliableDofWarning(UserWarning):
     """A connector row uses a virtual-point DOF whose noise-to-signal ratio exceeds the threshold over the band."""
+
+
+class PoorlyPosedWarning(UserWarning):
+    """A transfer-path inversion line with too few channels or a nearly singular FRF matrix."""

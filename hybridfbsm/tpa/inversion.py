@@ -1,0 +1,238 @@
+"""Matrix-inversion TPA: operational forces ``F = H^+ a`` per line, all lines in one batched SVD.
+
+For each line l (a speed and an order, or a frequency) the measured
+operational responses ``a_l`` (n_c channels) and the measured FRFs ``H_l``
+(n_c channels x n_r force rows) give the least-squares forces
+
+    F_l = V_l diag(phi_l / s_l) U_l^H a_l,     H_l = U_l diag(s_l) V_l^H,
+
+with filter factors ``phi``: 1 (plain pseudo-inverse), 0 or 1 (truncated
+SVD: singular values below ``lambda`` dropped) or ``s^2 / (s^2 + lambda^2)``
+(Tikhonov). ``lambda`` per line is fixed (given relative to the line's
+largest singular value) or chosen by
+
+- **GCV** (generalised cross-validation): minimise
+  ``||a - H F||^2 / (n_c - sum(phi))^2`` over a log grid of lambda;
+- **L-curve**: the grid point of largest curvature of
+  ``(log ||a - H F||, log ||F||)``.
+
+Both are evaluated for every line and grid value at once from ``U^H a``
+(no second SVD). Variances are first order: ``Var F_r = sum_c |P_rc|^2
+Var a_c`` from the operational data and ``sum_c |P_rc|^2 sum_j |F_j|^2
+Var H_cj`` from the FRFs, ``P = V diag(phi/s) U^H`` (the regularised
+inverse), every entry independent.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hybridfbsm.errors import ConfigError, PoorlyPosedWarning
+
+METHODS = ("none", "tsvd", "tikhonov")
+RULES = ("gcv", "lcurve")
+#: default thresholds of the warning: over-determination ratio n_channels / n_rows and condition number
+MIN_RATIO = 2.0
+MAX_CONDITION = 1e3
+
+
+@dataclass(frozen=True, eq=False)
+class Inversion:
+    """Forces of every line with their diagnostics.
+
+    Attributes
+    ----------
+    forces : (n_l, n_r) complex
+        Operational forces, N (the FRFs' force unit).
+    var_from_frf, var_from_data : (n_l, n_r) float
+        First-order variance of ``forces`` from the FRFs' and from the operational data's variance, N^2
+        (zeros when not given).
+    singular : (n_l, k) float
+        Singular values of each line's FRF matrix, largest first.
+    condition : (n_l,) float
+        ``s_max / s_min`` per line (inf when rank deficient).
+    ratio : float
+        Over-determination ratio ``n_channels / n_rows``.
+    parameter : (n_l,) float
+        Regularisation parameter used per line, relative to ``s_max`` (0 = none).
+    effective_rank : (n_l,) float
+        ``sum(phi)``: the number of force directions kept.
+    residual : (n_l,) float
+        ``||a - H F|| / ||a||`` per line.
+    filters : (n_l, k) float
+        Filter factors ``phi``.
+    method, rule : str
+    warnings : list of str
+        Messages of the :class:`PoorlyPosedWarning` raised.
+    """
+
+    forces: np.ndarray
+    var_from_frf: np.ndarray
+    var_from_data: np.ndarray
+    singular: np.ndarray
+    condition: np.ndarray
+    ratio: float
+    parameter: np.ndarray
+    effective_rank: np.ndarray
+    residual: np.ndarray
+    filters: np.ndarray
+    method: str
+    rule: str
+    warnings: list = field(default_factory=list)
+    pinv: np.ndarray | None = None
+
+    @property
+    def variance(self) -> np.ndarray:
+        """Total first-order variance of the forces, N^2."""
+        return self.var_from_frf + self.var_from_data
+
+    @property
+    def std(self) -> np.ndarray:
+        """Standard deviation of the forces, N."""
+        return np.sqrt(self.variance)
+
+
+def _grid(s: np.ndarray, n: int = 60) -> np.ndarray:
+    """Trial lambda per line (n_l, n): log-spaced from 1e-4 s_min (or 1e-8 s_max) to s_max."""
+    smax = s[:, 0]
+    smin = np.maximum(s[:, -1], 1e-8 * smax)
+    t = np.linspace(0.0, 1.0, n)
+    return np.exp(np.log(1e-4 * smin)[:, None] * (1 - t) + np.log(smax)[:, None] * t)
+
+
+def _filters(s: np.ndarray, lam: np.ndarray, method: str) -> np.ndarray:
+    """Filter factors (..., k) for singular values s (n_l, k) and lambda (n_l, ...) broadcast over a trailing grid."""
+    s_ = s[:, None, :] if lam.ndim == 2 else s
+    lam_ = lam[..., None]
+    if method == "tikhonov":
+        return s_ ** 2 / (s_ ** 2 + lam_ ** 2)
+    return (s_ >= lam_).astype(float)
+
+
+def _choose(s, beta, perp2, n_c, method, rule) -> np.ndarray:
+    """Lambda per line by GCV or the L-curve, on a log grid (all lines and grid values at once)."""
+    lam = _grid(s)
+    phi = _filters(s, lam, method)                                   # (n_l, n_g, k)
+    b2 = np.abs(beta)[:, None, :] ** 2
+    res2 = ((1 - phi) ** 2 * b2).sum(-1) + perp2[:, None]
+    if rule == "gcv":
+        dof = n_c - phi.sum(-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = np.where(dof > 0.5, res2 / np.maximum(dof, 1e-12) ** 2, np.inf)
+        return lam[np.arange(len(s)), np.argmin(g, axis=1)]
+    sol2 = (phi ** 2 * b2 / np.maximum(s[:, None, :], 1e-300) ** 2).sum(-1)
+    x, y = 0.5 * np.log(np.maximum(res2, 1e-300)), 0.5 * np.log(np.maximum(sol2, 1e-300))
+    # curvature is a property of the curve: the grid index (uniform in log lambda) serves as its parameter
+    dx, dy = np.gradient(x, axis=1), np.gradient(y, axis=1)
+    ddx, ddy = np.gradient(dx, axis=1), np.gradient(dy, axis=1)
+    kappa = (dx * ddy - ddx * dy) / np.maximum((dx ** 2 + dy ** 2) ** 1.5, 1e-300)
+    kappa[:, [0, -1]] = -np.inf                                      # the ends have one-sided derivatives
+    return lam[np.arange(len(s)), np.argmax(kappa, axis=1)]
+
+
+def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv", H_var: np.ndarray | None = None,
+           a_var: np.ndarray | None = None, line_names=None, row_names=None, min_ratio: float = MIN_RATIO,
+           max_condition: float = MAX_CONDITION, keep_pinv: bool = False) -> Inversion:
+    """Forces ``F = H^+ a`` of every line, regularised, with diagnostics and first-order variance.
+
+    Parameters
+    ----------
+    H : (n_l, n_c, n_r) complex array
+        FRFs from each force row to each channel, per line (e.g. (m/s^2)/N).
+    a : (n_l, n_c) complex array
+        Operational responses at the channels (same unit as H times N).
+    method : {"none", "tsvd", "tikhonov"}
+        Plain least squares, truncated SVD or Tikhonov regularisation.
+    parameter : {"gcv", "lcurve"} or float
+        Rule choosing lambda per line, or a fixed lambda relative to the line's largest singular value
+        (tsvd keeps ``s >= parameter * s_max``; tikhonov uses ``lambda = parameter * s_max``).
+    H_var : (n_l, n_c, n_r) float array, optional
+        Variance of each FRF entry, ``E|dH|^2``.
+    a_var : (n_l, n_c) float array, optional
+        Variance of each operational response.
+    line_names, row_names : sequences of str, optional
+        Names used in the warnings ("420 rpm order 5 (35 Hz)", "hull/91:+X").
+    min_ratio, max_condition : float
+        A line whose over-determination ratio is below ``min_ratio`` or whose condition number is above
+        ``max_condition`` is named in a :class:`PoorlyPosedWarning`.
+    keep_pinv : bool
+        Keep the regularised inverse ``P`` (n_l, n_r, n_c) in the result.
+
+    Returns
+    -------
+    Inversion
+    """
+    H = np.asarray(H, complex)
+    a = np.asarray(a, complex)
+    if H.ndim != 3 or a.shape != H.shape[:2]:
+        raise ConfigError(f"tpa: H must be (lines, channels, rows) and a (lines, channels); got {H.shape} and {a.shape}")
+    if method not in METHODS:
+        raise ConfigError(f"tpa: regularisation {method!r} is not one of {METHODS}")
+    n_l, n_c, n_r = H.shape
+    if isinstance(parameter, str):
+        if parameter not in RULES:
+            raise ConfigError(f"tpa: parameter {parameter!r} is neither a rule {RULES} nor a number")
+    elif not (np.isfinite(parameter) and parameter >= 0):
+        raise ConfigError(f"tpa: a fixed parameter must be a number >= 0 (relative to s_max), got {parameter!r}")
+    U, s, Vh = np.linalg.svd(H, full_matrices=False)                 # one batched call over every line
+    beta = np.einsum("lck,lc->lk", U.conj(), a)
+    perp2 = np.maximum((np.abs(a) ** 2).sum(-1) - (np.abs(beta) ** 2).sum(-1), 0.0)
+    smax = s[:, 0]
+    if method == "none":
+        lam = np.zeros(n_l)
+        phi = (s > max(n_c, n_r) * np.finfo(float).eps * smax[:, None]).astype(float)
+        rule = "none"
+    elif isinstance(parameter, str):
+        lam = _choose(s, beta, perp2, n_c, method, parameter)
+        phi = _filters(s, lam, method)
+        rule = parameter
+    else:
+        lam = float(parameter) * smax
+        phi = _filters(s, lam, method)
+        rule = "fixed"
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = np.where(phi > 0, phi / s, 0.0)                          # (n_l, k)
+    P = np.einsum("lkr,lk,lck->lrc", Vh.conj(), g, U.conj())         # regularised inverse (n_l, n_r, n_c)
+    F = np.einsum("lrc,lc->lr", P, a)
+    r = a - np.einsum("lcr,lr->lc", H, F)
+    norm_a = np.linalg.norm(a, axis=1)
+    residual = np.linalg.norm(r, axis=1) / np.where(norm_a > 0, norm_a, 1.0)
+    P2 = np.abs(P) ** 2
+    v_a = np.einsum("lrc,lc->lr", P2, a_var) if a_var is not None else np.zeros(F.shape)
+    v_h = (np.einsum("lrc,lcj,lj->lr", P2, np.asarray(H_var, float), np.abs(F) ** 2)
+           if H_var is not None else np.zeros(F.shape))
+    with np.errstate(divide="ignore"):
+        cond = np.where(s[:, -1] > 0, smax / s[:, -1], np.inf)
+    msgs = _warn(Vh, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
+    return Inversion(F, v_h, v_a, s, cond, n_c / n_r, lam / np.where(smax > 0, smax, 1.0), phi.sum(-1), residual,
+                     phi, method, rule, msgs, P if keep_pinv else None)
+
+
+def _warn(Vh, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, method) -> list[str]:
+    """One PoorlyPosedWarning for a low ratio, one per run of ill-conditioned lines (naming rows and lines)."""
+    rows = list(row_names) if row_names is not None else [f"row {j + 1}" for j in range(n_r)]
+    lines = list(line_names) if line_names is not None else [f"line {k + 1}" for k in range(len(cond))]
+    msgs = []
+    if ratio < min_ratio:
+        msgs.append(f"tpa: {ratio:.2g} channels per force row ({len(rows)} rows: {', '.join(rows)}) on every line, "
+                    f"below {min_ratio:g}: the forces fit the channels' noise; add channels or remove rows")
+    bad = np.flatnonzero(~(cond <= max_condition))
+    if bad.size:
+        worst = int(bad[np.argmax(np.where(np.isfinite(cond[bad]), cond[bad], np.finfo(float).max))])
+        weak = np.abs(Vh[worst, -1])                                 # rows in the weakest force direction
+        names = [rows[j] for j in np.argsort(-weak) if weak[j] > 0.3] or [rows[int(np.argmax(weak))]]
+        shown = ", ".join(lines[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
+        fix = "" if method != "none" else "; use regularisation (tsvd or tikhonov)"
+        msgs.append(f"tpa: condition number above {max_condition:g} on {bad.size} of {len(cond)} lines ({shown}); "
+                    f"worst {cond[worst]:.3g} at {lines[worst]}, where rows {', '.join(names)} are barely "
+                    f"distinguished by the channels{fix}")
+    for m in msgs:
+        warnings.warn(m, PoorlyPosedWarning, stacklevel=3)
+    return msgs
+
+
+def invert_loop(H: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Plain least-squares forces line by line (``numpy.linalg.lstsq`` per line): the baseline of the benchmark."""
+    return np.array([np.linalg.lstsq(H[k], a[k], rcond=None)[0] for k in range(len(H))])
