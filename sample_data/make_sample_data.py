@@ -400,6 +400,40 @@ def _test_record(t: dict) -> dict:
             "n_sensors": len(t["sensors"]), "sensor_mass_total_kg": round(sum(s["mass_kg"] for s in t["sensors"]), 4)}
 
 
+def write_operational(out_dir: Path = HERE, ctx: dict | None = None) -> dict:
+    """Write ``operational.uff`` (the lab's order spectra, g) and ``operational_truth.json`` (true forces).
+
+    The run, its excitation and noise are stated in :mod:`samplegen.operation`; its random numbers come
+    from their own seeds, so the other sample files do not move.
+    """
+    from samplegen import operation
+
+    from hybridfbsm.importers import operational as opio
+
+    ctx = ctx or setup()
+    r = operation.run(ctx)
+    data = opio.OperationalData(operation.SPEEDS_RPM, "order", operation.ORDERS, r["channels"], r["measured"],
+                                spectrum="order", unit="g", variance=r["variance"],
+                                source="operational run of the sample (simulated)")
+    opio.write(data, Path(out_dir) / "operational.uff", unit="g")
+    rows = [{k: v for k, v in x.items() if k in ("bearing", "direction_shaft", "seat", "row")} for x in r["rows"]]
+    truth = {"generator": "sample_data/make_sample_data.py write_operational (samplegen/operation.py)",
+             "excitation": {"hub_node": operation.HUB_NODE, "directions": ["+X axial", "+Y lateral"],
+                            "at_rpm": operation.EXCITATION_RPM, "scaling": "(rpm / at_rpm)^2",
+                            "amplitudes_N": {str(k): list(v) for k, v in operation.EXCITATION_N.items()}},
+             "noise": operation.NOISE, "speeds_rpm": operation.SPEEDS_RPM.tolist(), "orders": operation.ORDERS.tolist(),
+             "rows": rows, "sensors": "the hull test's (hull_measured.uff): same masses, positions, calibration",
+             "forces_on_hull_N": {"re": np.round(r["forces"].real, 6).tolist(),
+                                  "im": np.round(r["forces"].imag, 6).tolist(),
+                                  "shape": "speeds x orders x rows, hull frame, force of the bearing on the seat"},
+             "hub_forces_N": {"re": np.round(r["hub"].real, 6).tolist(), "im": np.round(r["hub"].imag, 6).tolist(),
+                              "shape": "speeds x orders x (+X, +Y) shaft frame"}}
+    with open(Path(out_dir) / "operational_truth.json", "w") as fh:
+        json.dump(truth, fh, indent=1)
+        fh.write("\n")
+    return truth
+
+
 def main(out_dir: Path = HERE) -> dict:
     """Write every sample file into ``out_dir``; returns the truth dict (also written as JSON)."""
     from hybridfbsm import importers
@@ -473,8 +507,10 @@ def main(out_dir: Path = HERE) -> dict:
     with open(out_dir / "assembly_truth.json", "w") as fh:
         json.dump(truth, fh, indent=1)
         fh.write("\n")
+    write_operational(out_dir, ctx)
     files = ["hull_measured.uff", "hull_measured.h5", "hull_channels.csv", "assembly_test.uff", "assembly_test.csv",
-             "assembly_modal_shapes.csv", "assembly_modal.uff", "assembly_modal.csv", "assembly_truth.json"]
+             "assembly_modal_shapes.csv", "assembly_modal.uff", "assembly_modal.csv", "assembly_truth.json",
+             "operational.uff", "operational_truth.json"]
     for name in files:
         print(f"{name:26s} {_file_size(out_dir / name)}")
     print(f"done in {time.time() - t0:.1f} s")
@@ -482,7 +518,10 @@ def main(out_dir: Path = HERE) -> dict:
 
 
 if __name__ == "__main__":
-    if "--modal-only" in sys.argv:  # refit assembly_modal.* from the stored assembly_test.uff
+    if "--operational-only" in sys.argv:  # only operational.uff and operational_truth.json
+        args = [a for a in sys.argv[1:] if a != "--operational-only"]
+        write_operational(Path(args[0]) if args else HERE)
+    elif "--modal-only" in sys.argv:  # refit assembly_modal.* from the stored assembly_test.uff
         args = [a for a in sys.argv[1:] if a != "--modal-only"]
         print(write_modal_fit(Path(args[0]) if args else HERE))
     else:
