@@ -167,7 +167,8 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
     H = np.asarray(H, complex)
     a = np.asarray(a, complex)
     if H.ndim != 3 or a.shape != H.shape[:2]:
-        raise ConfigError(f"tpa: H must be (lines, channels, rows) and a (lines, channels); got {H.shape} and {a.shape}")
+        raise ConfigError(f"tpa: H must be (lines, channels, rows) and a (lines, channels); got {H.shape} and "
+                          f"{a.shape}")
     if method not in METHODS:
         raise ConfigError(f"tpa: regularisation {method!r} is not one of {METHODS}")
     n_l, n_c, n_r = H.shape
