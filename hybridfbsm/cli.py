@@ -287,6 +287,40 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_tpa(args) -> int:
+    import warnings
+
+    from .pipeline.stages.tpa import tpa_job
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = tpa_job(args.job)
+    for w in caught:
+        print(f"hybridfbsm tpa: warning: {w.message}", file=sys.stderr)
+    summary = res.summary()["tpa"]
+    if args.json:
+        print(json.dumps(summary, default=_json_default))
+        return 0
+    inv = res.inversion
+    print(f"{res.file.name}: {summary['lines']} lines ({len(res.data.speeds_rpm)} speeds x {len(res.data.x)} "
+          f"{res.data.axis}s), {len(res.channels)} channels for {len(res.rows)} force rows (ratio {inv.ratio:.3g}); "
+          f"{inv.method} ({inv.rule}); condition number median {summary['condition_median']:.3g}, "
+          f"max {summary['condition_max']:.3g}")
+    rows = [{"row": r, "bearing": n, "rms_N": summary["force_rms_N"][r], "std_N": summary["force_rms_std_N"][r],
+             "share": summary["force_share"][r], **({"forward_misfit": summary["forward_refit_error"][r]}
+                                                    if "forward_refit_error" in summary else {})}
+            for r, n in zip(res.rows, res.row_names, strict=True)]
+    print(_table(rows, ["row", "bearing", "rms_N", "std_N", "share", "forward_misfit"], digits=4))
+    for t in res.targets:
+        print(f"target {t}: median synthesis error {summary['synthesis_error_median'][t]:.3g}, dominant path "
+              f"{summary['dominant_path'][t]}")
+    if res.indicators:
+        errs = ", ".join(f"{k} {v:.3g}" for k, v in summary["indicator_error_median"].items())
+        print(f"indicators (left out): median error {errs}; {summary['indicator_within_band']:.1%} of lines inside "
+              f"prediction +- {res.settings['band_sigma']:g} sigma")
+    return 0
+
+
 def _short(labels, n=8):
     labels = list(labels)
     return ", ".join(labels[:n]) + (f", ... ({len(labels)})" if len(labels) > n else "")
@@ -363,6 +397,13 @@ def _add_run(sub):
     i.add_argument("job", help="job file (TOML) with [[identify]] tables; see docs/bearing_id.md")
     i.add_argument("--json", action="store_true", help="print a JSON list of the estimates")
     i.set_defaults(func=_cmd_identify)
+
+    t = _sub(sub, "tpa", "transfer path analysis: the job's [tpa] operational data inverted to bearing forces",
+             ["hybridfbsm tpa sample_data/shaft_hull_tpa_job.toml",
+              "hybridfbsm tpa sample_data/shaft_hull_tpa_job.toml --json"])
+    t.add_argument("job", help="job file (TOML) with a [tpa] table; see docs/tpa.md")
+    t.add_argument("--json", action="store_true", help="print the summary as JSON")
+    t.set_defaults(func=_cmd_tpa)
 
 
 def _add_files(sub):

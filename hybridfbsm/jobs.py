@@ -56,6 +56,10 @@ _SCHEMA = {
                  "orientation_deg": (_NUM, False), "position_mm": (_NUM, False), "tilt_deg": (_NUM, False),
                  "impact_position_mm": (_NUM, False), "instrument_draws": (_INT, False),
                  "instrument_seed": (_INT, False)},
+    "tpa": {"operational": (_STR, True), "targets": (_LIST, True), "indicators": (_LIST, False),
+            "channels": (_LIST, False), "regularisation": (_STR, False), "parameter": ((str, int, float), False),
+            "max_condition": (_NUM, False), "min_ratio": (_NUM, False), "coherence_file": (_STR, False),
+            "n_averages": (_INT, False), "band_sigma": (_NUM, False), "cross_check": (bool, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
 _REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job

@@ -500,7 +500,14 @@ STAGES: list[Stage] = [
     Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling",
           _without("uncertainty", "[uncertainty]")),
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
+    Stage("tpa", lambda r: _tpa(r), "transfer path analysis of the operational data", _without("tpa", "[tpa]")),
 ]
+
+
+def _tpa(res: JobResult):
+    from .pipeline.stages.tpa import run
+
+    return run(res) if res.job.spec.get("tpa") else None
 
 
 def _uncertainty(res: JobResult):
