@@ -224,7 +224,7 @@ def _warn(Vh, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition,
         worst = int(bad[np.argmax(np.where(np.isfinite(cond[bad]), cond[bad], np.finfo(float).max))])
         weak = np.abs(Vh[worst, -1])                                 # rows in the weakest force direction
         names = [rows[j] for j in np.argsort(-weak) if weak[j] > 0.3] or [rows[int(np.argmax(weak))]]
-        shown = ", ".join(lines[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
+        shown = "; ".join(lines[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
         fix = "" if method != "none" else "; use regularisation (tsvd or tikhonov)"
         msgs.append(f"tpa: condition number above {max_condition:g} on {bad.size} of {len(cond)} lines ({shown}); "
                     f"worst {cond[worst]:.3g} at {lines[worst]}, where rows {', '.join(names)} are barely "

@@ -187,7 +187,7 @@ def plot_contributions(panel: dict, ax=None):
     n_x = len(panel["x"])
     if ax is None:
         fig, axes = plots.new_figure((min(3.2 * n_x + 1.6, 14.0), 3.8), ncols=n_x,
-                                     margins=dict(left=0.07, right=0.80, bottom=0.15, top=0.86, wspace=0.32))
+                                     margins=dict(left=0.07, right=0.83, bottom=0.15, top=0.86, wspace=0.32))
     else:
         fig, axes = ax.figure, [ax]
     colours = [f"C{k}" for k in range(len(panel["rows"]))]
@@ -419,3 +419,73 @@ def tpa_job(path) -> TPAResult:
     if job.table("tpa").get("cross_check", True):
         res.load_paths = load_paths(res)
     return run(res)
+
+
+def plot_forces(panel: dict):
+    """Inverted force magnitude against speed, one panel per order: each main row with its +-2 sigma band,
+    and the forward cross-check's refit as open circles. Returns the figure."""
+    from hybridfbsm import plots
+
+    n_x = len(panel["x"])
+    fig, axes = plots.new_figure((min(3.2 * n_x + 1.6, 14.0), 3.6), ncols=n_x,
+                                 margins=dict(left=0.07, right=0.83, bottom=0.15, top=0.86, wspace=0.32))
+    s = panel["speeds"]
+    for j, a in enumerate(axes):
+        for r, name in enumerate(panel["rows"]):
+            F, sd = panel["force"][:, j, r], panel["std"][:, j, r]
+            a.fill_between(s, np.maximum(F - 2 * sd, 0), F + 2 * sd, color=f"C{r}", alpha=0.2, lw=0)
+            a.plot(s, F, "-", color=f"C{r}", label=name if j == 0 else None)
+            if panel["refit"] is not None:
+                a.plot(s, panel["refit"][:, j, r], "o", mfc="none", color=f"C{r}", ms=4)
+        plots._title(a, f"order {panel['x'][j]:g}" if panel["axis"] == "order" else f"{panel['x'][j]:g} Hz")
+        a.set_xlabel("shaft speed (rpm)")
+        if j == 0:
+            a.set_ylabel("|F| (N)")
+    fig.suptitle("Bearing forces on the hull (lines: inversion +- 2 sigma; circles: forward refit)", fontsize=11)
+    fig.legend(loc="center right", fontsize=8, frameon=False)
+    return fig
+
+
+def report_section(rep, res) -> None:
+    """The TPA section of the job report: forces, contributions per target, validation, cross-check."""
+    t = res.tpa
+    if t is None:
+        return
+    import pandas as pd
+
+    s = t.summary()["tpa"]
+    inv = t.inversion
+    rep.heading("Transfer path analysis (operational forces)")
+    rep.text(f"{t.file.name}: {s['lines']} lines ({len(t.data.speeds_rpm)} speeds x {len(t.data.x)} "
+             f"{t.data.axis}s), {len(t.channels)} inversion channels for {len(t.rows)} force rows "
+             f"(over-determination {inv.ratio:.3g}); {inv.method} with the {inv.rule} rule; condition number "
+             f"median {s['condition_median']:.3g}, max {s['condition_max']:.3g}. Force variance: first order from "
+             "the FRFs' coherence and the operational data's variance (docs/tpa.md).")
+    for msg in inv.warnings:
+        rep.text(msg, "warn")
+    main = [r for r, v in enumerate(s["force_share"].values()) if v >= 0.05] or list(range(len(t.rows)))
+    n_s, n_x = len(t.data.speeds_rpm), len(t.data.x)
+    for k, target in enumerate(t.targets):
+        rep.figure(f"tpa_contributions_{k}", plot_contributions,
+                   f"Path contributions to {target}: bar height |sum of the paths|, split by each path's share of "
+                   "the summed squared contributions; dots: measured. Median synthesis error "
+                   f"{s['synthesis_error_median'][target]:.3g}.", t._panel(k))
+    panel = {"speeds": t.data.speeds_rpm, "x": t.data.x, "axis": t.data.axis,
+             "rows": [f"{t.rows[r]} ({t.row_names[r]})" for r in main],
+             "force": np.abs(inv.forces[:, main]).reshape(n_s, n_x, -1),
+             "std": inv.std[:, main].reshape(n_s, n_x, -1),
+             "refit": None if t.forward is None else np.abs(t.forward["refit"][:, main]).reshape(n_s, n_x, -1)}
+    rep.figure("tpa_forces", plot_forces, "Bearing forces carrying at least 5 % of the force power.", panel)
+    rows = [{"row": r, "bearing": n, "rms_N": s["force_rms_N"][r], "std_N": s["force_rms_std_N"][r],
+             "share": s["force_share"][r], **({"forward_misfit": s["forward_refit_error"][r]} if t.forward else {})}
+            for r, n in zip(t.rows, t.row_names, strict=True)]
+    rep.table("tpa_forces", pd.DataFrame(rows), "Band RMS of the forces over every line, their first-order "
+              "standard deviation, share of the force power and the forward cross-check's band-RMS misfit "
+              "(refit - inversion) / inversion")
+    if t.indicators:
+        ind = pd.DataFrame({"indicator": t.indicators, "median_error": np.median(t.indicators_c.error, 0),
+                            "within_band": t.indicator_within().mean(0)})
+        rep.table("tpa_indicators", ind, f"Indicator channels (left out of the inversion): median |predicted - "
+                  f"measured| / |measured| and share of lines inside the prediction +- {t.settings['band_sigma']:g} "
+                  "sigma (the band holds the FRFs' and the data's noise, not model errors)")
+    rep.table("tpa_contributions", t.to_frame(), "Path contributions per line, target and path (rank 1 = largest)")
