@@ -17,7 +17,9 @@ largest singular value) or chosen by
   ``(log ||a - H F||, log ||F||)``.
 
 Both are evaluated for every line and grid value at once from ``U^H a``
-(no second SVD). Variances are first order: ``Var F_r = sum_c |P_rc|^2
+(no second decomposition). The decomposition itself is batched: the Gram
+matrices' eigenvalues for well-conditioned lines, a true SVD for the others
+(:func:`_svd`). Variances are first order: ``Var F_r = sum_c |P_rc|^2
 Var a_c`` from the operational data and ``sum_c |P_rc|^2 sum_j |F_j|^2
 Var H_cj`` from the FRFs, ``P = V diag(phi/s) U^H`` (the regularised
 inverse), every entry independent.
@@ -92,6 +94,41 @@ class Inversion:
     def std(self) -> np.ndarray:
         """Standard deviation of the forces, N."""
         return np.sqrt(self.variance)
+
+
+#: lines whose condition number (from the Gram matrix) exceeds this get a true SVD: the Gram route squares it
+GRAM_MAX_CONDITION = 1e4
+
+
+def _svd(H: np.ndarray):
+    """Thin SVD of every line's matrix (n_l, n_c, n_r), largest singular value first.
+
+    For a tall matrix (n_c >= n_r) through the Gram matrix: one stacked product ``H^H H`` and one batched
+    ``eigh`` of n_r x n_r matrices (LAPACK's SVD of the tall matrices costs 5-10x more), ``s = sqrt(w)``,
+    ``U = H V / s``. Squaring costs accuracy as ``eps cond^2``; lines above :data:`GRAM_MAX_CONDITION`
+    are recomputed by ``numpy.linalg.svd`` (batched over those lines only).
+    """
+    n_l, n_c, n_r = H.shape
+    if n_c < n_r:
+        return np.linalg.svd(H, full_matrices=False)
+    Hh = H.conj().transpose(0, 2, 1)
+    w, V = np.linalg.eigh(Hh @ H)
+    # largest first; contiguous, as matmul on reversed (negative-stride) views leaves BLAS (3x slower here)
+    w, V = np.maximum(w[:, ::-1], 0.0), np.ascontiguousarray(V[:, :, ::-1])
+    s = np.sqrt(w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        U = (H @ V) * np.where(s > 0, 1.0 / s, 0.0)[:, None, :]
+        cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    Vh = V.conj().transpose(0, 2, 1)
+    bad = np.flatnonzero(~(cond <= GRAM_MAX_CONDITION))
+    if bad.size:
+        U[bad], s[bad], Vh[bad] = np.linalg.svd(H[bad], full_matrices=False)
+    return U, s, Vh
+
+
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Stacked matrix-vector products: (n_l, m, n) @ (n_l, n) -> (n_l, m)."""
+    return (A @ x[..., None])[..., 0]
 
 
 def _grid(s: np.ndarray, n: int = 60) -> np.ndarray:
@@ -177,9 +214,9 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
             raise ConfigError(f"tpa: parameter {parameter!r} is neither a rule {RULES} nor a number")
     elif not (np.isfinite(parameter) and parameter >= 0):
         raise ConfigError(f"tpa: a fixed parameter must be a number >= 0 (relative to s_max), got {parameter!r}")
-    U, s, Vh = np.linalg.svd(H, full_matrices=False)                 # one batched call over every line
-    beta = np.einsum("lck,lc->lk", U.conj(), a)
-    perp2 = np.maximum((np.abs(a) ** 2).sum(-1) - (np.abs(beta) ** 2).sum(-1), 0.0)
+    U, s, Vh = _svd(H)                                               # batched over every line
+    beta = (a.conj()[:, None, :] @ U)[:, 0, :].conj()                # U^H a, conjugating the small arrays only
+    perp2 = np.maximum((np.abs(a) ** 2).sum(-1) - (np.abs(beta) ** 2).sum(-1), 0.0)   # part outside range(H)
     smax = s[:, 0]
     if method == "none":
         lam = np.zeros(n_l)
@@ -195,15 +232,18 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
         rule = "fixed"
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(phi > 0, phi / s, 0.0)                          # (n_l, k)
-    P = np.einsum("lkr,lk,lck->lrc", Vh.conj(), g, U.conj())         # regularised inverse (n_l, n_r, n_c)
-    F = np.einsum("lrc,lc->lr", P, a)
-    r = a - np.einsum("lcr,lr->lc", H, F)
-    norm_a = np.linalg.norm(a, axis=1)
-    residual = np.linalg.norm(r, axis=1) / np.where(norm_a > 0, norm_a, 1.0)
-    P2 = np.abs(P) ** 2
-    v_a = np.einsum("lrc,lc->lr", P2, a_var) if a_var is not None else np.zeros(F.shape)
-    v_h = (np.einsum("lrc,lcj,lj->lr", P2, np.asarray(H_var, float), np.abs(F) ** 2)
-           if H_var is not None else np.zeros(F.shape))
+    V = Vh.conj().transpose(0, 2, 1)
+    F = _mv(V, g * beta)
+    norm_a2 = (np.abs(a) ** 2).sum(-1)
+    res2 = (np.abs(a - _mv(H, F)) ** 2).sum(-1)                       # direct: U^H a would cancel to 1e-8
+    residual = np.sqrt(res2 / np.where(norm_a2 > 0, norm_a2, 1.0))
+    P = None
+    if a_var is not None or H_var is not None or keep_pinv:          # regularised inverse (n_l, n_r, n_c)
+        Pc = (V.conj() * g[:, None, :]) @ U.transpose(0, 2, 1)        # conj(P): no copy of the large U
+        P2 = np.abs(Pc) ** 2
+        P = Pc.conj() if keep_pinv else None
+    v_a = _mv(P2, np.asarray(a_var, float)) if a_var is not None else np.zeros(F.shape)
+    v_h = _mv(P2, _mv(np.asarray(H_var, float), np.abs(F) ** 2)) if H_var is not None else np.zeros(F.shape)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, smax / s[:, -1], np.inf)
     msgs = _warn(Vh, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
