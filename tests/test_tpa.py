@@ -176,3 +176,20 @@ def test_sample_synthesis_and_indicators_within_bands(run):
         inside = np.abs(c.synthesis - c.measured) <= 3 * sigma
         assert inside.mean() >= 0.95, inside.mean()
         assert np.median(c.error) < 0.02
+
+
+def test_batched_decomposition_against_numpy_svd():
+    from hybridfbsm.tpa.inversion import GRAM_MAX_CONDITION, _svd
+
+    rng, H, F, a = _system(n_l=3, n_c=20, n_r=5, seed=9)
+    for k, cond in enumerate((10.0, 3e3, 1e7)):             # Gram route, Gram near its limit, the SVD fallback
+        U, _, Vh = np.linalg.svd(H[k], full_matrices=False)
+        H[k] = (U * np.geomspace(1.0, 1.0 / cond, 5)) @ Vh
+    U, s, Vh = _svd(H)
+    s_ref = np.linalg.svd(H, compute_uv=False)
+    np.testing.assert_allclose(s[:, 0], s_ref[:, 0], rtol=1e-13)
+    np.testing.assert_allclose(s[:2], s_ref[:2], rtol=1e-16 * 3e3 ** 2 * 10)
+    np.testing.assert_allclose(s[2], s_ref[2], rtol=1e-8)  # 1e7 > GRAM_MAX_CONDITION: a true SVD
+    assert 1e7 > GRAM_MAX_CONDITION
+    np.testing.assert_allclose((U * s[:, None, :]) @ Vh, H, atol=1e-12 * np.abs(H).max())
+    np.testing.assert_allclose(U.conj().transpose(0, 2, 1) @ U, np.broadcast_to(np.eye(5), (3, 5, 5)), atol=1e-9)
