@@ -99,11 +99,13 @@ class Setup:
 
         rows = []
         for c in self.connectors:
-            z = c.impedance(np.array([f_hz]))[0]
+            z = c.impedance(np.array([f_hz]), resample=True)[0]
             k = z.real if z.ndim == 1 else np.diag(z).real
-            for d, kk, a, b in zip(self.interface_rows[c.name], k, c.dofs_a, c.dofs_b, strict=True):
+            # one entry per connector row on both sides: a spring point off its node reaches the shaft
+            # through the rigid offset, so the shaft side of a row may be a sum of DOFs (Connector.terms)
+            for d, kk, a, b in zip(c.row_directions(), k, c.row_labels("a"), c.row_labels("b"), strict=True):
                 rows.append({"bearing": c.name, "direction (shaft frame)": d, "stiffness_N_per_m": kk,
-                             "hull DOF": a.full_label, "shaft DOF": b.full_label})
+                             "hull DOF": a, "shaft DOF": b})
         return pd.DataFrame(rows)
 
     def vp_frame(self):

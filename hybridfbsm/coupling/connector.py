@@ -167,6 +167,37 @@ class Connector:
             return [[(d, 1.0)] for d in dofs]
         return [[(dofs[j], float(T[r, j])) for j in np.flatnonzero(T[r])] for r in range(T.shape[0])]
 
+    def row_labels(self, side: str) -> list[str]:
+        """Per row, its motion on ``side`` ("a" or "b") as text: ``"shaft/2:+Y"``, or a sum of weighted DOFs.
+
+        A spring point off its node reaches the row through the rigid offset,
+        e.g. ``"shaft/2:+Y + 0.05 shaft/2:+RX"`` (weights in m for rotations).
+        """
+        out = []
+        for terms in self.terms(side):
+            parts = []
+            for d, w in terms:
+                text = d.full_label if w == 1.0 else f"{abs(w):.6g} {d.full_label}"
+                parts.append(("- " if w < 0 else "+ ") + text if parts else ("-" if w < 0 else "") + text)
+            out.append(" ".join(parts) if parts else "0")
+        return out
+
+    def row_directions(self, signed: bool = False) -> list[str]:
+        """The direction ("X" .. "RZ") of each row: side a's DOF, else side b's, else the row number.
+
+        ``signed=True`` keeps the DOF's sign ("+X", "-Z").
+
+        The one naming of a connector's rows (``"name:direction"`` in the
+        force tables, the report and the uncertainty results). A bearing
+        connector (:meth:`from_bearing`) has side a one hull DOF per row in
+        the bearing's directions at its spring point, so the rows are named
+        by those directions whatever the offset.
+        """
+        for dofs, T in ((self.dofs_a, self.transform_a), (self.dofs_b, self.transform_b)):
+            if T is None:
+                return [d.direction if signed else AXES[d.axis] for d in dofs]
+        return [str(r) for r in range(self.size)]
+
     def rows_of(self, directions) -> list[int]:
         """Row numbers for row numbers or direction names (``"Y"``, ``"+RZ"``, matched on side a)."""
         out = []

@@ -91,11 +91,12 @@ def _sensitivities(model: HybridModel, outputs, inputs):
     mine = lambda d: d.group == model.name  # noqa: E731
     Mo_B = np.zeros((len(rows), len(model.measured.outputs)))
     Mi_B = np.zeros((len(rows), len(model.measured.inputs)))
-    for r, (_, _, a, b) in enumerate(rows):
-        for d, s in ((a, 1.0), (b, -1.0)):
-            if mine(d):
-                Mo_B[r] += s * model.measured_map([d], "outputs")[0]
-                Mi_B[r] += s * model.measured_map([d], "inputs")[0]
+    for r, (_, _, ta, tb) in enumerate(rows):
+        for terms, s in ((ta, 1.0), (tb, -1.0)):
+            for d, w in terms:
+                if mine(d):
+                    Mo_B[r] += s * w * model.measured_map([d], "outputs")[0]
+                    Mi_B[r] += s * w * model.measured_map([d], "inputs")[0]
     Mo_o = np.zeros((len(outs), Mo_B.shape[1]))
     Mi_i = np.zeros((len(ins), Mi_B.shape[1]))
     for k, d in enumerate(outs):

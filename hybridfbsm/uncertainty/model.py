@@ -173,11 +173,16 @@ def _probe_transforms(frf: FRF, points):
 
 # ------------------------------------------------------------------ forces
 def connector_rows(model: HybridModel):
-    """Per connector row: (connector, row index, side-a Dof, side-b Dof), resolved groups."""
+    """Per connector row: (connector, row index, side-a terms, side-b terms), groups resolved.
+
+    A side's terms are the (Dof, weight) pairs whose sum is the row's motion
+    (:meth:`Connector.terms`): one DOF of weight 1, or several when the side
+    reaches the row through a rigid offset (a spring point off its node).
+    """
     rows = []
     for c in model.connectors:
-        for r, (a, b) in enumerate(zip(c.dofs_a, c.dofs_b, strict=True)):
-            rows.append((c, r, model.owner(a), model.owner(b)))
+        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"), strict=True)):
+            rows.append((c, r, [(model.owner(d), w) for d, w in ta], [(model.owner(d), w) for d, w in tb]))
     return rows
 
 
@@ -205,20 +210,25 @@ def connector_impedance(connectors: Sequence[Connector], freq: np.ndarray) -> np
 
 
 def force_dofs(model: HybridModel) -> tuple[list[str], np.ndarray]:
-    """(labels, B): the connector DOFs and the signed Boolean ``B`` (m, n_dofs), ``B u = u_a - u_b``."""
+    """(labels, B): the connector DOFs and ``B`` (m, n_dofs), ``B u = T_a u_a - T_b u_b`` per row.
+
+    ``B`` is the signed Boolean matrix for rows that join one DOF to one DOF;
+    a row reached through a rigid offset carries the offset's weights.
+    """
     rows = connector_rows(model)
-    labels = list(dict.fromkeys(d.full_label for _, _, a, b in rows for d in (a, b)))
+    labels = list(dict.fromkeys(d.full_label for _, _, ta, tb in rows for d, _ in ta + tb))
     pos = {lab: k for k, lab in enumerate(labels)}
     B = np.zeros((len(rows), len(labels)))
-    for r, (_, _, a, b) in enumerate(rows):
-        B[r, pos[a.full_label]] += 1.0
-        B[r, pos[b.full_label]] -= 1.0
+    for r, (_, _, ta, tb) in enumerate(rows):
+        for terms, sign in ((ta, 1.0), (tb, -1.0)):
+            for d, w in terms:
+                B[r, pos[d.full_label]] += sign * w
     return labels, B
 
 
 def row_names(model: HybridModel) -> list[str]:
-    """``"connector:row"`` names of all connector rows (row = side-a direction)."""
-    return [f"{c.name}:{a.direction}" for c, _, a, _ in connector_rows(model)]
+    """``"connector:row"`` names of all connector rows (:meth:`Connector.row_directions`, signed)."""
+    return [f"{c.name}:{d}" for c in model.connectors for d in c.row_directions(signed=True)]
 
 
 def connector_forces(model: HybridModel, inputs, measured: FRF | None = None) -> tuple[list[str], np.ndarray]:
