@@ -140,6 +140,16 @@ def read_table(path, bearing: str) -> BearingTable:
         raise FormatError(f"{where}: every value must be a number") from None
     if rows.ndim != 2 or rows.shape[1] != len(head):
         raise FormatError(f"{where}: every row must have {len(head)} values (the header's columns)")
+    bad = np.argwhere(~np.isfinite(rows))
+    if len(bad):
+        r, col = bad[0]
+        raise FormatError(f"{where}: data row {r + 1} column {head[col]!r} is {float(rows[r, col])}; every value must "
+                          "be a finite number")
+    for col, (what, i, j) in enumerate(cells, start=1):
+        if what == "c" and i == j and np.any(rows[:, col] < 0):
+            r = int(np.argmax(rows[:, col] < 0))
+            raise FormatError(f"{where}: data row {r + 1} column {head[col]!r} is {rows[r, col]:g}; a direct damping "
+                              "coefficient must be >= 0 (a passive film dissipates energy)")
     x = rows[:, 0]
     if np.any(np.diff(x) <= 0) or np.any(x < 0):
         raise FormatError(f"{where}: the {head[0]} column must be >= 0 and strictly increasing")

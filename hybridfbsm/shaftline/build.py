@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from functools import partial
 from pathlib import Path
 from typing import Literal
 
@@ -16,7 +17,7 @@ from ..fe.assembly import ModelBuilder
 from ..fe.config import ConfigReader, damping_from
 from ..fe.model import FEModel
 from ..frf import FRF, KINDS
-from .config import GROUP, _as_config, _dir6, _layout, _matrix6
+from .config import GROUP, _as_config, _dir6, _layout, _matrix6, bearing_position
 
 
 def _mesh(cfg: dict, pts: dict[str, float]) -> np.ndarray:
@@ -318,14 +319,17 @@ def _bearings(cfg, node_of, xs, speed_rpm=None) -> list[dict]:
         key = f"bearing.{name}"
         node = _node_ref(c, b.get("at", name), node_of, xs, f"{key}.at")
         x_node = np.array([xs[node - 1], 0.0, 0.0])
-        pos = c.get("position", x_node, "vec3", b, f"{key}.")
+        pos = bearing_position(c, b, key, float(xs[node - 1]))
         offset = pos - x_node
+        for full, per in (("matrix", "stiffness"), ("damping_matrix", "damping")):
+            if full in b and per in b:  # one would be dropped without a word
+                raise c.err(f"{key}.{full}", f"give '{full}' (6x6) or '{per}' (per direction), not both")
         if "matrix" in b:
             K = _matrix6(c, b["matrix"], f"{key}.matrix")
         else:
             K = _lumped.diagonal6(_dir6(c, b.get("stiffness", {}), f"{key}.stiffness"))
         if "damping_matrix" in b:
-            C = _matrix6(c, b["damping_matrix"], f"{key}.damping_matrix").real
+            C = _matrix6(c, b["damping_matrix"], f"{key}.damping_matrix", complex_ok=False).real
         else:
             C = _lumped.diagonal6(_dir6(c, b.get("damping", {}), f"{key}.damping")).real
         active = (K != 0) | (C != 0)
@@ -347,8 +351,13 @@ def _tabled(c: ConfigReader, b: dict, key: str, K0: np.ndarray, C0: np.ndarray, 
     if tbl.axis == "speed_rpm":
         K, C = tbl.merged(K0, C0, *tbl.at_speed(speed_rpm))
         return K, C, active
-    return (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[0]), (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[1]), \
-        active
+    # partials of a module function, not lambdas: the job pickles its inputs for the worker processes
+    return partial(_table_at, tbl, K0, C0, 0), partial(_table_at, tbl, K0, C0, 1), active
+
+
+def _table_at(tbl, K0: np.ndarray, C0: np.ndarray, which: int, f) -> np.ndarray:
+    """K (``which = 0``) or C (1) of a frequency table merged into ``K0``, ``C0``, on the lines ``f`` (Hz)."""
+    return tbl.merged(K0, C0, *tbl.at_freq(f))[which]
 
 
 def connectors(config, speed_rpm: float | None = None) -> list[BearingSpec]:

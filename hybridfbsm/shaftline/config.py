@@ -29,7 +29,8 @@ _SCHEMA = {
     "lumped": {"name", "at", "mass", "inertia", "offset", "note"},
     "motor": {"name", "mass", "inertia", "position", "coupled_to", "coupling_stiffness", "coupling_damping",
               "mount_stiffness", "mount_damping", "mount", "note"},
-    "bearing": {"name", "at", "position", "stiffness", "damping", "matrix", "damping_matrix", "table", "note"},
+    "bearing": {"name", "at", "position", "allow_axial_offset", "stiffness", "damping", "matrix", "damping_matrix",
+                "table", "note"},
     "damping": {"kind", "ratio", "alpha", "beta", "eta", "note"},
     "frf": {"outputs", "inputs", "f_min", "f_max", "df", "kind", "method", "note"},
     "modes": {"fmax", "note"},
@@ -140,6 +141,12 @@ def _layout(cfg: dict) -> dict[str, float]:
     return pts
 
 
+#: largest difference (m) between a bearing's ``position`` x and its node's x without ``allow_axial_offset = true``
+AXIAL_OFFSET_TOL = 1e-3
+#: relative round-off allowed in the eigenvalues of a symmetric bearing matrix (times its largest |entry|)
+_PSD_RTOL = 1e-9
+
+
 def _dir6(c: ConfigReader, value, key: str) -> dict:
     if not isinstance(value, dict):
         raise c.err(key, f"must be a table of directions such as {{ y = 1.1e7, z = 1.1e7 }}, got {value!r}")
@@ -147,20 +154,108 @@ def _dir6(c: ConfigReader, value, key: str) -> dict:
     for k, v in value.items():
         if k.lower() not in _lumped.AXES:
             raise c.err(f"{key}.{k}", f"unknown direction; expected one of {', '.join(_lumped.AXES)}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0 or np.isnan(v):
             raise c.err(f"{key}.{k}", f"must be a number >= 0, got {v!r}")
+        if np.isinf(v):
+            raise c.err(f"{key}.{k}", "is inf: rigid directions are not supported; give a large finite value "
+                        "(e.g. 1e3 times the stiffest bearing; docs/shaft_model.md, bearings)")
         out[k.lower()] = float(v)
     return out
 
 
-def _matrix6(c: ConfigReader, value, key: str) -> np.ndarray:
-    """A 6x6 matrix from a TOML table {re = [[..]], im = [[..]]} or a nested list."""
-    if isinstance(value, dict):
-        re = np.asarray(value.get("re", np.zeros((6, 6))), float)
-        im = np.asarray(value.get("im", np.zeros((6, 6))), float)
-        a = re + 1j * im
-    else:
-        a = np.asarray(value, float)
-    if a.shape != (6, 6):
-        raise c.err(key, f"must be a 6x6 matrix (rows x, y, z, rx, ry, rz), got shape {a.shape}")
+def _rows6(c: ConfigReader, value, key: str) -> np.ndarray:
+    """A 6x6 list of lists of finite numbers as a float array; anything else is refused naming ``key``."""
+    if isinstance(value, np.ndarray):  # through the API
+        value = value.tolist()
+    rows = value if isinstance(value, list) else None
+    if rows is None or len(rows) != 6 or not all(isinstance(r, list) and len(r) == 6 for r in rows):
+        got = f"row lengths {[len(r) if isinstance(r, list) else r for r in rows]}" if rows is not None \
+            else f"{value!r}"
+        raise c.err(key, f"must be 6 rows of 6 numbers (rows and columns x, y, z, rx, ry, rz), got {got}")
+    for i, r in enumerate(rows):
+        for j, x in enumerate(r):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise c.err(key, f"entry [{_lumped.AXES[i]}, {_lumped.AXES[j]}] (row {i + 1}, column {j + 1}) "
+                            f"must be a number, got {x!r}")
+    a = np.array(value, float)
+    bad = np.argwhere(~np.isfinite(a))
+    if len(bad):
+        i, j = bad[0]
+        raise c.err(key, f"entry [{_lumped.AXES[i]}, {_lumped.AXES[j]}] (row {i + 1}, column {j + 1}) is "
+                    f"{float(a[i, j])}; every entry must be a finite number (rigid directions are not supported)")
     return a
+
+
+def _passive(c: ConfigReader, a: np.ndarray, key: str, what: str):
+    """Refuse a negative diagonal entry, and a symmetric matrix that is not positive semi-definite.
+
+    A passive support stores (stiffness) or dissipates (damping, loss) energy
+    ``x^T A x / 2 >= 0`` for every motion x, which needs the symmetric part of
+    A positive semi-definite; every diagonal entry >= 0 is the part of that
+    checked on any matrix. A non-symmetric matrix (an oil film's circulatory
+    cross terms, which draw energy from the rotation) is checked on its
+    diagonal only.
+    """
+    d = np.diagonal(a)
+    if np.any(d < 0):
+        i = int(np.argmax(d < 0))
+        raise c.err(key, f"diagonal entry [{_lumped.AXES[i]}, {_lumped.AXES[i]}] = {d[i]:g} is negative; {what} "
+                    "of a passive bearing needs every diagonal entry >= 0")
+    scale = float(np.abs(a).max())
+    if scale > 0 and np.array_equal(a, a.T):
+        lam = np.linalg.eigvalsh(a)
+        if lam[0] < -_PSD_RTOL * scale:
+            raise c.err(key, f"is symmetric but not positive semi-definite (least eigenvalue {lam[0]:.4g}); {what} "
+                        "of a passive bearing needs x^T A x >= 0 for every motion x")
+
+
+def _matrix6(c: ConfigReader, value, key: str, complex_ok: bool = True) -> np.ndarray:
+    """A 6x6 matrix from a TOML table {re = [[..]], im = [[..]]} or a nested list, checked.
+
+    Every entry finite; the real part (and the imaginary part, a hysteretic
+    loss) passive in the sense of :func:`_passive`. ``complex_ok=False``
+    (a viscous damping matrix) refuses ``im``.
+    """
+    what = "the stiffness" if complex_ok else "the damping"
+    if isinstance(value, dict):
+        allowed = ("re", "im") if complex_ok else ("re",)
+        for k in value:
+            if k not in allowed:
+                hint = "" if complex_ok or k != "im" else " (a viscous damping matrix is real; give a loss " \
+                    "factor as the imaginary part of matrix)"
+                raise c.err(f"{key}.{k}", f"unknown key; allowed: {', '.join(allowed)}{hint}")
+        if not value:
+            raise c.err(key, f"is empty; give {' and/or '.join(allowed)} (6 rows of 6 numbers each)")
+        re = _rows6(c, value["re"], f"{key}.re") if "re" in value else np.zeros((6, 6))
+        im = _rows6(c, value["im"], f"{key}.im") if "im" in value else np.zeros((6, 6))
+        _passive(c, re, f"{key}.re", what)
+        _passive(c, im, f"{key}.im", "the loss (imaginary) part")
+        return re + 1j * im
+    a = _rows6(c, value, key)
+    _passive(c, a, key, what)
+    return a.astype(complex)
+
+
+def bearing_position(c: ConfigReader, b: dict, key: str, x_node: float) -> np.ndarray:
+    """The spring point of a ``[[bearing]]`` (m), default the node; an axial offset needs an opt-in.
+
+    ``position`` is absolute (shaft coordinates, x along the axis). Its x may
+    differ from the node's by at most :data:`AXIAL_OFFSET_TOL` unless the
+    bearing says ``allow_axial_offset = true``: a position such as
+    ``[0, 0, -0.05]`` written relative to the node, or ``[1.33, 0, 0]`` for a
+    node at 0.33 m, would otherwise become a long rigid arm.
+    """
+    node = np.array([x_node, 0.0, 0.0])
+    pos = c.get("position", node, "vec3", b, f"{key}.")
+    if not np.all(np.isfinite(pos)):
+        raise c.err(f"{key}.position", f"must be 3 finite numbers (m), got {pos.tolist()}")
+    allow = b.get("allow_axial_offset", False)
+    if not isinstance(allow, bool):
+        raise c.err(f"{key}.allow_axial_offset", f"must be true or false, got {allow!r}")
+    dx = float(pos[0] - x_node)
+    if abs(dx) > AXIAL_OFFSET_TOL and not allow:
+        raise c.err(f"{key}.position", f"x = {pos[0]:g} m is {dx:+g} m from its node at x = {x_node:g} m "
+                    f"(more than {AXIAL_OFFSET_TOL * 1e3:g} mm): position is absolute, e.g. "
+                    f"[{x_node:g}, {pos[1]:g}, {pos[2]:g}]; set allow_axial_offset = true for a rigid arm along "
+                    "the axis, or put a layout point at the bearing")
+    return pos
