@@ -11,7 +11,9 @@ one row per tabulated point:
   and damping at its spring point. An oil-film journal bearing gives the
   eight ``k_yy k_yz k_zy k_zz c_yy c_yz c_zy c_zz``; they need not be
   symmetric (the cross-coupled oil-film stiffness ``k_yz != k_zy`` is the
-  rule, not an error).
+  rule, not an error). Every value must be a finite number, and a direct
+  damping (``c_yy``, ``c_zz``, ...) must be >= 0. A direct stiffness is not
+  checked: a lightly loaded oil film can have a negative one.
 
 Interpolation is linear, in speed (at the job's ``[shaft] speed_rpm``) or in
 frequency (on the coupling grid), between the two bracketing rows; a speed
