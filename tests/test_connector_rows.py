@@ -50,6 +50,9 @@ def test_offset_rows_have_one_name_and_one_label_per_row():
                       stiffness=1e5, transform_b=np.array([[1.0, 0, 0.05], [0, 1.0, 0]]))
     assert plain.row_directions() == ["X", "Y"]
     assert plain.row_labels("b") == ["shaft/11:+X + 0.05 shaft/11:+Z", "shaft/11:+Y"]
+    neg = Connector("n", ["hull/9:+X"], ["shaft/11:+X", "shaft/11:+Y"], stiffness=1e5,
+                    transform_b=np.array([[-1.0, -0.5]]))
+    assert neg.row_labels("b") == ["-shaft/11:+X - 0.5 shaft/11:+Y"]
 
 
 def test_uncertainty_forces_through_offsets_equal_the_load_path_forces():

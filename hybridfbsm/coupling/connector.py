@@ -177,7 +177,7 @@ class Connector:
         for terms in self.terms(side):
             parts = []
             for d, w in terms:
-                text = d.full_label if w == 1.0 else f"{abs(w):.6g} {d.full_label}"
+                text = d.full_label if abs(w) == 1.0 else f"{abs(w):.6g} {d.full_label}"
                 parts.append(("- " if w < 0 else "+ ") + text if parts else ("-" if w < 0 else "") + text)
             out.append(" ".join(parts) if parts else "0")
         return out
@@ -185,13 +185,12 @@ class Connector:
     def row_directions(self, signed: bool = False) -> list[str]:
         """The direction ("X" .. "RZ") of each row: side a's DOF, else side b's, else the row number.
 
-        ``signed=True`` keeps the DOF's sign ("+X", "-Z").
-
         The one naming of a connector's rows (``"name:direction"`` in the
         force tables, the report and the uncertainty results). A bearing
         connector (:meth:`from_bearing`) has side a one hull DOF per row in
         the bearing's directions at its spring point, so the rows are named
-        by those directions whatever the offset.
+        by those directions whatever the offset. ``signed=True`` keeps the
+        DOF's sign ("+X", "-Z").
         """
         for dofs, T in ((self.dofs_a, self.transform_a), (self.dofs_b, self.transform_b)):
             if T is None:
