@@ -42,6 +42,7 @@ BAD = {
     "nan stiffness": (LATERAL.replace("y = 1.1e7", "y = nan"), ["stiffness.y'", "must be a number >= 0"]),
     "matrix typo": (f"matrix = {{ real = [{ZEROS}] }}", ["matrix.real'", "unknown key", "re, im"]),
     "matrix empty table": ("matrix = { }", ["matrix'", "is empty"]),
+    "all-zero bearing": ("stiffness = { }", ["stern_bearing.stiffness'", "acts in no direction"]),
     "damping_matrix im": (f"{LATERAL}\ndamping_matrix = {{ re = [{ZEROS}], im = [{ZEROS}] }}",
                           ["damping_matrix.im'", "allowed: re", "viscous damping matrix is real"]),
     "matrix and stiffness": (f"{LATERAL}\nmatrix = {_rows()}", ["matrix'", "not both"]),

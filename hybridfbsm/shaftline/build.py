@@ -335,6 +335,10 @@ def _bearings(cfg, node_of, xs, speed_rpm=None) -> list[dict]:
         active = (K != 0) | (C != 0)
         if "table" in b:
             K, C, active = _tabled(c, b, key, K, C, speed_rpm)
+        if not active.any():  # e.g. a typo'd or empty table: the bearing would vanish from the model
+            given = next((k for k in ("matrix", "stiffness", "table") if k in b), "stiffness")
+            raise c.err(f"{key}.{given}", "the bearing acts in no direction (every stiffness and damping value "
+                        "is 0); give a non-zero value, or remove the bearing")
         out.append({"name": name, "node": node, "position": pos, "offset": offset if np.any(offset) else None,
                     "K": K, "C": C if callable(C) or np.any(C) else None, "active": active})
     return out
