@@ -68,8 +68,8 @@ def journal_config(tmp_path, text=JOURNAL, offset=0.0):
     return cfg
 
 
-def _free_shaft(cfg, cons):
-    free = shaftline.build(cfg, bearings="free")
+def _free_shaft(cfg, cons, speed=None):
+    free = shaftline.build(cfg, bearings="free", speed_rpm=speed)
     need = {d for c in cons for d in c.dofs_b} | {Dof.parse(x) for x in OUTS + INS}
     labels = sorted({(d.node, d.axis) for d in need})
     labels = [Dof(n, a, 1, "shaft").label for n, a in labels]
@@ -84,7 +84,7 @@ def _rigid_hull():
 def _couple_rigid(cfg, speed=None):
     specs = shaftline.connectors(cfg, speed_rpm=speed)
     cons = [Connector.from_bearing(s, s.dofs_at(n, "hull"), freq=FREQ) for s, n in zip(specs, HULL_NODES, strict=True)]
-    _, shaft = _free_shaft(cfg, cons)
+    _, shaft = _free_shaft(cfg, cons, speed)      # one speed for the bearings and the spinning shaft
     return Assembly([_rigid_hull(), shaft], cons).couple(OUTS, INS).data
 
 

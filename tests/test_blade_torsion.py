@@ -387,12 +387,21 @@ def test_torsion_off_is_the_bending_element():
     np.testing.assert_allclose(m1[np.ix_(keep, keep)], m0 + extra, rtol=1e-12, atol=1e-15)
 
 
-def test_rotation_with_torsion_refused():
-    array = BladeArray(5, table3_like_section(), 3, torsion=True)
-    with pytest.raises(ValueError, match="torsion"):
-        array.superelement(0, speed=10.0)
-    with pytest.raises(ValueError, match="torsion"):
-        array.gyroscopic(1, 10.0)
+def test_rotation_with_torsion_keeps_the_translational_spin_terms():
+    """At speed the torsion element has the bending-only element's spin terms on u, v, w and none on phi."""
+    sec = table3_like_section()
+    with_t, without = BladeArray(5, sec, 3, torsion=True), BladeArray(5, sec, 3)
+    for order in (0, 1):
+        names_t = with_t.dof_names(order)
+        keep = [i for i, n in enumerate(names_t) if not n.endswith(tuple(f"phi@{r:.4f}" for r in with_t.nodes))]
+        phi = np.setdiff1d(np.arange(len(names_t)), keep)
+        assert [names_t[i] for i in keep] == without.dof_names(order)
+        spin_t = with_t.superelement(order, 40.0)[1] - with_t.superelement(order)[1]
+        spin_0 = without.superelement(order, 40.0)[1] - without.superelement(order)[1]
+        np.testing.assert_allclose(spin_t[np.ix_(keep, keep)], spin_0, rtol=1e-9, atol=1e-9 * abs(spin_0).max())
+        gyro_t, gyro_0 = with_t.gyroscopic(order, 40.0), without.gyroscopic(order, 40.0)
+        np.testing.assert_allclose(gyro_t[np.ix_(keep, keep)], gyro_0, rtol=1e-12, atol=1e-12 * abs(gyro_0).max())
+        assert not np.any(gyro_t[phi]) and not np.any(spin_t[phi])
 
 
 def test_table3_blade_with_torsion():

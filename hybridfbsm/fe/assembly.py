@@ -43,6 +43,7 @@ class Element:
     K: np.ndarray | None = None
     C: np.ndarray | None = None
     H: np.ndarray | None = None
+    G: np.ndarray | None = None           # gyroscopic matrix per unit spin (rad/s), skew
     category: str = "beam"
     T: np.ndarray | None = None
     k6: np.ndarray | None = None          # connector stiffness at its point (real part)
@@ -98,19 +99,36 @@ class ModelBuilder:
 
     # --------------------------------------------------------------- elements
     def add_beam(self, n1: int, n2: int, section: _beam.Section, ref=None, name: str = "",
-                 shear: bool = True, rotary_inertia: bool = True) -> Element:
-        """Timoshenko beam between two nodes."""
+                 shear: bool = True, rotary_inertia: bool = True, spin: bool = True) -> Element:
+        """Timoshenko beam between two nodes.
+
+        ``spin``: the beam spins about its axis with the model's speed (its
+        gyroscopic matrix :func:`~hybridfbsm.fe.beam.beam_gyroscopic` is kept).
+        """
         self._check(n1, n2)
-        M, K, T = _beam.beam_global(self.nodes[n1].xyz, self.nodes[n2].xyz, section, ref, shear, rotary_inertia)
-        el = Element(name or f"beam {n1}-{n2}", "beam", self._keys(n1, n2), M=M, K=K, category="beam", T=T)
+        a, b = self.nodes[n1].xyz, self.nodes[n2].xyz
+        M, K, T = _beam.beam_global(a, b, section, ref, shear, rotary_inertia)
+        G = _beam.beam_gyroscopic(a, b, section, ref, shear, rotary_inertia) if spin else None
+        el = Element(name or f"beam {n1}-{n2}", "beam", self._keys(n1, n2), M=M, K=K, G=G, category="beam", T=T)
         self.elements.append(el)
         return el
 
-    def add_mass(self, node: int, m: float, inertia=(0.0, 0.0, 0.0), offset=None, name: str = "") -> Element:
-        """Rigid body (mass, inertia about its centre) at a node, optionally off it."""
+    def add_mass(self, node: int, m: float, inertia=(0.0, 0.0, 0.0), offset=None, name: str = "",
+                 spin: bool = False) -> Element:
+        """Rigid body (mass, inertia about its centre) at a node, optionally off it.
+
+        ``spin``: the body spins about the ``axial_axis`` with the model's
+        speed; its polar moment (the inertia about that axis) gives the
+        gyroscopic matrix :func:`~hybridfbsm.fe.lumped.spin_gyroscopic`.
+        """
         self._check(node)
         M = _lumped.point_mass(m, inertia, offset)
-        el = Element(name or f"mass @{node}", "mass", self._keys(node), M=M, category="mass")
+        G = None
+        if spin:
+            J = np.asarray(inertia, float)
+            polar = J[self.axial_axis] if J.shape == (3,) else J[self.axial_axis, self.axial_axis]
+            G = _lumped.spin_gyroscopic(float(polar), self.axial_axis) if polar else None
+        el = Element(name or f"mass @{node}", "mass", self._keys(node), M=M, G=G, category="mass")
         self.elements.append(el)
         return el
 
@@ -149,7 +167,7 @@ class ModelBuilder:
         return el
 
     def add_superelement(self, M, K, dofs: list, name: str = "super", category: str = "super",
-                         virtual_xyz=None) -> Element:
+                         virtual_xyz=None, G=None) -> Element:
         """Matrices on a mix of node DOFs and internal DOFs.
 
         Parameters
@@ -163,6 +181,8 @@ class ModelBuilder:
         virtual_xyz : (3,) array, optional
             Coordinates given to the virtual nodes (default: the first real
             node of ``dofs``).
+        G : (n, n) array, optional
+            Gyroscopic matrix per unit spin (skew; e.g. a spinning blade array).
         """
         M, K = np.asarray(M, float), np.asarray(K, float)
         if M.shape != K.shape or M.shape != (len(dofs), len(dofs)):
@@ -184,7 +204,8 @@ class ModelBuilder:
             else:
                 keys.append((int(d[0]), int(d[1])))
         self._virtual_base = base + ((n_int + 5) // 6 // 1000 + 1) * 1000
-        el = Element(name, "super", keys, M=M, K=K, category=category)
+        el = Element(name, "super", keys, M=M, K=K, category=category,
+                     G=None if G is None else np.asarray(G, float))
         self.elements.append(el)
         return el
 
@@ -228,6 +249,7 @@ class ModelBuilder:
                                  shape=(nf, nf)).tocsr()
 
         Mf, Kf, Cf, Hf = (assemble(a) for a in ("M", "K", "C", "H"))
+        Gf = assemble("G")
         if Mf is None or Kf is None:
             raise ConfigError("the assembly has no mass or no stiffness")
         # constraint map q_full = T q_red
@@ -270,6 +292,10 @@ class ModelBuilder:
         for A in red_mats:
             if A is not None:
                 A.eliminate_zeros()
+        G = None if Gf is None else (T.T @ Gf @ T).tocsr()
+        G = None if G is None else ((G - G.T) * 0.5).tocsr()     # exact skew symmetry
+        if G is not None:
+            G.eliminate_zeros()
         dof_objs = [Dof(n, a, 1, group, coord=tuple(self.nodes[n].xyz)) for n, a in red]
         names = {Dof(n, a, 1, group).key: nm for (n, a), nm in self.dof_names.items() if (n, a) in rpos}
         named = dict(named_nodes or {})
@@ -279,5 +305,6 @@ class ModelBuilder:
         return FEModel(M=red_mats[0], K=red_mats[1], C=red_mats[2], H=red_mats[3], dofs=DofTable(dof_objs),
                        nodes={i: nd.xyz.copy() for i, nd in self.nodes.items()}, elements=list(self.elements),
                        T=T, full_keys=full, damping=damping or Damping(), named_nodes=named, dof_names=names,
+                       G=G if G is not None and G.nnz else None,
                        axial_axis=self.axial_axis, name=name,
                        virtual_nodes={i for i, nd in self.nodes.items() if nd.virtual})

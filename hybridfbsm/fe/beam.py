@@ -16,8 +16,9 @@ integrated from the same shape functions. Axial and torsion are linear.
 Everything is a small function that returns plain arrays:
 :func:`circular_section` (solid or hollow, with the Cowper shear
 coefficient), :func:`timoshenko_local` (12x12 M and K in the local frame),
-:func:`rotation_matrix` / :func:`transformation` (local -> global) and
-:func:`beam_global`.
+:func:`rotation_matrix` / :func:`transformation` (local -> global),
+:func:`beam_global` and :func:`beam_gyroscopic` (the gyroscopic matrix of a
+beam spinning about its own axis, docs/shaft_model.md "The shaft line at speed").
 """
 from __future__ import annotations
 
@@ -293,3 +294,38 @@ def beam_global(x1, x2, s: Section, ref=None, shear: bool = True, rotary_inertia
     Ml, Kl = timoshenko_local(L, s, shear=shear, rotary_inertia=rotary_inertia)
     T = transformation(R)
     return T.T @ Ml @ T, T.T @ Kl @ T, T
+
+
+def gyroscopic_local(L: float, s: Section, shear: bool = True, rotary_inertia: bool = True) -> np.ndarray:
+    """Local 12x12 gyroscopic matrix per unit spin (1 rad/s about the local +x).
+
+    A slice of a spinning axisymmetric beam is a thin disc of polar inertia
+    ``rho Ip dx``: its moments are ``M_y = ... + rho Ip Omega d(theta_z)/dt``
+    and ``M_z = ... - rho Ip Omega d(theta_y)/dt`` (Nelson & McVaugh 1976;
+    Lalanne & Ferraris 1998, ch. 2), so
+    ``G = rho Ip int (N_ty^T N_tz - N_tz^T N_ty) dx`` with the section-rotation
+    shape functions of the element (the same ones as its rotary inertia).
+    Skew-symmetric; the equations are ``M q'' + (C + Omega G) q' + K q = f``.
+    ``rotary_inertia=False`` gives zero (no rotary inertia, no gyroscopic moment).
+    """
+    if not (L > 0):
+        raise ConfigError(f"beam element length must be > 0, got {L!r}")
+    G = np.zeros((12, 12))
+    if not rotary_inertia:
+        return G
+    phi_z = 0.0 if not shear else 12.0 * s.E * s.Iz / (s.kz * s.G * s.A * L * L)
+    phi_y = 0.0 if not shear else 12.0 * s.E * s.Iy / (s.ky * s.G * s.A * L * L)
+    nz = np.zeros((_GX.size, 12))
+    ny = np.zeros((_GX.size, 12))
+    nz[:, list(BENDING_XY)] = _plane_shapes(_GX, L, phi_z)[2]                        # theta_z = t
+    ny[:, list(BENDING_XZ)] = -_plane_shapes(_GX, L, phi_y)[2] * [1.0, -1.0, 1.0, -1.0]   # theta_y = -t
+    w = _GW * L
+    a = s.rho * s.Ip * np.einsum("g,gi,gj->ij", w, ny, nz)
+    return a - a.T
+
+
+def beam_gyroscopic(x1, x2, s: Section, ref=None, shear: bool = True, rotary_inertia: bool = True) -> np.ndarray:
+    """Global 12x12 gyroscopic matrix per unit spin about the element axis (from ``x1`` to ``x2``)."""
+    T = transformation(rotation_matrix(x1, x2, ref))
+    L = float(np.linalg.norm(np.asarray(x2, float) - np.asarray(x1, float)))
+    return T.T @ gyroscopic_local(L, s, shear, rotary_inertia) @ T

@@ -200,7 +200,11 @@ class BladeArray:
         Number of uniform beam elements along the blade.
     torsion : bool
         Add the blade-torsion DOF ``phi`` per node (section properties
-        ``GJ, rho_Ip, E_Ip, E_B, E_Q1, E_Q2``); standstill only.
+        ``GJ, rho_Ip, E_Ip, E_B, E_Q1, E_Q2``). At speed the spin terms are
+        those of the sections' translations (centroid motion): the spin
+        terms of the sections' own rotary inertia ``rho_Ip`` (their
+        gyroscopic moment and the "propeller moment" on the twist, of
+        relative size ``speed^2 / omega^2``) are left out.
 
     Notes
     -----
@@ -316,9 +320,6 @@ class BladeArray:
             DOF names, aligned with the rows: the 6 hub DOFs
             (:data:`HUB_DOFS`) first, then the blade pattern DOFs.
         """
-        if speed and self.torsion:
-            raise ValueError("rotation effects with blade torsion are not implemented (standstill only); "
-                             "use torsion=False for speed != 0")
         field = _blade_field(self.section, self.nodes, self.torsion)
         pats = self._order_patterns(order, field)
         factor = self.pattern_factor(order)
@@ -337,9 +338,7 @@ class BladeArray:
         inertial patterns (the hub DOFs are inertial), so its hub-clamped
         frequencies are the rotating-blade ones shifted by +- speed / 2 pi.
         """
-        if self.torsion:
-            raise ValueError("rotation effects with blade torsion are not implemented (standstill only)")
-        field = _blade_field(self.section, self.nodes)
+        field = _blade_field(self.section, self.nodes, self.torsion)
         pats = self._order_patterns(order, field)
         n_dof = pats[0].Ur.shape[1]
         skew = np.zeros((n_dof, n_dof))

@@ -63,6 +63,22 @@ def point_mass(m: float, inertia=(0.0, 0.0, 0.0), offset=None) -> np.ndarray:
     return M
 
 
+def spin_gyroscopic(polar: float, axis: int = 0) -> np.ndarray:
+    """6x6 gyroscopic matrix per unit spin of a rigid body spinning about the global ``axis``.
+
+    A body of polar moment ``polar`` (kg m^2) spinning at Omega about +x has
+    ``M_y = J_d theta_y'' + polar Omega theta_z'``, ``M_z = J_d theta_z'' -
+    polar Omega theta_y'`` (Euler's law for the tilted spin axis; Lalanne &
+    Ferraris 1998, eq. 1.13), i.e. ``G[ry, rz] = polar = -G[rz, ry]``.
+    A rigid offset does not change it (the rotations of the body are the
+    node's).
+    """
+    G = np.zeros((6, 6))
+    a, b = 3 + (axis + 1) % 3, 3 + (axis + 2) % 3
+    G[a, b], G[b, a] = polar, -polar
+    return G
+
+
 def diagonal6(values: dict | list | tuple | np.ndarray | float, what: str = "stiffness") -> np.ndarray:
     """6x6 matrix from per-direction values.
 

@@ -127,6 +127,13 @@ class FEModel:
     dof_names : dict
         (group, node, axis) -> name, for internal DOFs of superelements.
     damping : Damping
+    G : scipy.sparse or None
+        Gyroscopic matrix per unit spin (skew, N s/m per rad/s) of the parts
+        that spin about ``axial_axis``; the equations are
+        ``M q'' + (C + spin G) q' + K q = f`` (docs/shaft_model.md).
+    spin : float
+        Spin speed (rad/s) the model was built at (K includes the spin
+        stiffening of blades at that speed).
     """
 
     M: sp.spmatrix
@@ -147,6 +154,8 @@ class FEModel:
     dense_limit: int = DENSE_LIMIT
     rigid_tol: float = 1e-12
     eig_shift: float = (2 * np.pi) ** 2
+    G: sp.spmatrix | None = None
+    spin: float = 0.0
     _eig: Eigen | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ basics
@@ -252,8 +261,48 @@ class FEModel:
         lam, phi = lam[order], phi[:, order]
         return Eigen(np.sqrt(lam) / (2 * np.pi), phi, complete, int((lam == 0).sum()))
 
+    # --------------------------------------------------- speed and asymmetry
+    @property
+    def speed_rpm(self) -> float:
+        """Spin speed (rpm)."""
+        return self.spin * 60.0 / (2 * np.pi)
+
+    @property
+    def gyroscopic(self) -> bool:
+        """True when the model spins and has spinning inertia (its FRFs are non-reciprocal)."""
+        return bool(self.spin) and self.G is not None
+
+    def asymmetry(self) -> dict[str, float]:
+        """Relative size of the skew part ``|A - A^T| / |A|`` of K, C and H (0 for symmetric matrices).
+
+        A non-zero value (e.g. a journal bearing's cross-coupled
+        ``k_yz != k_zy``) means circulatory forces: complex modes, possibly
+        unstable, and no real modal superposition.
+        """
+        out = {}
+        for name in ("K", "C", "H"):
+            A = getattr(self, name)
+            if A is None:
+                continue
+            big = abs(A).max()
+            out[name] = float(abs(A - A.T).max() / big) if big else 0.0
+        return out
+
+    @property
+    def symmetric(self) -> bool:
+        """True when K, C and H are symmetric (to 1e-12) and nothing spins: real modes are exact."""
+        return not self.gyroscopic and all(v <= 1e-12 for v in self.asymmetry().values())
+
+    def complex_modes(self, fmax: float | None = None, damped: bool = True):
+        """Complex (state-space) modes with whirl labels; see :func:`hybridfbsm.fe.rotor.complex_modes`."""
+        from .rotor import complex_modes
+
+        return complex_modes(self, fmax=fmax, damped=damped)
+
     def _dense_eigen(self) -> Eigen:
         M, K = self.dense()
+        if self.K is not None and (abs(self.K - self.K.T).max() > 0):
+            K = 0.5 * (K + K.T)         # the real modes are those of the symmetric part (the skew part is not in them)
         s = self._condensation()
         if len(s) == 0:
             lam, phi = real_modes(K, M, self.eig_shift)
@@ -282,7 +331,7 @@ class FEModel:
         k = n if n is not None else min(20, self.n_dof - 2)
         while True:
             k = min(k, self.n_dof - 2)
-            lam, phi = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
+            lam, phi = spla.eigsh((0.5 * (self.K + self.K.T)).tocsc(), k=k, M=self.M.tocsc(), sigma=sigma, which="LM")
             if n is not None or lam.max() >= (2 * np.pi * fmax) ** 2 or k >= self.n_dof - 2:
                 return self._finish(lam, phi, False)
             k *= 2
@@ -406,13 +455,18 @@ class FEModel:
             DOFs (node ids or node names, e.g. ``"stern_bearing:+Y"``);
             default all.
         kind : {"receptance", "mobility", "accelerance"}
-        method : {"auto", "direct", "modal"}
-            ``direct``: solve ``(K - w^2 M + j w C + j H) X = B`` per line for
-            the input columns only. ``modal``: superposition of the modes
+        method : {"auto", "direct", "modal", "state"}
+            ``direct``: solve ``(K - w^2 M + j w (C + spin G) + j H) X = B`` per
+            line for the input columns only. ``state``: the same receptance
+            from all complex modes of the first-order (state-space) form, one
+            eigen solve for every line (:mod:`hybridfbsm.fe.rotor`). ``modal``: superposition of the modes
             (all of them, or ``n_modes`` / those up to ``fmax_modes`` plus a
             static upper residual); discrete damping is then handled by a
-            per-line solve in modal coordinates. ``auto``: modal when all
-            damping is proportional, direct otherwise.
+            per-line solve in modal coordinates; refused for a spinning or
+            non-symmetric model. ``auto``: ``state`` (or ``direct`` beyond
+            ``dense_limit`` DOFs) for a spinning or non-symmetric model (its
+            FRFs are not reciprocal), else modal when all damping is
+            proportional, direct otherwise.
         """
         check_kind(kind)
         freq = self._check_grid(freq)
@@ -420,10 +474,20 @@ class FEModel:
         io, so = self.dofs.locate(outs)
         ii, si = self.dofs.locate(ins)
         nonprop = self.C is not None or self.H is not None
+        if method == "auto" and not self.symmetric:
+            method = "state" if self.n_dof <= self.dense_limit else "direct"
         if method == "auto":
             method = "direct" if nonprop and n_modes is None and fmax_modes is None else "modal"
+        if method == "modal" and not self.symmetric:
+            raise ConfigError(f"{self.name or 'model'}: modal superposition of real modes is wrong for a "
+                              f"{'spinning (gyroscopic)' if self.gyroscopic else 'non-symmetric'} model; use "
+                              "method='auto', 'state' or 'direct'")
         if method == "direct":
             data = self._frf_direct(freq, io, ii)
+        elif method == "state":
+            from .rotor import state_space_receptance
+
+            data = state_space_receptance(self, freq, io, ii)
         elif method == "modal":
             data = self._frf_modal(freq, io, ii, n_modes, fmax_modes, residuals)
         else:
@@ -433,7 +497,8 @@ class FEModel:
 
     def _frf_direct(self, freq, io, ii):
         Cx, Hx = self._damping_C()
-        return direct_receptance(freq, self.M, self.K, _add(self.C, Cx), _add(self.H, Hx), io, ii,
+        Cg = self.spin * self.G if self.gyroscopic else None
+        return direct_receptance(freq, self.M, self.K, _add(_add(self.C, Cx), Cg), _add(self.H, Hx), io, ii,
                                  dense_limit=self.dense_limit)
 
     def _frf_modal(self, freq, io, ii, n_modes, fmax_modes, residuals):

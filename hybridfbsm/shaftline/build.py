@@ -154,10 +154,15 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
         coupling through :func:`connectors` (the motor keeps its mounts
         unless ``motor.mount = "connector"``).
     speed_rpm : float, optional
-        Shaft speed (rpm) at which bearings tabulated against speed
-        (``table``, see :mod:`.bearing_table`) are taken; needed only by those.
-        A bearing tabulated against frequency cannot be grounded in an FE
-        model (its stiffness changes per line): couple it instead.
+        Shaft speed (rpm, >= 0; default the configuration's ``[shaft]
+        speed_rpm``, else standstill). The shaft, the lumped rigid bodies
+        and the propeller spin at it: the model gets the gyroscopic matrix
+        ``G`` (per rad/s) and ``spin`` (rad/s), harmonic blades their spin
+        stiffening (docs/shaft_model.md, "The shaft line at speed"); bearings
+        tabulated against speed (``table``, see :mod:`.bearing_table`) are
+        taken at it. A bearing tabulated against frequency cannot be
+        grounded in an FE model (its stiffness changes per line): couple it
+        instead.
 
     Returns
     -------
@@ -171,6 +176,8 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
         raise ConfigError(f"bearings must be 'grounded' or 'free', got {bearings!r}")
     cfg = _as_config(config_or_path)
     c = ConfigReader(cfg, cfg["_source"])
+    speed_rpm = shaft_speed(cfg, speed_rpm)
+    spin = 0.0 if speed_rpm is None else 2 * np.pi * speed_rpm / 60.0
     pts, xs, node_of = _shaft_nodes(cfg)
     asm = ModelBuilder(axial_axis=0)
     for i, x in enumerate(xs):
@@ -183,7 +190,7 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
     _add_lumped(c, asm, node_of, xs, named)
     prop_info = None
     if "propeller" in cfg:
-        prop_info, extra = _add_propeller(c, asm, node_of, xs, named, extra)
+        prop_info, extra = _add_propeller(c, asm, node_of, xs, named, extra, spin)
     if "motor" in cfg:
         _add_motor(c, asm, node_of, xs, named, extra, pts, bearings)
     grounded = _bearings(cfg, node_of, xs, speed_rpm) if bearings == "grounded" else []
@@ -199,6 +206,7 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
     group = cfg.get("model", {}).get("group", GROUP)
     model = asm.build(group=group, damping=damping, named_nodes=named, name=f"{title} ({bearings} bearings)")
     _add_skew_parts(model, grounded)
+    model.spin = spin
     model.config = cfg
     model.propeller = prop_info
     model.layout = pts
@@ -239,7 +247,7 @@ def _add_lumped(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarra
         node = _node_ref(c, item.get("at"), node_of, xs, f"{key}.at")
         off = c.get("offset", None, "vec3", item, f"{key}.")
         asm.add_mass(node, c.positive("mass", item, f"{key}.", allow_zero=True),
-                     c.get("inertia", np.zeros(3), "vec3", item, f"{key}."), offset=off, name=name)
+                     c.get("inertia", np.zeros(3), "vec3", item, f"{key}."), offset=off, name=name, spin=True)
         named.setdefault(name, node)
 
 
@@ -254,8 +262,8 @@ def _propeller_orders(c: ConfigReader, p: dict) -> list[int]:
 
 
 def _add_propeller(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict,
-                   extra: int) -> tuple[dict, int]:
-    """Hub mass (and blade superelements); returns the mass split and the next free node id."""
+                   extra: int, spin: float = 0.0) -> tuple[dict, int]:
+    """Hub mass (and blade superelements at spin ``spin`` rad/s); returns the mass split and the next free node id."""
     cfg, p = c.data, c.data["propeller"]
     hub_node = _node_ref(c, p.get("at", "propeller"), node_of, xs, "propeller.at")
     off = c.get("offset", None, "vec3", p, "propeller.")
@@ -267,13 +275,14 @@ def _add_propeller(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.nda
         hub_node = hub
     prop_info = propeller_split(cfg)
     h = prop_info["hub"]
-    asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub")
+    asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub", spin=True)
     if c.get("model", "rigid", str, p, "propeller.") == "harmonic":
         arr = blade_array(cfg)
         for o in _propeller_orders(c, p):
-            M, K, names = arr.superelement(o)
+            M, K, names = arr.superelement(o, spin)
+            G = arr.gyroscopic(o, 1.0) if spin else None      # per rad/s, like the shaft's
             dofs = [(hub_node, a) for a in range(6)] + names[6:]
-            asm.add_superelement(M, K, dofs, name=f"blade k{o}", category=f"blade:k{o}")
+            asm.add_superelement(M, K, dofs, name=f"blade k{o}", category=f"blade:k{o}", G=G)
         prop_info["array"] = arr
     named["propeller"] = hub_node
     return prop_info, extra
@@ -302,6 +311,25 @@ def _add_motor(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray
         k2 = _dir6(c, mo.get("mount_stiffness", {}), "motor.mount_stiffness")
         c2 = _dir6(c, mo.get("mount_damping", {}), "motor.mount_damping") if "mount_damping" in mo else None
         asm.add_spring(mnode, None, k2, c2, name="k2 motor mount")
+
+
+def shaft_speed(cfg: dict, speed_rpm=None) -> float | None:
+    """The shaft speed (rpm): ``speed_rpm`` when given, else the configuration's ``[shaft] speed_rpm``, else None.
+
+    Raises ConfigError for a negative or non-finite speed (the spin is about
+    +x; a reversed shaft is a mirrored model, not a negative speed).
+    """
+    where = "speed_rpm"
+    if speed_rpm is None:
+        speed_rpm = cfg["shaft"].get("speed_rpm")
+        where = "shaft.speed_rpm"
+    if speed_rpm is None:
+        return None
+    if isinstance(speed_rpm, bool) or not isinstance(speed_rpm, (int, float, np.floating, np.integer)) \
+            or not np.isfinite(speed_rpm) or speed_rpm < 0:
+        raise ConfigError(f"{cfg['_source']}: {where}: the shaft speed must be a finite number >= 0 rpm, "
+                          f"got {speed_rpm!r}")
+    return float(speed_rpm)
 
 
 def _bearings(cfg, node_of, xs, speed_rpm=None) -> list[dict]:
@@ -371,6 +399,7 @@ def connectors(config, speed_rpm: float | None = None) -> list[BearingSpec]:
         connector.
     """
     cfg = _as_config(config)
+    speed_rpm = shaft_speed(cfg, speed_rpm)
     pts, xs, node_of = _shaft_nodes(cfg)
     group = cfg.get("model", {}).get("group", GROUP)
     out = []

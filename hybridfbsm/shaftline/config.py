@@ -19,7 +19,7 @@ _SCHEMA = {
          "modes", "reference", "note"},
     "model": {"name", "group", "note"},
     "shaft": {"length", "diameter", "inner_diameter", "density", "youngs_modulus", "poisson_ratio",
-              "shear_coefficient", "n_elements", "max_element_length", "segment", "note"},
+              "shear_coefficient", "n_elements", "max_element_length", "segment", "speed_rpm", "note"},
     "shaft.segment": {"from", "to", "diameter", "inner_diameter", "note"},
     "layout": {"propeller", "propeller_to_stern", "stern_to_intermediate", "intermediate_to_thrust",
                "rigid_coupling", "driven_coupling", "points", "note"},
