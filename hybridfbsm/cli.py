@@ -121,12 +121,77 @@ def _cmd_modes(args) -> int:
     from . import shaftline
     from .cli_tools import load_shaft_config
 
-    rows = shaftline.modes_rows(load_shaft_config(args.config), fmax=args.fmax)
+    cfg = load_shaft_config(args.config)
+    if args.fmax is not None and not (math.isfinite(args.fmax) and args.fmax > 0):
+        raise ConfigError(f"{args.config}: --fmax {args.fmax:g}: expected a frequency > 0 Hz")
+    if args.speed_rpm is not None or not shaftline.build(cfg, "grounded").symmetric:
+        return _speed_modes(args, cfg)
+    rows = shaftline.modes_rows(cfg, fmax=args.fmax)
     if args.json:
         print(json.dumps(rows, default=_json_default))
         return 0
     print(_table(rows, ["index", "frequency_hz", "label", "harmonic_order", "blade_kind", "table4_hz",
                         "diff_percent", "abaqus_hz", "beyond_fmax"]))
+    return 0
+
+
+def _speed_modes(args, cfg) -> int:
+    """``modes --speed-rpm`` (or a non-symmetric model): complex modes with whirl, notes on stderr."""
+    from .shaftline.speed import speed_modes
+
+    if args.speed_rpm is not None and not (math.isfinite(args.speed_rpm) and args.speed_rpm >= 0):
+        raise ConfigError(f"{args.config}: --speed-rpm {args.speed_rpm:g}: the shaft speed must be >= 0 rpm")
+    rows, notes = speed_modes(cfg, args.speed_rpm, fmax=args.fmax)
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(rows, default=_json_default))
+        return 0
+    print(_table([dict(r, damping_percent=None if r["damping_ratio"] is None else 100 * r["damping_ratio"])
+                  for r in rows], ["index", "frequency_hz", "whirl", "orbit", "damping_percent", "stable"]))
+    return 0
+
+
+def _cmd_campbell(args) -> int:
+    from pathlib import Path
+
+    from .cli_tools import load_shaft_config
+    from .shaftline.speed import campbell, check_orders, check_speeds
+
+    speeds = check_speeds(args.speeds[0], args.speeds[1], args.n)
+    orders = check_orders(args.orders)
+    if args.fmax is not None and not (math.isfinite(args.fmax) and args.fmax > 0):
+        raise ConfigError(f"--fmax {args.fmax:g}: expected a frequency > 0 Hz")
+    if args.plot is not None:
+        out = Path(args.plot)
+        if out.suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise ConfigError(f"{out}: --plot writes .png, .pdf or .svg")
+        if out.exists() and not args.force:
+            raise ConfigError(f"{out}: exists; --plot does not replace a file unless --force is given")
+        if not (out.parent if str(out.parent) else Path(".")).is_dir():
+            raise FileNotFoundError(f"cannot write {out}: folder {out.parent} does not exist")
+    cfg = load_shaft_config(args.config)
+    c = campbell(cfg, speeds, orders, fmax=args.fmax)
+    if args.plot is not None:
+        import os
+
+        fig = c.plot()
+        tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+        try:
+            fig.savefig(tmp, dpi=120, bbox_inches="tight")
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+    if args.json:
+        print(json.dumps({"speeds_rpm": c.speeds_rpm, "orders": c.orders, "modes": c.rows(),
+                          "critical_speeds": c.crossings}, default=_json_default))
+        return 0
+    print(f"{args.config}: {c.freq_hz.shape[1]} modes up to {c.fmax:g} Hz at {len(speeds)} speeds "
+          f"{speeds[0]:g}-{speeds[-1]:g} rpm; critical speeds (engine orders {', '.join(f'{o:g}' for o in orders)}):")
+    print(_table(c.crossings, ["order", "speed_rpm", "frequency_hz", "whirl", "branch"]) if c.crossings
+          else "  none in the range")
+    if args.plot is not None:
+        print(f"wrote diagram: {args.plot}")
     return 0
 
 
@@ -433,7 +498,23 @@ def _add_model(sub):
     m.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
     m.add_argument("--fmax", type=float, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
     m.add_argument("--json", action="store_true", help="print a JSON list of mode rows")
+    m.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
+                   help="shaft speed: list the complex modes at it with their whirl (forward, backward, none)")
     m.set_defaults(func=_cmd_modes)
+
+    cb = _sub(sub, "campbell", "Campbell diagram of a propeller-shaft configuration: whirl frequencies against "
+              "speed, engine-order lines and critical speeds",
+              ["hybridfbsm campbell sample_data/propeller_shaft.toml --speeds 0 300 --plot campbell.png",
+               "hybridfbsm campbell sample_data/propeller_shaft.toml --speeds 0 3000 --n 31 --orders 1 5 10 --json"])
+    cb.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
+    cb.add_argument("--speeds", type=float, nargs=2, required=True, metavar=("LO", "HI"), help="speed range, rpm")
+    cb.add_argument("--n", type=int, default=21, help="number of speeds (default 21)")
+    cb.add_argument("--orders", type=float, nargs="+", default=[1.0], help="engine orders (default 1)")
+    cb.add_argument("--fmax", type=float, default=None, help="highest frequency, Hz (default: [modes] fmax, else 200)")
+    cb.add_argument("--json", action="store_true", help="print one JSON object (modes and critical speeds)")
+    cb.add_argument("--plot", default=None, metavar="FILE.png", help="write the diagram")
+    cb.add_argument("--force", action="store_true", help="replace an existing --plot file")
+    cb.set_defaults(func=_cmd_campbell)
 
     f = _sub(sub, "frf", "write the shaft model's FRFs at chosen DOFs",
              ["hybridfbsm frf sample_data/propeller_shaft.toml --out shaft.h5",

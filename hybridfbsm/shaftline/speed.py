@@ -1,0 +1,238 @@
+"""The shaft line at speed: modes with whirl, the Campbell diagram and its critical speeds.
+
+:func:`speed_modes` lists the complex modes of the grounded shaft line at one
+speed (forward / backward whirl, :mod:`hybridfbsm.fe.rotor`);
+:func:`campbell` sweeps a speed range, and :func:`order_crossings` finds
+where a whirl branch meets an engine-order line ``f = order * rpm / 60``
+(a critical speed). Docs: docs/shaft_model.md, "The shaft line at speed".
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from .build import build, connectors, shaft_speed
+from .config import _as_config
+
+#: speed (rpm) at which a Campbell diagram evaluates "0 rpm" (standstill has no whirl sense)
+STANDSTILL_RPM = 1e-3
+
+
+def speed_modes(config, speed_rpm: float | None = None, fmax: float | None = None) -> tuple[list[dict], list[str]]:
+    """Modes of the grounded shaft line at ``speed_rpm`` with their whirl, and notes.
+
+    At standstill a symmetric model has real modes (no whirl: each lateral
+    pair is a standing orbit, ``whirl`` None); a spinning or non-symmetric
+    model has complex modes. ``frequency_hz`` is the undamped one (M,
+    ``Omega G`` and K; a circulatory K stays), ``damping_ratio`` and
+    ``stable`` are those of the model with its damping.
+
+    Returns
+    -------
+    rows : list of dict
+        ``index``, ``frequency_hz``, ``whirl``, ``orbit``, ``damping_ratio``,
+        ``stable``, ``speed_rpm``.
+    notes : list of str
+        Why the modes are complex and which are unstable.
+    """
+    cfg = _as_config(config)
+    if fmax is None:
+        fmax = cfg.get("modes", {}).get("fmax")
+    model = build(cfg, "grounded", speed_rpm=speed_rpm)
+    speed = model.speed_rpm
+    if model.symmetric:
+        e = model.eigen()
+        f = e.freq_hz if fmax is None else e.freq_hz[e.freq_hz <= fmax]
+        return [{"index": i + 1, "frequency_hz": float(x), "whirl": None, "orbit": 0.0,
+                 "damping_ratio": None, "stable": True, "speed_rpm": speed} for i, x in enumerate(f)], []
+    undamped = model.complex_modes(fmax=None if fmax is None else 1.05 * fmax + 1.0, damped=False)
+    damped = model.complex_modes(fmax=None if fmax is None else 1.05 * fmax + 1.0, damped=True)
+    zeta = _match(undamped.eigenvalues, damped.eigenvalues, damped.damping_ratio)
+    rows = []
+    for i in range(len(undamped)):
+        f = float(undamped.freq_hz[i])
+        if fmax is not None and f > fmax:
+            break
+        rows.append({"index": i + 1, "frequency_hz": f, "whirl": undamped.whirl[i],
+                     "orbit": None if undamped.whirl[i] is None else float(undamped.orbit[i]),
+                     "damping_ratio": float(zeta[i]),
+                     "stable": bool(zeta[i] >= -1e-9), "speed_rpm": speed})
+    return rows, _notes(model, undamped, rows, cfg["_source"])
+
+
+def _match(lam_a, lam_b, values):
+    """``values`` of the eigenvalues ``lam_b`` nearest to each of ``lam_a`` (one damped mode per undamped one)."""
+    idx = np.argmin(np.abs(lam_a[:, None] - lam_b[None, :]), axis=1) if len(lam_b) else np.zeros(0, int)
+    return np.asarray(values)[idx] if len(lam_b) else np.full(len(lam_a), np.nan)
+
+
+def _notes(model, undamped, rows, source) -> list[str]:
+    skew = {k: v for k, v in model.asymmetry().items() if v > 1e-12}
+    why = []
+    if model.gyroscopic:
+        why.append(f"the shaft spins at {model.speed_rpm:g} rpm (gyroscopic coupling: forward and backward whirl)")
+    if skew:
+        why.append("the " + " and ".join({"K": "stiffness", "C": "damping", "H": "loss"}[k] for k in skew)
+                   + " matrix is not symmetric (cross-coupled bearing terms such as k_yz != k_zy: circulatory forces)")
+    notes = [f"{source}: complex modes because " + "; ".join(why)]
+    grow = int(np.sum(~undamped.stable[: len(rows)]))
+    bad = [r for r in rows if not r["stable"]]
+    if grow or bad:
+        listed = ", ".join(f"{r['frequency_hz']:.3f} Hz" for r in bad) or "none"
+        notes.append(f"{source}: without damping {grow} listed mode(s) grow (negative damping from the "
+                     f"circulatory forces); with the model's damping {len(bad)} unstable: {listed}")
+    return notes
+
+
+# ---------------------------------------------------------------------------- Campbell diagram
+@dataclass
+class Campbell:
+    """Natural frequencies against speed with whirl labels, and the engine-order lines.
+
+    Attributes
+    ----------
+    speeds_rpm : (n_s,) array
+    freq_hz : (n_s, n_b) array
+        Branch k = the k-th lowest mode at each speed (NaN where fewer modes
+        lie below ``fmax``); the union of these curves is the set of mode
+        curves, so their order-line crossings are the critical speeds.
+    whirl : (n_s, n_b) object array
+        ``"forward"``, ``"backward"`` or None at each point.
+    orders : tuple of float
+        Engine orders (1 = once per revolution).
+    fmax : float
+    crossings : list of dict
+        From :func:`order_crossings`.
+    """
+
+    speeds_rpm: np.ndarray
+    freq_hz: np.ndarray
+    whirl: np.ndarray
+    orders: tuple
+    fmax: float
+    source: str = ""
+    crossings: list = field(default_factory=list)
+
+    def rows(self) -> list[dict]:
+        """One row per speed and branch: ``speed_rpm``, ``branch``, ``frequency_hz``, ``whirl``."""
+        out = []
+        for j, s in enumerate(self.speeds_rpm):
+            for k in range(self.freq_hz.shape[1]):
+                if np.isfinite(self.freq_hz[j, k]):
+                    out.append({"speed_rpm": float(s), "branch": k + 1, "frequency_hz": float(self.freq_hz[j, k]),
+                                "whirl": self.whirl[j, k]})
+        return out
+
+    def plot(self, ax=None):
+        """The Campbell diagram: branches, forward (^) / backward (v) / no whirl, order lines, crossings."""
+        from ..plots import _axes
+
+        fig, ax = _axes(ax, figsize=(8.0, 5.0))
+        s = self.speeds_rpm
+        for k in range(self.freq_hz.shape[1]):
+            ax.plot(s, self.freq_hz[:, k], color="0.6", lw=0.8)
+        marks = {"forward": ("C0", "^", "forward whirl"), "backward": ("C3", "v", "backward whirl"),
+                 None: ("0.4", ".", "no whirl (axial / torsional)")}
+        for w, (c, m, lab) in marks.items():
+            sel = np.array([[x == w for x in row] for row in self.whirl], bool) & np.isfinite(self.freq_hz)
+            if sel.any():
+                jj, kk = np.nonzero(sel)
+                ax.plot(s[jj], self.freq_hz[jj, kk], m, color=c, ms=4, ls="none", label=lab)
+        ends = np.array([s[0], s[-1]])
+        for o in self.orders:
+            ax.plot(ends, o * ends / 60.0, color="k", lw=0.9, alpha=0.8)
+            top = min(0.97 * self.fmax, o * ends[1] / 60.0)
+            ax.annotate(f"{o:g}x", (top * 60.0 / o, top), fontsize=8, ha="right", va="bottom")
+        if self.crossings:
+            ax.plot([c["speed_rpm"] for c in self.crossings], [c["frequency_hz"] for c in self.crossings], "o",
+                    mfc="none", mec="k", ms=8, label="critical speeds")
+        ax.set_xlim(ends[0], ends[1])
+        ax.set_ylim(0, self.fmax)
+        ax.set_xlabel("shaft speed (rpm)")
+        ax.set_ylabel("natural frequency (Hz)")
+        ax.set_title(f"Campbell diagram{': ' + self.source if self.source else ''}", fontsize=9)
+        ax.legend(fontsize=8, loc="upper left", framealpha=0.9)
+        ax.grid(alpha=0.3)
+        return fig
+
+
+def check_speeds(lo: float, hi: float, n: int, where: str = "--speeds") -> np.ndarray:
+    """``n`` speeds from ``lo`` to ``hi`` rpm; ConfigError for negative, reversed or non-finite values."""
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise ConfigError(f"{where}: speeds must be finite numbers, got {lo:g} {hi:g}")
+    if lo < 0:
+        raise ConfigError(f"{where}: speed {lo:g} rpm is negative; give speeds >= 0 rpm")
+    if hi <= lo:
+        raise ConfigError(f"{where}: the range must increase (LO < HI), got {lo:g} {hi:g} rpm")
+    if n < 2:
+        raise ConfigError(f"--n: need at least 2 speeds, got {n}")
+    return np.linspace(lo, hi, n)
+
+
+def check_orders(orders, where: str = "--orders") -> tuple:
+    """Engine orders, each a finite number > 0."""
+    out = []
+    for o in orders:
+        if isinstance(o, bool) or not isinstance(o, (int, float)) or not np.isfinite(o) or o <= 0:
+            raise ConfigError(f"{where}: an engine order must be a number > 0 (1 = once per revolution), got {o!r}")
+        out.append(float(o))
+    return tuple(out)
+
+
+def campbell(config, speeds_rpm, orders=(1.0,), fmax: float | None = None) -> Campbell:
+    """Campbell diagram of the grounded shaft line over ``speeds_rpm``.
+
+    At each speed the complex modes (undamped) are sorted into forward,
+    backward and no-whirl classes; the k-th of each class is one branch.
+    A speed of 0 rpm is solved at :data:`STANDSTILL_RPM` (its frequencies
+    differ from standstill by far less than 1e-6 relative) so that each
+    degenerate lateral pair is split into its forward and backward member.
+    """
+    cfg = _as_config(config)
+    speeds = np.asarray(speeds_rpm, float)
+    for s in speeds:
+        shaft_speed(cfg, float(s))
+    for s in (speeds[0], speeds[-1]):          # a speed outside a journal table: refused before computing
+        connectors(cfg, speed_rpm=float(s))
+    if fmax is None:
+        fmax = float(cfg.get("modes", {}).get("fmax") or 200.0)
+    per_speed = []
+    for s in speeds:
+        # standstill has no whirl sense (degenerate pairs): 0 rpm is solved at STANDSTILL_RPM to label the branches
+        model = build(cfg, "grounded", speed_rpm=max(float(s), STANDSTILL_RPM))
+        cm = model.complex_modes(fmax=fmax, damped=False)
+        per_speed.append([(f, w or "none") for f, w in zip(cm.freq_hz, cm.whirl, strict=True)])
+    n_b = max((len(r) for r in per_speed), default=0)
+    freq = np.full((len(speeds), n_b), np.nan)
+    whirl = np.full((len(speeds), n_b), None, dtype=object)
+    for j, rows in enumerate(per_speed):
+        for k, (f, w) in enumerate(rows):
+            freq[j, k], whirl[j, k] = f, (None if w == "none" else w)
+    out = Campbell(speeds, freq, whirl, tuple(orders), fmax, source=cfg["_source"])
+    out.crossings = order_crossings(out)
+    return out
+
+
+def order_crossings(c: Campbell) -> list[dict]:
+    """Where a branch meets an engine-order line (linear between speeds).
+
+    Returns ``order``, ``speed_rpm``, ``frequency_hz``, ``branch`` and the
+    ``whirl`` of the branch at the nearer computed speed.
+    """
+    out = []
+    s = c.speeds_rpm
+    for o in c.orders:
+        line = o * s / 60.0
+        for k in range(c.freq_hz.shape[1]):
+            d = c.freq_hz[:, k] - line
+            for j in range(len(s) - 1):
+                a, b = d[j], d[j + 1]
+                if not (np.isfinite(a) and np.isfinite(b)) or a * b > 0 or a == b or (b == 0 and j + 2 < len(s)):
+                    continue
+                t = a / (a - b)
+                sp = s[j] + t * (s[j + 1] - s[j])
+                out.append({"order": o, "speed_rpm": float(sp), "frequency_hz": float(o * sp / 60.0),
+                            "branch": k + 1, "whirl": c.whirl[j + (t > 0.5), k]})
+    return sorted(out, key=lambda r: (r["speed_rpm"], r["order"]))
