@@ -89,8 +89,9 @@ def read_inputs(job) -> Inputs:
         shaft_path = job.file("shaft", "config")
         files["shaft"] = shaft_path
         cfg = shaftline.load_config(shaft_path)
-        model = shaftline.build(cfg, bearings="free")
-        bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=job.table("shaft").get("speed_rpm"))}
+        speed = job.table("shaft").get("speed_rpm")      # one speed: the spinning shaft and its journal tables
+        model = shaftline.build(cfg, bearings="free", speed_rpm=speed)
+        bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=speed)}
     _check_connections(job, bearings, shaft_path)
     test_frf = test_modal = None
     if job.spec.get("test") is not None:
