@@ -56,6 +56,9 @@ _SCHEMA = {
                  "orientation_deg": (_NUM, False), "position_mm": (_NUM, False), "tilt_deg": (_NUM, False),
                  "impact_position_mm": (_NUM, False), "instrument_draws": (_INT, False),
                  "instrument_seed": (_INT, False)},
+    "operation": {"speed_rpm": (_LIST, False), "n_speeds": (_INT, False), "speeds_rpm": (_LIST, False),
+                  "service_rpm": (_LIST, False), "margin": (_NUM, False), "orders": (_LIST, False),
+                  "note": (_STR, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
 _REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job
@@ -131,6 +134,10 @@ def check_job(path: Path, spec: dict):
             for k, sw in enumerate(value):
                 _check_sweep_values(path, k, sw)
     check_values(path, spec)
+    if "operation" in spec:
+        from .operation import parse_operation
+
+        parse_operation(spec["operation"], path)
 
 
 def _check_sweep_values(path: Path, k: int, sw: dict):

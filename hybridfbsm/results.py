@@ -556,6 +556,7 @@ class JobResult:
     export: object | None = None        # hybridfbsm.export.Export
     uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
     identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
+    campbell: object | None = None  # pipeline.stages.campbell.CampbellResult when the job has [operation]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -578,6 +579,8 @@ class JobResult:
         out.update(sweeps_summary(self.sweeps or []))
         if self.identify is not None:
             out.update(self.identify.summary())
+        if self.campbell is not None:
+            out.update(self.campbell.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

@@ -500,7 +500,15 @@ STAGES: list[Stage] = [
     Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling",
           _without("uncertainty", "[uncertainty]")),
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
+    Stage("campbell", lambda r: _campbell(r), "interference diagram of the coupled system at speed",
+          _without("operation", "[operation]")),
 ]
+
+
+def _campbell(res: JobResult):
+    from .pipeline.stages import campbell
+
+    return campbell.run(res)
 
 
 def _uncertainty(res: JobResult):

@@ -380,5 +380,9 @@ def build_report(res: JobResult) -> Report:
     export_section(rep, res)
     _uncertainty_section(rep, res)
     _identify_section(rep, res)
+    if getattr(res, "campbell", None) is not None:
+        from .pipeline.stages.campbell import report_section
+
+        report_section(rep, res)
     rep.summary = res.summary()
     return rep

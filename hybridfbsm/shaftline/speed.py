@@ -153,7 +153,8 @@ class Campbell:
         ax.set_xlabel("shaft speed (rpm)")
         ax.set_ylabel("natural frequency (Hz)")
         ax.set_title(f"Campbell diagram{': ' + self.source if self.source else ''}", fontsize=9)
-        ax.legend(fontsize=8, loc="upper left", framealpha=0.9)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        fig.subplots_adjust(left=0.08, right=0.74)
         ax.grid(alpha=0.3)
         return fig
 
