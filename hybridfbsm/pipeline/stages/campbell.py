@@ -190,7 +190,12 @@ def _connectors(res, speed_rpm: float):
 
 
 def hub_receptance(res, family: ShaftAtSpeed, speed_rpm: float):
-    """Coupled receptance of the hub (X, Y, Z outputs and inputs) at ``speed_rpm``; the hull side reused."""
+    """Coupled receptance at ``speed_rpm``: outputs the hub's X, Y, Z then Y, Z of each bearing's shaft node, inputs
+    the hub's X, Y, Z; the hull side of the setup reused.
+
+    The bearing nodes only add outputs (the shaft FRFs are computed there for
+    the coupling anyway): modes the hub hardly feels are identified too.
+    """
     from ...coupling import Assembly, Substructure
     from ...dofs import Dof
 
@@ -198,23 +203,24 @@ def hub_receptance(res, family: ShaftAtSpeed, speed_rpm: float):
     cons = _connectors(res, speed_rpm)
     hub = _hub(res)
     hub_dofs = [Dof(hub, a, 1, "shaft") for a in range(3)]
-    labels = list(dict.fromkeys([d.label for c in cons for d in c.dofs_b if d.group == "shaft"]
-                                + [d.label for d in hub_dofs]))
+    iface = [d for c in cons for d in c.dofs_b if d.group == "shaft"]
+    extra = [Dof(n, a, 1, "shaft") for n in dict.fromkeys(d.node for d in iface) if n != hub for a in (1, 2)]
+    labels = list(dict.fromkeys([d.label for d in iface + hub_dofs + extra]))
     shaft = family.at(speed_rpm).frf(res.inputs.freq, labels, labels, kind="receptance")
     asm = Assembly([st.assembly.subs["hull"], Substructure("shaft", shaft)], cons)
-    glob = [f"shaft/{d.label}" for d in hub_dofs]
-    return asm.couple(glob, glob, kind="receptance", diagnostics=False).frf
+    return asm.couple([f"shaft/{d.label}" for d in hub_dofs + extra], [f"shaft/{d.label}" for d in hub_dofs],
+                      kind="receptance", diagnostics=False).frf
 
 
 def directional(frf):
-    """Forward and backward directional FRFs of a hub receptance with outputs/inputs (X, Y, Z), (n_f,) each."""
+    """Forward and backward directional FRFs, (n_f,) each, of a receptance whose first rows and columns are X, Y, Z."""
     H = frf.data
     s = 0.5 * (H[:, 1, 1] + H[:, 2, 2])
     d = 0.5j * (H[:, 2, 1] - H[:, 1, 2])
     return s + d, s - d
 
 
-def identify_at_speed(frf, band) -> list[dict]:
+def identify_at_speed(frf, band, max_order: int | None = None) -> list[dict]:
     """Coupled modes of one hub receptance, with whirl from their share of the directional FRFs.
 
     A close forward/backward pair lies within a line or two (their split is
@@ -225,14 +231,15 @@ def identify_at_speed(frf, band) -> list[dict]:
     """
     from ...modal_id import SelectionRules, identify_modes
 
-    est = identify_modes(frf, band=band, weighting="rms", rules=SelectionRules(contribution_per_reference=True))
+    est = identify_modes(frf, band=band, weighting="rms", rules=SelectionRules(contribution_per_reference=True),
+                         max_order=max_order)
     out = []
     for k in range(est.n_modes):
         R = est.residues[k]
         rf = 0.5 * ((R[1, 1] + R[2, 2]) + 1j * (R[2, 1] - R[1, 2]))
         rb = 0.5 * ((R[1, 1] + R[2, 2]) - 1j * (R[2, 1] - R[1, 2]))
         ratio = float(np.abs(rf) / max(np.abs(rb), 1e-300))
-        phi = np.abs(est.shapes[:, k]) ** 2
+        phi = np.abs(est.shapes[:3, k]) ** 2          # the hub's X, Y, Z
         whirl = None if phi[0] > AXIAL_SHARE * phi.sum() else ("forward" if ratio > 1 else "backward")
         out.append({"frequency_hz": float(est.frequency_hz[k]), "damping": float(est.damping[k]), "whirl": whirl,
                     "directional_ratio": ratio})
@@ -281,7 +288,8 @@ def run(res):
     family = ShaftAtSpeed(cfg)
     per_speed = []
     for s in settings.speeds_rpm:
-        per_speed.append(identify_at_speed(hub_receptance(res, family, s), band))
+        per_speed.append(identify_at_speed(hub_receptance(res, family, s), band,
+                                           res.job.table("modal").get("max_order")))
     elapsed = (time.perf_counter() - t0) / len(settings.speeds_rpm)
     speeds = np.asarray(settings.speeds_rpm)
     tracks, modes = [], []
