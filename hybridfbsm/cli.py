@@ -159,7 +159,7 @@ def _cmd_campbell(args) -> int:
     from .shaftline.speed import campbell, check_orders, check_speeds
 
     speeds = check_speeds(args.speeds[0], args.speeds[1], args.n)
-    orders = check_orders(args.orders)
+    orders = None if args.orders is None else check_orders(args.orders)
     if args.fmax is not None and not (math.isfinite(args.fmax) and args.fmax > 0):
         raise ConfigError(f"--fmax {args.fmax:g}: expected a frequency > 0 Hz")
     if args.plot is not None:
@@ -187,7 +187,7 @@ def _cmd_campbell(args) -> int:
                           "critical_speeds": c.crossings}, default=_json_default))
         return 0
     print(f"{args.config}: {c.freq_hz.shape[1]} modes up to {c.fmax:g} Hz at {len(speeds)} speeds "
-          f"{speeds[0]:g}-{speeds[-1]:g} rpm; critical speeds (engine orders {', '.join(f'{o:g}' for o in orders)}):")
+          f"{speeds[0]:g}-{speeds[-1]:g} rpm; critical speeds (engine orders {', '.join(f'{o:g}' for o in c.orders)}):")
     print(_table(c.crossings, ["order", "speed_rpm", "frequency_hz", "whirl", "branch"]) if c.crossings
           else "  none in the range")
     if args.plot is not None:
@@ -509,8 +509,11 @@ def _add_model(sub):
     cb.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
     cb.add_argument("--speeds", type=float, nargs=2, required=True, metavar=("LO", "HI"), help="speed range, rpm")
     cb.add_argument("--n", type=int, default=21, help="number of speeds (default 21)")
-    cb.add_argument("--orders", type=float, nargs="+", default=[1.0], help="engine orders (default 1)")
-    cb.add_argument("--fmax", type=float, default=None, help="highest frequency, Hz (default: [modes] fmax, else 200)")
+    cb.add_argument("--orders", type=float, nargs="+", default=None,
+                    help="engine orders (default 1, Z and 2Z; Z = [propeller] n_blades)")
+    cb.add_argument("--fmax", type=float, default=None,
+                    help="highest frequency, Hz (default 1.25 x the highest order line at HI, at least 1.1 x the "
+                         "3rd natural frequency)")
     cb.add_argument("--json", action="store_true", help="print one JSON object (modes and critical speeds)")
     cb.add_argument("--plot", default=None, metavar="FILE.png", help="write the diagram")
     cb.add_argument("--force", action="store_true", help="replace an existing --plot file")

@@ -8,7 +8,9 @@ where a whirl branch meets an engine-order line ``f = order * rpm / 60``
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -182,14 +184,23 @@ def check_orders(orders, where: str = "--orders") -> tuple:
     return tuple(out)
 
 
-def campbell(config, speeds_rpm, orders=(1.0,), fmax: float | None = None) -> Campbell:
+def default_orders(cfg: dict) -> tuple:
+    """Engine orders 1, Z and 2Z (Z = ``[propeller] n_blades``), or only 1 without a blade count."""
+    z = cfg.get("propeller", {}).get("n_blades")
+    z = int(z) if isinstance(z, int) and not isinstance(z, bool) and z > 0 else None
+    return (1.0, float(z), 2.0 * z) if z else (1.0,)
+
+
+def campbell(config, speeds_rpm, orders=None, fmax: float | None = None) -> Campbell:
     """Campbell diagram of the grounded shaft line over ``speeds_rpm``.
 
-    At each speed the complex modes (undamped) are sorted into forward,
-    backward and no-whirl classes; the k-th of each class is one branch.
-    A speed of 0 rpm is solved at :data:`STANDSTILL_RPM` (its frequencies
-    differ from standstill by far less than 1e-6 relative) so that each
-    degenerate lateral pair is split into its forward and backward member.
+    Branch k is the k-th lowest complex mode (undamped) at each speed, with
+    its whirl. A speed of 0 rpm is solved at :data:`STANDSTILL_RPM` (its
+    frequencies differ from standstill by far less than 1e-6 relative) so
+    that each degenerate lateral pair is split into its forward and backward
+    member. ``orders`` default to :func:`default_orders`; ``fmax`` (Hz) to
+    1.25 times the highest order line at the top speed, but at least 1.1
+    times the third natural frequency.
     """
     cfg = _as_config(config)
     speeds = np.asarray(speeds_rpm, float)
@@ -197,12 +208,25 @@ def campbell(config, speeds_rpm, orders=(1.0,), fmax: float | None = None) -> Ca
         shaft_speed(cfg, float(s))
     for s in (speeds[0], speeds[-1]):          # a speed outside a journal table: refused before computing
         connectors(cfg, speed_rpm=float(s))
+    orders = default_orders(cfg) if orders is None else tuple(orders)
+    tabled = any("table" in b for b in cfg.get("bearing", []))
+    base = build(cfg, "grounded", speed_rpm=0.0 if not tabled else float(speeds[0]))
     if fmax is None:
-        fmax = float(cfg.get("modes", {}).get("fmax") or 200.0)
+        third = base.eigen().freq_hz[2] if base.n_dof > 2 else 0.0
+        fmax = float(max(1.25 * max(orders) * speeds[-1] / 60.0, 1.1 * third))
+    if not tabled:  # K is affine in speed^2 and G is per rad/s: two builds serve every speed
+        unit = build(cfg, "grounded", speed_rpm=60.0 / (2 * np.pi))
+        K2 = (unit.K - base.K).tocsr()
     per_speed = []
     for s in speeds:
         # standstill has no whirl sense (degenerate pairs): 0 rpm is solved at STANDSTILL_RPM to label the branches
-        model = build(cfg, "grounded", speed_rpm=max(float(s), STANDSTILL_RPM))
+        rpm = max(float(s), STANDSTILL_RPM)
+        if tabled:
+            model = build(cfg, "grounded", speed_rpm=rpm)
+        else:
+            model = copy.copy(base)
+            model.spin = 2 * np.pi * rpm / 60.0
+            model.K, model.G, model._eig = (base.K + model.spin**2 * K2).tocsr(), unit.G, None
         cm = model.complex_modes(fmax=fmax, damped=False)
         per_speed.append([(f, w or "none") for f, w in zip(cm.freq_hz, cm.whirl, strict=True)])
     n_b = max((len(r) for r in per_speed), default=0)
@@ -211,7 +235,7 @@ def campbell(config, speeds_rpm, orders=(1.0,), fmax: float | None = None) -> Ca
     for j, rows in enumerate(per_speed):
         for k, (f, w) in enumerate(rows):
             freq[j, k], whirl[j, k] = f, (None if w == "none" else w)
-    out = Campbell(speeds, freq, whirl, tuple(orders), fmax, source=cfg["_source"])
+    out = Campbell(speeds, freq, whirl, orders, fmax, source=Path(cfg["_source"]).name)
     out.crossings = order_crossings(out)
     return out
 
