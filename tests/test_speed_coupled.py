@@ -134,3 +134,24 @@ def test_coupled_prediction_at_speed_equals_the_monolithic_model(tmp_path, hull_
         assert np.sign((yz * np.conj(t_yz)).real).min() > 0 and np.sign((zy * np.conj(t_zy)).real).min() > 0
     else:
         np.testing.assert_allclose(yz, zy, rtol=1e-8, atol=1e-10 * np.abs(pred.data).max())
+
+
+def test_sample_job_prediction_at_speed_zero_is_the_standstill_one(tmp_path):
+    """[shaft] speed_rpm = 0 gives the standstill job bit for bit (the stored summary stays valid)."""
+    text = (SAMPLE / "shaft_hull_job.toml").read_text()
+    a = text.replace('config = "propeller_shaft.toml"', f'config = "{SAMPLE / "propeller_shaft.toml"}"')
+    a = a.replace('file = "hull_measured.uff"', f'file = "{SAMPLE / "hull_measured.uff"}"')
+    a = a.replace('frf = "assembly_test.uff"', f'frf = "{SAMPLE / "assembly_test.uff"}"')
+    a = a.replace('modal = "assembly_modal.uff"', f'modal = "{SAMPLE / "assembly_modal.uff"}"')
+    a = a.replace('coherence_file = "hull_measured.h5"', f'coherence_file = "{SAMPLE / "hull_measured.h5"}"')
+    b = a.replace("[shaft]\n", "[shaft]\nspeed_rpm = 0.0\n", 1)
+    preds = []
+    for name, body in (("a.toml", a), ("b.toml", b)):
+        (tmp_path / name).write_text(body)
+        job = load_job(tmp_path / name)
+        res = JobResult(job)
+        res.inputs = stages.read_inputs(job)
+        res.setup = stages.setup(res.inputs)
+        preds.append(stages.predict(res).frf.data)
+    assert "speed_rpm = 0.0" in b
+    np.testing.assert_array_equal(preds[0], preds[1])

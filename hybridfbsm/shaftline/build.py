@@ -221,7 +221,8 @@ def _add_skew_parts(model: FEModel, grounded: list):
     :class:`~hybridfbsm.fe.ModelBuilder` symmetrises its matrices, so the
     skew part ``(A - A^T) / 2`` of each grounded bearing (through its rigid
     offset) is added to the built matrices here. Such a model has no real
-    modes: compute its FRFs with ``method="direct"``.
+    modes: ``FEModel.frf`` ("auto") takes the state-space or direct solve
+    and ``FEModel.complex_modes`` gives its modes (issue 19 item 2).
     """
     import scipy.sparse as sp
 

@@ -67,6 +67,7 @@ class CampbellResult:
 
     @property
     def speeds_rpm(self) -> np.ndarray:
+        """The speeds (rpm) of the diagram."""
         return np.asarray(self.settings.speeds_rpm)
 
     def summary(self) -> dict:
@@ -85,6 +86,7 @@ class CampbellResult:
                                                  "directional_ratio"])
 
     def critical_frame(self):
+        """``tables/critical_speeds.csv``: one row per order-line crossing, with its separation margin."""
         import pandas as pd
 
         return pd.DataFrame(self.critical_speeds, columns=["order", "speed_rpm", "frequency_hz", "whirl",
