@@ -138,3 +138,35 @@ def test_bad_speed_input_stops_before_any_output(tmp_path, capsys, old, new, wor
     err = capsys.readouterr().err.strip()
     assert words in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+def test_journal_bearing_takes_its_coefficients_at_each_speed_of_the_diagram(tmp_path):
+    """A stern bearing tabulated against speed: the diagram's connector at each speed is the table's, not the job's."""
+    from hybridfbsm import stages
+    from hybridfbsm.jobs import load_job
+    from hybridfbsm.pipeline.stages.campbell import _connectors
+    from hybridfbsm.results import JobResult
+
+    job = _job_copy(tmp_path)
+    (tmp_path / "journal.csv").write_text("speed_rpm,k_yy,k_zz,k_yz,k_zy\n0,1.0e7,1.0e7,0,0\n"
+                                          "300,2.2e7,2.2e7,3.0e6,-3.0e6\n")
+    shaft = (SAMPLE / "propeller_shaft.toml").read_text()
+    old = 'stiffness = { y = 1.1e7, z = 1.1e7 }  # lateral only'
+    assert old in shaft
+    (tmp_path / "propeller_shaft.toml").unlink()
+    (tmp_path / "propeller_shaft.toml").write_text(shaft.replace(old, 'table = "journal.csv"'))
+    res = JobResult(load_job(job))
+    res.inputs = stages.read_inputs(res.job)
+    res.setup = stages.setup(res.inputs)
+    stern = [c for c in res.setup.connectors if c.name.startswith("stern")][0]
+
+    def k(cons):
+        c = [c for c in cons if c.name == stern.name][0]
+        return np.asarray(c.matrix) if c.matrix is not None else np.diag(np.asarray(c.stiffness))
+
+    at_job = k(res.setup.connectors)                 # [shaft] speed_rpm = 150: halfway
+    at_300 = k(_connectors(res, 300.0))
+    at_0 = k(_connectors(res, 0.0))
+    assert not np.allclose(at_300, at_job) and not np.allclose(at_0, at_job)
+    assert at_300[0, 1] == 3e6 and at_300[1, 0] == -3e6 and at_0[0, 1] == 0
+    np.testing.assert_allclose(0.5 * (at_0 + at_300), at_job, rtol=1e-12)     # linear in speed
