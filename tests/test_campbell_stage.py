@@ -162,7 +162,8 @@ def test_journal_bearing_takes_its_coefficients_at_each_speed_of_the_diagram(tmp
 
     def k(cons):
         c = [c for c in cons if c.name == stern.name][0]
-        return np.asarray(c.matrix) if c.matrix is not None else np.diag(np.asarray(c.stiffness))
+        m = np.asarray(c.matrix if c.matrix is not None else c.stiffness)
+        return m if m.ndim == 2 else np.diag(m)
 
     at_job = k(res.setup.connectors)                 # [shaft] speed_rpm = 150: halfway
     at_300 = k(_connectors(res, 300.0))
