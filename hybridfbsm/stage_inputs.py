@@ -92,6 +92,13 @@ def read_inputs(job) -> Inputs:
         speed = job.table("shaft").get("speed_rpm")      # one speed: the spinning shaft and its journal tables
         model = shaftline.build(cfg, bearings="free", speed_rpm=speed)
         bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=speed)}
+    if job.spec.get("operation") is not None:  # the diagram's end speeds against any journal table, before computing
+        from .operation import parse_operation
+
+        with _Key(job, "[operation]"):
+            ends = parse_operation(job.spec["operation"], job.path).speeds_rpm
+            for s in (ends[0], ends[-1]):
+                shaftline.connectors(cfg, speed_rpm=s)
     _check_connections(job, bearings, shaft_path)
     test_frf = test_modal = None
     if job.spec.get("test") is not None:

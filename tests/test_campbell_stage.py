@@ -171,3 +171,17 @@ def test_journal_bearing_takes_its_coefficients_at_each_speed_of_the_diagram(tmp
     assert not np.allclose(at_300, at_job) and not np.allclose(at_0, at_job)
     assert at_300[0, 1] == 3e6 and at_300[1, 0] == -3e6 and at_0[0, 1] == 0
     np.testing.assert_allclose(0.5 * (at_0 + at_300), at_job, rtol=1e-12)     # linear in speed
+
+
+def test_operation_speed_outside_a_journal_table_stops_the_job_before_computing(tmp_path, capsys):
+    job = _job_copy(tmp_path)
+    (tmp_path / "journal.csv").write_text("speed_rpm,k_yy,k_zz\n100,1.0e7,1.0e7\n250,2.2e7,2.2e7\n")
+    shaft = (SAMPLE / "propeller_shaft.toml").read_text()
+    (tmp_path / "propeller_shaft.toml").unlink()
+    (tmp_path / "propeller_shaft.toml").write_text(
+        shaft.replace('stiffness = { y = 1.1e7, z = 1.1e7 }  # lateral only', 'table = "journal.csv"'))
+    out = tmp_path / "report"
+    assert main(["run", str(job), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "[operation]" in err and "journal.csv" in err and "outside" in err and len(err.splitlines()) == 1
+    assert not out.exists()

@@ -221,3 +221,15 @@ def test_campbell_speed_outside_a_journal_table_is_refused_before_computing(tmp_
     err = capsys.readouterr().err
     assert "300" in err and "journal.csv" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_campbell_json_lists_modes_and_critical_speeds(capsys):
+    assert main(["campbell", str(SAMPLE), "--speeds", "100", "300", "--n", "3", "--orders", "10",
+                 "--fmax", "35", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["speeds_rpm"] == [100.0, 200.0, 300.0] and data["orders"] == [10.0]
+    assert {m["whirl"] for m in data["modes"]} >= {"forward", "backward"}
+    crit = data["critical_speeds"]
+    assert crit and all(c["frequency_hz"] == pytest.approx(10 * c["speed_rpm"] / 60) for c in crit)
+    # the 10x line meets the 29.9 / 30.0 Hz pair near 180 rpm
+    assert any(abs(c["speed_rpm"] - 179.5) < 1.0 and c["whirl"] == "backward" for c in crit)
