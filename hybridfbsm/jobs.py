@@ -60,6 +60,9 @@ _SCHEMA = {
             "channels": (_LIST, False), "regularisation": (_STR, False), "parameter": ((str, int, float), False),
             "max_condition": (_NUM, False), "min_ratio": (_NUM, False), "coherence_file": (_STR, False),
             "n_averages": (_INT, False), "band_sigma": (_NUM, False), "cross_check": (bool, False)},
+    "operation": {"speed_rpm": (_LIST, False), "n_speeds": (_INT, False), "speeds_rpm": (_LIST, False),
+                  "service_rpm": (_LIST, False), "margin": (_NUM, False), "orders": (_LIST, False),
+                  "note": (_STR, False)},
 }
 _ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
 _REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job
@@ -135,6 +138,10 @@ def check_job(path: Path, spec: dict):
             for k, sw in enumerate(value):
                 _check_sweep_values(path, k, sw)
     check_values(path, spec)
+    if "operation" in spec:
+        from .operation import parse_operation
+
+        parse_operation(spec["operation"], path)
 
 
 def _check_sweep_values(path: Path, k: int, sw: dict):

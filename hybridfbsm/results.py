@@ -582,6 +582,7 @@ class JobResult:
     uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
     identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
     tpa: object | None = None  # pipeline.stages.tpa.TPAResult when the job has [tpa]
+    campbell: object | None = None  # pipeline.stages.campbell.CampbellResult when the job has [operation]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -606,6 +607,8 @@ class JobResult:
             out.update(self.identify.summary())
         if self.tpa is not None:
             out.update(self.tpa.summary())
+        if self.campbell is not None:
+            out.update(self.campbell.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

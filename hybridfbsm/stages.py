@@ -528,6 +528,8 @@ STAGES: list[Stage] = [
           _without("uncertainty", "[uncertainty]")),
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
     Stage("tpa", lambda r: _tpa(r), "transfer path analysis of the operational data", _without("tpa", "[tpa]")),
+    Stage("campbell", lambda r: _campbell(r), "interference diagram of the coupled system at speed",
+          _without("operation", "[operation]")),
 ]
 
 
@@ -535,6 +537,12 @@ def _tpa(res: JobResult):
     from .pipeline.stages.tpa import run
 
     return run(res) if res.job.spec.get("tpa") else None
+
+
+def _campbell(res: JobResult):
+    from .pipeline.stages import campbell
+
+    return campbell.run(res)
 
 
 def _uncertainty(res: JobResult):

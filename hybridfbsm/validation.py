@@ -406,5 +406,9 @@ def build_report(res: JobResult) -> Report:
         from .pipeline.stages.tpa import report_section
 
         report_section(rep, res)
+    if getattr(res, "campbell", None) is not None:
+        from .pipeline.stages.campbell import report_section as campbell_section
+
+        campbell_section(rep, res)
     rep.summary = res.summary()
     return rep
