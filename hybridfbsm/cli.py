@@ -139,6 +139,9 @@ def _cmd_frf(args) -> int:
     elif (args.fmin, args.fmax, args.df) != (None, None, None):
         raise ConfigError("give all of --fmin, --fmax and --df, or none (then [frf] of the configuration applies)")
     cfg = load_shaft_config(args.config)
+    from .cli_tools import check_new_files, shaft_config_files
+
+    check_new_files([("--out", args.out)], shaft_config_files(cfg), args.force)
     outputs = args.outputs.split(",") if args.outputs else None
     inputs = args.inputs.split(",") if args.inputs else None
     text = model_frf_to_file(cfg, args.out, outputs, inputs, freq, kind=args.kind, progress=not args.quiet)
@@ -175,10 +178,16 @@ def _cmd_plot(args) -> int:
     band = None
     if args.fmin is not None or args.fmax is not None:
         band = (args.fmin, args.fmax)
+    from pathlib import Path
+
+    from .cli_tools import check_new_files
     from .errors import DofMismatchError
 
+    out = args.out if args.out is not None else Path(args.file).stem + ".png"  # quicklook's default
+    check_new_files([("--out" if args.out is not None else "the image (default name)", out)], [args.file],
+                    args.force)
     try:
-        out = quicklook(args.file, args.outputs, args.inputs, args.out, band=band)
+        out = quicklook(args.file, args.outputs, args.inputs, out, band=band)
     except DofMismatchError as exc:  # a bad --outputs/--inputs label: name the file it was meant for
         if str(args.file) in str(exc):
             raise
@@ -210,11 +219,12 @@ def _cmd_modal(args) -> int:
         raise ConfigError(f"{args.file}: --max-order {args.max_order}: expected 2-100")
     if not (math.isfinite(args.window_decay) and args.window_decay >= 0):
         raise ConfigError(f"{args.file}: --window-decay {args.window_decay:g}: expected a rate >= 0 in 1/s")
-    for opt, out in (("--plot", args.plot), ("--shapes", args.shapes)):
-        if out is not None and Path(out).exists() and not args.force:
-            raise ConfigError(f"{out}: exists; {opt} does not replace a file unless --force is given")
-        if out is not None and Path(out).resolve() == Path(args.file).resolve():
-            raise ConfigError(f"{out}: {opt} names the input file; choose another name")
+    from .cli_tools import check_new_files
+
+    outs = [(opt, out) for opt, out in (("--plot", args.plot), ("--shapes", args.shapes)) if out is not None]
+    if args.shapes is not None and Path(args.shapes).suffix.lower() == ".csv":  # the shapes beside the table
+        outs.append(("--shapes (its shapes CSV)", Path(args.shapes).with_name(Path(args.shapes).stem + "_shapes.csv")))
+    check_new_files(outs, [args.file], args.force)
     if args.shapes is not None and Path(args.shapes).suffix.lower() not in (".uff", ".unv", ".csv"):
         raise ConfigError(f"{args.shapes}: --shapes writes .uff/.unv (dataset 55) or .csv (modal table + shapes)")
     frf = importers.read(args.file)
@@ -393,9 +403,11 @@ def _add_files(sub):
     pl.add_argument("file", help="FRF file (UFF, CSV or HDF5)")
     pl.add_argument("--outputs", default=None, help="comma-separated output DOF labels (default all)")
     pl.add_argument("--inputs", default=None, help="comma-separated input DOF labels (default all)")
-    pl.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default: <file stem>.png here)")
+    pl.add_argument("--out", default=None,
+                    help="image file, .png/.pdf/.svg (default: <file stem>.png here; refused if it exists)")
     pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
     pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
+    pl.add_argument("--force", action="store_true", help="replace an existing image file (never the input)")
     pl.set_defaults(func=_cmd_plot)
 
     mo = _sub(sub, "modal", "identify the modes of an FRF file (pLSCF poles, automatic selection, LSFD shapes)",
@@ -422,7 +434,7 @@ def _add_files(sub):
                     help="decay rate (1/s) of the exponential window the responses were measured with, "
                          "ln(1 / end value) / record length (e.g. 25 %% at the end of 4 s: 0.3466); the damping it "
                          "adds is taken out of the modes (default 0: no window)")
-    mo.add_argument("--force", action="store_true", help="replace existing --plot / --shapes files")
+    mo.add_argument("--force", action="store_true", help="replace existing --plot / --shapes files (never the input)")
     mo.set_defaults(func=_cmd_modal)
 
 
@@ -440,7 +452,8 @@ def _add_model(sub):
               "hybridfbsm frf sample_data/propeller_shaft.toml --out hub.uff --outputs propeller:+Y,"
               "stern_bearing:+Y --inputs propeller:+Y --fmin 1 --fmax 200 --df 0.25 --kind accelerance"])
     f.add_argument("config", help="shaft configuration (TOML)")
-    f.add_argument("--out", required=True, help="output file (.uff, .csv, .h5); HDF5 is written chunk by chunk")
+    f.add_argument("--out", required=True,
+                   help="output file (.uff, .csv, .h5; refused if it exists); HDF5 is written chunk by chunk")
     f.add_argument("--outputs", default=None,
                    help="comma-separated DOF labels, node ids or layout names, e.g. 1:+X,stern_bearing:+Y "
                         "(default: [frf] outputs)")
@@ -449,6 +462,7 @@ def _add_model(sub):
     f.add_argument("--fmax", type=float, default=None, help="last line, Hz")
     f.add_argument("--df", type=float, default=None, help="line spacing, Hz (> 0)")
     f.add_argument("--kind", choices=KINDS, default=None, help="FRF kind (default: [frf] kind, else receptance)")
+    f.add_argument("--force", action="store_true", help="replace an existing output file (never an input)")
     f.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     f.set_defaults(func=_cmd_frf)
 

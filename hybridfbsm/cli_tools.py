@@ -165,6 +165,49 @@ def check_output(out) -> None:
         raise PermissionError(f"cannot write {out}: folder {folder} is not writable")
 
 
+def check_new_files(outputs, inputs=(), force: bool = False) -> None:
+    """Refuse, before any work, output files that would replace a file unasked or an input at all.
+
+    Parameters
+    ----------
+    outputs : list of (str, path-like)
+        Each output file with the option that names it (for the message),
+        derived names included (e.g. ``--shapes`` CSV's ``<stem>_shapes.csv``).
+    inputs : list of path-like
+        Files the command reads: an output that is one of them (same resolved
+        path or the same file through a link) is refused even with ``force``.
+    force : bool
+        Allow replacing existing files that are not inputs.
+
+    Raises
+    ------
+    ConfigError
+        Names the output file and why.
+    """
+    import os
+
+    seen = {}
+    for opt, out in outputs:
+        out = Path(out)
+        real = out.resolve()
+        for src in inputs:
+            src = Path(src)
+            if real == src.resolve() or (out.exists() and src.exists() and os.path.samefile(out, src)):
+                raise ConfigError(f"{out}: {opt} names the input file {src}; choose another file name")
+        if real in seen:
+            raise ConfigError(f"{out}: {opt} and {seen[real]} name the same file; choose different names")
+        seen[real] = opt
+        if (out.exists() or out.is_symlink()) and not force:
+            raise ConfigError(f"{out}: the file exists; {opt} does not replace a file unless --force is given")
+
+
+def shaft_config_files(config) -> list[Path]:
+    """The files a shaft configuration reads: itself and its bearing coefficient tables."""
+    from .shaftline import table_files
+
+    return [Path(config["_source"])] + list(table_files(config).values())
+
+
 def _chunk(model, freq, outs, ins, kind, method, bar):
     frf = model.frf(freq, outs, ins, kind=kind, method=method)
     bar.advance()

@@ -22,7 +22,7 @@ model, the bearings as :class:`~hybridfbsm.coupling.BearingSpec`, model
 FRFs), :mod:`.tables` (mode labels, Table 4 matching), :mod:`.gap` (the
 Table 4 gap analysis) and :mod:`.examples` (:func:`small_shaft_example`).
 """
-from .build import blade_array, build, connectors, frf_request, model_frf, propeller_split
+from .build import blade_array, build, connectors, frf_request, model_frf, propeller_split, table_files
 from .config import GROUP, LABELS, load_config
 from .examples import small_shaft_example
 from .gap import GAP_PARAMETERS, gap_analysis, main
@@ -30,4 +30,4 @@ from .tables import attach_table4, mode_table, modes_rows
 
 __all__ = ["GROUP", "LABELS", "load_config", "build", "connectors", "blade_array", "propeller_split",
            "frf_request", "model_frf", "mode_table", "attach_table4", "modes_rows", "GAP_PARAMETERS",
-           "gap_analysis", "main", "small_shaft_example"]
+           "gap_analysis", "main", "small_shaft_example", "table_files"]

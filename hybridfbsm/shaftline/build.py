@@ -341,14 +341,25 @@ def _tabled(c: ConfigReader, b: dict, key: str, K0: np.ndarray, C0: np.ndarray, 
     from .bearing_table import read_table
 
     rel = c.get("table", ..., str, b, f"{key}.")
-    path = Path(rel) if Path(rel).is_absolute() else Path(c.source).parent / rel
-    tbl = read_table(path, b["name"])
+    tbl = read_table(_table_path(c.source, rel), b["name"])
     active = (K0 != 0) | (C0 != 0) | tbl.given[0] | tbl.given[1]
     if tbl.axis == "speed_rpm":
         K, C = tbl.merged(K0, C0, *tbl.at_speed(speed_rpm))
         return K, C, active
     return (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[0]), (lambda f: tbl.merged(K0, C0, *tbl.at_freq(f))[1]), \
         active
+
+
+def _table_path(source, rel: str) -> Path:
+    """A bearing ``table`` file name: relative to the configuration file's folder unless absolute."""
+    return Path(rel) if Path(rel).is_absolute() else Path(source).parent / rel
+
+
+def table_files(config) -> dict:
+    """Bearing name -> the coefficient ``table`` file it names (resolved path; not read), for each such bearing."""
+    cfg = _as_config(config)
+    return {b["name"]: _table_path(cfg["_source"], b["table"]).resolve() for b in cfg.get("bearing", [])
+            if isinstance(b.get("table"), str) and isinstance(b.get("name"), str)}
 
 
 def connectors(config, speed_rpm: float | None = None) -> list[BearingSpec]:
