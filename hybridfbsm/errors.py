@@ -39,3 +39,7 @@ class IllConditionedWarning(UserWarning):
 
 class UnreliableDofWarning(UserWarning):
     """A connector row uses a virtual-point DOF whose noise-to-signal ratio exceeds the threshold over the band."""
+
+
+class KeptFilesWarning(UserWarning):
+    """Files of an earlier report folder that a new report did not delete, and where they were kept."""

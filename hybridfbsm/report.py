@@ -10,6 +10,7 @@ when the report is written, in a small process pool when there are several.
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import io
 import json
@@ -79,6 +80,11 @@ def _check_manifest(out: Path):
         if _sha256(p) != listed[rel]:
             raise ConfigError(f"{out}: {rel!r} was changed since the report wrote it; move it away or choose "
                               "another report folder (--out)")
+    for d in [out] + [p for p in found if p.is_dir()]:  # the earlier report's files must be deletable
+        if not os.access(d, os.W_OK | os.X_OK):
+            rel = d.relative_to(out).as_posix()
+            raise ConfigError(f"{out}: the earlier report cannot be replaced: its folder {rel!r} is not writable, so "
+                              "its files cannot be deleted; make it writable or choose another report folder (--out)")
 
 
 def _read_manifest(out: Path) -> dict | None:
@@ -245,17 +251,87 @@ class Report:
             files = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*")) if p.is_file()}
             (tmp / MANIFEST).write_text(json.dumps({"written_by": "hybridfbsm", "files": files}, indent=1))
             if out.exists():
-                old = out.with_name(f".{out.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
-                out.rename(old)
-                tmp.rename(out)
-                shutil.rmtree(old, ignore_errors=True)
+                _swap(tmp, out)
             else:
                 tmp.rename(out)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         return out / "report.html"
+
+
+def _swap(tmp: Path, out: Path):
+    """Put the new report ``tmp`` in place of the earlier report ``out``, losing nothing else.
+
+    The earlier folder is renamed aside (atomic: nothing can be added to it
+    under its name from then on), the new one renamed in, and from the
+    earlier one only the files its manifest lists, unchanged, are deleted.
+    Anything else (a file put there while this report was drawn, a listed
+    file changed, a file that cannot be deleted) is kept in a visible folder
+    beside it, ``NAME.kept`` (or ``NAME.kept-2`` ...), and a
+    :class:`~hybridfbsm.errors.KeptFilesWarning` says where.
+    """
+    import secrets
+    import warnings
+
+    from .errors import KeptFilesWarning
+
+    aside = out.with_name(f".{out.name}.old-{secrets.token_hex(4)}")
+    out.rename(aside)
+    try:
+        tmp.rename(out)
+    except BaseException:
+        aside.rename(out)
+        raise
+    left = _delete_listed(aside)
+    if not left:
+        return
+    keep = out.with_name(f"{out.name}.kept")
+    n = 1
+    while keep.exists() or keep.is_symlink():
+        n += 1
+        keep = out.with_name(f"{out.name}.kept-{n}")
+    aside.rename(keep)
+    rel, why = left[0]
+    more = f" and {len(left) - 1} more" if len(left) > 1 else ""
+    warnings.warn(f"{out}: the earlier report folder held {rel!r} ({why}){more}; kept in {keep}", KeptFilesWarning,
+                  stacklevel=3)
+
+
+def _delete_listed(folder: Path) -> list[tuple[str, str]]:
+    """Delete from ``folder`` the files its manifest lists (unchanged), its manifest and its empty report folders.
+
+    Returns ``(relative path, why kept)`` of everything left; ``folder``
+    itself is removed when nothing is left.
+    """
+    listed = _read_manifest(folder) or {}
+    ours = {Path(r).parent.as_posix() for r in listed} | {"figures", "tables"}
+    left = []
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        if rel == MANIFEST or p.is_dir() and not p.is_symlink() and rel in ours:
+            continue
+        if rel not in listed or not p.is_file():
+            left.append((rel, "not written by the report"))
+        elif _sha256(p) != listed[rel]:
+            left.append((rel, "changed since the report wrote it"))
+        else:
+            try:
+                p.unlink()
+            except OSError as exc:
+                left.append((rel, f"cannot be deleted: {exc.strerror or exc}"))
+    with contextlib.suppress(OSError):
+        (folder / MANIFEST).unlink(missing_ok=True)
+    for d in sorted((p for p in folder.rglob("*") if p.is_dir() and p.relative_to(folder).as_posix() in ours),
+                    key=lambda p: -len(p.parts)):
+        with contextlib.suppress(OSError):  # not empty: something of the user's is in it
+            d.rmdir()
+    try:
+        folder.rmdir()
+    except OSError as exc:
+        if not left:  # a file appeared after the listing
+            left.append((folder.name, f"cannot be deleted: {exc.strerror or exc}"))
+    return left
 
 
 def _warm():

@@ -121,3 +121,87 @@ def test_plot_never_writes_over_its_input(tmp_path, capsys):
     code, _, err = run(capsys, "plot", src, "--outputs", "1:+X", "--inputs", "1:+X", "--out", src, "--force")
     refused(code, err, "names the input file")
     assert src.read_bytes() == before
+
+
+# ----------------------------------------------------------------------------- items 12, 13: the report swap
+def _draw_dropping(path, text):
+    """A figure whose drawing puts a user's file into the old report folder (a file saved there meanwhile)."""
+    from hybridfbsm.plots import new_figure
+
+    Path(path).write_text(text)
+    fig, ax = new_figure((2, 2))
+    ax[0].plot([0, 1], [0, 1])
+    return fig
+
+
+def _report(tmp_path, *figure):
+    from hybridfbsm.report import Report
+
+    rep = Report("t")
+    rep.text("x")
+    if figure:
+        rep.figure("late", _draw_dropping, "", *figure)
+    return rep
+
+
+def _siblings(tmp_path):
+    return sorted(p.name for p in tmp_path.iterdir())
+
+
+def test_a_file_added_to_the_old_report_while_the_new_one_is_written_is_kept(tmp_path):
+    from hybridfbsm.errors import KeptFilesWarning
+    from hybridfbsm.report import MANIFEST
+
+    out = _report(tmp_path).write(tmp_path / "report", workers=1).parent
+    with pytest.warns(KeptFilesWarning, match=r"'notes.txt' \(not written by the report\); kept in .*report.kept"):
+        _report(tmp_path, out / "notes.txt", "my notes").write(out, workers=1)
+    assert (tmp_path / "report.kept" / "notes.txt").read_text() == "my notes"
+    assert sorted(p.name for p in (tmp_path / "report.kept").rglob("*")) == ["notes.txt"]  # only the user's file
+    assert (out / "figures" / "late.png").is_file() and (out / MANIFEST).is_file()     # the new report is whole
+    assert _siblings(tmp_path) == ["report", "report.kept"]                            # nothing hidden left
+    with pytest.warns(KeptFilesWarning, match="report.kept-2"):                         # never over a kept folder
+        _report(tmp_path, out / "figures" / "mine.png", "x").write(out, workers=1)
+    assert (tmp_path / "report.kept-2" / "figures" / "mine.png").read_text() == "x"
+
+
+def test_an_undeletable_old_report_file_is_kept_visibly_and_the_next_run_succeeds(tmp_path, monkeypatch):
+    """The old code left it in a hidden .report.old, and the next run failed after computing ("Directory not
+    empty", naming the report folder); deletion is made to fail for one file (the tests may run as root)."""
+    from hybridfbsm.errors import KeptFilesWarning
+
+    out = _report(tmp_path).write(tmp_path / "report", workers=1).parent
+    real_unlink, real_os_unlink = Path.unlink, os.unlink
+
+    def stuck(path, dir_fd=None):
+        where = os.readlink(f"/proc/self/fd/{dir_fd}") if dir_fd is not None else str(Path(path).resolve().parent)
+        return Path(path).name == "report.html" and ".old" in where  # the earlier report, moved aside
+
+    def unlink(self, missing_ok=False):
+        if stuck(self):
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_unlink(self, missing_ok=missing_ok)
+
+    def os_unlink(path, *a, dir_fd=None, **k):
+        if stuck(path, dir_fd):  # shutil.rmtree unlinks by name in a folder's descriptor
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_os_unlink(path, *a, dir_fd=dir_fd, **k)
+
+    monkeypatch.setattr(Path, "unlink", unlink)
+    monkeypatch.setattr(os, "unlink", os_unlink)
+    for _ in range(2):
+        with pytest.warns(KeptFilesWarning, match="'report.html' .cannot be deleted: Permission denied"):
+            assert _report(tmp_path).write(out, workers=1) == out / "report.html"
+    assert _siblings(tmp_path) == ["report", "report.kept", "report.kept-2"]
+    assert (tmp_path / "report.kept" / "report.html").is_file()
+
+
+def test_an_old_report_that_cannot_be_deleted_is_refused_before_computing(tmp_path, monkeypatch):
+    from hybridfbsm.errors import ConfigError
+    from hybridfbsm.report import check_target
+
+    out = _report(tmp_path).write(tmp_path / "report", workers=1).parent
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **k: Path(p).name != "figures" and real_access(p, mode, **k))
+    with pytest.raises(ConfigError, match=r"report: the earlier report cannot be replaced: its folder 'figures' is "
+                                          "not writable"):
+        check_target(out)
