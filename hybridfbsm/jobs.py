@@ -386,7 +386,7 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     -------
     Path of ``report.html``.
     """
-    from .report import check_target, figure_pool, render
+    from .report import check_target, close_pool, figure_pool, render
 
     prog = _Progress(progress, len(STAGES) + 1)
     job = load_job(path)
@@ -404,8 +404,8 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
         except OSError as exc:
             raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
     finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+        if pool is not None:  # after an error or Ctrl-C its workers are stopped at once
+            close_pool(pool, abort=sys.exc_info()[0] is not None)
 
 
 __all__ = ["Job", "load_job", "check_job", "run", "run_job", "read_inputs", "setup", "to_global", "track_peaks",

@@ -16,9 +16,12 @@ import io
 import json
 import os
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from .pools import close_pool, new_pool, sigint_blocked
 
 #: the file in a report folder listing what the report wrote (relative paths and SHA-256)
 MANIFEST = ".hybridfbsm-manifest.json"
@@ -176,16 +179,16 @@ class Report:
         ``workers`` may also be a running pool (:func:`figure_pool`), which is used and left open.
         """
         todo = {k: v for k, v in self._figures.items() if not isinstance(v, bytes)}
-        if hasattr(workers, "map"):
-            pngs = dict(zip(todo, workers.map(_png, todo.values(), chunksize=1), strict=True))
-            self._figures.update(pngs)
+        if hasattr(workers, "submit"):
+            self._figures.update(_draw_in(workers, todo))
             return dict(self._figures)
         workers = min(2, os.cpu_count() or 1, len(todo)) if workers is None else workers
         if workers > 1 and len(todo) > 2:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
-                pngs = dict(zip(todo, pool.map(_png, todo.values(), chunksize=1), strict=True))
+            pool = new_pool(workers, _context())
+            try:
+                pngs = _draw_in(pool, todo)
+            finally:
+                close_pool(pool, abort=sys.exc_info()[0] is not None)
         else:
             pngs = {k: _png(v) for k, v in todo.items()}
         self._figures.update(pngs)
@@ -277,12 +280,13 @@ def _swap(tmp: Path, out: Path):
     from .errors import KeptFilesWarning
 
     aside = out.with_name(f".{out.name}.old-{secrets.token_hex(4)}")
-    out.rename(aside)
-    try:
-        tmp.rename(out)
-    except BaseException:
-        aside.rename(out)
-        raise
+    with sigint_blocked():  # a Ctrl-C between the two renames would leave no report under its name
+        out.rename(aside)
+        try:
+            tmp.rename(out)
+        except BaseException:
+            aside.rename(out)
+            raise
     left = _delete_listed(aside)
     if not left:
         return
@@ -334,6 +338,17 @@ def _delete_listed(folder: Path) -> list[tuple[str, str]]:
     return left
 
 
+def _draw_in(pool, todo: dict) -> dict:
+    """Name -> PNG bytes of each figure spec of ``todo``, drawn in ``pool``.
+
+    Not ``pool.map``: on an interrupt its iterator cancels the futures left,
+    while the pool's own thread, finding its workers stopped, sets their
+    exceptions; Python 3.11's pool then fails with InvalidStateError.
+    """
+    futures = [pool.submit(_png, spec) for spec in todo.values()]
+    return dict(zip(todo, (f.result() for f in futures), strict=True))
+
+
 def _warm():
     """Worker start: import the drawing stack once, while the job still computes."""
     import matplotlib.backends.backend_agg  # noqa: F401
@@ -344,17 +359,12 @@ def figure_pool(workers: int | None = None):
     """A started pool of figure workers (None on one core), for :func:`render` after a computation.
 
     Started before the job computes, the workers import matplotlib in
-    parallel with it; the caller shuts the pool down.
+    parallel with it; the caller closes it with :func:`close_pool`.
     """
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
     if workers < 2:
         return None
-    from concurrent.futures import ProcessPoolExecutor
-
-    pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_warm)
-    for _ in range(workers):
-        pool.submit(int)  # start every worker now
-    return pool
+    return new_pool(workers, _context(), initializer=_warm)
 
 
 def _context():

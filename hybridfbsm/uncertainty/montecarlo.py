@@ -11,7 +11,6 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,12 +132,18 @@ def _run_local(model, variance, statistic, chunks, workers, report):
             results.append(_run_chunk(model, variance, statistic, c))
             report(len(c))
         return results
-    with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(model, variance, statistic)) as pool:
+    from ..pools import close_pool, new_pool
+
+    pool = new_pool(workers, initializer=_init_worker, initargs=(model, variance, statistic))  # Ctrl-C: one line
+    try:
+        futures = [pool.submit(_worker_chunk, c) for c in chunks]  # not map: see close_pool
         results = []
-        for c, res in zip(chunks, pool.map(_worker_chunk, chunks), strict=True):
-            results.append(res)
+        for c, fut in zip(chunks, futures, strict=True):
+            results.append(fut.result())
             report(len(c))
-        return results
+    finally:
+        close_pool(pool, abort=sys.exc_info()[0] is not None)
+    return results
 
 
 def monte_carlo(model: HybridModel, variance: np.ndarray, statistic: Callable, n_samples: int, seed: int = 0, *,
