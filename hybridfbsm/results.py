@@ -52,7 +52,8 @@ class Inputs:
 
     ``freq`` is the job's band (Hz); ``bearings`` maps a bearing name to the
     shaft configuration's description of it; ``files`` maps a role
-    ("hull", "shaft", "test", "test_modal") to the file read.
+    ("hull", "shaft", "test", "test_modal", "coherence", "bearing_table:NAME")
+    to the file read, ``hashes`` a role to its SHA-256.
     """
 
     job: object
@@ -67,6 +68,7 @@ class Inputs:
     test_modal: object | None
     files: dict
     hashes: dict = field(default_factory=dict)
+    job_sha256: str = ""  # of the job file itself (its path is JobResult.job.path)
 
 
 @dataclass
@@ -571,6 +573,7 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
+        out.update({"job_sha256": inp.job_sha256, "shaft_speed_rpm": self.job.table("shaft").get("speed_rpm")})
         for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.reliability,
                      self.uncertainty):
             if part is not None:

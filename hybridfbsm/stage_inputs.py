@@ -91,12 +91,17 @@ def read_inputs(job) -> Inputs:
         cfg = shaftline.load_config(shaft_path)
         model = shaftline.build(cfg, bearings="free")
         bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=job.table("shaft").get("speed_rpm"))}
+        files.update({f"bearing_table:{name}": p for name, p in shaftline.table_files(cfg).items()})
     _check_connections(job, bearings, shaft_path)
     test_frf = test_modal = None
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
+    unc = job.table("uncertainty")
+    weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as stage_uncertainty.settings
+    if unc and unc.get("enabled", True) and weighting and unc.get("coherence_file") is not None:  # read later
+        files["coherence"] = job.file("uncertainty", "coherence_file")
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  {k: sha256(p) for k, p in files.items()})
+                  {k: sha256(p) for k, p in files.items()}, job_sha256=sha256(job.path))
 
 
 def _check_connections(job, bearings: dict, shaft_path: Path):

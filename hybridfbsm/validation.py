@@ -25,8 +25,13 @@ def _inputs_section(rep: Report, res: JobResult):
 
     inp = res.inputs
     rep.heading("What went in")
-    rows = [{"role": k, "file": str(p), "sha256": inp.hashes[k][:16] + "..."} for k, p in inp.files.items()]
-    rep.table("inputs", pd.DataFrame(rows), "Input files and their SHA-256 hashes")
+    rows = [{"role": "job", "file": str(res.job.path), "sha256": inp.job_sha256[:16] + "..."}]
+    rows += [{"role": k, "file": str(p), "sha256": inp.hashes[k][:16] + "..."} for k, p in inp.files.items()]
+    speed = res.job.table("shaft").get("speed_rpm")
+    rows.append({"role": "shaft speed", "file": "not given ([shaft] speed_rpm)" if speed is None else
+                 f"{speed:g} rpm ([shaft] speed_rpm)", "sha256": ""})
+    rep.table("inputs", pd.DataFrame(rows), "Input files and their SHA-256 hashes (in full in summary.json); the "
+              "shaft speed picks the coefficients of bearing tables against speed")
     rep.table("connectors", res.setup.connector_frame(inp.freq[0]),
               "Bearing connectors (nominal stiffness of the shaft configuration)")
     rep.text(f"Band {inp.freq[0]:g}-{inp.freq[-1]:g} Hz, {len(inp.freq)} lines; result kind "

@@ -58,6 +58,7 @@ def test_sample_job_summary_equals_the_stored_copy(sample_run):
     got = json.loads(json.dumps(_strict(res.summary()), default=lambda o: o.item()))
     ref = json.loads(REFERENCE.read_text())
     assert Path(got.pop("job")).name == Path(ref.pop("job")).name  # the folder of the checkout differs
+    assert got.pop("job_sha256") == stages.sha256(JOB)  # not stored: the sample job's comments may change
     _compare(got, ref)
     assert set(res.timings) == {s.field for s in stages.STAGES}
 
