@@ -395,8 +395,9 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     except HybridFBSMError as exc:
         key = "--out" if out_dir is not None else "[output] folder"
         raise type(exc)(f"{job.path}: {key}: {exc}") from None
-    pool = figure_pool()  # its workers get ready while the stages compute
+    pool = None
     try:
+        pool = figure_pool()  # its workers get ready while the stages compute
         res = _run(job, prog, pool)
         prog.step(f"figures and tables, written to {out}")
         try:

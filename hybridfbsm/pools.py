@@ -12,13 +12,26 @@ from __future__ import annotations
 import contextlib
 
 
-def _start_worker(initializer, initargs):
-    """Worker start: ignore SIGINT (the parent stops the workers), then the caller's initializer."""
+def _start_worker(parent: int, initializer, initargs):
+    """Worker start: ignore SIGINT (the parent stops the workers), then the caller's initializer.
+
+    On Linux the worker is also told to end when its parent does (a parent
+    killed outright cannot stop it, and a worker ignoring Ctrl-C would stay).
+    """
+    import os
     import signal
+    import sys
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        if os.getppid() != parent:  # the parent ended before that
+            os._exit(1)
     if initializer is not None:
         initializer(*initargs)
 
@@ -55,11 +68,12 @@ def new_pool(workers: int, context=None, initializer=None, initargs=()):
     initializer, initargs
         Run in each worker after it ignores SIGINT.
     """
+    import os
     from concurrent.futures import ProcessPoolExecutor
 
     with sigint_blocked():
         pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
-                                   initargs=(initializer, tuple(initargs)))
+                                   initargs=(os.getpid(), initializer, tuple(initargs)))
         for _ in range(workers):
             pool.submit(int)  # start every worker (and the pool's manager thread) now
     return pool

@@ -16,6 +16,7 @@ stage in about a third of the time.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import selectors
@@ -139,3 +140,33 @@ def test_ctrl_c_in_the_figure_stage_exits_130_with_one_line_and_leaves_nothing(t
         for k, t in enumerate(tries, start=1):
             _try(tmp_path, k, *t)
         sample.result()
+
+
+def _ended(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/status").read_text().split("State:")[1].split()[0]
+    except (FileNotFoundError, IndexError):
+        return True
+    return state in ("Z", "X")  # a zombie has ended; its new parent reaps it
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+def test_workers_that_ignore_ctrl_c_end_with_a_parent_killed_outright():
+    code = ("import sys, time; from hybridfbsm.pools import new_pool; p = new_pool(2); "
+            "print(*p._processes, flush=True); time.sleep(60)")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        workers = [int(x) for x in proc.stdout.readline().split()]
+        assert len(workers) == 2
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 5.0
+        while not all(_ended(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert all(_ended(w) for w in workers), "a worker outlived its killed parent"
+    finally:
+        proc.stdout.close()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)

@@ -38,7 +38,8 @@ def written(tmp_path_factory):
     text = re.sub(r'^(file|coherence_file) = "([^"]+)"', lambda m: f'{m[1]} = "{SAMPLE / m[2]}"', text, flags=re.M)
     text = re.sub(r'^config = "[^"]+"', 'config = "shaft.toml"\nspeed_rpm = 600.0', text, flags=re.M)
     text = text[:text.index("[[sweep]]")]
-    text = text[:text.index("[test]")] + '[prediction]\ninputs = ["propeller:+X", "propeller:+Y"]\n\n' + text[text.index("[peaks]"):]
+    prediction = '[prediction]\ninputs = ["propeller:+X", "propeller:+Y"]\n\n'
+    text = text[:text.index("[test]")] + prediction + text[text.index("[peaks]"):]
     job = folder / "job.toml"
     job.write_text(text)
     html = run_job(job, out_dir=folder / "report", progress=False)
