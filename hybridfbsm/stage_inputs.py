@@ -98,8 +98,11 @@ def read_inputs(job) -> Inputs:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
     unc = job.table("uncertainty")
     weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as stage_uncertainty.settings
-    if unc and unc.get("enabled", True) and weighting and unc.get("coherence_file") is not None:  # read later
-        files["coherence"] = job.file("uncertainty", "coherence_file")
+    name = unc.get("coherence_file")
+    if unc and unc.get("enabled", True) and weighting and isinstance(name, str):  # read and checked in its stage
+        coherence = (job.base / name).resolve()
+        if coherence.is_file():
+            files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
                   {k: sha256(p) for k, p in files.items()}, job_sha256=sha256(job.path))
 
