@@ -199,6 +199,11 @@ def check_new_files(outputs, inputs=(), force: bool = False) -> None:
         seen[real] = opt
         if (out.exists() or out.is_symlink()) and not force:
             raise ConfigError(f"{out}: the file exists; {opt} does not replace a file unless --force is given")
+    from .importers import _io
+
+    _io.NEW_ONLY.clear()  # this command's outputs only: without --force, one appearing meanwhile is kept too
+    if not force:
+        _io.NEW_ONLY.update(seen)
 
 
 def shaft_config_files(config) -> list[Path]:

@@ -61,6 +61,27 @@ def test_frf_never_writes_over_its_configuration_or_a_bearing_table(tmp_path, ca
     assert table.read_bytes() == before
 
 
+@pytest.mark.parametrize("suffix", [".h5", ".csv"])
+def test_frf_keeps_a_file_that_appears_at_out_while_it_computes(tmp_path, capsys, monkeypatch, suffix):
+    from hybridfbsm import cli_tools
+
+    out = tmp_path / f"shaft{suffix}"
+    chunk = cli_tools._chunk
+
+    def user_saves_meanwhile(*args):
+        out.write_text("saved by the user meanwhile")
+        return chunk(*args)
+
+    monkeypatch.setattr(cli_tools, "_chunk", user_saves_meanwhile)
+    code, _, err = run(capsys, "frf", CONFIG, "--out", out, *SMALL_GRID, "--quiet")
+    refused(code, err, out, "appeared there while the output was computed")
+    assert out.read_text() == "saved by the user meanwhile"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary file left
+    code, _, err = run(capsys, "frf", CONFIG, "--out", out, *SMALL_GRID, "--quiet", "--force")
+    assert code == 0, err                                            # --force replaces it
+    assert importers.read(out).outputs.labels == ["1:+Y"]
+
+
 # ----------------------------------------------------------------------------- item 10: modal --shapes
 MODAL = ["--band", "90", "130", "--max-order", "20"]
 

@@ -27,6 +27,39 @@ def _file_mode(path: Path) -> int:
         return 0o666 & ~mask
 
 
+#: resolved paths that an atomic write may create but not replace: outputs found new before a computation
+#: (``cli_tools.check_new_files``); a file that appears there meanwhile is kept and the write refused
+NEW_ONLY: set = set()
+
+
+def publish(tmp: Path, path: Path) -> None:
+    """Rename the finished ``tmp`` onto ``path``; for a path in :data:`NEW_ONLY` only if none is there now.
+
+    Raises
+    ------
+    ConfigError
+        A file appeared at a :data:`NEW_ONLY` path meanwhile (it is left as it is).
+    """
+    from hybridfbsm.errors import ConfigError
+
+    path = Path(path)
+    if path.resolve() not in NEW_ONLY:
+        os.replace(tmp, path)
+        return
+    appeared = ConfigError(f"{path}: a file appeared there while the output was computed; it is kept and nothing "
+                           "was written (--force replaces it)")
+    try:
+        os.link(tmp, path)  # never replaces: fails if the name exists
+    except FileExistsError:
+        raise appeared from None
+    except OSError:  # a file system without hard links
+        if path.exists() or path.is_symlink():
+            raise appeared from None
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
@@ -55,7 +88,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     os.chmod(tmp, _file_mode(path))
     try:
         yield tmp
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()

@@ -113,15 +113,16 @@ class StabilisationDiagram:
 
     def save(self, path) -> None:
         """Write the plot to an image file (atomically: temporary name, then rename)."""
-        import os
         from pathlib import Path
+
+        from hybridfbsm.importers._io import publish
 
         path = Path(path)
         ax = self.plot()
         tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
         try:
             ax.figure.savefig(tmp, dpi=120, bbox_inches="tight")
-            os.replace(tmp, path)
+            publish(tmp, path)
         finally:
             tmp.unlink(missing_ok=True)
 
