@@ -43,3 +43,7 @@ class UnreliableDofWarning(UserWarning):
 
 class PoorlyPosedWarning(UserWarning):
     """A transfer-path inversion line with too few channels or a nearly singular FRF matrix."""
+
+
+class KeptFilesWarning(UserWarning):
+    """Files of an earlier report folder that a new report did not delete, and where they were kept."""

@@ -397,7 +397,7 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     -------
     Path of ``report.html``.
     """
-    from .report import check_target, figure_pool, render
+    from .report import check_target, close_pool, figure_pool, render
 
     prog = _Progress(progress, len(STAGES) + 1)
     job = load_job(path)
@@ -406,8 +406,9 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
     except HybridFBSMError as exc:
         key = "--out" if out_dir is not None else "[output] folder"
         raise type(exc)(f"{job.path}: {key}: {exc}") from None
-    pool = figure_pool()  # its workers get ready while the stages compute
+    pool = None
     try:
+        pool = figure_pool()  # its workers get ready while the stages compute
         res = _run(job, prog, pool)
         prog.step(f"figures and tables, written to {out}")
         try:
@@ -415,8 +416,8 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
         except OSError as exc:
             raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
     finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+        if pool is not None:  # after an error or Ctrl-C its workers are stopped at once
+            close_pool(pool, abort=sys.exc_info()[0] is not None)
 
 
 __all__ = ["Job", "load_job", "check_job", "run", "run_job", "read_inputs", "setup", "to_global", "track_peaks",

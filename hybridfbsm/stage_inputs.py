@@ -92,6 +92,7 @@ def read_inputs(job) -> Inputs:
         speed = job.table("shaft").get("speed_rpm")      # one speed: the spinning shaft and its journal tables
         model = shaftline.build(cfg, bearings="free", speed_rpm=speed)
         bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=speed)}
+        files.update({f"bearing_table:{name}": p for name, p in shaftline.table_files(cfg).items()})
     if job.spec.get("operation") is not None:  # the diagram's end speeds against any journal table, before computing
         from .operation import parse_operation
 
@@ -103,8 +104,15 @@ def read_inputs(job) -> Inputs:
     test_frf = test_modal = None
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
+    unc = job.table("uncertainty")
+    weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as stage_uncertainty.settings
+    name = unc.get("coherence_file")
+    if unc and unc.get("enabled", True) and weighting and isinstance(name, str):  # read and checked in its stage
+        coherence = (job.base / name).resolve()
+        if coherence.is_file():
+            files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  {k: sha256(p) for k, p in files.items()})
+                  {k: sha256(p) for k, p in files.items()}, job_sha256=sha256(job.path))
 
 
 def _check_connections(job, bearings: dict, shaft_path: Path):
