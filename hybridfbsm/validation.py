@@ -12,7 +12,6 @@ import platform
 import numpy as np
 
 from . import plots
-from .dofs import Dof
 from .report import Report
 from .results import JobResult, draw_sweep, is_decade
 
@@ -55,14 +54,21 @@ def _substructure_section(rep: Report, res: JobResult):
         y = hull.receptance(freq, None, [d], [d])[:, 0, 0]
         curves.append((f"hull seat {d.full_label} (measured, VP)", freq, w2 * y))
     shaft = st.assembly.subs["shaft"]
-    for lab in ("shaft/1:+X", "shaft/1:+Y"):
-        d = Dof.parse(lab)
+    for d in _shaft_driving_points(st):
         y = shaft.receptance(freq, None, [d], [d])[:, 0, 0]
-        curves.append((f"shaft {lab} (model, free)", freq, w2 * y))
+        curves.append((f"shaft {d.full_label} (model, free)", freq, w2 * y))
     rep.heading("Substructure FRFs")
     rep.figure("substructures", plots.plot_frf_magnitudes, "Hull: measured FRFs reduced to the bearing-seat virtual "
                "points (global frame); shaft: FE model with free bearings.", curves,
                title="Driving-point accelerance of the substructures", ylabel="|A| ((m/s^2)/N)")
+
+
+def _shaft_driving_points(st) -> list:
+    """The shaft's driving points to show: the prediction's shaft inputs, else each bearing's first shaft DOF."""
+    dofs = [d for d in st.test_inputs if d.group == "shaft"]
+    if not dofs:
+        dofs = [c.dofs_b[0] for c in st.connectors if c.dofs_b and c.dofs_b[0].group == "shaft"]
+    return list(dict.fromkeys(dofs))[:4]
 
 
 def _ylabel(frf) -> str:

@@ -174,6 +174,24 @@ def test_a_prediction_only_job_runs_every_stage_and_renders(tmp_path):
     assert "without a test" in html.read_text()
 
 
+def test_a_prediction_only_job_with_a_lateral_input_alone_renders(tmp_path):
+    """The substructure figure shows the shaft at the job's own inputs (it named shaft/1:+X, not in the model's
+    FRFs when the job asks only for +Y, and the report crashed)."""
+    text = _variant(tmp_path).read_text()
+    start, end = text.index("[test]"), text.index("[peaks]")
+    text = text[:start] + '[prediction]\ninputs = ["propeller:+Y"]\n\n' + text[end:]
+    text = text[:text.index("[[sweep]]")]  # the sample's sweeps name the longitudinal input
+    path = tmp_path / "predict_y.toml"
+    path.write_text(text)
+    res = jobs.run(path)
+    from hybridfbsm.report import render
+    from hybridfbsm.validation import _shaft_driving_points
+
+    assert [d.full_label for d in _shaft_driving_points(res.setup)] == [res.setup.test_inputs[0].full_label]
+    html = render(res, tmp_path / "out", workers=1)
+    assert "without a test" in html.read_text()
+
+
 # ----------------------------------------------------------------------------- item 12: tracking
 def _two_dof_setup():
     return two_dof_setup(np.linspace(2.0, 250.0, 5000))
