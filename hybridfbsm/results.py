@@ -551,6 +551,7 @@ class JobResult:
     modes: ModalResult | None = None
     correlation: CorrelationResult | None = None
     load_paths: LoadPaths | None = None
+    power: object | None = None  # pipeline.stages.power.PowerFlow
     sweeps: list | None = None
     reliability: object | None = None   # hybridfbsm.reliability.ReliabilityResult
     export: object | None = None        # hybridfbsm.export.Export
@@ -571,7 +572,7 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
-        for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.reliability,
+        for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.power, self.reliability,
                      self.uncertainty):
             if part is not None:
                 out.update(part.summary())

@@ -370,22 +370,9 @@ def bearing_forces(st: Setup, inputs: list) -> dict:
     dict
         'bearing:dir' -> (n_f, n_in) complex array, N/N (N m/N for a rotational row).
     """
-    outs = list(dict.fromkeys(d for c in st.connectors for side in "ab" for row in c.terms(side) for d, _ in row))
-    res = st.assembly.couple(outs, inputs, kind="receptance", diagnostics=False)
-    pos = {d: i for i, d in enumerate(outs)}
-    forces = {}
-    for c in st.connectors:
-        rel = np.zeros((len(res.freq), c.size, len(inputs)), complex)
-        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"), strict=True)):
-            for terms, sign in ((ta, 1.0), (tb, -1.0)):
-                for d, w in terms:
-                    rel[:, r] += sign * w * res.data[:, pos[d]]
-        z = c.impedance(res.freq)
-        z = z if z.ndim == 3 else z[:, :, None] * np.eye(c.size)  # per-direction values -> diagonal matrix
-        force = z @ rel
-        for j, direction in enumerate(st.interface_rows[c.name]):
-            forces[f"{c.name}:{direction}"] = force[:, j, :]
-    return forces
+    from .coupling.forces import connector_forces
+
+    return connector_forces(st.assembly, inputs).by_row()
 
 
 def load_paths(res: JobResult) -> LoadPaths:
@@ -494,6 +481,7 @@ STAGES: list[Stage] = [
     Stage("correlation", lambda r: correlate(r) if r.inputs.test_frf is not None else None,
           "pairing with the test", _without("test", "[test]")),
     Stage("load_paths", load_paths, "bearing load paths"),
+    Stage("power", lambda r: _power(r), "power flow through the bearings into the hull"),
     Stage("sweeps", sweeps, "stiffness sweeps", _without("sweep", "[[sweep]]")),
     Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
     Stage("export", export, "predictions for export"),
@@ -501,6 +489,12 @@ STAGES: list[Stage] = [
           _without("uncertainty", "[uncertainty]")),
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
 ]
+
+
+def _power(res: JobResult):
+    from .pipeline.stages import power
+
+    return power.run(res)
 
 
 def _uncertainty(res: JobResult):

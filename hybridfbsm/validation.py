@@ -359,6 +359,12 @@ def _identify_section(rep: Report, res: JobResult):
                  "cannot represent): " + ", ".join(f"{o}/{i} ({m:g})" for o, i, m in idn.pairs_left_out) + ".", "note")
 
 
+def _power_section(rep: Report, res: JobResult):
+    from .pipeline.stages import power
+
+    power.report_section(rep, res)
+
+
 def build_report(res: JobResult) -> Report:
     """The report of a job run from its stage results (see :func:`hybridfbsm.report.render`)."""
     rep = Report(res.job.spec.get("title", "hybridfbsm validation report"))
@@ -374,6 +380,7 @@ def build_report(res: JobResult) -> Report:
     for note in res.setup.notes:
         rep.text(note, "warn")
     _bearing_section(rep, res)
+    _power_section(rep, res)
     _sweep_section(rep, res)
     _condition_section(rep, res)
     vp_reliability_section(rep, res)
