@@ -48,6 +48,15 @@ _SCHEMA = {
                     "n_averages": (_INT, False), "coherence_file": (_STR, False), "noise": (_TABLE, False),
                     "n_samples": (_INT, False), "seed": (_INT, False), "workers": (_INT, False),
                     "scheduler": (_STR, False)},
+    "operation": {"speed_rpm": (_LIST, False), "n_speeds": (_INT, False), "speeds_rpm": (_LIST, False),
+                  "margin": (_NUM, False), "outputs": (_LIST, False), "level": (_STR, False),
+                  "scheduler": (_STR, False), "chunk": (_INT, False)},
+    "excitation": {"name": (_STR, False), "kind": (_STR, False), "at": ((str, int), False), "orders": (_LIST, False),
+                   "amplitude_N": (_TABLE, False), "amplitude_Nm": (_TABLE, False),
+                   "phase_deg": ((dict, int, float), False),
+                   "law": (_STR, False), "reference_rpm": (_NUM, False), "table_rpm": (_LIST, False),
+                   "table_factor": (_LIST, False), "mass_kg": (_NUM, False), "eccentricity_m": (_NUM, False),
+                   "file": (_STR, False)},
     "identify": {"bearing": (_STR, True), "directions": (_LIST, True), "range": (_LIST, False),
                  "allow_outside_nominal": (bool, False), "loss_factor": ((bool, int, float), False),
                  "misfit": (_STR, False), "bands": (_LIST, False), "min_coherence": (_NUM, False),
@@ -57,7 +66,7 @@ _SCHEMA = {
                  "impact_position_mm": (_NUM, False), "instrument_draws": (_INT, False),
                  "instrument_seed": (_INT, False)},
 }
-_ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify"}
+_ARRAYS = {"connection", "sweep", "hull.virtual_points", "identify", "excitation"}
 _REQUIRED = ("band", "hull", "shaft", "connection")  # no [test]: a prediction-only job
 
 
@@ -236,10 +245,15 @@ class Job:
     path: Path
     spec: dict
     base: Path = field(init=False)
+    operating: object = field(init=False, default=None)  # [operation] and [[excitation]], parsed here
 
     def __post_init__(self):
         self.base = self.path.parent
         check_job(self.path, self.spec)
+        if self.spec.get("operation") is not None or self.spec.get("excitation"):
+            from .pipeline.stages.operate import parse_settings
+
+            self.operating = parse_settings(self)
         if self.spec.get("identify"):  # its settings' values, before any input is read (bearings: at setup)
             from .bearing_id.spec import check_settings
 

@@ -557,6 +557,7 @@ class JobResult:
     export: object | None = None        # hybridfbsm.export.Export
     uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
     identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
+    operate: object | None = None  # pipeline.stages.operate.OperatingResponse with [operation] + [[excitation]]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -579,6 +580,8 @@ class JobResult:
         out.update(sweeps_summary(self.sweeps or []))
         if self.identify is not None:
             out.update(self.identify.summary())
+        if self.operate is not None:
+            out.update(self.operate.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

@@ -488,6 +488,9 @@ STAGES: list[Stage] = [
     Stage("uncertainty", lambda r: _uncertainty(r), "measurement uncertainty through the coupling",
           _without("uncertainty", "[uncertainty]")),
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
+    Stage("operate", lambda r: _operate(r), "operating response across the speed range",
+          lambda job: None if job.spec.get("operation") is not None and job.spec.get("excitation")
+          else "the job has no [operation] with [[excitation]]"),
 ]
 
 
@@ -495,6 +498,12 @@ def _power(res: JobResult):
     from .pipeline.stages import power
 
     return power.run(res)
+
+
+def _operate(res: JobResult):
+    from .pipeline.stages import operate
+
+    return operate.run(res)
 
 
 def _uncertainty(res: JobResult):

@@ -365,6 +365,12 @@ def _power_section(rep: Report, res: JobResult):
     power.report_section(rep, res)
 
 
+def _operate_section(rep: Report, res: JobResult):
+    from .pipeline.stages import operate
+
+    operate.report_section(rep, res)
+
+
 def build_report(res: JobResult) -> Report:
     """The report of a job run from its stage results (see :func:`hybridfbsm.report.render`)."""
     rep = Report(res.job.spec.get("title", "hybridfbsm validation report"))
@@ -387,5 +393,6 @@ def build_report(res: JobResult) -> Report:
     export_section(rep, res)
     _uncertainty_section(rep, res)
     _identify_section(rep, res)
+    _operate_section(rep, res)
     rep.summary = res.summary()
     return rep

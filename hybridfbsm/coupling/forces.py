@@ -74,6 +74,13 @@ class ConnectorForces:
         drive = np.diagonal(self.at_inputs, axis1=1, axis2=2)
         return 0.5 * np.real(np.conj(1j * w * drive))
 
+    def select(self, lines) -> ConnectorForces:
+        """The same quantities on a subset of the lines (index array into :attr:`freq`)."""
+        i = np.asarray(lines, int)
+        return ConnectorForces(self.freq[i], self.inputs, self.rows, self.bearing, self.direction, self.force[i],
+                               self.motion_a[i], self.motion_b[i], self.at_inputs[i], self.outputs,
+                               self.response[i], self.rigid)
+
     def loaded(self, amplitudes: np.ndarray, name: str = "load") -> ConnectorForces:
         """The same quantities for a load of complex amplitudes ``amplitudes`` (n_f, n_in) at the inputs.
 

@@ -1,0 +1,626 @@
+"""Stage ``operate``: the operating response of the coupled system across the ``[operation]`` speeds.
+
+At each speed: the shaft at that speed (:func:`shaft_at_speed`), its
+bearings from their tables at that speed, and the lines the excitation
+needs (order ``n`` at ``n rpm / 60`` Hz; a broadband spectrum's own lines).
+Only those lines are coupled (the hull's measured FRFs, interpolated once
+onto every line of every speed, and the shaft's FRFs at exactly those
+lines), never the whole grid. Per speed and order: the responses at the
+test's outputs and the ``[operation] outputs``, the force and power into the
+hull through each bearing row, the injected power; the paths ranked by
+power. docs/operating.md.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...coupling import Assembly, Substructure
+from ...coupling.forces import connector_forces
+from ...dofs import AXES, Dof
+from ...errors import ConfigError
+from ...excitation import Excitation, parse_excitations
+from ...operation import LEVEL_REFERENCE, OperationSettings, parse_operation
+
+
+# ----------------------------------------------------------------------------- settings
+@dataclass(frozen=True)
+class OperatingSettings:
+    """The job's ``[operation]`` and ``[[excitation]]`` tables, parsed when the job is read."""
+
+    operation: OperationSettings | None
+    excitations: tuple
+
+    @property
+    def active(self) -> bool:
+        """True when the job has both (the stage runs)."""
+        return self.operation is not None and bool(self.excitations)
+
+
+def parse_settings(job) -> OperatingSettings:
+    """Parse ``[operation]`` and ``[[excitation]]`` of a job spec (at job read); one-line ConfigErrors."""
+    spec, path = job.spec, job.path
+    op = parse_operation(spec["operation"], path) if spec.get("operation") is not None else None
+    band = spec.get("band", {})
+    lohi = (band.get("f_min"), band.get("f_max")) if "f_min" in band and "f_max" in band else None
+    exc = tuple(parse_excitations(spec.get("excitation", []), path, lohi))
+    if op is not None:
+        for e in exc:
+            if e.law == "table":
+                out = [s for s in op.speeds_rpm if not e.table_rpm[0] - 1e-9 <= s <= e.table_rpm[-1] + 1e-9]
+                if out:
+                    raise ConfigError(f"{path}: [[excitation]] {e.name!r}: table_rpm {e.table_rpm[0]:g}-"
+                                      f"{e.table_rpm[-1]:g} rpm does not cover the [operation] speed {out[0]:g} rpm")
+    return OperatingSettings(op, exc)
+
+
+# ----------------------------------------------------------------------------- the shaft at speed
+def shaft_at_speed(inputs, speed_rpm: float):
+    """The free shaft model and its bearings (name -> BearingSpec) at ``speed_rpm``.
+
+    Bearings tabulated against speed take their coefficients at that speed.
+    The shaft model is rebuilt at the speed when it has speed terms (a
+    gyroscopic matrix ``G``, issue 22's builder); a model without them is the
+    same at every speed and the standstill one is reused.
+    """
+    from ... import shaftline
+
+    model = inputs.shaft_model
+    if getattr(model, "G", None) is not None:
+        model = shaftline.build(inputs.shaft_cfg, bearings="free", speed_rpm=speed_rpm)
+    bearings = {b.name: b for b in shaftline.connectors(inputs.shaft_cfg, speed_rpm=speed_rpm)}
+    return model, bearings
+
+
+class JobShaft:
+    """``rpm -> (shaft FE model, connectors)`` of a job's inputs and setup (picklable, for the workers)."""
+
+    def __init__(self, inputs, setup):
+        from ...stage_bearings import _bearing_connector
+
+        self._connector = _bearing_connector
+        self.inputs = inputs
+        self.specs = [dict(c) for c in inputs.job.table("connection")]
+        self.n_dof = {p.node: p.n_dof for p in inputs.points}
+        self.static = list(setup.connectors)
+        # a bearing given as a table (against speed or frequency) is read again at each speed
+        self.tabled = any("table" in b for b in inputs.shaft_cfg.get("bearing", []))
+
+    def key(self, rpm: float):
+        """None when the shaft and its bearings are the same at every speed (one coupling serves all speeds)."""
+        return rpm if self.tabled or getattr(self.inputs.shaft_model, "G", None) is not None else None
+
+    def __call__(self, rpm: float, freq: np.ndarray):
+        if self.key(rpm) is None:
+            return self.inputs.shaft_model, self.static
+        model, bearings = shaft_at_speed(self.inputs, rpm)
+        cons = []
+        for spec in self.specs:
+            hull_node = int(spec["hull_node"])
+            con, _, _ = self._connector(bearings[spec["bearing"]], hull_node, freq,
+                                        bool(spec.get("translations_only")), self.n_dof.get(hull_node))
+            cons.append(con)
+        return model, cons
+
+
+# ----------------------------------------------------------------------------- the engine
+@dataclass
+class OperatingModel:
+    """Everything the per-speed evaluation needs (picklable).
+
+    Parameters
+    ----------
+    hull : Substructure
+        The hull; an FRF substructure must hold every line asked for (see :meth:`on_lines`).
+    shaft : callable ``(rpm, freq) -> (FEModel, connectors)``
+    shaft_labels : list of str
+        Shaft DOFs whose FRFs the coupling needs (interface, excitation, outputs).
+    inputs : list of Dof
+        Excitation DOFs (shaft, global); ``components`` their (node label, component) keys.
+    outputs : list of Dof
+        Response DOFs (global).
+    excitations : tuple of Excitation
+    band : (lo, hi) Hz
+        Lines outside are not evaluated (NaN).
+    """
+
+    hull: Substructure
+    shaft: object
+    shaft_labels: list
+    inputs: list
+    outputs: list
+    excitations: tuple
+    band: tuple
+    exc_index: dict = field(default_factory=dict)   # (excitation name, component) -> input column
+
+    @property
+    def orders(self) -> np.ndarray:
+        """Every harmonic order of the excitations, sorted."""
+        return np.array(sorted({o for e in self.excitations for o in e.orders if e.kind != "broadband"}))
+
+    @property
+    def broadband(self) -> list:
+        return [e for e in self.excitations if e.kind == "broadband"]
+
+    def lines(self, rpm: float) -> np.ndarray:
+        """Order frequencies (Hz) at ``rpm``, NaN outside the band, in :attr:`orders` order."""
+        f = self.orders * rpm / 60.0
+        return np.where((f >= self.band[0] - 1e-9) & (f <= self.band[1] + 1e-9), f, np.nan)
+
+    def couple(self, rpm: float, freq: np.ndarray):
+        """Connector forces (and output responses) per unit force at each excitation DOF, on ``freq``."""
+        model, cons = self.shaft(rpm, freq)
+        frf = model.frf(freq, self.shaft_labels, self.shaft_labels)
+        asm = Assembly([self.hull, Substructure("shaft", frf)], cons)
+        return connector_forces(asm, self.inputs, self.outputs, freq=freq)
+
+    def loads(self, rpm: float) -> np.ndarray:
+        """Complex load amplitudes per order (n_o, n_in) at ``rpm`` (N, N m); orders of several excitations add."""
+        F = np.zeros((len(self.orders), len(self.inputs)), complex)
+        pos = {o: k for k, o in enumerate(self.orders)}
+        for e in self.excitations:
+            for o, comps in e.harmonics(rpm).items():
+                for c, a in comps.items():
+                    F[pos[o], self.exc_index[(e.name, c)]] += a
+        return F
+
+    def evaluate(self, speeds) -> dict:
+        """Per speed: harmonic responses, bearing forces and powers (and broadband, when given); arrays.
+
+        Speeds at which the shaft and its bearings are the same (``shaft.key``
+        None) share one coupling over all their lines; otherwise each speed is
+        coupled on its own lines.
+        """
+        speeds = np.asarray(speeds, float)
+        n_s, n_o, n_out = len(speeds), len(self.orders), len(self.outputs)
+        lines = np.array([self.lines(s) for s in speeds]).reshape(n_s, n_o)
+        out = {"freq": lines, "response": np.full((n_s, n_o, n_out), np.nan + 0j)}
+        key = getattr(self.shaft, "key", lambda rpm: rpm)
+        groups: dict = {}
+        for k, s in enumerate(speeds):
+            groups.setdefault(key(s), []).append(k)
+        bb = self.broadband
+        cons = self.shaft(speeds[0], np.array([self.band[0]]))[1]
+        rows = [(c.name, AXES[d.axis] if c.transform_a is None else str(r)) for c in cons
+                for r, d in enumerate(c.dofs_a if c.transform_a is None else range(c.size))]
+        m = len(rows)
+        out.update(rows=[f"{b}:{d}" for b, d in rows], bearing=[b for b, _ in rows], direction=[d for _, d in rows],
+                   force=np.full((n_s, n_o, m), np.nan + 0j), power=np.full((n_s, n_o, m), np.nan),
+                   injected=np.full((n_s, n_o), np.nan))
+        for members in groups.values():
+            f = lines[members]
+            grid = np.unique(np.round(f[np.isfinite(f)], 12))
+            if len(grid):
+                cf = self.couple(speeds[members[0]], grid)
+                for k in members:
+                    ok = np.flatnonzero(np.isfinite(lines[k]))
+                    if not len(ok):
+                        continue
+                    at = np.searchsorted(grid, np.round(lines[k, ok], 12))
+                    lc = cf.select(at).loaded(self.loads(speeds[k])[ok])
+                    out["response"][k, ok] = lc.response[:, :, 0]
+                    out["force"][k, ok] = -lc.force[:, :, 0]          # on the hull seat
+                    out["power"][k, ok] = lc.power_into_a()[:, :, 0]
+                    out["injected"][k, ok] = lc.power_injected()[:, 0]
+            if bb:
+                cfb = self.couple(speeds[members[0]], bb[0].freq)
+                S = out.setdefault("broadband", np.zeros((n_s, len(bb[0].freq), n_out)))
+                for k in members:
+                    for e in bb:
+                        for c, v in e.spectrum_at(speeds[k]).items():
+                            h = cfb.response[:, :, self.exc_index[(e.name, c)]]
+                            S[k] += np.abs(h) ** 2 * (v[:, None] if e.psd else v[:, None] ** 2)
+        return out
+
+
+def _chunk(model: OperatingModel, speeds) -> dict:
+    return model.evaluate(speeds)
+
+
+def _merge(parts: list[dict]) -> dict:
+    out = dict(parts[0])
+    for key in ("freq", "response", "force", "power", "injected", "broadband"):
+        if key in out:
+            out[key] = np.concatenate([p[key] for p in parts], axis=0)
+    return out
+
+
+def evaluate_speeds(model: OperatingModel, speeds, *, scheduler=None, chunk: int = 25, progress=None) -> dict:
+    """:meth:`OperatingModel.evaluate` over ``speeds`` in chunks, here or on a Dask scheduler (same numbers).
+
+    ``scheduler`` is a Dask address or client (the Monte Carlo's); ``progress``
+    a callable ``(done, total, elapsed_s)`` or True for stderr lines.
+    """
+    speeds = np.asarray(speeds, float)
+    chunks = [speeds[a:a + chunk] for a in range(0, len(speeds), chunk)]
+    start, done = time.perf_counter(), [0]
+    say = _stderr if progress is True else progress
+
+    def report(n):
+        done[0] += n
+        if say:
+            say(done[0], len(speeds), time.perf_counter() - start)
+
+    if scheduler is None:
+        parts = []
+        for c in chunks:
+            parts.append(_chunk(model, c))
+            report(len(c))
+        return _merge(parts)
+    from ...uncertainty.montecarlo import _connect
+
+    client, own = _connect(scheduler, 5.0)
+    try:
+        m = client.scatter(model, broadcast=True)
+        futures = [client.submit(_chunk, m, c, pure=False) for c in chunks]
+        parts = []
+        for c, fut in zip(chunks, futures, strict=True):
+            parts.append(fut.result())
+            report(len(c))
+    finally:
+        if own:
+            client.close()
+    return _merge(parts)
+
+
+def _stderr(done, total, elapsed):
+    left = elapsed / done * (total - done) if done else float("nan")
+    print(f"operating response: {done}/{total} speeds, {elapsed:.1f} s elapsed, ~{left:.1f} s left",
+          file=sys.stderr, flush=True)
+
+
+def excitation_dofs(model, excitations, path="") -> tuple[list, dict]:
+    """The shaft DOFs the excitations load and ``(excitation name, component) -> column``."""
+    dofs, index = [], {}
+    for e in excitations:
+        for c in e.components:
+            try:
+                d = model.dof(f"{e.at}:+{c}").with_group("shaft")
+            except Exception:  # noqa: BLE001  (re-raised in the job's words)
+                raise ConfigError(f"{path}: [[excitation]] {e.name!r}: at = {e.at!r}: no shaft DOF {e.at}:+{c} "
+                                  "(a node name such as \"propeller\" or a node number)") from None
+            if d not in dofs:
+                dofs.append(d)
+            index[(e.name, c)] = dofs.index(d)
+    return dofs, index
+
+
+def shaft_labels(connectors, exc_dofs, outputs) -> list[str]:
+    """Shaft DOF labels the coupling needs: the bearings' shaft side, the excitation DOFs and shaft outputs."""
+    side = [d for c in connectors for s in "ab" for row in c.terms(s) for d, _ in row]
+    return list(dict.fromkeys(d.label for d in side + list(exc_dofs) + list(outputs) if d.group == "shaft"))
+
+
+def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) -> OperatingModel:
+    """The operating model of a job: its hull (interpolated once onto every line of every speed), shaft, loads."""
+    job = inputs.job
+    model0 = inputs.shaft_model
+    exc_dofs, exc_index = excitation_dofs(model0, settings.excitations, job.path)
+    from ...stages import _shaft_dof
+
+    named = list(settings.operation.outputs) + list(extra_outputs)
+    outs = list(dict.fromkeys(list(setup.test_outputs) + [_shaft_dof(job, model0, x, "[operation] outputs")
+                                                          for x in named]))
+    band = (float(inputs.freq[0]), float(inputs.freq[-1]))
+    shaft = JobShaft(inputs, setup)
+    labels = shaft_labels(setup.assembly.connectors, exc_dofs, outs)
+    om = OperatingModel(setup.assembly.subs["hull"], shaft, labels, exc_dofs, outs, settings.excitations, band,
+                        exc_index)
+    return on_lines(om, settings.operation.speeds_rpm, setup, inputs)
+
+
+def on_lines(om: OperatingModel, speeds, setup, inputs) -> OperatingModel:
+    """``om`` with the hull's measured FRFs interpolated (linearly, real and imaginary parts) onto every line
+    of every speed, once; only the hull DOFs the coupling needs."""
+    if om.hull.freq is None:
+        return om
+    lines = [om.lines(s) for s in speeds] + [e.freq for e in om.broadband]
+    lines = np.unique(np.round(np.concatenate([x[np.isfinite(x)] for x in lines]), 12))
+    hull = om.hull
+    cons = setup.assembly.connectors
+    wanted = [d for c in cons for s in "ab" for row in c.terms(s) for d, _ in row if d.group == hull.name]
+    wanted += [d for d in om.outputs if d.group == hull.name]
+    local = list(dict.fromkeys(Dof(x.node, x.axis, 1) for x in hull.local_dofs(wanted)))
+    frf = setup.vp_result.frf.sel(outputs=local, inputs=[d for d in local if setup.vp_result.frf.inputs.contains(d)])
+    new = Substructure(hull.name, frf.resample(lines), frame=hull.frame)
+    return OperatingModel(new, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations, om.band,
+                          om.exc_index)
+
+
+# ----------------------------------------------------------------------------- the result
+@dataclass
+class OperatingResponse:
+    """The operating response per speed and order.
+
+    Parameters
+    ----------
+    speeds_rpm : (n_s,) ; orders : (n_o,) ; freq : (n_s, n_o) Hz (NaN: outside the band)
+    outputs : list of str
+        Response DOF labels (global).
+    response : (n_s, n_o, n_out) complex
+        Displacement amplitude (m, or rad).
+    rows, bearing, direction : lists of str
+        Bearing rows ``"bearing:direction"``.
+    force : (n_s, n_o, m) complex
+        Force amplitude on the hull seat per row (N, N m).
+    power : (n_s, n_o, m) float
+        Active power into the hull per row (W).
+    injected : (n_s, n_o) float
+        Power the excitation puts in (W).
+    level : str
+        "acceleration" (dB re 1e-6 m/s^2) or "velocity" (dB re 1e-9 m/s), of the RMS value.
+    broadband : (n_s, n_fb, n_out) or None
+        Response PSD (m²/Hz) or squared amplitude spectrum (m²) of the broadband excitation; ``broadband_freq``.
+    """
+
+    speeds_rpm: np.ndarray
+    orders: np.ndarray
+    freq: np.ndarray
+    outputs: list
+    response: np.ndarray
+    rows: list
+    bearing: list
+    direction: list
+    force: np.ndarray
+    power: np.ndarray
+    injected: np.ndarray
+    level: str = "acceleration"
+    broadband: np.ndarray | None = None
+    broadband_freq: np.ndarray | None = None
+    broadband_psd: bool = False
+    notes: list = field(default_factory=list)
+
+    @property
+    def reference(self) -> float:
+        """Level reference (m/s^2 or m/s)."""
+        return LEVEL_REFERENCE[self.level]
+
+    @property
+    def unit(self) -> str:
+        return "m/s^2" if self.level == "acceleration" else "m/s"
+
+    def rms(self) -> np.ndarray:
+        """RMS acceleration (or velocity) per speed, order and output, (n_s, n_o, n_out)."""
+        w = 2 * np.pi * self.freq[:, :, None]
+        p = 2 if self.level == "acceleration" else 1
+        return np.abs(self.response) * w ** p / np.sqrt(2)
+
+    def levels(self) -> np.ndarray:
+        """Level in dB re :attr:`reference`, (n_s, n_o, n_out); NaN where not evaluated."""
+        with np.errstate(divide="ignore"):
+            return 20 * np.log10(self.rms() / self.reference)
+
+    @property
+    def bearings(self) -> list:
+        return list(dict.fromkeys(self.bearing))
+
+    def bearing_power(self) -> np.ndarray:
+        """Power into the hull per bearing (rows summed), (n_s, n_o, n_b) W."""
+        return np.stack([self.power[:, :, [k for k, b in enumerate(self.bearing) if b == n]].sum(axis=2)
+                         for n in self.bearings], axis=2)
+
+    def broadband_levels(self) -> np.ndarray | None:
+        """Broadband level per line (dB re the reference, per Hz for a PSD), (n_s, n_fb, n_out)."""
+        if self.broadband is None:
+            return None
+        w = 2 * np.pi * self.broadband_freq[None, :, None]
+        p = 2 if self.level == "acceleration" else 1
+        ms = self.broadband * w ** (2 * p) / (1.0 if self.broadband_psd else 2.0)  # mean square (per Hz)
+        with np.errstate(divide="ignore"):
+            return 10 * np.log10(ms / self.reference ** 2)
+
+    def track_frame(self):
+        """``tables/order_tracks.csv``: speed_rpm, order, frequency_hz, output, rms (unit in the name), level_dB."""
+        import pandas as pd
+
+        n_s, n_o, n_out = self.response.shape
+        rms, lev = self.rms(), self.levels()
+        u = self.unit.replace("/", "_per_").replace("^2", "2")
+        return pd.DataFrame({
+            "speed_rpm": np.repeat(self.speeds_rpm, n_o * n_out),
+            "order": np.tile(np.repeat(self.orders, n_out), n_s),
+            "frequency_hz": np.repeat(self.freq.ravel(), n_out),
+            "output": np.tile(self.outputs, n_s * n_o),
+            f"rms_{u}": rms.ravel(),
+            f"level_dB_re_{self.reference:g}_{u}": lev.ravel()})
+
+    def ranking_frame(self):
+        """``tables/path_ranking.csv``: per speed and order, the bearings ranked by power into the hull."""
+        import pandas as pd
+
+        pb = self.bearing_power()
+        rows = []
+        for k, s in enumerate(self.speeds_rpm):
+            for o, order in enumerate(self.orders):
+                if not np.isfinite(self.freq[k, o]):
+                    continue
+                tot = pb[k, o].sum()
+                for rank, i in enumerate(np.argsort(-pb[k, o]), 1):
+                    rows.append({"speed_rpm": s, "order": order, "frequency_hz": self.freq[k, o], "rank": rank,
+                                 "bearing": self.bearings[i], "power_W": pb[k, o, i],
+                                 "share": pb[k, o, i] / tot if tot else np.nan})
+        return pd.DataFrame(rows)
+
+    def peaks(self) -> list[dict]:
+        """Per output and order: the peak level, the speed where it occurs and the dominant path there."""
+        lev, pb = self.levels(), self.bearing_power()
+        out = []
+        for o, order in enumerate(self.orders):
+            if not np.isfinite(self.freq[:, o]).any():
+                continue
+            for j, name in enumerate(self.outputs):
+                col = np.where(np.isfinite(lev[:, o, j]), lev[:, o, j], -np.inf)
+                k = int(np.argmax(col))
+                out.append({"output": name, "order": float(order), "peak_level_dB": float(lev[k, o, j]),
+                            "speed_rpm": float(self.speeds_rpm[k]), "frequency_hz": float(self.freq[k, o]),
+                            "dominant_path": self.bearings[int(np.argmax(pb[k, o]))]})
+        return out
+
+    def summary(self) -> dict:
+        """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order."""
+        pb = self.bearing_power()
+        dom = {}
+        for o, order in enumerate(self.orders):
+            ok = np.isfinite(self.freq[:, o])
+            if ok.any():
+                tot = np.nansum(pb[ok, o], axis=0)
+                dom[f"{order:g}"] = self.bearings[int(np.argmax(tot))]
+        return {"operating": {"speeds_rpm": [float(self.speeds_rpm[0]), float(self.speeds_rpm[-1])],
+                              "n_speeds": len(self.speeds_rpm), "orders": [float(o) for o in self.orders],
+                              "level": f"{self.level} dB re {self.reference:g} {self.unit} (RMS)",
+                              "peaks": self.peaks(), "dominant_path_by_order": dom, "notes": list(self.notes)}}
+
+    def write_h5(self, path):
+        """``operating.h5``: responses and bearing forces and powers per speed x order (written then renamed)."""
+        import os
+
+        import h5py
+
+        tmp = f"{path}.tmp"
+        with h5py.File(tmp, "w") as h:
+            h["speeds_rpm"], h["orders"], h["frequency_hz"] = self.speeds_rpm, self.orders, self.freq
+            h["outputs"] = np.array(self.outputs, dtype="S")
+            h["response_m"] = self.response
+            h["rows"] = np.array(self.rows, dtype="S")
+            h["bearing_force_N"], h["bearing_power_W"], h["injected_power_W"] = self.force, self.power, self.injected
+            h.attrs["convention"] = "complex amplitudes of x(t) = Re(X exp(j w t)); force on the hull seat; " \
+                                    "power positive into the hull"
+            if self.broadband is not None:
+                h["broadband_frequency_hz"] = self.broadband_freq
+                h["broadband_response"] = self.broadband
+                h["broadband_response"].attrs["unit"] = "m^2/Hz" if self.broadband_psd else "m^2 (amplitude squared)"
+        os.replace(tmp, path)
+
+
+def result_from(model: OperatingModel, speeds, arrays: dict, level: str, notes=()) -> OperatingResponse:
+    bb = model.broadband
+    return OperatingResponse(np.asarray(speeds, float), model.orders, arrays["freq"], [d.full_label for d in
+                             model.outputs], arrays["response"], arrays["rows"], arrays["bearing"],
+                             arrays["direction"], arrays["force"], arrays["power"], arrays["injected"], level,
+                             arrays.get("broadband"), bb[0].freq if bb else None, bool(bb and bb[0].psd), list(notes))
+
+
+def run(res, progress=None) -> OperatingResponse | None:
+    """The job's operating response (None without ``[operation]`` and ``[[excitation]]``)."""
+    settings = getattr(res.job, "operating", None) or parse_settings(res.job)
+    if not settings.active:
+        return None
+    op = settings.operation
+    om = build_model(res.inputs, res.setup, settings)
+    bb = om.broadband
+    if len({tuple(e.freq) for e in bb}) > 1:
+        raise ConfigError(f"{res.job.path}: the broadband [[excitation]] files must share one frequency grid")
+    arrays = evaluate_speeds(om, op.speeds_rpm, scheduler=op.scheduler, chunk=op.chunk, progress=progress)
+    if np.isnan(arrays["freq"]).all() and not bb:
+        raise ConfigError(f"{res.job.path}: [operation]: no order line of any speed lies in the job's band "
+                          f"{om.band[0]:g}-{om.band[1]:g} Hz ([band] f_min, f_max)")
+    notes = []
+    missing = [f"{o:g}" for k, o in enumerate(om.orders) if np.isnan(arrays["freq"][:, k]).any()]
+    if missing:
+        notes.append(f"orders {', '.join(missing)}: some speeds put them outside the band "
+                     f"{om.band[0]:g}-{om.band[1]:g} Hz; not evaluated there")
+    return result_from(om, op.speeds_rpm, arrays, op.level, notes)
+
+
+# ----------------------------------------------------------------------------- figures and report
+def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title=""):
+    """Level against speed, one panel per order, one curve per output; returns the figure."""
+    from ...plots import new_figure
+
+    n = len(orders)
+    fig, axes = new_figure((4.0 * n, 3.6), ncols=n, sharey=True, margins=dict(left=0.07, right=0.98, bottom=0.26,
+                                                                                top=0.88, wspace=0.08))
+    for o, ax in enumerate(axes):
+        for j, name in enumerate(outputs):
+            ax.plot(speeds, levels[:, o, j], lw=1.1, label=name)
+        ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
+        ax.set_xlabel("shaft speed (rpm)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[0].legend(fontsize=6, ncol=2, loc="upper left", bbox_to_anchor=(0.0, -0.18))
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def plot_path_power(speeds, orders, bearing_power, bearings, *, title=""):
+    """Share of the power into the hull per bearing against speed (stacked), one panel per order."""
+    from ...plots import new_figure
+
+    n = len(orders)
+    fig, axes = new_figure((4.0 * n, 3.4), ncols=n, sharey=True, margins=dict(left=0.07, right=0.98, bottom=0.16,
+                                                                                top=0.86, wspace=0.08))
+    for o, ax in enumerate(axes):
+        p = np.clip(np.nan_to_num(bearing_power[:, o]), 0, None)
+        tot = p.sum(axis=1)
+        share = np.divide(p, tot[:, None], out=np.zeros_like(p), where=tot[:, None] > 0)
+        ax.stackplot(speeds, share.T, labels=bearings, alpha=0.85)
+        ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
+        ax.set_xlabel("shaft speed (rpm)")
+        ax.set_ylim(0, 1)
+    axes[0].set_ylabel("share of power into the hull")
+    axes[0].legend(fontsize=7, loc="lower left")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def plot_broadband_map(speeds, freq, levels, *, label, title=""):
+    """Colour map of a broadband level against speed and frequency."""
+    from ...plots import _axes
+
+    fig, ax = _axes(None)
+    mesh = ax.pcolormesh(speeds, freq, levels.T, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=label)
+    ax.set_xlabel("shaft speed (rpm)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_title(title, fontsize=10, y=1.0)
+    return fig
+
+
+def report_section(rep, res):
+    """Order tracks, path shares and the path table; ``operating.h5``, ``order_tracks.csv``, ``path_ranking.csv``."""
+    op = res.operate
+    if op is None:
+        return
+    rep.heading("Operating response across the speed range")
+    lev = op.levels()
+    hull = [j for j, o in enumerate(op.outputs) if o.startswith("hull/")]
+    shaft = [j for j, o in enumerate(op.outputs) if not o.startswith("hull/")]
+    ylabel = f"{op.level} level (dB re {op.reference:g} {op.unit})"
+    for name, idx in (("hull", hull), ("shaft", shaft)):
+        if idx:
+            rep.figure(f"order_tracks_{name}", plot_order_tracks,
+                       f"Order tracks at the {name} outputs: RMS {op.level} level of each shaft order against "
+                       f"speed (ISO 1683 reference {op.reference:g} {op.unit}).", op.speeds_rpm, op.orders,
+                       lev[:, :, idx], [op.outputs[j] for j in idx], ylabel=ylabel,
+                       title=f"Order tracks, {name} outputs")
+    rep.figure("path_power", plot_path_power, "Share of the active power into the hull carried by each bearing, "
+               "per order, against speed.", op.speeds_rpm, op.orders, op.bearing_power(), op.bearings,
+               title="Transfer paths ranked by power")
+    bbl = op.broadband_levels()
+    if bbl is not None:
+        j = hull[0] if hull else 0
+        rep.figure("broadband_map", plot_broadband_map, "Broadband response level against speed and frequency.",
+                   op.speeds_rpm, op.broadband_freq, bbl[:, :, j],
+                   label=f"{op.level} level (dB re {op.reference:g} {op.unit}{'/√Hz' if op.broadband_psd else ''})",
+                   title=f"Broadband response at {op.outputs[j]}")
+    peaks = op.peaks()
+    import pandas as pd
+
+    rep.table("operating_peaks", pd.DataFrame(peaks), f"Peak {op.level} level per output and order, the speed "
+              "where it occurs and the bearing carrying the most power there", float_format="{:.4g}")
+    rep.attach("operating", lambda folder: (op.write_h5(folder / "operating.h5"),
+                                            op.track_frame().to_csv(folder / "tables" / "order_tracks.csv",
+                                                                    index=False),
+                                            op.ranking_frame().to_csv(folder / "tables" / "path_ranking.csv",
+                                                                      index=False)))
+    for note in op.notes:
+        rep.text(note, "note")
+
+
+__all__ = ["OperatingSettings", "parse_settings", "shaft_at_speed", "OperatingModel", "evaluate_speeds",
+           "build_model", "OperatingResponse", "run", "report_section", "Excitation", "AXES"]

@@ -1,0 +1,242 @@
+"""Operating response across speeds (stage ``operate``), excitation and [operation] parsing (docs/operating.md).
+
+Independent truths: the monolithic FE model of hull + shaft + bearings
+(``sample_data/make_sample_data.py``) solved here under the same loads; the
+closed-form unbalance force m e Omega^2; the same evaluation speed by speed
+against one coupling for all speeds; a Dask run against the local one.
+"""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from hybridfbsm import hull, jobs, stages
+from hybridfbsm.coupling import Connector, Substructure
+from hybridfbsm.dofs import Dof
+from hybridfbsm.errors import ConfigError
+from hybridfbsm.excitation import parse_excitations
+from hybridfbsm.operation import parse_operation
+from hybridfbsm.pipeline.stages import operate
+from hybridfbsm.results import JobResult
+
+ROOT = Path(__file__).resolve().parents[1]
+JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
+SEATS = {"stern_bearing": 91, "intermediate_bearing": 92, "thrust_bearing": 93}
+AXES = ("X", "Y", "Z", "RX", "RY", "RZ")
+R = np.array([[0.0, 1, 0], [0, 0, 1], [1, 0, 0]])  # hull = R @ shaft
+EXCITATION = [
+    {"name": "blade rate", "kind": "orders", "orders": [5, 10], "amplitude_N": {"X": [40.0, 8.0], "Y": [15.0, 3.0]},
+     "amplitude_Nm": {"RX": [2.0, 0.5]}, "phase_deg": {"Y": [90.0, 30.0]}, "law": "speed2", "reference_rpm": 200.0},
+    {"name": "unbalance", "kind": "unbalance", "mass_kg": 0.02, "eccentricity_m": 0.25},
+]
+
+
+@pytest.fixture(scope="module")
+def gen():
+    spec = importlib.util.spec_from_file_location("make_sample_data", ROOT / "sample_data" / "make_sample_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def sample():
+    job = jobs.load_job(JOB)
+    res = JobResult(job)
+    res.inputs = stages.read_inputs(job)
+    res.setup = stages.setup(res.inputs)
+    return res
+
+
+class _Fixed:
+    """The same shaft model and connectors at every speed, coupled speed by speed (no ``key``)."""
+
+    def __init__(self, model, cons):
+        self.model, self.cons = model, cons
+
+    def __call__(self, rpm, freq):
+        return self.model, self.cons
+
+
+# ----------------------------------------------------------------------------- monolithic at speed
+def test_three_orders_over_20_speeds_equal_the_monolithic_forced_response(gen, sample):
+    inp = sample.inputs
+    H = hull.build(ROOT / "sample_data" / "hull_standin.toml")
+    shaft = inp.shaft_model
+    hull_sub = Substructure.from_matrices("hull", H.M.toarray(), H.K.toarray(), H.dofs, C=gen.modal_C(H),
+                                          frame=inp.hull_frame)
+    cons = [Connector.from_bearing(inp.bearings[b], inp.bearings[b].dofs_at(n, "hull")) for b, n in SEATS.items()]
+    exc = parse_excitations(EXCITATION, "test.toml")
+    exc_dofs, index = operate.excitation_dofs(shaft, exc)
+    outs = [Dof.parse(x) for x in ("shaft/1:+X", "shaft/1:+Y", "shaft/11:+Y", "hull/93:+X", "hull/91:+Y",
+                                   "hull/92:+Z")]
+    om = operate.OperatingModel(hull_sub, _Fixed(shaft, cons), operate.shaft_labels(cons, exc_dofs, outs),
+                                exc_dofs, outs, tuple(exc), (0.5, 250.0), index)
+    speeds = np.linspace(60.0, 200.0, 20)
+    got = operate.evaluate_speeds(om, speeds, chunk=7)
+    assert list(om.orders) == [1.0, 5.0, 10.0] and np.isfinite(got["freq"]).all()
+
+    mono, _ = gen.monolithic(H, shaft, factors=dict.fromkeys(SEATS, 1.0))
+    M, K, C = mono.M.toarray(), mono.K.toarray(), mono.C.toarray()
+    R6 = sla.block_diag(R, R)
+    def row(d):  # the monolithic DOF of a global label
+        if d.group == "shaft":
+            return mono.dofs.locate([Dof(d.node, d.axis, 1, "shaft")])[0][0]
+        a = int(np.argmax(R6[:, d.axis]))  # global axis -> hull axis
+        return mono.dofs.locate([Dof(d.node, a, 1, "hull")])[0][0]
+    i_exc = [row(d) for d in exc_dofs]
+    for k, rpm in enumerate(speeds):
+        w_rot = 2 * np.pi * rpm / 60
+        for o, order in enumerate(om.orders):
+            w = order * w_rot
+            p = np.zeros(mono.n_dof, complex)
+            g = (rpm / 200.0) ** 2
+            if order == 1:                                   # m e Omega^2 rotating with the shaft
+                p[i_exc[index[("unbalance", "Y")]]] += 0.005 * w_rot ** 2
+                p[i_exc[index[("unbalance", "Z")]]] += -1j * 0.005 * w_rot ** 2
+            else:
+                j = [5.0, 10.0].index(order)
+                ph = {"X": 0.0, "Y": [90.0, 30.0][j], "RX": 0.0}
+                for c, amp in (("X", [40.0, 8.0]), ("Y", [15.0, 3.0]), ("RX", [2.0, 0.5])):
+                    p[i_exc[index[("blade rate", c)]]] += g * amp[j] * np.exp(1j * np.deg2rad(ph[c]))
+            X = np.linalg.solve(K - w * w * M + 1j * w * C, p)
+            ref = X[[row(d) for d in outs]]
+            np.testing.assert_allclose(got["response"][k, o], ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+            P_in = 0.5 * np.real(np.sum(p * np.conj(1j * w * X)))  # 1/2 Re(F . conj(v))
+            assert got["injected"][k, o] == pytest.approx(P_in, rel=1e-8)
+            F, P = [], []
+            for b, dname in zip(got["bearing"], got["direction"], strict=True):
+                a = AXES.index(dname)
+                i_s = mono.dofs.locate([Dof(inp.bearings[b].node[a].node, a, 1, "shaft")])[0][0]
+                i_h = mono.dofs.locate([Dof(SEATS[b], h, 1, "hull") for h in range(6)])[0]
+                u_seat = R6[:, a] @ X[i_h]
+                F.append(float(np.real(inp.bearings[b].matrices()[0][a, a])) * (X[i_s] - u_seat))  # on the seat
+                P.append(0.5 * np.real(F[-1] * np.conj(1j * w * u_seat)))
+            F, P = np.array(F), np.array(P)
+            np.testing.assert_allclose(got["force"][k, o], F, rtol=0, atol=1e-8 * np.abs(F).max())
+            np.testing.assert_allclose(got["power"][k, o], P, rtol=0, atol=1e-8 * abs(P_in))
+
+
+# ----------------------------------------------------------------------------- the job's engine
+@pytest.fixture(scope="module")
+def sample_operating(sample):
+    return operate.run(sample)
+
+
+def test_one_coupling_for_all_speeds_equals_coupling_speed_by_speed(sample, sample_operating):
+    om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)
+    assert om.shaft.key(120.0) is None                 # the sample's shaft has no speed terms: grouped
+    slow = operate.OperatingModel(om.hull, _Fixed(sample.inputs.shaft_model, om.shaft.static), om.shaft_labels,
+                                  om.inputs, om.outputs, om.excitations, om.band, om.exc_index)
+    speeds = np.array(sample.job.operating.operation.speeds_rpm[::7])
+    a, b = om.evaluate(speeds), slow.evaluate(speeds)
+    for key in ("response", "force", "power", "injected"):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b[key])), equal_nan=True)
+
+
+def test_unbalance_force_is_m_e_omega_squared_at_order_1():
+    (e,) = parse_excitations([EXCITATION[1]], "job.toml")
+    h = e.harmonics(150.0)
+    w = 2 * np.pi * 150 / 60
+    assert list(h) == [1.0] and h[1.0]["Y"] == pytest.approx(0.005 * w * w) and h[1.0]["Z"] == pytest.approx(
+        -0.005j * w * w)
+
+
+def test_speed_laws():
+    e = parse_excitations([dict(EXCITATION[0], law="table", table_rpm=[0, 100, 300], table_factor=[0, 1.0, 2.0],
+                                reference_rpm=None)], "job.toml")[0]
+    assert e.factor(200.0) == pytest.approx(1.5)
+    s2 = parse_excitations([EXCITATION[0]], "job.toml")[0]
+    assert s2.harmonics(100.0)[5.0]["X"] == pytest.approx(40.0 / 4)
+    assert s2.harmonics(200.0)[10.0]["Y"] == pytest.approx(3.0 * np.exp(1j * np.pi / 6))
+
+
+def test_sample_summary_and_tables(sample_operating):
+    op = sample_operating
+    s = op.summary()["operating"]
+    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 71 and "1e-06 m/s^2" in s["level"]
+    assert any("outside the band" in n for n in s["notes"])           # 1x below 2 Hz at the low speeds
+    t = op.track_frame()
+    assert list(t.columns)[:4] == ["speed_rpm", "order", "frequency_hz", "output"]
+    lev = t.columns[-1]
+    assert lev == "level_dB_re_1e-06_m_per_s2"
+    k, o, j = 40, 1, 3
+    row = t[(t["speed_rpm"] == op.speeds_rpm[k]) & (t["order"] == op.orders[o]) & (t["output"] == op.outputs[j])]
+    w = 2 * np.pi * op.freq[k, o]
+    assert row[lev].iloc[0] == pytest.approx(20 * np.log10(w * w * abs(op.response[k, o, j]) / np.sqrt(2) / 1e-6))
+    r = op.ranking_frame()
+    first = r[(r["speed_rpm"] == op.speeds_rpm[k]) & (r["order"] == 5.0)]
+    assert list(first["rank"]) == [1, 2, 3] and first["power_W"].is_monotonic_decreasing
+    assert first["share"].sum() == pytest.approx(1.0)
+
+
+def test_dask_engine_equals_the_local_one(sample):
+    distributed = pytest.importorskip("dask.distributed")
+    om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)
+    speeds = np.array(sample.job.operating.operation.speeds_rpm[:30])
+    local = operate.evaluate_speeds(om, speeds, chunk=8)
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        remote = operate.evaluate_speeds(om, speeds, chunk=8, scheduler=client)
+    for key in ("freq", "response", "force", "power", "injected"):
+        np.testing.assert_array_equal(remote[key], local[key])
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("edit, match", [
+    (lambda t: t.update(amplitude_N={"W": [1.0, 1.0]}), r"#1 \('blade rate'\): amplitude_N: unknown component 'W'"),
+    (lambda t: t.update(amplitude_N={"RX": [1.0, 1.0]}), r"unknown component 'RX'; RX goes in amplitude_Nm"),
+    (lambda t: t.update(orders=[5, 0]), r"orders = \[5, 0\]: every order must be > 0"),
+    (lambda t: t.update(orders=[-1, 5]), r"every order must be > 0 \(got -1\)"),
+    (lambda t: t.update(law="cubic"), r"law = 'cubic'"),
+    (lambda t: t.pop("reference_rpm"), r"reference_rpm = None"),
+    (lambda t: t.update(amplitude_N={"X": [1.0]}), r"amplitude_N.X = \[1.0\]: expected 2 amplitudes"),
+    (lambda t: t.update(kind="random"), r"kind = 'random'"),
+    (lambda t: t.update(colour="red"), r"unknown keys \['colour'\]"),
+])
+def test_excitation_errors_are_one_line_naming_the_table_and_key(edit, match):
+    t = {k: (dict(v) if isinstance(v, dict) else v) for k, v in EXCITATION[0].items()}
+    edit(t)
+    with pytest.raises(ConfigError, match=match) as err:
+        parse_excitations([t], "job.toml")
+    assert "\n" not in str(err.value) and str(err.value).startswith("job.toml: [[excitation]] #1")
+
+
+def test_broadband_spectrum_csv_units_and_band(tmp_path):
+    good = tmp_path / "spec.csv"
+    good.write_text("frequency_hz,Y_N2/Hz,RX_Nm2/Hz\n5,1e-2,1e-4\n10,2e-2,1e-4\n")
+    (e,) = parse_excitations([{"name": "tip", "kind": "broadband", "file": "spec.csv"}], tmp_path / "job.toml",
+                             (2.0, 250.0))
+    assert e.psd and e.components == ("Y", "RX") and e.spectrum["Y"][1] == 2e-2
+    cases = {"frequency_hz,Y_N2/Hz\n1,1\n300,1\n": r"spec.csv: the spectrum 1-300 Hz lies outside the job's band 2-250",
+             "frequency_hz,Y_lbf\n5,1\n": r"spec.csv: column 'Y_lbf': unit 'lbf'",
+             "frequency_hz,Q_N\n5,1\n": r"spec.csv: column 'Q_N': unknown component 'Q'",
+             "frequency_hz,RX_N\n5,1\n": r"unknown component 'RX' for unit N",
+             "frequency_hz,Y_N,Z_N2/Hz\n5,1,1\n": r"mixes amplitude and PSD",
+             "freq,Y_N\n5,1\n": r"expected frequency_hz"}
+    for text, match in cases.items():
+        good.write_text(text)
+        with pytest.raises(ConfigError, match=match) as err:
+            parse_excitations([{"name": "tip", "kind": "broadband", "file": "spec.csv"}], tmp_path / "job.toml",
+                              (2.0, 250.0))
+        assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("table, match", [
+    ({"speed_rpm": [200, 60]}, r"expected 0 <= LO < HI"),
+    ({"speed_rpm": [-10, 60]}, r"expected 0 <= LO < HI"),
+    ({"speeds_rpm": [60, 50]}, r"expected increasing speeds"),
+    ({"speed_rpm": [60, 200], "speeds_rpm": [60]}, r"not both"),
+    ({}, r"one of them"),
+    ({"speed_rpm": [60, 200], "n_speeds": 1}, r"n_speeds = 1"),
+    ({"speed_rpm": [60, 200], "level": "loud"}, r"level = 'loud'"),
+])
+def test_operation_errors(table, match):
+    with pytest.raises(ConfigError, match="job.toml: \\[operation\\]: .*" + match):
+        parse_operation(table, "job.toml")
+
+
+def test_operation_speeds():
+    assert parse_operation({"speed_rpm": [60, 200], "n_speeds": 8}, "j").speeds_rpm == tuple(np.linspace(60, 200, 8))
+    assert parse_operation({"speeds_rpm": [10, 20.5]}, "j").speeds_rpm == (10.0, 20.5)
