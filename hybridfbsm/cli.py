@@ -249,6 +249,34 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_operate(args) -> int:
+    from .jobs import load_job
+    from .pipeline.stages import operate
+    from .results import JobResult
+    from .stages import read_inputs, setup
+
+    job = load_job(args.job)
+    if job.operating is None or not job.operating.active:
+        from .errors import ConfigError
+
+        raise ConfigError(f"{job.path}: the job needs [operation] (speeds) and [[excitation]] tables for the "
+                          "operating response (docs/operating.md)")
+    res = JobResult(job)
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
+    op = operate.run(res, progress=None if args.quiet else True)
+    rows = op.peaks()
+    if args.json:
+        print(json.dumps({"level": op.summary()["operating"]["level"], "peaks": rows}, default=_json_default))
+        return 0
+    print(f"operating response: {len(op.speeds_rpm)} speeds {op.speeds_rpm[0]:g}-{op.speeds_rpm[-1]:g} rpm, "
+          f"orders {', '.join(f'{o:g}' for o in op.orders)}; {op.summary()['operating']['level']}")
+    print(_table(rows, ["output", "order", "peak_level_dB", "speed_rpm", "frequency_hz", "dominant_path"], digits=4))
+    for note in op.notes:
+        print(f"note: {note}")
+    return 0
+
+
 def _cmd_identify(args) -> int:
     import warnings
 
@@ -356,6 +384,15 @@ def _add_run(sub):
     r.add_argument("--out", default=None, help="report folder (default: from the job, else ./report)")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_run)
+
+    o = _sub(sub, "operate", "operating response of a job across its [operation] speeds: peak level per output "
+             "and order, the speed where it occurs, the dominant path",
+             ["hybridfbsm operate sample_data/shaft_hull_job.toml",
+              "hybridfbsm operate sample_data/shaft_hull_job.toml --json"])
+    o.add_argument("job", help="job file (TOML) with [operation] and [[excitation]]; see docs/operating.md")
+    o.add_argument("--json", action="store_true", help="print the peaks as JSON")
+    o.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    o.set_defaults(func=_cmd_operate)
 
     i = _sub(sub, "identify", "estimate the job's [[identify]] bearing stiffnesses from the assembly test",
              ["hybridfbsm identify sample_data/shaft_hull_identify_job.toml",

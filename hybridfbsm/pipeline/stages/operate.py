@@ -312,22 +312,28 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
     return on_lines(om, settings.operation.speeds_rpm, setup, inputs)
 
 
-def on_lines(om: OperatingModel, speeds, setup, inputs) -> OperatingModel:
-    """``om`` with the hull's measured FRFs interpolated (linearly, real and imaginary parts) onto every line
-    of every speed, once; only the hull DOFs the coupling needs."""
+def on_lines(om: OperatingModel, speeds, setup, inputs=None) -> OperatingModel:
+    """``om`` with the hull's measured FRFs interpolated onto every line of every speed, once (:func:`hull_on_lines`)."""
     if om.hull.freq is None:
         return om
     lines = [om.lines(s) for s in speeds] + [e.freq for e in om.broadband]
-    lines = np.unique(np.round(np.concatenate([x[np.isfinite(x)] for x in lines]), 12))
-    hull = om.hull
+    hull = hull_on_lines(om.hull, setup, om.outputs, np.concatenate(lines))
+    return OperatingModel(hull, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations, om.band,
+                          om.exc_index)
+
+
+def hull_on_lines(hull: Substructure, setup, outputs, lines) -> Substructure:
+    """The hull's measured FRFs (the setup's virtual-point FRFs) linearly interpolated, real and imaginary
+    parts, onto ``lines`` (Hz; NaN ignored), at the hull DOFs the bearings and ``outputs`` need only."""
+    lines = np.asarray(lines, float)
+    lines = np.unique(np.round(lines[np.isfinite(lines)], 12))
     cons = setup.assembly.connectors
     wanted = [d for c in cons for s in "ab" for row in c.terms(s) for d, _ in row if d.group == hull.name]
-    wanted += [d for d in om.outputs if d.group == hull.name]
+    wanted += [d for d in outputs if d.group == hull.name]
     local = list(dict.fromkeys(Dof(x.node, x.axis, 1) for x in hull.local_dofs(wanted)))
-    frf = setup.vp_result.frf.sel(outputs=local, inputs=[d for d in local if setup.vp_result.frf.inputs.contains(d)])
-    new = Substructure(hull.name, frf.resample(lines), frame=hull.frame)
-    return OperatingModel(new, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations, om.band,
-                          om.exc_index)
+    vp = setup.vp_result.frf
+    frf = vp.sel(outputs=local, inputs=[d for d in local if vp.inputs.contains(d)])
+    return Substructure(hull.name, frf.resample(lines), frame=hull.frame)
 
 
 # ----------------------------------------------------------------------------- the result
@@ -531,16 +537,16 @@ def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title=""):
     from ...plots import new_figure
 
     n = len(orders)
-    fig, axes = new_figure((4.0 * n, 3.6), ncols=n, sharey=True, margins=dict(left=0.07, right=0.98, bottom=0.26,
-                                                                                top=0.88, wspace=0.08))
+    fig, axes = new_figure((4.0 * n, 3.6), ncols=n, sharey=True, margins=dict(left=0.07, right=0.98, bottom=0.14,
+                                                                                top=0.86, wspace=0.08))
     for o, ax in enumerate(axes):
         for j, name in enumerate(outputs):
-            ax.plot(speeds, levels[:, o, j], lw=1.1, label=name)
+            ax.plot(speeds, levels[:, o, j], lw=1.2, label=name)
         ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
         ax.set_xlabel("shaft speed (rpm)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel(ylabel)
-    axes[0].legend(fontsize=6, ncol=2, loc="upper left", bbox_to_anchor=(0.0, -0.18))
+    axes[-1].legend(fontsize=7, loc="lower right")
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
@@ -591,15 +597,19 @@ def report_section(rep, res):
     hull = [j for j, o in enumerate(op.outputs) if o.startswith("hull/")]
     shaft = [j for j, o in enumerate(op.outputs) if not o.startswith("hull/")]
     ylabel = f"{op.level} level (dB re {op.reference:g} {op.unit})"
+    top = np.max(np.where(np.isfinite(lev), lev, -np.inf), axis=(0, 1))
     for name, idx in (("hull", hull), ("shaft", shaft)):
+        idx = sorted(idx, key=lambda j: -top[j])[:5]  # the five loudest; every output is in order_tracks.csv
         if idx:
             rep.figure(f"order_tracks_{name}", plot_order_tracks,
-                       f"Order tracks at the {name} outputs: RMS {op.level} level of each shaft order against "
-                       f"speed (ISO 1683 reference {op.reference:g} {op.unit}).", op.speeds_rpm, op.orders,
+                       f"Order tracks at the five {name} outputs with the highest peak level: RMS {op.level} level "
+                       f"of each shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every "
+                       "output in tables/order_tracks.csv).", op.speeds_rpm, op.orders,
                        lev[:, :, idx], [op.outputs[j] for j in idx], ylabel=ylabel,
                        title=f"Order tracks, {name} outputs")
     rep.figure("path_power", plot_path_power, "Share of the active power into the hull carried by each bearing, "
-               "per order, against speed.", op.speeds_rpm, op.orders, op.bearing_power(), op.bearings,
+               "per order, against speed (a bearing through which power flows back out of the hull counts 0 here; "
+               "tables/path_ranking.csv has the signed powers).", op.speeds_rpm, op.orders, op.bearing_power(), op.bearings,
                title="Transfer paths ranked by power")
     bbl = op.broadband_levels()
     if bbl is not None:

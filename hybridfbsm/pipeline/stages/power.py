@@ -166,7 +166,8 @@ def plot_power_shares(names, bearings, shares, *, title="Band-integrated share o
             ax.text(rect.get_x() + rect.get_width() / 2, max(v, 0) + 0.01, f"{v:.2f}", ha="center", fontsize=7)
     ax.set_xticks(x, names)
     ax.set_ylabel("share of power into the hull")
-    ax.set_ylim(min(0.0, min(min(s.values()) for s in shares.values()) - 0.05), 1.08)
+    vals = [v for s in shares.values() for v in s.values()]
+    ax.set_ylim(min(0.0, min(vals) - 0.05), max(1.0, max(vals)) + 0.1)
     ax.axhline(0, color="k", lw=0.6)
     ax.legend(fontsize=7)
     ax.set_title(title, fontsize=10, y=1.0)
