@@ -313,7 +313,8 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
 
 
 def on_lines(om: OperatingModel, speeds, setup, inputs=None) -> OperatingModel:
-    """``om`` with the hull's measured FRFs interpolated onto every line of every speed, once (:func:`hull_on_lines`)."""
+    """``om`` with the hull's measured FRFs interpolated onto every line of every speed, once
+    (:func:`hull_on_lines`); ``inputs`` is not used (kept for the call's symmetry with :func:`build_model`)."""
     if om.hull.freq is None:
         return om
     lines = [om.lines(s) for s in speeds] + [e.freq for e in om.broadband]
@@ -609,8 +610,8 @@ def report_section(rep, res):
                        title=f"Order tracks, {name} outputs")
     rep.figure("path_power", plot_path_power, "Share of the active power into the hull carried by each bearing, "
                "per order, against speed (a bearing through which power flows back out of the hull counts 0 here; "
-               "tables/path_ranking.csv has the signed powers).", op.speeds_rpm, op.orders, op.bearing_power(), op.bearings,
-               title="Transfer paths ranked by power")
+               "tables/path_ranking.csv has the signed powers).", op.speeds_rpm, op.orders, op.bearing_power(),
+               op.bearings, title="Transfer paths ranked by power")
     bbl = op.broadband_levels()
     if bbl is not None:
         j = hull[0] if hull else 0
