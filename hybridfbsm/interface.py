@@ -145,21 +145,18 @@ def frame_map(frame: Frame | None, dofs: Iterable[Dof]) -> tuple[list[Dof], np.n
         becomes ``T_out @ Y_local @ T_in.T``.
     """
     dofs = list(dofs)
-    local: dict[tuple, int] = {}
-    entries = []
     R = np.eye(3) if frame is None else frame.rotation
     det = 1.0 if frame is None else frame.handedness
-    for g, d in enumerate(dofs):
-        rot = d.axis >= 3
-        a = d.axis - 3 * rot
-        coeffs = R[a] * (det if rot else 1.0) * d.sign
-        for b in np.flatnonzero(np.abs(coeffs) > _ZERO):
-            key = (d.node, int(b) + 3 * rot)
-            j = local.setdefault(key, len(local))
-            entries.append((g, j, coeffs[b]))
+    axis = np.array([d.axis for d in dofs], int)
+    rot = axis >= 3
+    coeffs = R[axis - 3 * rot] * np.where(rot, det, 1.0)[:, None] * np.array([d.sign for d in dofs], float)[:, None]
+    g_idx, b_idx = np.nonzero(np.abs(coeffs.reshape(len(dofs), 3)) > _ZERO)  # row by row, as the DOFs come
+    local: dict[tuple, int] = {}
+    nodes = [d.node for d in dofs]
+    cols = [local.setdefault((nodes[g], int(b) + 3 * int(rot[g])), len(local))
+            for g, b in zip(g_idx.tolist(), b_idx.tolist(), strict=True)]
     T = np.zeros((len(dofs), len(local)))
-    for g, j, c in entries:
-        T[g, j] = c
+    T[g_idx, cols] = coeffs.reshape(len(dofs), 3)[g_idx, b_idx]
     group = dofs[0].group if dofs else ""
     local_dofs = [Dof(node, axis, 1, group) for node, axis in local]
     return local_dofs, T

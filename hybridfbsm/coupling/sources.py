@@ -227,6 +227,8 @@ class Substructure:
     def check(self, dofs: Sequence[Dof], role: str, why: Sequence[str]):
         """Raise DofMismatchError when a DOF is missing from the outputs or inputs."""
         table = self.outputs if role == "outputs" else self.inputs
+        if all(table.contains(loc) for loc in self.local_dofs(dofs)):  # one frame map for all: the usual case
+            return
         for d, reason in zip(dofs, why, strict=True):
             for loc in self.local_dofs([d]):
                 if not table.contains(loc):
