@@ -240,3 +240,43 @@ def test_operation_errors(table, match):
 def test_operation_speeds():
     assert parse_operation({"speed_rpm": [60, 200], "n_speeds": 8}, "j").speeds_rpm == tuple(np.linspace(60, 200, 8))
     assert parse_operation({"speeds_rpm": [10, 20.5]}, "j").speeds_rpm == (10.0, 20.5)
+
+
+# ----------------------------------------------------------------------------- entrained water
+def test_propeller_added_mass_adds_exactly_the_stated_mass_and_inertia_at_the_hub():
+    from hybridfbsm import shaftline
+
+    cfg = shaftline.load_config(ROOT / "sample_data" / "propeller_shaft.toml")
+    dry = shaftline.build(cfg, bearings="free")
+    wet_cfg = dict(cfg, propeller=dict(cfg["propeller"], added_mass={"axial": 0.5, "lateral": 0.2, "polar": 0.25,
+                                                                       "diametral": 0.1}))
+    wet = shaftline.build(wet_cfg, bearings="free")
+    hub = dry.named_nodes["propeller"]
+    idx, _ = dry.dofs.locate([Dof(hub, a, 1, "shaft") for a in range(6)])
+    dM = (wet.M - dry.M).toarray()
+    whole = {"m": 37.8, "Jx": 0.257, "Jd": (0.152 + 0.143) / 2}          # Table 3 of the config, whole propeller
+    expect = np.diag([0.5 * whole["m"], 0.2 * whole["m"], 0.2 * whole["m"], 0.25 * whole["Jx"], 0.1 * whole["Jd"],
+                      0.1 * whole["Jd"]])
+    np.testing.assert_allclose(dM[np.ix_(idx, idx)], expect, rtol=1e-12, atol=1e-12)
+    dM[np.ix_(idx, idx)] = 0
+    assert np.abs(dM).max() == 0
+    # the free shaft's rigid axial mass grows by the axial added mass (closed form: 1^T M 1 along X)
+    ex = np.array([1.0 if d.axis == 0 else 0.0 for d in dry.dofs])
+    assert ex @ wet.M @ ex - ex @ dry.M @ ex == pytest.approx(0.5 * 37.8, rel=1e-12)
+    vals = dict(cfg, propeller=dict(cfg["propeller"], added_mass={"axial_kg": 10.0, "polar_kg_m2": 0.05}))
+    dv = (shaftline.build(vals, bearings="free").M - dry.M).toarray()[np.ix_(idx, idx)]
+    np.testing.assert_allclose(np.diag(dv), [10.0, 0, 0, 0.05, 0, 0], atol=1e-12)
+
+
+@pytest.mark.parametrize("table, match", [
+    ({"axial": -0.1}, r"key 'propeller.added_mass.axial': must be a number >= 0"),
+    ({"axial": 0.5, "polar_kg_m2": 0.1}, r"key .propeller.added_mass.: give factors or values, not both"),
+    ({"radial": 0.5}, r"key .propeller.added_mass.: unknown keys \[.radial.\]"),
+])
+def test_propeller_added_mass_errors(table, match):
+    from hybridfbsm import shaftline
+
+    cfg = shaftline.load_config(ROOT / "sample_data" / "propeller_shaft.toml")
+    bad = dict(cfg, propeller=dict(cfg["propeller"], added_mass=table))
+    with pytest.raises(ConfigError, match=r"propeller_shaft.toml: " + match):
+        shaftline.build(bad, bearings="free")

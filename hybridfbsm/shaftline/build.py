@@ -268,6 +268,11 @@ def _add_propeller(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.nda
     prop_info = propeller_split(cfg)
     h = prop_info["hub"]
     asm.add_mass(hub_node, h["mass"], (h["Jx"], h["Jy"], h["Jz"]), name="propeller hub")
+    if "added_mass" in p:
+        water = entrained_water(c, p["added_mass"], prop_info["whole"])
+        asm.add_superelement(np.diag(water), np.zeros((6, 6)), [(hub_node, a) for a in range(6)],
+                             name="entrained water", category="mass")
+        prop_info["entrained_water"] = dict(zip(("X", "Y", "Z", "RX", "RY", "RZ"), water.tolist(), strict=True))
     if c.get("model", "rigid", str, p, "propeller.") == "harmonic":
         arr = blade_array(cfg)
         for o in _propeller_orders(c, p):
@@ -277,6 +282,43 @@ def _add_propeller(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.nda
         prop_info["array"] = arr
     named["propeller"] = hub_node
     return prop_info, extra
+
+
+#: [propeller] added_mass keys: factors of the dry whole propeller, or values (kg, kg m^2)
+_WATER_FACTORS = ("axial", "lateral", "polar", "diametral")
+_WATER_VALUES = ("axial_kg", "lateral_kg", "polar_kg_m2", "diametral_kg_m2")
+
+
+def entrained_water(c: ConfigReader, table, whole: dict) -> np.ndarray:
+    """Added mass and inertia of the water entrained by the propeller, diagonal (X, Y, Z, RX, RY, RZ).
+
+    ``table`` gives factors of the dry propeller's mass and inertia
+    (``axial`` for X, ``lateral`` for Y and Z, ``polar`` for RX,
+    ``diametral`` for RY and RZ) or values (``axial_kg``, ``lateral_kg``,
+    ``polar_kg_m2``, ``diametral_kg_m2``); keys left out add nothing
+    (docs/operating.md says where typical values come from).
+    """
+    key = "propeller.added_mass"
+    if not isinstance(table, dict) or not table:
+        raise c.err(key, "must be a table of factors (axial, lateral, polar, diametral) or values (axial_kg, "
+                    f"lateral_kg, polar_kg_m2, diametral_kg_m2), got {table!r}")
+    unknown = set(table) - set(_WATER_FACTORS + _WATER_VALUES + ("note",))
+    if unknown:
+        raise c.err(key, f"unknown keys {sorted(unknown)}; expected factors {list(_WATER_FACTORS)} or values "
+                    f"{list(_WATER_VALUES)}")
+    given = {k: v for k, v in table.items() if k != "note"}
+    if any(k in _WATER_FACTORS for k in given) and any(k in _WATER_VALUES for k in given):
+        raise c.err(key, "give factors or values, not both")
+    for k, v in given.items():
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v) or v < 0:
+            raise c.err(f"{key}.{k}", f"must be a number >= 0, got {v!r}")
+    if any(k in _WATER_FACTORS for k in given):
+        f = {k: float(given.get(k, 0.0)) for k in _WATER_FACTORS}
+        return np.array([f["axial"] * whole["mass"], f["lateral"] * whole["mass"], f["lateral"] * whole["mass"],
+                         f["polar"] * whole["Jx"], f["diametral"] * whole["Jy"], f["diametral"] * whole["Jz"]])
+    v = {k: float(given.get(k, 0.0)) for k in _WATER_VALUES}
+    return np.array([v["axial_kg"], v["lateral_kg"], v["lateral_kg"], v["polar_kg_m2"], v["diametral_kg_m2"],
+                     v["diametral_kg_m2"]])
 
 
 def _add_motor(c: ConfigReader, asm: ModelBuilder, node_of: dict, xs: np.ndarray, named: dict, extra: int,

@@ -25,7 +25,7 @@ _SCHEMA = {
                "rigid_coupling", "driven_coupling", "points", "note"},
     "propeller": {"model", "at", "offset", "n_blades", "hub_radius", "tip_radius", "density", "youngs_modulus",
                   "poisson_ratio", "expanded_area_ratio", "pre_twist_deg", "pitch", "mass", "inertia",
-                  "diametral_inertia", "thickness_scale", "n_elements", "orders", "torsion", "note"},
+                  "diametral_inertia", "thickness_scale", "n_elements", "orders", "torsion", "added_mass", "note"},
     "lumped": {"name", "at", "mass", "inertia", "offset", "note"},
     "motor": {"name", "mass", "inertia", "position", "coupled_to", "coupling_stiffness", "coupling_damping",
               "mount_stiffness", "mount_damping", "mount", "note"},

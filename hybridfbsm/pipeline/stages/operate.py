@@ -143,6 +143,7 @@ class OperatingModel:
 
     @property
     def broadband(self) -> list:
+        """The broadband excitations."""
         return [e for e in self.excitations if e.kind == "broadband"]
 
     def lines(self, rpm: float) -> np.ndarray:
@@ -387,6 +388,7 @@ class OperatingResponse:
 
     @property
     def unit(self) -> str:
+        """Unit of the level's quantity."""
         return "m/s^2" if self.level == "acceleration" else "m/s"
 
     def rms(self) -> np.ndarray:
@@ -402,6 +404,7 @@ class OperatingResponse:
 
     @property
     def bearings(self) -> list:
+        """Distinct bearings in row order."""
         return list(dict.fromkeys(self.bearing))
 
     def bearing_power(self) -> np.ndarray:
@@ -503,6 +506,7 @@ class OperatingResponse:
 
 
 def result_from(model: OperatingModel, speeds, arrays: dict, level: str, notes=()) -> OperatingResponse:
+    """The :class:`OperatingResponse` of :func:`evaluate_speeds` arrays."""
     bb = model.broadband
     return OperatingResponse(np.asarray(speeds, float), model.orders, arrays["freq"], [d.full_label for d in
                              model.outputs], arrays["response"], arrays["rows"], arrays["bearing"],
