@@ -32,6 +32,7 @@ TARGET_S = 8.0
 #: bench line -> stage fields of hybridfbsm.stages.STAGES it sums
 _SPLIT = {"read": ["inputs"], "virtual points": ["setup"], "couple": ["prediction"],
           "peaks": ["peaks", "correlation", "load_paths"], "modal identification": ["modes"],
+          "power flow, operating response": ["power", "operate"],
           "sweeps": ["sweeps"], "uncertainty": ["uncertainty"],
           "reliability, export, identify": ["reliability", "export", "identify"]}
 

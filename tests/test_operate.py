@@ -280,3 +280,47 @@ def test_propeller_added_mass_errors(table, match):
     bad = dict(cfg, propeller=dict(cfg["propeller"], added_mass=table))
     with pytest.raises(ConfigError, match=r"propeller_shaft.toml: " + match):
         shaftline.build(bad, bearings="free")
+
+
+# ----------------------------------------------------------------------------- broadband, job read, CLI
+def test_broadband_amplitude_spectrum_equals_the_harmonic_of_the_same_amplitude(sample, tmp_path):
+    """A one-line amplitude spectrum at the 5th order's frequency gives |u|^2 of that harmonic."""
+    from hybridfbsm.pipeline.stages.operate import OperatingSettings
+
+    rpm = 120.0
+    (tmp_path / "spec.csv").write_text("frequency_hz,X_N,Y_N\n10.0,40.0,15.0\n")
+    exc = parse_excitations([{"name": "h", "kind": "orders", "orders": [5], "amplitude_N": {"X": [40.0]}},
+                             {"name": "b", "kind": "broadband", "file": "spec.csv"}], tmp_path / "job.toml",
+                            (2.0, 250.0))
+    settings = OperatingSettings(parse_operation({"speeds_rpm": [rpm]}, "job.toml"), tuple(exc))
+    om = operate.build_model(sample.inputs, sample.setup, settings)
+    got = om.evaluate([rpm])
+    only_x = np.abs(got["response"][0, 0]) ** 2                    # the harmonic X = 40 N at 10 Hz
+    cf = om.couple(rpm, np.array([10.0]))
+    y = np.abs(15.0 * cf.response[0, :, om.exc_index[("b", "Y")]]) ** 2
+    np.testing.assert_allclose(got["broadband"][0, 0], only_x + y, rtol=1e-12)
+
+
+def test_a_bad_excitation_is_found_when_the_job_is_read(tmp_path):
+    text = JOB.read_text().replace('amplitude_N = { X = [40.0, 8.0]', 'amplitude_N = { W = [40.0, 8.0]')
+    job = tmp_path / "job.toml"
+    job.write_text(text)
+    with pytest.raises(ConfigError, match=r"job.toml: \[\[excitation\]\] #1 \('blade rate'\): amplitude_N: "
+                                          r"unknown component 'W'"):
+        jobs.load_job(job)
+
+
+def test_cli_operate_prints_the_peaks(capsys):
+    import json
+
+    from hybridfbsm import cli
+
+    assert cli.main(["operate", str(JOB), "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["level"].startswith("acceleration dB re 1e-06")
+    peak = max((p for p in out["peaks"] if p["order"] == 10.0 and p["output"].startswith("hull/")),
+               key=lambda p: p["peak_level_dB"])
+    assert 140 <= peak["speed_rpm"] <= 185 and peak["dominant_path"] in SEATS
+    assert cli.main(["operate", str(ROOT / "sample_data" / "shaft_hull_job_mc.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs [operation]" in err[0]

@@ -537,21 +537,32 @@ def run(res, progress=None) -> OperatingResponse | None:
 
 
 # ----------------------------------------------------------------------------- figures and report
-def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title=""):
-    """Level against speed, one panel per order, one curve per output; returns the figure."""
+def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title="", groups=None):
+    """Level against speed, one panel per order, one curve per output; returns the figure.
+
+    ``groups`` (list of (name, output indices)) draws one row of panels per group (e.g. hull and shaft outputs).
+    """
     from ...plots import new_figure
 
-    n = len(orders)
-    fig, axes = new_figure((4.0 * n, 3.6), ncols=n, sharey=True, margins=dict(left=0.07, right=0.98, bottom=0.14,
-                                                                                top=0.86, wspace=0.08))
-    for o, ax in enumerate(axes):
-        for j, name in enumerate(outputs):
-            ax.plot(speeds, levels[:, o, j], lw=1.2, label=name)
-        ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
-        ax.set_xlabel("shaft speed (rpm)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel(ylabel)
-    axes[-1].legend(fontsize=7, loc="lower right")
+    groups = groups or [("", list(range(len(outputs))))]
+    n, g = len(orders), len(groups)
+    fig, _ = new_figure((4.0 * n, 3.0 * g + 0.6))
+    fig.clear()
+    axes = fig.subplots(g, n, squeeze=False, sharex=True)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12 / g + 0.02, top=1 - 0.3 / (3.0 * g + 0.6),
+                        wspace=0.12, hspace=0.25)
+    for r, (name, idx) in enumerate(groups):
+        for o in range(n):
+            ax = axes[r, o]
+            for j in idx:
+                ax.plot(speeds, levels[:, o, j], lw=1.2, label=outputs[j])
+            ax.set_title(f"{name} outputs, order {orders[o]:g}" if name else f"order {orders[o]:g}", fontsize=9,
+                         y=1.0)
+            ax.grid(alpha=0.3)
+            if r == g - 1:
+                ax.set_xlabel("shaft speed (rpm)")
+        axes[r, 0].set_ylabel(ylabel, fontsize=8)
+        axes[r, -1].legend(fontsize=6.5, loc="lower right")
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
@@ -603,15 +614,13 @@ def report_section(rep, res):
     shaft = [j for j, o in enumerate(op.outputs) if not o.startswith("hull/")]
     ylabel = f"{op.level} level (dB re {op.reference:g} {op.unit})"
     top = np.max(np.where(np.isfinite(lev), lev, -np.inf), axis=(0, 1))
-    for name, idx in (("hull", hull), ("shaft", shaft)):
-        idx = sorted(idx, key=lambda j: -top[j])[:5]  # the five loudest; every output is in order_tracks.csv
-        if idx:
-            rep.figure(f"order_tracks_{name}", plot_order_tracks,
-                       f"Order tracks at the five {name} outputs with the highest peak level: RMS {op.level} level "
-                       f"of each shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every "
-                       "output in tables/order_tracks.csv).", op.speeds_rpm, op.orders,
-                       lev[:, :, idx], [op.outputs[j] for j in idx], ylabel=ylabel,
-                       title=f"Order tracks, {name} outputs")
+    # the five loudest outputs of each side; every output is in order_tracks.csv
+    groups = [(name, sorted(idx, key=lambda j: -top[j])[:5]) for name, idx in (("hull", hull), ("shaft", shaft)) if idx]
+    rep.figure("order_tracks", plot_order_tracks,
+               f"Order tracks at the five hull and the five shaft outputs with the highest peak level: RMS {op.level} "
+               f"level of each shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every "
+               "output in tables/order_tracks.csv).", op.speeds_rpm, op.orders, lev, op.outputs, ylabel=ylabel,
+               groups=groups)
     rep.figure("path_power", plot_path_power, "Share of the active power into the hull carried by each bearing, "
                "per order, against speed (a bearing through which power flows back out of the hull counts 0 here; "
                "tables/path_ranking.csv has the signed powers).", op.speeds_rpm, op.orders, op.bearing_power(),

@@ -151,6 +151,23 @@ def plot_power_curves(freq, bearings, per_bearing, injected, *, title="", ax=Non
     return fig
 
 
+def plot_power_panels(freq, bearings, per_bearing, injected, names, labels):
+    """:func:`plot_power_curves` for every input, one panel each (one figure); ``per_bearing`` (n_f, n_b, n_in)."""
+    from ...plots import new_figure
+
+    n = len(names)
+    fig, axes = new_figure((8.0, 3.2 * n), margins=dict(left=0.1, right=0.97, bottom=0.08, top=0.95, hspace=0.35))
+    fig.clear()
+    axes = fig.subplots(n, 1, squeeze=False, sharex=True)[:, 0]
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.07 if n > 1 else 0.13, top=0.95, hspace=0.3)
+    for j, ax in enumerate(axes):
+        plot_power_curves(freq, bearings, per_bearing[:, :, j], injected[:, j], ax=ax,
+                          title=f"Power into the hull per unit {names[j]} force ({labels[j]})")
+        if j < n - 1:
+            ax.set_xlabel("")
+    return fig
+
+
 def plot_power_shares(names, bearings, shares, *, title="Band-integrated share of the power into the hull"):
     """Grouped bars: per input, each bearing's share of the band-integrated power into the hull."""
     from ...plots import new_figure
@@ -192,12 +209,10 @@ def report_section(rep, res):
     if pf is None:
         return
     rep.heading("Power flow into the hull")
-    for j, name in enumerate(pf.names):
-        rep.figure(f"bearing_power_{name}", plot_power_curves,
-                   "Active power 1/2 Re(F conj(v)) into the hull through each bearing (rows summed) per unit "
-                   "input force, and the power the input injects; symmetric log scale (negative: flowing back "
-                   "out of the hull).", pf.freq, pf.bearings, pf.per_bearing()[:, :, j], pf.injected[:, j],
-                   title=f"Power into the hull per unit {name} force ({pf.inputs[j]})")
+    rep.figure("bearing_power", plot_power_panels,
+               "Active power 1/2 Re(F conj(v)) into the hull through each bearing (rows summed) per unit input "
+               "force, and the power the input injects; symmetric log scale (negative: flowing back out of the "
+               "hull).", pf.freq, pf.bearings, pf.per_bearing(), pf.injected, pf.names, pf.inputs)
     rep.figure("power_shares", plot_power_shares, "Share of the band-integrated power into the hull, per bearing.",
                pf.names, pf.bearings, pf.shares())
     rep.table("power_shares", pf.share_frame(), "Band-integrated power per bearing (W Hz per N² of force "
