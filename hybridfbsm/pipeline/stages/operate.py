@@ -548,7 +548,7 @@ def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title="", grou
     n, g = len(orders), len(groups)
     fig, _ = new_figure((4.0 * n, 3.0 * g + 0.6))
     fig.clear()
-    axes = fig.subplots(g, n, squeeze=False, sharex=True)
+    axes = fig.subplots(g, n, squeeze=False, sharex=True, sharey="row")
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12 / g + 0.02, top=1 - 0.3 / (3.0 * g + 0.6),
                         wspace=0.12, hspace=0.25)
     for r, (name, idx) in enumerate(groups):

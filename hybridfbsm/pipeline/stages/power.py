@@ -133,18 +133,29 @@ class PowerFlow:
                                  ax=ax)
 
 
+def _symlog(y, lin):
+    """``sign(y) log10(1 + |y| / lin)``: a symmetric log drawn on a linear axis (cheaper than matplotlib's symlog)."""
+    return np.sign(y) * np.log10(1.0 + np.abs(y) / lin)
+
+
 def plot_power_curves(freq, bearings, per_bearing, injected, *, title="", ax=None):
-    """Power per bearing (n_f, n_b) and the injected power against frequency, symlog y; returns the figure."""
+    """Power per bearing (n_f, n_b) and the injected power against frequency, symmetric log y; returns the figure."""
     from ...plots import _axes, _title
 
     fig, ax = _axes(ax)
-    ax.plot(freq, injected, color="k", lw=1.4, label="injected at the input")
-    for i, b in enumerate(bearings):
-        ax.plot(freq, per_bearing[:, i], lw=1.1, label=f"into the hull via {b}")
     top = float(np.nanmax(np.abs(injected))) if len(injected) else 1.0
-    ax.set_yscale("symlog", linthresh=max(top, 1e-30) * 1e-4)
+    lin = max(top, 1e-30) * 1e-4
+    ax.plot(freq, _symlog(injected, lin), color="k", lw=1.4, label="injected at the input")
+    for i, b in enumerate(bearings):
+        ax.plot(freq, _symlog(per_bearing[:, i], lin), lw=1.1, label=f"into the hull via {b}")
+    k0, k1 = int(np.ceil(np.log10(lin))), int(np.floor(np.log10(max(top, lin))))
+    decades = [10.0 ** k for k in range(k0, k1 + 1)]
+    ticks = [-v for v in decades[::-1]] + [0.0] + decades
+    ax.set_yticks(_symlog(np.array(ticks), lin),
+                  [f"{'-' if v < 0 else ''}1e{int(round(np.log10(abs(v))))}" if v else "0" for v in ticks])
+    ax.tick_params(axis="y", labelsize=7)
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("active power (W per N² of force amplitude)")
+    ax.set_ylabel("active power (W per N² of force amplitude)", fontsize=8)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     _title(ax, title)
