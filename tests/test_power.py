@@ -40,21 +40,37 @@ def sample_power(sample):
     return connector_forces(st.assembly, st.test_inputs), power_flow(st.assembly, st.test_inputs)
 
 
-def _shaft_dissipation(model, C, cf) -> np.ndarray:
-    """1/2 w^2 u^H C u of the shaft loaded by each unit input and by the bearing forces, (n_f, n_in) W/N^2."""
-    M, K = model.M.toarray(), model.K.toarray()
-    n = M.shape[0]
-    loads = np.zeros((len(cf.freq), n, len(cf.inputs)), complex)
+def _shaft_loads(model, cf, connectors) -> np.ndarray:
+    """Generalised forces on every shaft DOF: each unit input and the bearing forces on the shaft, (n_f, n, n_in)."""
+    loads = np.zeros((len(cf.freq), model.n_dof, len(cf.inputs)), complex)
     for j, d in enumerate(cf.inputs):
         i, s = model.dofs.locate([Dof(d.node, d.axis, 1, model.group)])
         loads[:, i[0], j] += s[0] * d.sign
     r0 = 0
-    for c in cf_connectors(cf):
+    for c in connectors:
         for r, terms in enumerate(c.terms("b")):
             for dd, wt in terms:
                 i, s = model.dofs.locate([Dof(dd.node, dd.axis, 1, model.group)])
                 loads[:, i[0], :] += s[0] * dd.sign * wt * cf.force[:, r0 + r, :]   # the force on the shaft side
         r0 += c.size
+    return loads
+
+
+def _dissipation_modal(model, cf, connectors) -> np.ndarray:
+    """1/2 w^2 sum_m 2 zeta_m w_m |q_m|^2 from the shaft's modes and modal damping, (n_f, n_in) W/N^2."""
+    e = model.eigen()
+    wn = 2 * np.pi * e.freq_hz
+    z = model.damping.ratios(wn)
+    w = 2 * np.pi * cf.freq[:, None, None]
+    q = np.einsum("im,fij->fmj", e.shapes, _shaft_loads(model, cf, connectors))
+    q /= wn[None, :, None] ** 2 - w ** 2 + 2j * (z * wn)[None, :, None] * w
+    return 0.5 * w[:, :, 0] ** 2 * np.einsum("m,fmj->fj", 2 * z * wn, np.abs(q) ** 2)
+
+
+def _dissipation_direct(model, C, cf, connectors) -> np.ndarray:
+    """1/2 w^2 u^H C u with u from a direct solve of the shaft's matrices, (n_f, n_in) W/N^2."""
+    M, K = model.M.toarray(), model.K.toarray()
+    loads = _shaft_loads(model, cf, connectors)
     out = np.empty((len(cf.freq), len(cf.inputs)))
     for k, f in enumerate(cf.freq):
         w = 2 * np.pi * f
@@ -63,42 +79,40 @@ def _shaft_dissipation(model, C, cf) -> np.ndarray:
     return out
 
 
-_CONNECTORS = {}
-
-
-def cf_connectors(cf):
-    return _CONNECTORS[id(cf)]
-
-
 # ----------------------------------------------------------------------------- balance
 def test_power_balance_on_the_sample_with_the_shafts_own_dissipation(sample, sample_power):
-    """Injected = into the hull + dissipated in the shaft (1/2 w^2 u^H C u from its matrices), at every line."""
+    """Injected = into the hull + dissipated in the shaft, at every line.
+
+    The shaft's dissipation is computed here from its response to the input and the
+    bearing forces: in its modes (the representation its FRFs use), and by a direct
+    solve of its matrices with the FE layer's viscous C of the 1 % modal damping.
+    """
     inp, st = sample
     cf, pf = sample_power
-    _CONNECTORS[id(cf)] = st.assembly.connectors
     model = inp.shaft_model
     assert model.damping.kind == "modal"
-    # the FE layer's viscous matrix of the 1 % modal damping (the one its direct solve uses)
-    C = model._damping_C()[0].toarray()
-    diss = _shaft_dissipation(model, C, cf)
-    err = np.abs(pf.injected - pf.into_hull.sum(axis=1) - diss)
-    scale = np.abs(pf.injected).max(axis=0)
-    assert np.all(err <= 1e-10 * scale), (err / scale).max()
-    # and the bearings are undamped, so the difference the stage reports is the shaft's own dissipation
-    np.testing.assert_allclose(pf.dissipated, diss, rtol=0, atol=1e-10 * scale.max())
+    peak = np.abs(pf.injected).max(axis=0)
+    # to 1e-10 of the injected power at every line where it is above 1e-3 of its peak (and of the peak below:
+    # the measured hull's noise makes the longitudinal input's injected power cross zero at 46 lines)
+    err = np.abs(pf.injected - pf.into_hull.sum(axis=1) - _dissipation_modal(model, cf, st.assembly.connectors))
+    assert np.all(err <= 1e-10 * np.maximum(np.abs(pf.injected), 1e-3 * peak)), (err / np.abs(pf.injected)).max()
+    assert np.all(err <= 1e-13 * peak)
+    # the direct solve agrees with the modal FRFs to ~1e-10 (their own difference), so to 1e-10 of the peak
+    diss = _dissipation_direct(model, model._damping_C()[0].toarray(), cf, st.assembly.connectors)
+    np.testing.assert_allclose(pf.dissipated, diss, rtol=0, atol=1e-10 * peak.max())
     assert diss.min() >= 0
 
 
 def test_an_undamped_shaft_passes_all_injected_power_to_the_hull(sample):
-    inp, _ = sample
+    inp, st0 = sample
     cfg = dict(inp.shaft_cfg, damping={"kind": "none"})
     undamped = replace(inp, shaft_model=shaftline.build(cfg, bearings="free"))
     st = stages.setup(undamped)
     pf = power_flow(st.assembly, st.test_inputs)
     scale = np.abs(pf.injected).max(axis=0)
     assert np.all(np.abs(pf.dissipated) <= 1e-10 * scale), (np.abs(pf.dissipated) / scale).max()
-    # the damped shaft does dissipate (so the check above can fail): a tenth of the injected power or more
-    damped = power_flow(sample[1].assembly, sample[1].test_inputs)
+    # the damped shaft does dissipate (so the check above can fail): a twentieth of the injected power or more
+    damped = power_flow(st0.assembly, st0.test_inputs)
     share = np.trapezoid(damped.dissipated, damped.freq, axis=0) / np.trapezoid(damped.injected, damped.freq, axis=0)
     assert share.min() > 0.05, share
 
