@@ -377,6 +377,7 @@ class LoadPaths:
     freq: np.ndarray
     forces: dict
     inputs: list
+    connector_forces: object | None = None  # coupling.forces.ConnectorForces they came from (reused by power)
 
     def rms(self) -> dict:
         """RMS over the band of each path's force ratio: {input: {path: value}}."""

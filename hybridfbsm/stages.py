@@ -377,9 +377,12 @@ def bearing_forces(st: Setup, inputs: list) -> dict:
 
 def load_paths(res: JobResult) -> LoadPaths:
     """Bearing forces per unit force of each test input."""
+    from .coupling.forces import connector_forces
+
     st = res.setup
     names = res.input_names
-    return LoadPaths(res.inputs.freq, bearing_forces(st, st.test_inputs), [names[d.label] for d in st.test_inputs])
+    cf = connector_forces(st.assembly, st.test_inputs)
+    return LoadPaths(res.inputs.freq, cf.by_row(), [names[d.label] for d in st.test_inputs], cf)
 
 
 # ----------------------------------------------------------------------------- stage 8: sweeps

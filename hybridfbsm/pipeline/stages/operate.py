@@ -114,7 +114,8 @@ class OperatingModel:
     Parameters
     ----------
     hull : Substructure
-        The hull; an FRF substructure must hold every line asked for (see :meth:`on_lines`).
+        The hull; an FRF substructure must hold every line asked for (:func:`on_lines` interpolates it
+        onto the lines of the speeds it is given; other speeds then raise a GridError).
     shaft : callable ``(rpm, freq) -> (FEModel, connectors)``
     shaft_labels : list of str
         Shaft DOFs whose FRFs the coupling needs (interface, excitation, outputs).

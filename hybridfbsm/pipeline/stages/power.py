@@ -208,10 +208,14 @@ def power_flow(assembly, inputs, names=None, freq=None) -> PowerFlow:
 
 
 def run(res) -> PowerFlow:
-    """The job's power flow: each test input, standstill, on the job's band."""
+    """The job's power flow: each test input, standstill, on the job's band (the load paths' coupling reused)."""
     st = res.setup
-    names = res.input_names
-    return power_flow(st.assembly, st.test_inputs, [names[d.label] for d in st.test_inputs])
+    names = [res.input_names[d.label] for d in st.test_inputs]
+    lp = res.load_paths
+    cf = lp.connector_forces if lp is not None and lp.connector_forces is not None else None
+    if cf is None or cf.inputs != list(st.test_inputs):
+        cf = connector_forces(st.assembly, st.test_inputs)  # the load paths' coupling, when they did not keep it
+    return PowerFlow.from_forces(cf, names)
 
 
 def report_section(rep, res):
