@@ -80,7 +80,8 @@ def main():
     lo, hi = job.operating.operation.speeds_rpm[0], job.operating.operation.speeds_rpm[-1]
     speeds = np.linspace(lo, hi, args.speeds)
     settings = operate.OperatingSettings(operate.parse_operation({"speed_rpm": [lo, hi], "n_speeds": args.speeds},
-                                                                 job.path), job.operating.excitations)
+                                                                 job.path), job.operating.excitations,
+                                         job.operating.response)
     t0 = time.perf_counter()
     om = operate.build_model(res.inputs, res.setup, settings)
     t_build = time.perf_counter() - t0

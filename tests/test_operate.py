@@ -224,17 +224,27 @@ def test_broadband_spectrum_csv_units_and_band(tmp_path):
 
 
 @pytest.mark.parametrize("table, match", [
-    ({"speed_rpm": [200, 60]}, r"expected 0 <= LO < HI"),
-    ({"speed_rpm": [-10, 60]}, r"expected 0 <= LO < HI"),
-    ({"speeds_rpm": [60, 50]}, r"expected increasing speeds"),
+    ({"speed_rpm": [200, 60]}, r"speed_rpm = \[200, 60\]: the range must increase"),
+    ({"speed_rpm": [-10, 60]}, r"speed -10 rpm is negative"),
+    ({"speeds_rpm": [60, 50]}, r"the speeds must increase"),
     ({"speed_rpm": [60, 200], "speeds_rpm": [60]}, r"not both"),
     ({}, r"one of them"),
     ({"speed_rpm": [60, 200], "n_speeds": 1}, r"n_speeds = 1"),
-    ({"speed_rpm": [60, 200], "level": "loud"}, r"level = 'loud'"),
+    ({"speed_rpm": [60, 200], "loud": 1}, r"unknown keys \['loud'\]"),
 ])
 def test_operation_errors(table, match):
     with pytest.raises(ConfigError, match="job.toml: \\[operation\\]: .*" + match):
         parse_operation(table, "job.toml")
+
+
+@pytest.mark.parametrize("table, match", [
+    ({"level": "loud"}, r"level = 'loud'"),
+    ({"outputs": "hull/1:+X"}, r"outputs = 'hull/1:\+X': expected an array"),
+    ({"chunk": 0}, r"chunk = 0"),
+])
+def test_response_key_errors(table, match):
+    with pytest.raises(ConfigError, match="job.toml: \\[operation\\]: " + match):
+        operate.parse_response(table, "job.toml")
 
 
 def test_operation_speeds():
@@ -292,9 +302,9 @@ def test_broadband_amplitude_spectrum_equals_the_harmonic_of_the_same_amplitude(
     exc = parse_excitations([{"name": "h", "kind": "orders", "orders": [5], "amplitude_N": {"X": [40.0]}},
                              {"name": "b", "kind": "broadband", "file": "spec.csv"}], tmp_path / "job.toml",
                             (2.0, 250.0))
-    settings = OperatingSettings(parse_operation({"speeds_rpm": [rpm]}, "job.toml"), tuple(exc))
+    settings = OperatingSettings(parse_operation({"speeds_rpm": [rpm, 2 * rpm]}, "job.toml"), tuple(exc))
     om = operate.build_model(sample.inputs, sample.setup, settings)
-    got = om.evaluate([rpm])
+    got = om.evaluate([rpm, 2 * rpm])
     only_x = np.abs(got["response"][0, 0]) ** 2                    # the harmonic X = 40 N at 10 Hz
     cf = om.couple(rpm, np.array([10.0]))
     y = np.abs(15.0 * cf.response[0, :, om.exc_index[("b", "Y")]]) ** 2
@@ -324,3 +334,48 @@ def test_cli_operate_prints_the_peaks(capsys):
     assert cli.main(["operate", str(ROOT / "sample_data" / "shaft_hull_job_mc.toml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "needs [operation]" in err[0]
+
+
+def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
+    """A journal table at the stern bearing: each speed is coupled with the bearing at that speed (one by one)."""
+    import re
+
+    from hybridfbsm import shaftline
+    from hybridfbsm.stage_bearings import _bearing_connector
+
+    sample = ROOT / "sample_data"
+    (tmp_path / "journal.csv").write_text("speed_rpm,k_yy,k_yz,k_zy,k_zz,c_yy,c_yz,c_zy,c_zz\n"
+                                          "0,0.6e7,1.0e6,-1.5e6,0.7e7,2.0e3,1.0e2,1.0e2,2.0e3\n"
+                                          "300,1.6e7,4.0e6,-5.0e6,1.8e7,4.0e3,3.0e2,3.0e2,5.0e3\n")
+    shaft = (sample / "propeller_shaft.toml").read_text()
+    shaft = shaft.replace('stiffness = { y = 1.1e7, z = 1.1e7 }  # lateral only\ndamping = { y = 0.0, z = 0.0 }',
+                          'table = "journal.csv"')
+    (tmp_path / "propeller_shaft.toml").write_text(shaft)
+    job = JOB.read_text().replace('config = "propeller_shaft.toml"',
+                                  f'config = "{tmp_path / "propeller_shaft.toml"}"\nspeed_rpm = 150.0')
+    for name in ("hull_measured.uff", "assembly_test.uff", "assembly_modal.uff", "hull_measured.h5"):
+        job = job.replace(f'"{name}"', f'"{sample / name}"')
+    job = re.sub(r"n_speeds = 71.*", "n_speeds = 4", job)
+    (tmp_path / "job.toml").write_text(job)
+    j = jobs.load_job(tmp_path / "job.toml")
+    res = JobResult(j)
+    res.inputs = stages.read_inputs(j)
+    res.setup = stages.setup(res.inputs)
+    om = operate.build_model(res.inputs, res.setup, j.operating)
+    assert om.shaft.key(100.0) == 100.0                            # speed by speed
+    got = om.evaluate(np.array(j.operating.operation.speeds_rpm))
+    cfg = res.inputs.shaft_cfg
+    n_dof = {p.node: p.n_dof for p in res.inputs.points}
+    for k, rpm in enumerate(j.operating.operation.speeds_rpm):
+        specs = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=rpm)}
+        f = om.lines(rpm)
+        cons = [_bearing_connector(specs[c["bearing"]], int(c["hull_node"]), f[np.isfinite(f)], False,
+                                   n_dof.get(int(c["hull_node"])))[0] for c in j.table("connection")]
+        one = operate.OperatingModel(om.hull, _Fixed(res.inputs.shaft_model, cons), om.shaft_labels, om.inputs,
+                                     om.outputs, om.excitations, om.band, om.exc_index).evaluate([rpm])
+        for key in ("response", "power"):
+            np.testing.assert_allclose(got[key][k], one[key][0], rtol=1e-12, atol=0, equal_nan=True)
+    lo, hi = (operate.OperatingModel(om.hull, _Fixed(res.inputs.shaft_model, om.shaft.static), om.shaft_labels,
+                                     om.inputs, om.outputs, om.excitations, om.band, om.exc_index)
+              .evaluate(np.array(j.operating.operation.speeds_rpm))["response"], got["response"])
+    assert np.nanmax(np.abs(lo - hi)) > 1e-3 * np.nanmax(np.abs(hi))   # the bearing's speed does matter

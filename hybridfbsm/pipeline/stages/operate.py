@@ -23,16 +23,61 @@ from ...coupling.forces import connector_forces
 from ...dofs import AXES, Dof
 from ...errors import ConfigError
 from ...excitation import Excitation, parse_excitations
-from ...operation import LEVEL_REFERENCE, OperationSettings, parse_operation
+from ...operation import OperationSettings, parse_operation
+
+#: level references (ISO 1683): acceleration 1e-6 m/s^2, velocity 1e-9 m/s
+LEVEL_REFERENCE = {"acceleration": 1e-6, "velocity": 1e-9}
 
 
 # ----------------------------------------------------------------------------- settings
+@dataclass(frozen=True)
+class ResponseSettings:
+    """The operating response's own keys of ``[operation]`` (:data:`hybridfbsm.operation.RESPONSE_KEYS`).
+
+    Parameters
+    ----------
+    outputs : tuple of str
+        Extra response DOFs (global labels, e.g. ``"hull/1005:+Z"``) besides the test's outputs.
+    level : {"acceleration", "velocity"}
+        Level of the responses, dB re 1e-6 m/s^2 or re 1e-9 m/s (ISO 1683), of the RMS value.
+    scheduler : str or None
+        Dask scheduler address for long sweeps (the key the Monte Carlo uses); None: this process.
+    chunk : int
+        Speeds per task (and per progress line).
+    """
+
+    outputs: tuple = ()
+    level: str = "acceleration"
+    scheduler: str | None = None
+    chunk: int = 25
+
+
+def parse_response(table: dict, path) -> ResponseSettings:
+    """The operating-response keys of ``[operation]``; one-line ConfigErrors naming the file and key."""
+    where = f"{path}: [operation]"
+    outputs = table.get("outputs", [])
+    if not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs):
+        raise ConfigError(f"{where}: outputs = {outputs!r}: expected an array of DOF labels (\"hull/1005:+Z\")")
+    level = table.get("level", "acceleration")
+    if level not in LEVEL_REFERENCE:
+        raise ConfigError(f"{where}: level = {level!r}: expected \"acceleration\" (dB re 1e-6 m/s^2) or "
+                          "\"velocity\" (dB re 1e-9 m/s)")
+    scheduler = table.get("scheduler")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise ConfigError(f"{where}: scheduler = {scheduler!r}: expected a Dask scheduler address (a string)")
+    chunk = table.get("chunk", 25)
+    if not isinstance(chunk, int) or isinstance(chunk, bool) or chunk < 1:
+        raise ConfigError(f"{where}: chunk = {chunk!r}: expected an integer >= 1 (speeds per task)")
+    return ResponseSettings(tuple(outputs), level, scheduler, chunk)
+
+
 @dataclass(frozen=True)
 class OperatingSettings:
     """The job's ``[operation]`` and ``[[excitation]]`` tables, parsed when the job is read."""
 
     operation: OperationSettings | None
     excitations: tuple
+    response: ResponseSettings = ResponseSettings()
 
     @property
     def active(self) -> bool:
@@ -43,7 +88,8 @@ class OperatingSettings:
 def parse_settings(job) -> OperatingSettings:
     """Parse ``[operation]`` and ``[[excitation]]`` of a job spec (at job read); one-line ConfigErrors."""
     spec, path = job.spec, job.path
-    op = parse_operation(spec["operation"], path) if spec.get("operation") is not None else None
+    op = parse_operation(spec.get("operation"), path)
+    response = parse_response(spec["operation"], path) if op is not None else ResponseSettings()
     band = spec.get("band", {})
     lohi = (band.get("f_min"), band.get("f_max")) if "f_min" in band and "f_max" in band else None
     exc = tuple(parse_excitations(spec.get("excitation", []), path, lohi))
@@ -54,22 +100,28 @@ def parse_settings(job) -> OperatingSettings:
                 if out:
                     raise ConfigError(f"{path}: [[excitation]] {e.name!r}: table_rpm {e.table_rpm[0]:g}-"
                                       f"{e.table_rpm[-1]:g} rpm does not cover the [operation] speed {out[0]:g} rpm")
-    return OperatingSettings(op, exc)
+    return OperatingSettings(op, exc, response)
 
 
 # ----------------------------------------------------------------------------- the shaft at speed
+def speed_dependent(inputs) -> bool:
+    """True when the free shaft's model changes with speed: a builder that takes the spin (issue 22's
+    gyroscopic ``FEModel.spin``), or bearings given as tables (read at each speed)."""
+    return hasattr(inputs.shaft_model, "spin") or any("table" in b for b in inputs.shaft_cfg.get("bearing", []))
+
+
 def shaft_at_speed(inputs, speed_rpm: float):
     """The free shaft model and its bearings (name -> BearingSpec) at ``speed_rpm``.
 
     Bearings tabulated against speed take their coefficients at that speed.
-    The shaft model is rebuilt at the speed when it has speed terms (a
-    gyroscopic matrix ``G``, issue 22's builder); a model without them is the
-    same at every speed and the standstill one is reused.
+    The shaft model is built at the speed when the builder knows speed (a
+    model with ``spin``, issue 22); without it the model is the same at every
+    speed and the standstill one is reused.
     """
     from ... import shaftline
 
     model = inputs.shaft_model
-    if getattr(model, "G", None) is not None:
+    if hasattr(model, "spin"):
         model = shaftline.build(inputs.shaft_cfg, bearings="free", speed_rpm=speed_rpm)
     bearings = {b.name: b for b in shaftline.connectors(inputs.shaft_cfg, speed_rpm=speed_rpm)}
     return model, bearings
@@ -86,12 +138,11 @@ class JobShaft:
         self.specs = [dict(c) for c in inputs.job.table("connection")]
         self.n_dof = {p.node: p.n_dof for p in inputs.points}
         self.static = list(setup.connectors)
-        # a bearing given as a table (against speed or frequency) is read again at each speed
-        self.tabled = any("table" in b for b in inputs.shaft_cfg.get("bearing", []))
+        self.dependent = speed_dependent(inputs)
 
     def key(self, rpm: float):
         """None when the shaft and its bearings are the same at every speed (one coupling serves all speeds)."""
-        return rpm if self.tabled or getattr(self.inputs.shaft_model, "G", None) is not None else None
+        return rpm if self.dependent else None
 
     def __call__(self, rpm: float, freq: np.ndarray):
         if self.key(rpm) is None:
@@ -155,7 +206,9 @@ class OperatingModel:
     def couple(self, rpm: float, freq: np.ndarray):
         """Connector forces (and output responses) per unit force at each excitation DOF, on ``freq``."""
         model, cons = self.shaft(rpm, freq)
-        frf = model.frf(freq, self.shaft_labels, self.shaft_labels)
+        # a spinning model's FRFs come from a state-space eigen solve by default: a direct solve is cheaper on few lines
+        method = "direct" if getattr(model, "gyroscopic", False) and len(freq) <= 64 else "auto"
+        frf = model.frf(freq, self.shaft_labels, self.shaft_labels, method=method)
         asm = Assembly([self.hull, Substructure("shaft", frf)], cons)
         return connector_forces(asm, self.inputs, self.outputs, freq=freq)
 
@@ -303,7 +356,7 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
     exc_dofs, exc_index = excitation_dofs(model0, settings.excitations, job.path)
     from ...stages import _shaft_dof
 
-    named = list(settings.operation.outputs) + list(extra_outputs)
+    named = list(settings.response.outputs) + list(extra_outputs)
     outs = list(dict.fromkeys(list(setup.test_outputs) + [_shaft_dof(job, model0, x, "[operation] outputs")
                                                           for x in named]))
     band = (float(inputs.freq[0]), float(inputs.freq[-1]))
@@ -520,12 +573,12 @@ def run(res, progress=None) -> OperatingResponse | None:
     settings = getattr(res.job, "operating", None) or parse_settings(res.job)
     if not settings.active:
         return None
-    op = settings.operation
+    op, rs = settings.operation, settings.response
     om = build_model(res.inputs, res.setup, settings)
     bb = om.broadband
     if len({tuple(e.freq) for e in bb}) > 1:
         raise ConfigError(f"{res.job.path}: the broadband [[excitation]] files must share one frequency grid")
-    arrays = evaluate_speeds(om, op.speeds_rpm, scheduler=op.scheduler, chunk=op.chunk, progress=progress)
+    arrays = evaluate_speeds(om, op.speeds_rpm, scheduler=rs.scheduler, chunk=rs.chunk, progress=progress)
     if np.isnan(arrays["freq"]).all() and not bb:
         raise ConfigError(f"{res.job.path}: [operation]: no order line of any speed lies in the job's band "
                           f"{om.band[0]:g}-{om.band[1]:g} Hz ([band] f_min, f_max)")
@@ -534,7 +587,7 @@ def run(res, progress=None) -> OperatingResponse | None:
     if missing:
         notes.append(f"orders {', '.join(missing)}: some speeds put them outside the band "
                      f"{om.band[0]:g}-{om.band[1]:g} Hz; not evaluated there")
-    return result_from(om, op.speeds_rpm, arrays, op.level, notes)
+    return result_from(om, op.speeds_rpm, arrays, rs.level, notes)
 
 
 # ----------------------------------------------------------------------------- figures and report
