@@ -91,7 +91,7 @@ def main():
                                  np.concatenate([grid] + [om.lines(s) for s in speeds]))
     base_om = operate.OperatingModel(hull, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations,
                                      om.band, om.exc_index)
-    print(f"orders {list(om.orders)}, {len(speeds)} speeds {lo:g}-{hi:g} rpm, {len(om.outputs)} outputs; "
+    print(f"orders {[float(o) for o in om.orders]}, {len(speeds)} speeds {lo:g}-{hi:g} rpm, {len(om.outputs)} outputs; "
           f"model built (hull interpolated onto the lines) in {t_build:.3f} s")
 
     t0 = time.perf_counter()
