@@ -508,6 +508,27 @@ class OperatingResponse:
                                  "share": pb[k, o, i] / tot if tot else np.nan})
         return pd.DataFrame(rows)
 
+    def path_summary_frame(self):
+        """Per order and bearing: share of the power into the hull summed over the speeds, and the speeds
+        (rpm range, count) at which the bearing carries the most power."""
+        import pandas as pd
+
+        pb = self.bearing_power()
+        rows = []
+        for o, order in enumerate(self.orders):
+            ok = np.flatnonzero(np.isfinite(self.freq[:, o]))
+            if not len(ok):
+                continue
+            tot = pb[ok, o].sum(axis=0)
+            top = np.argmax(pb[ok, o], axis=1)
+            for i, b in enumerate(self.bearings):
+                s = self.speeds_rpm[ok][top == i]
+                rows.append({"order": float(order), "bearing": b, "power_W_summed": tot[i],
+                             "share_of_power": tot[i] / tot.sum(),
+                             "dominant_at_n_speeds": int(len(s)),
+                             "dominant_rpm": f"{s.min():g}-{s.max():g}" if len(s) else ""})
+        return pd.DataFrame(rows)
+
     def peaks(self) -> list[dict]:
         """Per output and order: the peak level, the speed where it occurs and the dominant path there."""
         lev, pb = self.levels(), self.bearing_power()
@@ -668,17 +689,18 @@ def report_section(rep, res):
     shaft = [j for j, o in enumerate(op.outputs) if not o.startswith("hull/")]
     ylabel = f"{op.level} level (dB re {op.reference:g} {op.unit})"
     top = np.max(np.where(np.isfinite(lev), lev, -np.inf), axis=(0, 1))
-    # the five loudest outputs of each side; every output is in order_tracks.csv
-    groups = [(name, sorted(idx, key=lambda j: -top[j])[:5]) for name, idx in (("hull", hull), ("shaft", shaft)) if idx]
+    # the five loudest hull outputs (the shaft's and every other output are in order_tracks.csv)
+    idx = sorted(hull or shaft, key=lambda j: -top[j])[:5]
+    side = "hull" if hull else "shaft"
     rep.figure("order_tracks", plot_order_tracks,
-               f"Order tracks at the five hull and the five shaft outputs with the highest peak level: RMS {op.level} "
-               f"level of each shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every "
-               "output in tables/order_tracks.csv).", op.speeds_rpm, op.orders, lev, op.outputs, ylabel=ylabel,
-               groups=groups)
-    rep.figure("path_power", plot_path_power, "Share of the active power into the hull carried by each bearing, "
-               "per order, against speed (a bearing through which power flows back out of the hull counts 0 here; "
-               "tables/path_ranking.csv has the signed powers).", op.speeds_rpm, op.orders, op.bearing_power(),
-               op.bearings, title="Transfer paths ranked by power")
+               f"Order tracks at the five {side} outputs with the highest peak level: RMS {op.level} level of each "
+               f"shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every output, hull and "
+               "shaft, in tables/order_tracks.csv).", op.speeds_rpm, op.orders, lev, op.outputs, ylabel=ylabel,
+               groups=[(side, idx)])
+    rep.table("operating_paths", op.path_summary_frame(), "Transfer paths per order: the power into the hull "
+              "through each bearing summed over the speeds (W; negative: power flowing out of the hull into the "
+              "shaft there), its share of the total, and the speeds at which the bearing carries the most power "
+              "(every speed and order ranked in tables/path_ranking.csv)", float_format="{:.3g}")
     bbl = op.broadband_levels()
     if bbl is not None:
         j = hull[0] if hull else 0
