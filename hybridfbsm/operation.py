@@ -9,10 +9,13 @@
     service_rpm = [60.0, 200.0]  # the service range the critical speeds must keep clear of (default: the speeds)
     margin = 0.15                # separation margin, a fraction (default 0.15: +-15 %)
     orders = [1, 5, 10]          # engine orders (default 1, Z and 2Z, Z = propeller blades)
+    level = "acceleration"       # operating response (docs/operating.md): level, outputs, scheduler, chunk
+    diagram = true               # the interference diagram (default true; it identifies modes at every speed)
 
 Read by :func:`parse_operation` into :class:`OperationSettings` (used by the
 interference diagram, :mod:`hybridfbsm.pipeline.stages.campbell`, and by the
-operating response). Docs: docs/job.md, docs/shaft_model.md.
+operating response, whose own keys are :data:`RESPONSE_KEYS`). Docs: docs/job.md,
+docs/shaft_model.md, docs/operating.md.
 """
 from __future__ import annotations
 
@@ -26,7 +29,9 @@ from .errors import ConfigError
 #: default separation margin between a critical speed and the service range (fraction; docs/shaft_model.md)
 DEFAULT_MARGIN = 0.15
 DEFAULT_N_SPEEDS = 11
-KEYS = ("speed_rpm", "n_speeds", "speeds_rpm", "service_rpm", "margin", "orders", "note")
+KEYS = ("speed_rpm", "n_speeds", "speeds_rpm", "service_rpm", "margin", "orders", "note", "diagram")
+#: keys of the operating response (read by :func:`hybridfbsm.pipeline.stages.operate.parse_settings`)
+RESPONSE_KEYS = ("outputs", "level", "scheduler", "chunk")
 
 
 @dataclass(frozen=True)
@@ -88,7 +93,7 @@ def parse_operation(table: dict | None, path) -> OperationSettings | None:
     where = f"{path}: [operation]"
     if not isinstance(table, dict):
         raise ConfigError(f"{where} must be a table")
-    unknown = sorted(set(table) - set(KEYS))
+    unknown = sorted(set(table) - set(KEYS) - set(RESPONSE_KEYS))
     if unknown:
         raise ConfigError(f"{where}: unknown keys {unknown}; expected {sorted(KEYS)} (see docs/job.md)")
     if ("speed_rpm" in table) == ("speeds_rpm" in table):

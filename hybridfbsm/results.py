@@ -404,6 +404,7 @@ class LoadPaths:
     freq: np.ndarray
     forces: dict
     inputs: list
+    connector_forces: object | None = None  # coupling.forces.ConnectorForces they came from (reused by power)
 
     def rms(self) -> dict:
         """RMS over the band of each path's force ratio: {input: {path: value}}."""
@@ -578,6 +579,7 @@ class JobResult:
     modes: ModalResult | None = None
     correlation: CorrelationResult | None = None
     load_paths: LoadPaths | None = None
+    power: object | None = None  # pipeline.stages.power.PowerFlow
     sweeps: list | None = None
     reliability: object | None = None   # hybridfbsm.reliability.ReliabilityResult
     export: object | None = None        # hybridfbsm.export.Export
@@ -585,6 +587,7 @@ class JobResult:
     identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
     tpa: object | None = None  # pipeline.stages.tpa.TPAResult when the job has [tpa]
     campbell: object | None = None  # pipeline.stages.campbell.CampbellResult when the job has [operation]
+    operate: object | None = None  # pipeline.stages.operate.OperatingResponse with [operation] + [[excitation]]
     timings: dict = field(default_factory=dict)
 
     @property
@@ -601,7 +604,7 @@ class JobResult:
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
         out.update({"job_sha256": inp.job_sha256, "shaft_speed_rpm": self.job.table("shaft").get("speed_rpm")})
-        for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.reliability,
+        for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.power, self.reliability,
                      self.uncertainty):
             if part is not None:
                 out.update(part.summary())
@@ -612,6 +615,8 @@ class JobResult:
             out.update(self.tpa.summary())
         if self.campbell is not None:
             out.update(self.campbell.summary())
+        if self.operate is not None:
+            out.update(self.operate.summary())
         if self.prediction is not None:
             out.update(self.prediction.summary())
         return out

@@ -397,29 +397,19 @@ def bearing_forces(st: Setup, inputs: list) -> dict:
     dict
         'bearing:dir' -> (n_f, n_in) complex array, N/N (N m/N for a rotational row).
     """
-    outs = list(dict.fromkeys(d for c in st.connectors for side in "ab" for row in c.terms(side) for d, _ in row))
-    res = st.assembly.couple(outs, inputs, kind="receptance", diagnostics=False)
-    pos = {d: i for i, d in enumerate(outs)}
-    forces = {}
-    for c in st.connectors:
-        rel = np.zeros((len(res.freq), c.size, len(inputs)), complex)
-        for r, (ta, tb) in enumerate(zip(c.terms("a"), c.terms("b"), strict=True)):
-            for terms, sign in ((ta, 1.0), (tb, -1.0)):
-                for d, w in terms:
-                    rel[:, r] += sign * w * res.data[:, pos[d]]
-        z = c.impedance(res.freq)
-        z = z if z.ndim == 3 else z[:, :, None] * np.eye(c.size)  # per-direction values -> diagonal matrix
-        force = z @ rel
-        for j, direction in enumerate(st.interface_rows[c.name]):
-            forces[f"{c.name}:{direction}"] = force[:, j, :]
-    return forces
+    from .coupling.forces import connector_forces
+
+    return connector_forces(st.assembly, inputs).by_row()
 
 
 def load_paths(res: JobResult) -> LoadPaths:
     """Bearing forces per unit force of each test input."""
+    from .coupling.forces import connector_forces
+
     st = res.setup
     names = res.input_names
-    return LoadPaths(res.inputs.freq, bearing_forces(st, st.test_inputs), [names[d.label] for d in st.test_inputs])
+    cf = connector_forces(st.assembly, st.test_inputs)
+    return LoadPaths(res.inputs.freq, cf.by_row(), [names[d.label] for d in st.test_inputs], cf)
 
 
 # ----------------------------------------------------------------------------- stage 8: sweeps
@@ -521,6 +511,7 @@ STAGES: list[Stage] = [
     Stage("correlation", lambda r: correlate(r) if r.inputs.test_frf is not None else None,
           "pairing with the test", _without("test", "[test]")),
     Stage("load_paths", load_paths, "bearing load paths"),
+    Stage("power", lambda r: _power(r), "power flow through the bearings into the hull"),
     Stage("sweeps", sweeps, "stiffness sweeps", _without("sweep", "[[sweep]]")),
     Stage("reliability", reliability, "reliability of the virtual-point DOFs"),
     Stage("export", export, "predictions for export"),
@@ -529,7 +520,11 @@ STAGES: list[Stage] = [
     Stage("identify", lambda r: _identify(r), "bearing identification", _without("identify", "[[identify]]")),
     Stage("tpa", lambda r: _tpa(r), "transfer path analysis of the operational data", _without("tpa", "[tpa]")),
     Stage("campbell", lambda r: _campbell(r), "interference diagram of the coupled system at speed",
-          _without("operation", "[operation]")),
+          lambda job: _without("operation", "[operation]")(job) or (
+              "[operation] diagram = false" if job.table("operation").get("diagram", True) is False else None)),
+    Stage("operate", lambda r: _operate(r), "operating response across the speed range",
+          lambda job: None if job.spec.get("operation") is not None and job.spec.get("excitation")
+          else "the job has no [operation] with [[excitation]]"),
 ]
 
 
@@ -543,6 +538,18 @@ def _campbell(res: JobResult):
     from .pipeline.stages import campbell
 
     return campbell.run(res)
+
+
+def _power(res: JobResult):
+    from .pipeline.stages import power
+
+    return power.run(res)
+
+
+def _operate(res: JobResult):
+    from .pipeline.stages import operate
+
+    return operate.run(res)
 
 
 def _uncertainty(res: JobResult):

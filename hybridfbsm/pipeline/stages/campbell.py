@@ -276,7 +276,7 @@ def run(res):
     from ...peaks import track_peaks
 
     settings = parse_operation(res.job.spec.get("operation"), res.job.path)
-    if settings is None:
+    if settings is None or res.job.table("operation").get("diagram", True) is False:
         return None
     cfg = res.inputs.shaft_cfg
     z = blade_count(cfg)
