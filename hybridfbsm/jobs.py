@@ -240,10 +240,9 @@ class Job:
     def __post_init__(self):
         self.base = self.path.parent
         check_job(self.path, self.spec)
-        if self.spec.get("identify"):  # its settings' values, before any input is read (bearings: at setup)
-            from .bearing_id.spec import check_settings
+        from .job_checks import check_stage_settings  # every stage's settings, before any input is read
 
-            check_settings(self)
+        check_stage_settings(self)
 
     def table(self, key: str, default=None) -> dict:
         """A table of the job (``{}`` or ``default`` when absent)."""
@@ -286,8 +285,18 @@ def load_job(path: str | Path) -> Job:
     if not path.is_file():
         raise ConfigError(f"{path}: job file not found")
     path = path.resolve()
+    raw = path.read_bytes()
     try:
-        spec = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors write one) is not content
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        at = f"byte {exc.start}: {raw[exc.start:exc.start + 1]!r}"
+        if b"\0" in raw[:4096]:
+            raise ConfigError(f"{path}: a binary file, not a TOML job file ({at})") from None
+        raise ConfigError(f"{path}: line {line} is not UTF-8 ({at}): save the job file as UTF-8 text, as TOML "
+                          "requires") from None
+    try:
+        spec = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     return Job(path, spec)
@@ -390,8 +399,9 @@ def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool 
 
     prog = _Progress(progress, len(STAGES) + 1)
     job = load_job(path)
+    protect = job.input_paths()  # a missing input is the input's fault, not the report folder's
     try:
-        out = check_target(job.report_folder(out_dir), protect=job.input_paths(), writable=True)
+        out = check_target(job.report_folder(out_dir), protect=protect, writable=True)
     except HybridFBSMError as exc:
         key = "--out" if out_dir is not None else "[output] folder"
         raise type(exc)(f"{job.path}: {key}: {exc}") from None

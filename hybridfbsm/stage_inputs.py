@@ -83,6 +83,7 @@ def read_inputs(job) -> Inputs:
     points = []
     for k, vp in enumerate(hull_t.get("virtual_points", [])):  # keys and values checked by check_job
         with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp['name']!r})"):
+            _check_centre(vp["centre"], hull, [*vp["sensors"], *vp["impacts"]])
             points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
                                                   vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
     with _Key(job, "[shaft] config"):
@@ -97,6 +98,27 @@ def read_inputs(job) -> Inputs:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
                   {k: sha256(p) for k, p in files.items()})
+
+
+def _check_centre(centre, hull: FRF, nodes: list):
+    """A virtual point's centre near its channels: farther than twice their spread (+ 0.1 m) is a typo.
+
+    The reduction is exact for any centre, so a centre on the wrong seat or
+    a slipped decimal point (83.0 for 0.83) would only show as huge rotations.
+    """
+    xyz = [d.coord for d in (*hull.outputs, *hull.inputs) if d.node in set(nodes) and d.coord is not None]
+    if not xyz:
+        return  # no geometry: from_nodes names the node
+    xyz = np.asarray(xyz, float)
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    c = np.asarray(centre, float)
+    dist = float(np.linalg.norm(c - np.clip(c, lo, hi)))
+    limit = 2.0 * float(np.linalg.norm(hi - lo)) + 0.1
+    if dist > limit:
+        raise ConfigError(f"centre = {list(centre)} m is {dist:.3g} m from its channels, which lie within "
+                          f"{np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} m "
+                          f"(hull frame, limit {limit:.2g} m): "
+                          "a typo? The centre is the bearing seat's, among its sensors")
 
 
 def _check_connections(job, bearings: dict, shaft_path: Path):

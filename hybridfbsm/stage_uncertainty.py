@@ -23,9 +23,14 @@ LEVEL = 0.95
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 #: relative window pairing a sample's peak (or the job's fitted peak) with a nominal half-power peak
 PEAK_WINDOW = 0.05
-#: draws of the first-order (Gaussian) coupled FRFs for the peak and path-share bands: each costs a
-#: peak search (~25 ms); the bands are z * std, whose relative scatter is 1 / sqrt(2 n) ~ 9 %
+#: default draws (``n_samples``) of a linear job's first-order (Gaussian) coupled FRFs for the peak and
+#: path-share bands: each costs a peak search (~25 ms); the bands are z * std, whose relative scatter is
+#: 1 / sqrt(2 n) ~ 9 %
 N_FIRST_ORDER = 60
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
 
 
 def settings(job) -> dict | None:
@@ -43,15 +48,19 @@ def settings(job) -> dict | None:
         raise ConfigError(f"{where}: give coherence_weighting = true (with n_averages) or a noise model, not both")
     if weighting and not (isinstance(cfg.get("n_averages"), int) and cfg["n_averages"] >= 1):
         raise ConfigError(f"{where}: coherence weighting needs n_averages = an integer >= 1 (the H1 averages)")
-    if noise is not None and (set(noise) - {"relative", "floor"} or not noise):
-        raise ConfigError(f"{where} noise = {noise!r}: expected {{relative = ..., floor = ...}} (floor in SI "
-                          "units of the hull FRFs' kind)")
-    n = cfg.get("n_samples", 200)
-    if n < 2:
-        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer >= 2")
+    if noise is not None and (set(noise) - {"relative", "floor"} or not noise
+                              or not all(_finite(v) and v >= 0 for v in noise.values())):
+        raise ConfigError(f"{where} noise = {noise!r}: expected {{relative = ..., floor = ...}}, numbers >= 0 (floor "
+                          "in SI units of the hull FRFs' kind)")
+    n = cfg.get("n_samples", N_FIRST_ORDER if method == "linear" else 200)
+    if not 2 <= n <= 100_000:
+        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer from 2 to 100000 (the draws of the peak "
+                          "and path-share bands, and of the Monte Carlo)")
+    if not 0 <= cfg.get("seed", 0) < 2**63:
+        raise ConfigError(f"{where} seed = {cfg['seed']!r}: expected an integer >= 0")
     workers = cfg.get("workers", 0)
-    if workers < 0:
-        raise ConfigError(f"{where} workers = {workers!r}: expected 0 (the CPU count) or more")
+    if not 0 <= workers <= 1024:
+        raise ConfigError(f"{where} workers = {workers!r}: expected 0 (the CPU count) or a number of processes")
     return {"method": method, "weighting": weighting, "n_averages": cfg.get("n_averages"), "noise": noise,
             "n_samples": int(n), "seed": int(cfg.get("seed", 0)), "workers": int(workers) or None,
             "scheduler": cfg.get("scheduler"), "coherence_file": cfg.get("coherence_file"), "where": where}
@@ -229,7 +238,7 @@ def _first_order_part(res, cfg):
     forces = unc.LinearResult(ff.freq, ff.value, ff.variance(), ff.outputs, ff.inputs, "force")
     n, seed = cfg["n_samples"], cfg["seed"]
     estimator = peak_estimator(res.job, len(ins))
-    peaks, shares = unc.linear_peak_and_share_bands(first, ff, res.prediction.frf, N_FIRST_ORDER, seed,
+    peaks, shares = unc.linear_peak_and_share_bands(first, ff, res.prediction.frf, n, seed,
                                                     estimator=estimator, window=PEAK_WINDOW, level=LEVEL)
     names = [res.input_names[d.label] for d in st.test_inputs]
     where = "linear" if cfg["method"] == "linear" else (cfg["scheduler"] or f"{cfg['workers'] or 'all'} local workers")

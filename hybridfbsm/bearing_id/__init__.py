@@ -10,6 +10,9 @@ verdict that the test cannot see it (:mod:`.estimate`,
 """
 from __future__ import annotations
 
+import numpy as np
+
+from ..errors import ConfigError
 from .estimate import ConvergenceWarning, identify_bearings
 from .fit import Misfit, sandwich_covariance, weights
 from .instrument import InstrumentBootstrap, Tolerances
@@ -28,6 +31,11 @@ def identify(res) -> IdentifyResult | None:
     if spec is None:
         return None
     st = res.setup
+    freq = res.inputs.test_frf.freq
+    for lo, hi in spec.settings["bands"] or []:
+        if not np.any((freq >= lo - 1e-9) & (freq <= hi + 1e-9)):
+            raise ConfigError(f"{res.job.path}: [[identify]] bands: [{lo:g}, {hi:g}] Hz holds no line of the test "
+                              f"data ({freq[0]:g}-{freq[-1]:g} Hz, lines {freq[1] - freq[0]:g} Hz apart); widen it")
     kind = res.job.table("output").get("kind", "accelerance")
     return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind,
                              _instrument(res, spec))

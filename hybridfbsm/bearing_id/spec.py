@@ -91,8 +91,12 @@ def _settings(job, tables) -> dict:
         raise ConfigError(f"{at('misfit')}: only 'frf' (log-magnitude and phase, coherence-weighted) is available; "
                           "the modal misfit is not implemented")
     bands = out["bands"]
-    if bands is not None and (not bands or not all(isinstance(b, list) and len(b) == 2 and 0 < b[0] < b[1]
-                                                   for b in bands)):
+
+    def finite(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+    if bands is not None and (not bands or not all(isinstance(b, list) and len(b) == 2 and all(map(finite, b))
+                                                   and 0 < b[0] < b[1] for b in bands)):
         raise ConfigError(f"{at('bands')}: expected [[lo, hi], ...] in Hz, lo < hi")
     if not 0 <= out["min_coherence"] < 1:
         raise ConfigError(f"{at('min_coherence')}: expected 0 <= x < 1")
@@ -101,6 +105,14 @@ def _settings(job, tables) -> dict:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 30:
             unit = "deg" if key.endswith("deg") else "mm"
             raise ConfigError(f"{at(key)}: expected a tolerance from 0 to 30 ({unit})")
+    for key, ok, expected in (("max_pair_misfit", lambda v: v > 0, "a log misfit > 0"),
+                              ("n_averages", lambda v: v >= 1 and float(v).is_integer(), "an integer >= 1"),
+                              ("floor", lambda v: v >= 0, "a model-form error >= 0 (log units)"),
+                              ("block_hz", lambda v: v > 0, "a block width > 0 Hz"),
+                              ("max_iterations", lambda v: v >= 1 and float(v).is_integer(), "an integer >= 1"),
+                              ("max_ci_ratio", lambda v: v > 1, "an interval factor > 1")):
+        if not (finite(out[key]) and ok(out[key])):
+            raise ConfigError(f"{at(key)}: expected {expected} (see docs/bearing_id.md)")
     v = out["instrument_draws"]
     if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or v >= MIN_DRAWS):
         raise ConfigError(f"{at('instrument_draws')}: expected 0 (no instrument term in the intervals) or an integer "
