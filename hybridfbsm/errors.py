@@ -33,6 +33,10 @@ class ConfigError(HybridFBSMError, ValueError):
     """A configuration or job file that is incomplete or inconsistent."""
 
 
+class DroppedDataNote(UserWarning):
+    """Content of an input file that is not read (e.g. extra CSV columns); the CLI prints it as ``note: ...``."""
+
+
 class IllConditionedWarning(UserWarning):
     """An interface problem whose matrix is nearly singular on some lines."""
 

@@ -195,7 +195,7 @@ def test_non_increasing_and_mismatched_axes(tmp_path):
     with pytest.raises(GridError, match="has 1 lines but"):
         fcsv.read(p)
     p.write_text("# kind: mobility\nfreq_hz,re(1:+X;1:+X),im(1:+X;1:+X)\n1,1,0\n1,1,0\n")
-    with pytest.raises(GridError, match="not strictly increasing"):
+    with pytest.raises(GridError, match="lines 3 and 4 both give 1 Hz: a duplicated row"):
         fcsv.read(p)
 
 

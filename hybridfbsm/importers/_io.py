@@ -199,3 +199,40 @@ def band_slice(freq: np.ndarray, band, source: str = "") -> slice:
         at = f" of {source}" if source else ""
         raise GridError(f"no line{at} ({freq[0]:g}-{freq[-1]:g} Hz) lies in the band {lo:g}-{hi:g} Hz")
     return slice(i0, i1)
+
+
+def check_scaled(data: np.ndarray, factor: float, where: str, freq=None) -> None:
+    """Refuse values that overflow to infinity when multiplied by a unit ``factor`` (to SI).
+
+    A stored 1e308 g/N is finite but 9.8e308 m/s^2/N is not: the file would be
+    written as inf and refused by its own reader later.
+    """
+    if factor == 1.0 or not data.size:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        big = np.abs(data) * abs(factor)
+    bad = ~np.isfinite(big) & np.isfinite(data)
+    if bad.any():
+        k = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), data.shape)
+        at = f" at {freq[k[0]]:g} Hz" if freq is not None and data.ndim >= 1 and len(freq) == data.shape[0] else ""
+        raise FormatError(f"{where}: value {data[k]:.6g}{at} overflows when converted to SI (x {factor:g}): "
+                          "not a measured value")
+
+
+def check_coherence(coh: np.ndarray | None, freq: np.ndarray, outputs: DofTable, inputs: DofTable,
+                    where: str) -> np.ndarray | None:
+    """Refuse a coherence outside [0, 1] (NaN = none for that pair); rounding within 1e-6 is clipped.
+
+    Returns the (clipped) coherence, or None.
+    """
+    if coh is None:
+        return None
+    coh = np.asarray(coh, float)
+    tol = 1e-6
+    bad = (coh > 1 + tol) | (coh < -tol) | np.isinf(coh)
+    if bad.any():
+        k, i, j = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), coh.shape)
+        raise FormatError(f"{where}: coherence {coh[k, i, j]:.6g} of {pair_label(outputs[i], inputs[j])} at "
+                          f"{freq[k]:g} Hz is outside [0, 1] ({int(bad.sum())} value(s)); a coherence is a ratio "
+                          "from 0 to 1")
+    return np.clip(coh, 0.0, 1.0, where=~np.isnan(coh), out=coh.copy())

@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import csv as _csv
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
-from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
+from hybridfbsm.errors import DofMismatchError, DroppedDataNote, FormatError, GridError, KindError
 from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, unit_factor
 
 from . import _io
@@ -212,6 +213,11 @@ def _long(path, names, meta, skip, allow_missing) -> _Table:
     if io_ is None or ii_ is None:
         raise FormatError(f"{path}: missing columns: the long layout needs 'output' and 'input'; columns are {names}")
     comps = {_LONG_VALUES[c.lower()]: c for c in names if c.lower() in _LONG_VALUES}
+    used = {names[_col(names, _FREQ)], names[io_], names[ii_], *comps.values()}
+    extra = [c for c in names if c not in used]
+    if extra:
+        warnings.warn(f"{path}: column(s) {extra} are not FRF columns of the long layout (freq_hz, output, input, "
+                      "real, imag / magnitude, phase, coherence): not read", DroppedDataNote, stacklevel=4)
     frame = _read_frame(path, names, skip, [io_, ii_])
     if frame.empty:
         raise FormatError(f"{path}: has a header but no data rows")
@@ -261,6 +267,13 @@ def _check_long_grid(path, skip, freq, pair, order, counts, present, otab, itab,
         return _io.pair_label(otab[int(p) // n_i], itab[int(p) % n_i])
 
     first = present[0]
+    by = np.lexsort((np.arange(len(freq)), freq, pair))  # pair, then frequency, then file order
+    same = np.flatnonzero((np.diff(pair[by]) == 0) & (np.diff(freq[by]) == 0))
+    if len(same):  # before the line counts: a repeated row would read as a count mismatch
+        a, b = sorted((int(by[same[0]]), int(by[same[0] + 1])))
+        raise DofMismatchError(f"{path}: pair {name(pair[a])} appears twice at {freq[a]:g} Hz (lines "
+                               f"{skip + a + 1} and {skip + b + 1}): a duplicated row, or a duplicate output/input "
+                               "pair")
     for p in present:
         if counts[p] != counts[first]:
             raise GridError(f"{path}: pair {name(p)} has {counts[p]} lines but {name(first)} has {counts[first]}: "
@@ -314,7 +327,13 @@ def _wide(path, names, meta, skip, allow_missing) -> _Table:
     frame = _read_frame(path, names, skip, [])
     if frame.empty:
         raise FormatError(f"{path}: has a header but no data rows")
-    freq = check_grid(_numbers(frame, names[_col(names, _FREQ)], path, skip, False), where=str(path))
+    freq = _numbers(frame, names[_col(names, _FREQ)], path, skip, False)
+    twice = np.flatnonzero(np.diff(freq) == 0)
+    if len(twice):
+        k = int(twice[0])
+        raise GridError(f"{path}: lines {skip + k + 1} and {skip + k + 2} both give {freq[k]:g} Hz: a duplicated "
+                        "row (each frequency once)")
+    freq = check_grid(freq, where=str(path))
     outs, ins = _io.DofCollector(), _io.DofCollector()
     placed = []
     for (lo, li), cols in pairs.items():
@@ -408,8 +427,10 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
     if not t.have.all() and not allow_missing:
         raise _io.missing_pairs_error(str(t.path), t.outputs, t.inputs, t.have)
     kind, factor, units_ = _kind_units(t, kind, units)
+    _io.check_scaled(t.data, factor, str(t.path), t.freq)
+    coh = _io.check_coherence(t.coherence, t.freq, t.outputs, t.inputs, f"{t.path}: column 'coherence'")
     frf = FRF(t.freq, t.data * factor if factor != 1.0 else t.data, t.outputs, t.inputs, kind, units_,
-              t.coherence, str(t.path))
+              coh, str(t.path))
     if band is not None:
         lines = _io.band_slice(frf.freq, band, str(t.path))
         coh = None if frf.coherence is None else frf.coherence[lines]

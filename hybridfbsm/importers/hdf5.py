@@ -62,12 +62,18 @@ def _dof_table(ds, where: str) -> DofTable:
         raise FormatError(f"{where}: DOF table {ds.name} lacks the fields {sorted(need - names)}")
     rows = ds[()]
     out = []
-    for r in rows:
+    for k, r in enumerate(rows):
         group = r["group"].decode() if isinstance(r["group"], bytes) else str(r["group"])
         xyz = (float(r["x"]), float(r["y"]), float(r["z"]))
         coord = None if np.isnan(xyz).any() else xyz
-        out.append(Dof(int(r["node"]), int(r["axis"]), int(r["sign"]), group, coord))
-    return DofTable(out)
+        try:
+            out.append(Dof(int(r["node"]), int(r["axis"]), int(r["sign"]), group, coord))
+        except (ValueError, KeyError) as exc:
+            raise FormatError(f"{where}: DOF table {ds.name} row {k}: {exc}") from None
+    try:
+        return DofTable(out)
+    except (ValueError, KeyError) as exc:
+        raise FormatError(f"{where}: DOF table {ds.name}: {exc}") from None
 
 
 def _chunks(shape: tuple, itemsize: int, target: int = _CHUNK_BYTES) -> tuple:
@@ -266,6 +272,8 @@ def _attr(f, name, default=None):
 
 
 def _meta(f, path) -> tuple[np.ndarray, DofTable, DofTable, str, str]:
+    if f["freq_hz"].dtype.kind not in "fiu":
+        raise FormatError(f"{path}: /freq_hz holds {f['freq_hz'].dtype} values; expected numbers (Hz)")
     freq = check_grid(f["freq_hz"][()], where=str(path))
     outs, ins = _dof_table(f["outputs"], str(path)), _dof_table(f["inputs"], str(path))
     shape = (len(freq), len(outs), len(ins))
@@ -348,15 +356,21 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
         coh = None
         if "coherence" in f:
             coh = _read_block(f["coherence"], lines, so, si, np.float64)
+    outs, ins = so[3] if so else outs, si[3] if si else ins
     _io.check_values(data, f"{path}: /data", allow_nan=allow_missing)
+    _io.check_scaled(data, factor, f"{path}: /data", freq[lines])
+    coh = _io.check_coherence(coh, freq[lines], outs, ins, f"{path}: /coherence")
     if factor != 1.0:
         data *= factor
-    return FRF(freq[lines], data, so[3] if so else outs, si[3] if si else ins, kind_, units_, coh, str(path))
+    return FRF(freq[lines], data, outs, ins, kind_, units_, coh, str(path))
 
 
 def _declared(path, fkind, funits, kind, units) -> tuple[str, float, str]:
     """Kind, factor and units after checking the arguments against the file."""
-    fkind = check_kind(fkind) if fkind else None
+    try:
+        fkind = check_kind(fkind) if fkind else None
+    except KindError as exc:
+        raise KindError(f"{path}: attribute 'kind': {exc}") from None
     if kind is not None and fkind and check_kind(kind) != fkind:
         raise KindError(f"{path}: the file holds {fkind} FRFs but kind={kind!r} was given; convert with FRF.to_kind")
     kind = fkind or kind

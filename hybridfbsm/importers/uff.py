@@ -316,8 +316,9 @@ def _fill(f: _File, plans: list[_Plan], lines: slice, factors, allow_missing) ->
     owner = -np.ones((len(outs), len(ins)), int)
     for k, (p, ((i, si), (j, sj))) in enumerate(zip(plans, pos, strict=True)):
         where = p.head.where(f.path)
-        _, y = _load(f, p.head, where, lines)
+        x, y = _load(f, p.head, where, lines)
         _io.check_values(y, where, allow_nan=allow_missing)
+        _io.check_scaled(y, factors[k], where, x)
         y = y * (factors[k] * si * sj)
         if owner[i, j] >= 0:
             _duplicate(f.path, plans[owner[i, j]], p, data[:, i, j], y)
@@ -468,7 +469,8 @@ def _assemble(f, recs, frfs, cohs, geo, o) -> FRF:
         if not o["allow_missing"]:
             raise _io.missing_pairs_error(str(f.path), outs, ins, owner >= 0)
         data[:, owner < 0] = np.nan
-    coh = _coherence(f, cohs, outs, ins, freq, lines, o)
+    coh = _io.check_coherence(_coherence(f, cohs, outs, ins, freq, lines, o), freq[lines], outs, ins,
+                              f"{f.path}: coherence records")
     frf = FRF(freq[lines], data, _with_coords(outs, geo), _with_coords(ins, geo), kind, units, coh, str(f.path))
     if rotated:
         frf = _to_global(frf, rotated)
