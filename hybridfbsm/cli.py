@@ -215,6 +215,10 @@ def _cmd_modal(args) -> int:
             raise ConfigError(f"{out}: exists; {opt} does not replace a file unless --force is given")
         if out is not None and Path(out).resolve() == Path(args.file).resolve():
             raise ConfigError(f"{out}: {opt} names the input file; choose another name")
+    if args.plot is not None:  # before identifying: a suffix matplotlib cannot write costs nothing
+        from .plots import check_image_path
+
+        check_image_path(args.plot, "--plot")
     if args.shapes is not None and Path(args.shapes).suffix.lower() not in (".uff", ".unv", ".csv"):
         raise ConfigError(f"{args.shapes}: --shapes writes .uff/.unv (dataset 55) or .csv (modal table + shapes)")
     frf = importers.read(args.file)
@@ -344,6 +348,33 @@ class _VersionAction(argparse.Action):
 _FMT = argparse.RawDescriptionHelpFormatter
 
 
+def _number(text: str) -> float:
+    """A numeric option: a finite number (``nan`` or ``inf`` would pass ``float`` and mean nothing)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A warning as one line on stderr (``hybridfbsm: warning: ...``; a dropped-data note as ``note: ...``),
+    without Python's source location."""
+    from .errors import DroppedDataNote
+
+    text = " ".join(str(message).split())
+    head = "note" if issubclass(category, DroppedDataNote) else "hybridfbsm: warning"
+    if (head, text) in _SHOWN:  # e.g. a file read twice (its summary, then its data): said once
+        return
+    _SHOWN.add((head, text))
+    print(f"{head}: {text}", file=sys.stderr if file is None else file, flush=True)
+
+
+_SHOWN: set = set()
+
+
 def _sub(sub, name, help_, examples):
     return sub.add_parser(name, help=help_, description=help_[:1].upper() + help_[1:] + ".",
                           epilog="examples:\n" + "\n".join(f"  {e}" for e in examples), formatter_class=_FMT)
@@ -394,8 +425,8 @@ def _add_files(sub):
     pl.add_argument("--outputs", default=None, help="comma-separated output DOF labels (default all)")
     pl.add_argument("--inputs", default=None, help="comma-separated input DOF labels (default all)")
     pl.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default: <file stem>.png here)")
-    pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
-    pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
+    pl.add_argument("--fmin", type=_number, default=None, help="lowest frequency drawn, Hz")
+    pl.add_argument("--fmax", type=_number, default=None, help="highest frequency drawn, Hz")
     pl.set_defaults(func=_cmd_plot)
 
     mo = _sub(sub, "modal", "identify the modes of an FRF file (pLSCF poles, automatic selection, LSFD shapes)",
@@ -403,7 +434,7 @@ def _add_files(sub):
                "hybridfbsm modal sample_data/assembly_test.uff --band 20 130 --json | jq '.[].frequency_hz'",
                "hybridfbsm modal hammer.uff --plot diagram.png --shapes fit.uff"])
     mo.add_argument("file", help="FRF file: UFF (.uff/.unv), CSV (.csv) or HDF5 (.h5/.hdf5); never modified")
-    mo.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), default=None,
+    mo.add_argument("--band", nargs=2, type=_number, metavar=("LO", "HI"), default=None,
                     help="frequency band in Hz (default: every line above 0 Hz)")
     mo.add_argument("--json", action="store_true",
                     help="print a JSON list of modes: mode, frequency_hz, damping, mpc, mpd_deg, cluster_size, "
@@ -418,7 +449,7 @@ def _add_files(sub):
     mo.add_argument("--weighting", choices=["rms", "coherence", "auto", "none"], default="rms",
                     help="pole-fit weighting: rms (default) = every output alike; coherence = by the FRF variance "
                          "(1 - g^2) / g^2 |H|^2 (docs/modal_id.md says when it helps); auto = coherence if present")
-    mo.add_argument("--window-decay", type=float, default=0.0, metavar="SIGMA",
+    mo.add_argument("--window-decay", type=_number, default=0.0, metavar="SIGMA",
                     help="decay rate (1/s) of the exponential window the responses were measured with, "
                          "ln(1 / end value) / record length (e.g. 25 %% at the end of 4 s: 0.3466); the damping it "
                          "adds is taken out of the modes (default 0: no window)")
@@ -431,7 +462,7 @@ def _add_model(sub):
              ["hybridfbsm modes sample_data/propeller_shaft.toml --fmax 200",
               "hybridfbsm modes sample_data/propeller_shaft.toml --json"])
     m.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
-    m.add_argument("--fmax", type=float, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
+    m.add_argument("--fmax", type=_number, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
     m.add_argument("--json", action="store_true", help="print a JSON list of mode rows")
     m.set_defaults(func=_cmd_modes)
 
@@ -445,9 +476,9 @@ def _add_model(sub):
                    help="comma-separated DOF labels, node ids or layout names, e.g. 1:+X,stern_bearing:+Y "
                         "(default: [frf] outputs)")
     f.add_argument("--inputs", default=None, help="comma-separated DOF labels (default: [frf] inputs)")
-    f.add_argument("--fmin", type=float, default=None, help="first line, Hz (with --fmax and --df; default [frf])")
-    f.add_argument("--fmax", type=float, default=None, help="last line, Hz")
-    f.add_argument("--df", type=float, default=None, help="line spacing, Hz (> 0)")
+    f.add_argument("--fmin", type=_number, default=None, help="first line, Hz (with --fmax and --df; default [frf])")
+    f.add_argument("--fmax", type=_number, default=None, help="last line, Hz")
+    f.add_argument("--df", type=_number, default=None, help="line spacing, Hz (> 0)")
     f.add_argument("--kind", choices=KINDS, default=None, help="FRF kind (default: [frf] kind, else receptance)")
     f.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     f.set_defaults(func=_cmd_frf)
@@ -495,8 +526,11 @@ def single_thread_blas():
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    import warnings
+
     single_thread_blas()
     args = build_parser().parse_args(argv)
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         return args.func(args)
     except BrokenPipeError:  # output piped into e.g. head, which closed early (before OSError: a subclass)
@@ -512,6 +546,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hybridfbsm: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":

@@ -29,6 +29,26 @@ def new_figure(figsize=(8.0, 4.0), ncols: int = 1, sharey: bool = False, margins
     return fig, axes
 
 
+def check_image_path(path, option: str) -> str:
+    """The image format of ``path`` from its suffix; a ConfigError when matplotlib cannot write it.
+
+    Called before anything is read or computed, so that a wrong suffix
+    (``--out x.csv``) costs nothing. Returns the format (e.g. ``"png"``).
+    """
+    from pathlib import Path
+
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from .errors import ConfigError
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"  # no suffix: PNG, matplotlib's default
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in kinds:
+        shown = ", ".join(f".{k}" for k in sorted(kinds))
+        raise ConfigError(f"{path}: {option} must name an image file; matplotlib writes {shown}, not .{fmt}")
+    return fmt
+
+
 def _axes(ax, figsize=(8.0, 4.0), margins=None):
     if ax is None:
         fig, axes = new_figure(figsize, margins=margins)

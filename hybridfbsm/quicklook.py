@@ -40,17 +40,18 @@ def quicklook(path, outputs: str | None = None, inputs: str | None = None, out=N
         The image written (atomically: temporary name, then rename).
     """
     from . import importers
+    from .plots import check_image_path
 
+    out = Path(out) if out is not None else Path(Path(path).stem + ".png")
+    fmt = check_image_path(out, "--out")  # before reading: a wrong suffix costs nothing
     frf = importers.read(path, outputs=_labels(outputs), inputs=_labels(inputs), band=band, allow_missing=True)
     n = frf.data.shape[1] * frf.data.shape[2]
     if n > MAX_CURVES:
         raise ConfigError(f"{path}: {frf.data.shape[1]} outputs x {frf.data.shape[2]} inputs are {n} curves, more "
                           f"than {MAX_CURVES}; choose some with --outputs and --inputs")
-    out = Path(out) if out is not None else Path(Path(path).stem + ".png")
     fig = _figure(frf, Path(path).name)
     from .importers._io import atomic_path
 
-    fmt = out.suffix.lstrip(".").lower() or "png"
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=fmt, dpi=110)
     return out

@@ -4,6 +4,7 @@ reported badly (items 6, 7, 8, 15, 16, the non-bearing parts).
 Every bad value is a one-line error naming the file and the table/key (or record, channel and
 frequency) at fault; job settings are refused when the job is read, before any input.
 """
+import os
 import re
 import subprocess
 import sys
@@ -48,8 +49,9 @@ def _refused_at_read(path, words, monkeypatch):
 
 
 def _cli(*args, cwd=ROOT):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the worktree's package, from any folder
     return subprocess.run([sys.executable, "-m", "hybridfbsm", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+                          cwd=cwd, env=env, timeout=300)
 
 
 # ----------------------------------------------------------------------------- settings refused at job read
