@@ -348,15 +348,14 @@ class _VersionAction(argparse.Action):
 _FMT = argparse.RawDescriptionHelpFormatter
 
 
-def _number(text: str) -> float:
-    """A numeric option: a finite number (``nan`` or ``inf`` would pass ``float`` and mean nothing)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
+def _check_numbers(args):
+    """Every numeric option finite: ``nan`` or ``inf`` pass ``float`` but mean nothing (a ConfigError)."""
+    for dest, value in vars(args).items():
+        values = value if isinstance(value, list) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                shown = " ".join(f"{x:g}" for x in values)
+                raise ConfigError(f"--{dest.replace('_', '-')} {shown}: expected a finite number")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
@@ -425,8 +424,8 @@ def _add_files(sub):
     pl.add_argument("--outputs", default=None, help="comma-separated output DOF labels (default all)")
     pl.add_argument("--inputs", default=None, help="comma-separated input DOF labels (default all)")
     pl.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default: <file stem>.png here)")
-    pl.add_argument("--fmin", type=_number, default=None, help="lowest frequency drawn, Hz")
-    pl.add_argument("--fmax", type=_number, default=None, help="highest frequency drawn, Hz")
+    pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
+    pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
     pl.set_defaults(func=_cmd_plot)
 
     mo = _sub(sub, "modal", "identify the modes of an FRF file (pLSCF poles, automatic selection, LSFD shapes)",
@@ -434,7 +433,7 @@ def _add_files(sub):
                "hybridfbsm modal sample_data/assembly_test.uff --band 20 130 --json | jq '.[].frequency_hz'",
                "hybridfbsm modal hammer.uff --plot diagram.png --shapes fit.uff"])
     mo.add_argument("file", help="FRF file: UFF (.uff/.unv), CSV (.csv) or HDF5 (.h5/.hdf5); never modified")
-    mo.add_argument("--band", nargs=2, type=_number, metavar=("LO", "HI"), default=None,
+    mo.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), default=None,
                     help="frequency band in Hz (default: every line above 0 Hz)")
     mo.add_argument("--json", action="store_true",
                     help="print a JSON list of modes: mode, frequency_hz, damping, mpc, mpd_deg, cluster_size, "
@@ -449,7 +448,7 @@ def _add_files(sub):
     mo.add_argument("--weighting", choices=["rms", "coherence", "auto", "none"], default="rms",
                     help="pole-fit weighting: rms (default) = every output alike; coherence = by the FRF variance "
                          "(1 - g^2) / g^2 |H|^2 (docs/modal_id.md says when it helps); auto = coherence if present")
-    mo.add_argument("--window-decay", type=_number, default=0.0, metavar="SIGMA",
+    mo.add_argument("--window-decay", type=float, default=0.0, metavar="SIGMA",
                     help="decay rate (1/s) of the exponential window the responses were measured with, "
                          "ln(1 / end value) / record length (e.g. 25 %% at the end of 4 s: 0.3466); the damping it "
                          "adds is taken out of the modes (default 0: no window)")
@@ -462,7 +461,7 @@ def _add_model(sub):
              ["hybridfbsm modes sample_data/propeller_shaft.toml --fmax 200",
               "hybridfbsm modes sample_data/propeller_shaft.toml --json"])
     m.add_argument("config", help="shaft configuration (TOML), see docs/shaft_model.md")
-    m.add_argument("--fmax", type=_number, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
+    m.add_argument("--fmax", type=float, default=None, help="highest frequency listed, Hz (default: [modes] fmax)")
     m.add_argument("--json", action="store_true", help="print a JSON list of mode rows")
     m.set_defaults(func=_cmd_modes)
 
@@ -476,9 +475,9 @@ def _add_model(sub):
                    help="comma-separated DOF labels, node ids or layout names, e.g. 1:+X,stern_bearing:+Y "
                         "(default: [frf] outputs)")
     f.add_argument("--inputs", default=None, help="comma-separated DOF labels (default: [frf] inputs)")
-    f.add_argument("--fmin", type=_number, default=None, help="first line, Hz (with --fmax and --df; default [frf])")
-    f.add_argument("--fmax", type=_number, default=None, help="last line, Hz")
-    f.add_argument("--df", type=_number, default=None, help="line spacing, Hz (> 0)")
+    f.add_argument("--fmin", type=float, default=None, help="first line, Hz (with --fmax and --df; default [frf])")
+    f.add_argument("--fmax", type=float, default=None, help="last line, Hz")
+    f.add_argument("--df", type=float, default=None, help="line spacing, Hz (> 0)")
     f.add_argument("--kind", choices=KINDS, default=None, help="FRF kind (default: [frf] kind, else receptance)")
     f.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     f.set_defaults(func=_cmd_frf)
@@ -532,6 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
+        _check_numbers(args)
         return args.func(args)
     except BrokenPipeError:  # output piped into e.g. head, which closed early (before OSError: a subclass)
         sys.stdout = open(os.devnull, "w")

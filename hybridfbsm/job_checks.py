@@ -9,6 +9,7 @@ any input is read or anything is computed.
 from __future__ import annotations
 
 import math
+import re
 
 from .errors import ConfigError
 
@@ -23,10 +24,13 @@ def check_stage_settings(job):
     _check_virtual_points(job)
     _check_input_names(job)
     _check_sweeps(job)
+    _check_labels(job)
     if "modal" in job.spec or "window_decay" in job.table("test"):
         modal_settings(job)
     if job.spec.get("uncertainty"):
-        uncertainty_settings(job)
+        cfg = uncertainty_settings(job)
+        if cfg is not None and cfg["weighting"] and cfg["coherence_file"] is not None:
+            job.file("uncertainty", "coherence_file")  # exists (it is read by the stage)
     rel = job.table("reliability")
     if "nsr_max" in rel and not (_finite(rel["nsr_max"]) and rel["nsr_max"] > 0):
         raise ConfigError(f"{path}: [reliability] nsr_max = {rel['nsr_max']!r}: expected a noise-to-signal "
@@ -74,6 +78,25 @@ def _check_input_names(job):
                 raise ConfigError(f"{job.path}: [{table}] input_names: {label!r} and {seen[name]!r} are both "
                                   f"named {name!r}; every input needs its own name")
             seen[name] = label
+
+
+#: a DOF label of a job: "[group/]node:dir", the node a number or a layout name of the shaft
+_LABEL = re.compile(r"^\s*(?:[^/:\s]+/)?[^/:\s]+\s*:\s*[+-]?R?[XYZ]\s*$", re.IGNORECASE)
+#: (table, key) of DOF label lists (and of tables keyed by labels)
+_LABEL_KEYS = (("shaft", "extra_dofs"), ("output", "export"), ("prediction", "inputs"), ("prediction", "outputs"),
+               ("sweep", "outputs"), ("test", "input_names"), ("prediction", "input_names"))
+
+
+def _check_labels(job):
+    """DOF labels written as labels (whether the DOF exists is known once the files are read)."""
+    for table, key in _LABEL_KEYS:
+        tables = job.table(table, []) if table == "sweep" else [job.table(table)]
+        for k, t in enumerate(tables):
+            where = f"[[{table}]] #{k + 1}" if table == "sweep" else f"[{table}]"
+            for label in t.get(key) or []:  # a list, or the keys of a table
+                if not isinstance(label, str) or not _LABEL.match(label):
+                    raise ConfigError(f"{job.path}: {where} {key}: {label!r} is not a DOF label: expected 'node:dir' "
+                                      "such as \"shaft/15:+X\", \"hull/1005:-Z\" or \"stern_bearing:+Y\"")
 
 
 def _check_sweeps(job):

@@ -53,8 +53,8 @@ def settings(job) -> dict | None:
         raise ConfigError(f"{where} noise = {noise!r}: expected {{relative = ..., floor = ...}}, numbers >= 0 (floor "
                           "in SI units of the hull FRFs' kind)")
     n = cfg.get("n_samples", N_FIRST_ORDER if method == "linear" else 200)
-    if not 2 <= n <= 100_000:
-        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer from 2 to 100000 (the draws of the peak "
+    if not 2 <= n <= 20_000:
+        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer from 2 to 20000 (the draws of the peak "
                           "and path-share bands, and of the Monte Carlo)")
     if not 0 <= cfg.get("seed", 0) < 2**63:
         raise ConfigError(f"{where} seed = {cfg['seed']!r}: expected an integer >= 0")

@@ -99,7 +99,7 @@ def test_csv_values_that_overflow_in_si_are_refused(tmp_path):
 def test_non_finite_numeric_options_are_refused(tmp_path, args):
     r = _cli(*args, cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == "", (r.returncode, r.stdout)
-    assert re.search(r"error: argument --\w+: '-?(nan|inf)' is not a finite number", r.stderr), r.stderr
+    _one_error_line(r, args[0], r"--[\w-]+ [^:]*-?(nan|inf): expected a finite number")
     assert not list(tmp_path.iterdir())
 
 

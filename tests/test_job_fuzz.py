@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from hybridfbsm import jobs, stages
-from hybridfbsm.errors import HybridFBSMError
+from hybridfbsm.errors import ConfigError, HybridFBSMError
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 N_CASES = 200
@@ -22,12 +22,7 @@ _ODD = [None, True, -1, 0, 0.0, -1e300, 1e300, float("nan"), float("inf"), "", "
 
 
 def _spec():
-    spec = tomllib.loads((SAMPLE / "shaft_hull_job.toml").read_text())
-    spec["hull"]["file"] = str(SAMPLE / spec["hull"]["file"])
-    spec["shaft"]["config"] = str(SAMPLE / spec["shaft"]["config"])
-    for k in ("frf", "modal"):
-        spec["test"][k] = str(SAMPLE / spec["test"][k])
-    return spec
+    return _spec_of(SAMPLE / "shaft_hull_job.toml", ("frf", "modal"))
 
 
 def _slots(spec, prefix=()):
@@ -147,3 +142,184 @@ def test_fuzzed_jobs_give_success_or_a_one_line_error_naming_the_job(cached_read
         except Exception as exc:  # noqa: BLE001 - the point of the test
             pytest.fail(f"case {case}: {type(exc).__name__}: {exc}\n{path.read_text()}")
     assert outcomes["error"] > N_CASES // 2 and outcomes["ok"] > 0, outcomes
+
+
+# ----------------------------------------------------------------------------- every stage's settings
+#: settings keys of the stages after setup, with a valid value for those the sample job leaves out
+#: (table, key) -> value; a table name in [[...]] is an array of tables (its first table is fuzzed)
+STAGE_KEYS = {
+    ("peaks", "prominence"): 6.0, ("peaks", "freq_window"): 0.1, ("peaks", "mac_min"): 0.6,
+    ("modal", "max_order"): 40, ("modal", "weighting"): "rms", ("modal", "close"): 0.01,
+    ("test", "window_decay"): 0.3466,
+    ("uncertainty", "enabled"): True, ("uncertainty", "method"): "linear", ("uncertainty", "n_samples"): 60,
+    ("uncertainty", "seed"): 0, ("uncertainty", "workers"): 0, ("uncertainty", "n_averages"): 5,
+    ("uncertainty", "coherence_weighting"): True, ("uncertainty", "noise"): {"relative": 0.02, "floor": 1e-4},
+    ("uncertainty", "scheduler"): "tcp://127.0.0.1:8786", ("uncertainty", "coherence_file"): "hull_measured.h5",
+    ("reliability", "nsr_max"): 0.3,
+    ("output", "folder"): "report", ("output", "kind"): "accelerance", ("output", "export"): ["shaft/15:+X"],
+    ("band", "f_min"): 2.0, ("band", "f_max"): 250.0,
+    ("sweep", "name"): "s", ("sweep", "bearing"): "thrust_bearing", ("sweep", "directions"): ["X"],
+    ("sweep", "range"): [1e7, 1e9], ("sweep", "n"): 13, ("sweep", "also"): [1e8], ("sweep", "input"): "longitudinal",
+    ("sweep", "outputs"): ["shaft/1:+X"],
+}
+#: [[identify]] keys (the identification job) and a valid value of each
+IDENTIFY_KEYS = {"bearing": "stern_bearing", "directions": ["Y", "Z"], "range": [1e6, 1e8],
+                 "allow_outside_nominal": False, "loss_factor": True, "misfit": "frf", "bands": [[10.0, 100.0]],
+                 "min_coherence": 0.9, "max_pair_misfit": 0.5, "n_averages": 5, "floor": 0.02, "block_hz": 10.0,
+                 "max_iterations": 100, "max_ci_ratio": 1.2, "orientation_deg": 2.5, "position_mm": 2.0,
+                 "tilt_deg": 3.0, "impact_position_mm": 3.0, "instrument_draws": 100, "instrument_seed": 0}
+#: which stages use a table's settings (run again, on the sample's earlier results, for accepted values)
+USED_BY = {"peaks": ("peaks", "correlation"), "modal": ("modes",), "test": ("modes",), "uncertainty": ("uncertainty",),
+           "reliability": ("reliability",), "sweep": ("sweeps",), "identify": ("identify",)}
+
+
+def _bad_values(value):
+    """The odd values of every type, and out-of-range variants of ``value`` (negated, scaled, truncated)."""
+    out = [copy.deepcopy(v) for v in _ODD if v is not None]
+    if isinstance(value, bool):
+        out.append(not value)
+    elif isinstance(value, (int, float)):
+        out += [-value, value * 1000, value + 1, type(value)(value * 1e-9) if isinstance(value, float) else 0]
+    elif isinstance(value, str):
+        out += [value + "_typo", value.upper()]
+    elif isinstance(value, list):
+        out += [value[:1], value + value[:1], list(reversed(value)), [[v] for v in value]]
+    elif isinstance(value, dict):
+        out += [{k: -1 for k in value}, {k: float("nan") for k in value}, {**value, "extra": 1}]
+    return out
+
+
+def _spec_of(job: Path, files: tuple) -> dict:
+    spec = tomllib.loads(job.read_text())
+    spec["hull"]["file"] = str(SAMPLE / spec["hull"]["file"])
+    spec["shaft"]["config"] = str(SAMPLE / spec["shaft"]["config"])
+    for k in files:
+        spec["test"][k] = str(SAMPLE / spec["test"][k])
+    if "uncertainty" in spec:
+        spec["uncertainty"]["coherence_file"] = str(SAMPLE / spec["uncertainty"]["coherence_file"])
+    return spec
+
+
+def _cases():
+    """(name, spec, table, key) of every stage key set to every bad value."""
+    base = _spec_of(SAMPLE / "shaft_hull_job.toml", ("frf", "modal"))
+    for (table, key), good in STAGE_KEYS.items():
+        for k, value in enumerate(_bad_values(good)):
+            spec = copy.deepcopy(base)
+            box = spec[table][0] if table == "sweep" else spec.setdefault(table, {})
+            box[key] = value
+            yield f"{table}.{key}.{k}", spec, table, key
+    base = _spec_of(SAMPLE / "shaft_hull_identify_job.toml", ("frf", "modal"))
+    for key, good in IDENTIFY_KEYS.items():
+        for k, value in enumerate(_bad_values(good)):
+            spec = copy.deepcopy(base)
+            spec["identify"][0][key] = value
+            yield f"identify.{key}.{k}", spec, "identify", key
+
+
+def _names_table_and_key(msg: str, table: str, key: str) -> bool:
+    where = f"[[{table}]]" if table in ("sweep", "identify") else f"[{table}]"
+    return where in msg and key in msg
+
+
+@pytest.fixture(scope="module")
+def stage_cases(cached_reads):
+    """Every case read as a job: refusals checked here; the accepted ones returned for the stages."""
+    from hybridfbsm import importers
+
+    def no_read(*a, **k):
+        raise AssertionError("a job setting was checked after reading an input")
+
+    accepted, refused = [], {}
+    mp = pytest.MonkeyPatch()
+    mp.setattr(importers, "read", no_read)
+    try:
+        for name, spec, table, key in _cases():
+            path = cached_reads / f"stage_{name}.toml"
+            _write(path, spec)
+            try:
+                job = jobs.load_job(path)
+            except ConfigError as exc:
+                msg = str(exc)
+                assert str(path) in msg and "\n" not in msg.strip(), f"{name}: {msg}"
+                assert _names_table_and_key(msg, table, key), f"{name}: the table and key are not named: {msg}"
+                refused[table] = refused.get(table, 0) + 1
+                continue
+            except Exception as exc:  # noqa: BLE001 - the point of the test
+                pytest.fail(f"{name}: {type(exc).__name__} when the job is read: {exc}\n{path.read_text()}")
+            accepted.append((name, job, table, key))
+    finally:
+        mp.undo()
+    return accepted, refused
+
+
+def test_every_bad_stage_setting_is_refused_at_read_naming_table_and_key(stage_cases):
+    """Checked in the fixture, case by case: a refusal names the job, table and key, and reads no input."""
+    accepted, refused = stage_cases
+    tables = {t for t, _ in STAGE_KEYS} | {"identify"}
+    assert set(refused) == tables, refused
+    assert sum(refused.values()) > 4 * len(accepted), (refused, len(accepted))
+
+
+def _base_results(cached_reads):
+    """The sample job through every stage, and the identification job through the prediction."""
+    from hybridfbsm.results import JobResult
+
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in ("shaft_hull_job.toml", "shaft_hull_identify_job.toml"):
+            files = ("frf", "modal")
+            path = cached_reads / f"base_{name}"
+            _write(path, _spec_of(SAMPLE / name, files))
+            res = JobResult(jobs.load_job(path), "fuzz")
+            last = "prediction" if "identify" in name else "reliability"  # what the fuzzed stages need
+            for s in stages.STAGES:
+                setattr(res, s.field, s.run(res))
+                if s.field == last:
+                    break
+            out[name] = res
+    return out
+
+
+#: accepted cases run through their stages, per table (each run costs about a second)
+RUNS_PER_TABLE = 2
+
+
+def test_accepted_stage_settings_run_their_stages_or_give_a_one_line_error(stage_cases, cached_reads):
+    """An accepted value runs the stages that use it, or stops with a one-line error naming the job."""
+    from dataclasses import replace
+
+    from hybridfbsm.bearing_id import identify
+    from hybridfbsm.stage_uncertainty import uncertainty
+
+    accepted, _ = stage_cases
+    base = _base_results(cached_reads)
+    run = {"peaks": stages.find_peaks, "correlation": stages.correlate, "modes": stages.identify_modes_stage,
+           "uncertainty": uncertainty, "reliability": stages.reliability, "sweeps": stages.sweeps,
+           "identify": identify}
+    rng = random.Random(19)
+    by_table = {}
+    for case in accepted:
+        if case[2] in USED_BY:
+            by_table.setdefault(case[2], []).append(case)
+    tried = 0
+    for table, cases in sorted(by_table.items()):
+        for name, job, _, _ in rng.sample(cases, min(RUNS_PER_TABLE, len(cases))):
+            res = copy.copy(base["shaft_hull_identify_job.toml" if table == "identify" else "shaft_hull_job.toml"])
+            res.job, res.inputs = job, replace(res.inputs, job=job)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    if table == "sweep":  # the sweeps' output DOFs are resolved by the setup
+                        res.setup = stages.setup(res.inputs)
+                    for field in USED_BY[table]:
+                        setattr(res, field, run[field](res))
+            except HybridFBSMError as exc:
+                msg = str(exc)
+                assert str(job.path) in msg and "\n" not in msg.strip(), f"{name}: {msg}"
+            except Exception as exc:  # noqa: BLE001 - the point of the test
+                pytest.fail(f"{name}: {type(exc).__name__} in the stages {USED_BY[table]}: {exc}\n"
+                            f"{job.path.read_text()}")
+            tried += 1
+    assert tried >= len(by_table)

@@ -32,6 +32,8 @@ SETTINGS = {"misfit": "frf", "bands": None, "min_coherence": 0.9, "max_pair_misf
             "instrument_draws": 100, "instrument_seed": 0}
 #: fewest instrument draws: the covariance's relative scatter is about sqrt(2 / n), 32 % at 20
 MIN_DRAWS = 20
+#: most instrument draws (each recouples the test's outputs; 10000 already pins the covariance to 1.4 %)
+MAX_DRAWS = 10_000
 #: the settings that are instrument tolerances (see :class:`.instrument.Tolerances`)
 TOLERANCES = ("orientation_deg", "position_mm", "tilt_deg", "impact_position_mm")
 
@@ -114,9 +116,9 @@ def _settings(job, tables) -> dict:
         if not (finite(out[key]) and ok(out[key])):
             raise ConfigError(f"{at(key)}: expected {expected} (see docs/bearing_id.md)")
     v = out["instrument_draws"]
-    if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or v >= MIN_DRAWS):
+    if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or MIN_DRAWS <= v <= MAX_DRAWS):
         raise ConfigError(f"{at('instrument_draws')}: expected 0 (no instrument term in the intervals) or an integer "
-                          f">= {MIN_DRAWS} (fewer draws give an unstable covariance)")
+                          f"from {MIN_DRAWS} (fewer draws give an unstable covariance) to {MAX_DRAWS}")
     v = out["instrument_seed"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ConfigError(f"{at('instrument_seed')}: expected an integer >= 0")
