@@ -101,6 +101,9 @@ def _check_labels(job):
 
 def _check_sweeps(job):
     for k, sw in enumerate(job.table("sweep", [])):
+        for key in ("bearing", "input", "name"):
+            if sw.get(key) == "":
+                raise ConfigError(f"{job.path}: [[sweep]] #{k + 1} {key} = '': expected a name")
         dirs = [d.upper() for d in sw.get("directions", [])]
         twice = sorted({d for d in dirs if dirs.count(d) > 1})
         if twice:
@@ -113,6 +116,22 @@ def _check_identify(job):
     from .bearing_id.spec import check_settings
 
     s = check_settings(job)
+    dirs = {"X", "Y", "Z", "RX", "RY", "RZ"}
+    for k, t in enumerate(job.table("identify", [])):
+        where = f"{job.path}: [[identify]] #{k + 1}"
+        names = [str(d).upper().lstrip("+") for d in t["directions"]]
+        if not names or not all(isinstance(d, str) for d in t["directions"]) or not set(names) <= dirs \
+                or len(set(names)) < len(names):
+            raise ConfigError(f"{where}: directions = {t['directions']!r}: expected a list of different directions "
+                              f"among {sorted(dirs)}")
+        if not t["bearing"]:
+            raise ConfigError(f"{where}: bearing = '': expected the name of a connected bearing")
+        r = t.get("range")
+        if r is not None and not (len(r) == 2 and all(_finite(v) for v in r) and 0 < r[0] < r[1]):
+            raise ConfigError(f"{where}: range = {r!r}: expected [low, high] stiffnesses in N/m, 0 < low < high")
+        loss = t.get("loss_factor")
+        if loss is not None and not isinstance(loss, bool) and not (_finite(loss) and 0 <= loss < 1):
+            raise ConfigError(f"{where}: loss_factor = {loss!r}: expected true, false or a number in [0, 1)")
     band = job.table("band")
     lo, hi = band.get("f_min"), band.get("f_max")
     for b in s["bands"] or []:

@@ -261,52 +261,50 @@ def test_every_bad_stage_setting_is_refused_at_read_naming_table_and_key(stage_c
     assert sum(refused.values()) > 4 * len(accepted), (refused, len(accepted))
 
 
-def _base_results(cached_reads):
-    """The sample job through every stage, and the identification job through the prediction."""
+def _base_result(cached_reads):
+    """The sample job through the stages the fuzzed ones need (its inputs serve the identification job too:
+    the same files, connections and test)."""
     from hybridfbsm.results import JobResult
 
-    out = {}
+    path = cached_reads / "base.toml"
+    _write(path, _spec())
+    res = JobResult(jobs.load_job(path), "fuzz")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name in ("shaft_hull_job.toml", "shaft_hull_identify_job.toml"):
-            files = ("frf", "modal")
-            path = cached_reads / f"base_{name}"
-            _write(path, _spec_of(SAMPLE / name, files))
-            res = JobResult(jobs.load_job(path), "fuzz")
-            last = "prediction" if "identify" in name else "reliability"  # what the fuzzed stages need
-            for s in stages.STAGES:
-                setattr(res, s.field, s.run(res))
-                if s.field == last:
-                    break
-            out[name] = res
-    return out
+        for s in stages.STAGES:  # the modes (seconds) only where fuzzed: the correlation then pairs peaks only
+            setattr(res, s.field, None if s.field in ("modes", "load_paths", "sweeps") else s.run(res))
+            if s.field == "reliability":
+                break
+    return res
 
 
-#: accepted cases run through their stages, per table (each run costs about a second)
-RUNS_PER_TABLE = 2
+#: accepted cases run through their stages, per table (default 2; a modal identification costs seconds).
+#: [[identify]] cases run the stage's reading of the tables against the connected bearings
+#: (parse_identify), not the fit (tens of seconds each with the instrument draws)
+RUNS_PER_TABLE = {"modal": 1, "test": 0, "identify": 6}  # [test] window_decay: the same stage as [modal]
 
 
 def test_accepted_stage_settings_run_their_stages_or_give_a_one_line_error(stage_cases, cached_reads):
     """An accepted value runs the stages that use it, or stops with a one-line error naming the job."""
     from dataclasses import replace
 
-    from hybridfbsm.bearing_id import identify
+    from hybridfbsm.bearing_id import parse_identify
     from hybridfbsm.stage_uncertainty import uncertainty
 
     accepted, _ = stage_cases
-    base = _base_results(cached_reads)
+    base = _base_result(cached_reads)
     run = {"peaks": stages.find_peaks, "correlation": stages.correlate, "modes": stages.identify_modes_stage,
            "uncertainty": uncertainty, "reliability": stages.reliability, "sweeps": stages.sweeps,
-           "identify": identify}
+           "identify": lambda r: parse_identify(r.job, r.setup)}
     rng = random.Random(19)
     by_table = {}
     for case in accepted:
-        if case[2] in USED_BY:
+        if case[2] in USED_BY and RUNS_PER_TABLE.get(case[2], 2):
             by_table.setdefault(case[2], []).append(case)
     tried = 0
     for table, cases in sorted(by_table.items()):
-        for name, job, _, _ in rng.sample(cases, min(RUNS_PER_TABLE, len(cases))):
-            res = copy.copy(base["shaft_hull_identify_job.toml" if table == "identify" else "shaft_hull_job.toml"])
+        for name, job, _, _ in rng.sample(cases, min(RUNS_PER_TABLE.get(table, 2), len(cases))):
+            res = copy.copy(base)
             res.job, res.inputs = job, replace(res.inputs, job=job)
             try:
                 with warnings.catch_warnings():
