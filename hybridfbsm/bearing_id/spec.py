@@ -118,7 +118,7 @@ def _settings(job, tables) -> dict:
     v = out["instrument_draws"]
     if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or MIN_DRAWS <= v <= MAX_DRAWS):
         raise ConfigError(f"{at('instrument_draws')}: expected 0 (no instrument term in the intervals) or an integer "
-                          f"from {MIN_DRAWS} (fewer draws give an unstable covariance) to {MAX_DRAWS}")
+                          f">= {MIN_DRAWS} (fewer draws give an unstable covariance) and <= {MAX_DRAWS}")
     v = out["instrument_seed"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ConfigError(f"{at('instrument_seed')}: expected an integer >= 0")
