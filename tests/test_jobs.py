@@ -63,7 +63,8 @@ def _job_variant(tmp_path, old, new):
     text = JOB.read_text()
     assert old in text
     text = text.replace(old, new)
-    for name in ("hull_measured.uff", "propeller_shaft.toml", "assembly_test.uff", "assembly_modal.uff"):
+    for name in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
+                 "assembly_modal.uff"):
         text = text.replace(f'"{name}"', f'"{(SAMPLE / name).as_posix()}"')
     path = tmp_path / "job.toml"
     path.write_text(text)

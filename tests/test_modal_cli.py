@@ -66,7 +66,7 @@ def test_uff_shapes_round_trip(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, words", [
     (["--band", "130", "90"], "--band 130 90: expected 0 <= LO < HI"),
-    (["--band", "nan", "90"], "expected 0 <= LO < HI"),
+    (["--band", "nan", "90"], "--band nan 90: expected a finite number"),
     (["--band", "300", "400"], "outside the file's lines 0-250 Hz"),
     (["--max-order", "1"], "--max-order 1: expected 2-100"),
     (["--shapes", "fit.txt"], "--shapes writes .uff/.unv"),
