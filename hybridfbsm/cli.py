@@ -290,6 +290,10 @@ def _cmd_modal(args) -> int:
     if args.shapes is not None and Path(args.shapes).suffix.lower() == ".csv":  # the shapes beside the table
         outs.append(("--shapes (its shapes CSV)", Path(args.shapes).with_name(Path(args.shapes).stem + "_shapes.csv")))
     check_new_files(outs, [args.file], args.force)
+    if args.plot is not None:  # before identifying: a suffix matplotlib cannot write costs nothing
+        from .plots import check_image_path
+
+        check_image_path(args.plot, "--plot")
     if args.shapes is not None and Path(args.shapes).suffix.lower() not in (".uff", ".unv", ".csv"):
         raise ConfigError(f"{args.shapes}: --shapes writes .uff/.unv (dataset 55) or .csv (modal table + shapes)")
     frf = importers.read(args.file)
@@ -486,6 +490,32 @@ class _VersionAction(argparse.Action):
 _FMT = argparse.RawDescriptionHelpFormatter
 
 
+def _check_numbers(args):
+    """Every numeric option finite: ``nan`` or ``inf`` pass ``float`` but mean nothing (a ConfigError)."""
+    for dest, value in vars(args).items():
+        values = value if isinstance(value, list) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                shown = " ".join(f"{x:g}" for x in values)
+                raise ConfigError(f"--{dest.replace('_', '-')} {shown}: expected a finite number")
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A warning as one line on stderr (``hybridfbsm: warning: ...``; a dropped-data note as ``note: ...``),
+    without Python's source location."""
+    from .errors import DroppedDataNote
+
+    text = " ".join(str(message).split())
+    head = "note" if issubclass(category, DroppedDataNote) else "hybridfbsm: warning"
+    if (head, text) in _SHOWN:  # e.g. a file read twice (its summary, then its data): said once
+        return
+    _SHOWN.add((head, text))
+    print(f"{head}: {text}", file=sys.stderr if file is None else file, flush=True)
+
+
+_SHOWN: set = set()
+
+
 def _sub(sub, name, help_, examples):
     return sub.add_parser(name, help=help_, description=help_[:1].upper() + help_[1:] + ".",
                           epilog="examples:\n" + "\n".join(f"  {e}" for e in examples), formatter_class=_FMT)
@@ -676,9 +706,13 @@ def single_thread_blas():
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    import warnings
+
     single_thread_blas()
     args = build_parser().parse_args(argv)
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
+        _check_numbers(args)
         return args.func(args)
     except BrokenPipeError:  # output piped into e.g. head, which closed early (before OSError: a subclass)
         sys.stdout = open(os.devnull, "w")
@@ -693,6 +727,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hybridfbsm: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":
