@@ -731,5 +731,19 @@ def main(argv: list[str] | None = None) -> int:
         warnings.showwarning = shown
 
 
+def entry() -> None:
+    """The program (``hybridfbsm``, ``python -m hybridfbsm``): :func:`main`, then exit with its code.
+
+    Once the command has finished, a Ctrl-C can only hit the interpreter's own exit (worker pools
+    joined by atexit handlers), which would end the process by the signal with nothing said: from
+    then on it is ignored, so the exit code is the command's.
+    """
+    import signal
+
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -114,7 +114,7 @@ def _make(tmp: Path, form: str) -> Path:
     job = (SAMPLE / "shaft_hull_job.toml").read_text()
     for old, new in [('config = "propeller_shaft.toml"', f'config = "shaft.toml"\nspeed_rpm = {SPEED}'),
                      ('file = "hull_measured.uff"', 'file = "hull_measured.h5"'),
-                     ("f_max = 250.0", "f_max = 80.0"), ("n = 13", "n = 3"), ("n_samples = 200", "n_samples = 20")]:
+                     ("f_max = 250.0", "f_max = 80.0"), ("n = 13", "n = 3"), ("n_samples = 60", "n_samples = 20")]:
         assert old in job
         job = job.replace(old, new)
     if form == "forms_b":

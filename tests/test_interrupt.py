@@ -134,7 +134,8 @@ def _try(tmp_path: Path, k: int, which: str, marker: str, delay: float):
 def test_ctrl_c_in_the_figure_stage_exits_130_with_one_line_and_leaves_nothing(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
 
-    tries = [("prediction", FIGURES, d) for d in (0.0, 1.0, 2.0)] + [("prediction", UNCERTAINTY, 1.0)]
+    # the prediction-only job's figure stage lasts about 1.5 s: every delay falls inside it
+    tries = [("prediction", FIGURES, d) for d in (0.0, 0.3, 0.6)] + [("prediction", UNCERTAINTY, 1.0)]
     with ThreadPoolExecutor(1) as beside:  # the sample job computes while the shorter tries run
         sample = beside.submit(_try, tmp_path, 0, "sample", FIGURES, 0.5)
         for k, t in enumerate(tries, start=1):

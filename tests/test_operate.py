@@ -60,6 +60,13 @@ class _Fixed:
         return self.model, self.cons
 
 
+class _Grouped(_Fixed):
+    """The same, coupled once for all speeds (``key`` None)."""
+
+    def key(self, rpm):
+        return None
+
+
 # ----------------------------------------------------------------------------- monolithic at speed
 def test_three_orders_over_20_speeds_equal_the_monolithic_forced_response(gen, sample):
     inp = sample.inputs
@@ -127,11 +134,13 @@ def sample_operating(sample):
 
 def test_one_coupling_for_all_speeds_equals_coupling_speed_by_speed(sample, sample_operating):
     om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)
-    assert om.shaft.key(120.0) is None                 # the sample's shaft has no speed terms: grouped
-    slow = operate.OperatingModel(om.hull, _Fixed(sample.inputs.shaft_model, om.shaft.static), om.shaft_labels,
-                                  om.inputs, om.outputs, om.excitations, om.band, om.exc_index)
-    speeds = np.array(sample.job.operating.operation.speeds_rpm[::7])
-    a, b = om.evaluate(speeds), slow.evaluate(speeds)
+    assert om.shaft.key(120.0) == 120.0                # the sample's shaft spins (gyroscopic terms): speed by speed
+    args = (om.shaft_labels, om.inputs, om.outputs, om.excitations, om.band, om.exc_index)
+    fixed = (sample.inputs.shaft_model, om.shaft.static)  # a shaft without speed terms: one coupling serves all
+    grouped = operate.OperatingModel(om.hull, _Grouped(*fixed), *args)
+    slow = operate.OperatingModel(om.hull, _Fixed(*fixed), *args)
+    speeds = np.array(sample.job.operating.operation.speeds_rpm[::3])
+    a, b = grouped.evaluate(speeds), slow.evaluate(speeds)
     for key in ("response", "force", "power", "injected"):
         np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b[key])), equal_nan=True)
 
@@ -156,13 +165,13 @@ def test_speed_laws():
 def test_sample_summary_and_tables(sample_operating):
     op = sample_operating
     s = op.summary()["operating"]
-    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 71 and "1e-06 m/s^2" in s["level"]
+    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 15 and "1e-06 m/s^2" in s["level"]
     assert any("outside the band" in n for n in s["notes"])           # 1x below 2 Hz at the low speeds
     t = op.track_frame()
     assert list(t.columns)[:4] == ["speed_rpm", "order", "frequency_hz", "output"]
     lev = t.columns[-1]
     assert lev == "level_dB_re_1e-06_m_per_s2"
-    k, o, j = 40, 1, 3
+    k, o, j = 10, 1, 3
     row = t[(t["speed_rpm"] == op.speeds_rpm[k]) & (t["order"] == op.orders[o]) & (t["output"] == op.outputs[j])]
     w = 2 * np.pi * op.freq[k, o]
     assert row[lev].iloc[0] == pytest.approx(20 * np.log10(w * w * abs(op.response[k, o, j]) / np.sqrt(2) / 1e-6))
@@ -355,7 +364,7 @@ def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
                                   f'config = "{tmp_path / "propeller_shaft.toml"}"\nspeed_rpm = 150.0')
     for name in ("hull_measured.uff", "assembly_test.uff", "assembly_modal.uff", "hull_measured.h5"):
         job = job.replace(f'"{name}"', f'"{sample / name}"')
-    job = re.sub(r"n_speeds = 71.*", "n_speeds = 4", job)
+    job = re.sub(r"n_speeds = \d+.*", "n_speeds = 4", job)
     (tmp_path / "job.toml").write_text(job)
     j = jobs.load_job(tmp_path / "job.toml")
     res = JobResult(j)
@@ -371,10 +380,12 @@ def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
         f = om.lines(rpm)
         cons = [_bearing_connector(specs[c["bearing"]], int(c["hull_node"]), f[np.isfinite(f)], False,
                                    n_dof.get(int(c["hull_node"])))[0] for c in j.table("connection")]
-        one = operate.OperatingModel(om.hull, _Fixed(res.inputs.shaft_model, cons), om.shaft_labels, om.inputs,
+        spinning = operate.shaft_at_speed(res.inputs, rpm)[0]          # built anew at this speed
+        one = operate.OperatingModel(om.hull, _Fixed(spinning, cons), om.shaft_labels, om.inputs,
                                      om.outputs, om.excitations, om.band, om.exc_index).evaluate([rpm])
-        for key in ("response", "power"):
-            np.testing.assert_allclose(got[key][k], one[key][0], rtol=1e-12, atol=0, equal_nan=True)
+        for key in ("response", "power"):  # the job's shaft comes from two builds (campbell.ShaftAtSpeed)
+            np.testing.assert_allclose(got[key][k], one[key][0], rtol=1e-9, atol=1e-12 * np.nanmax(np.abs(one[key][0])),
+                                       equal_nan=True)
     lo, hi = (operate.OperatingModel(om.hull, _Fixed(res.inputs.shaft_model, om.shaft.static), om.shaft_labels,
                                      om.inputs, om.outputs, om.excitations, om.band, om.exc_index)
               .evaluate(np.array(j.operating.operation.speeds_rpm))["response"], got["response"])

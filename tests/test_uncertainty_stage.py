@@ -236,7 +236,11 @@ def test_peak_and_share_bands_from_one_set_of_draws_equal_the_two_apart(syntheti
 
 # ------------------------------------------------------------------ ahead, in a figure worker
 def _close(a, b, where="summary"):
-    """Equal structure, strings and ints; floats to 1e-9 (relative)."""
+    """Equal structure, strings and ints; floats to 1e-7 (relative).
+
+    1e-7 as in tests/test_stages.py: the BLAS thread count changes the order of sums, and the
+    modal figures behind the per-mode bands move by about 1e-9 between one and several threads.
+    """
     if isinstance(a, dict):
         assert sorted(a) == sorted(b), where
         for k in a:
@@ -246,7 +250,7 @@ def _close(a, b, where="summary"):
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
             _close(x, y, f"{where}[{i}]")
     elif isinstance(a, float):
-        assert a == pytest.approx(b, rel=1e-9, abs=0.0, nan_ok=True), where
+        assert a == pytest.approx(b, rel=1e-7, abs=0.0, nan_ok=True), where
     else:
         assert a == b, where
 

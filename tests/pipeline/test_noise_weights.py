@@ -22,7 +22,8 @@ SAMPLE = ROOT / "sample_data"
 @pytest.fixture(scope="module")
 def weighted(tmp_path_factory):
     text = (SAMPLE / "shaft_hull_job.toml").read_text()
-    for name in ("hull_measured.uff", "propeller_shaft.toml", "assembly_test.uff", "assembly_modal.uff"):
+    for name in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
+                 "assembly_modal.uff"):
         text = text.replace(f'"{name}"', f'"{(SAMPLE / name).as_posix()}"')
     text = text.replace("impacts = [111,", 'weights = "noise"\nimpacts = [111,')
     text = text.replace("impacts = [311,", 'weights = "noise"\nimpacts = [311,')

@@ -142,6 +142,10 @@ def blade_count(cfg: dict) -> int | None:
     return int(n) if isinstance(n, int) and not isinstance(n, bool) and n > 0 else None
 
 
+#: spin at which ShaftAtSpeed takes the speed-squared stiffness (rpm)
+REFERENCE_RPM = 1000.0
+
+
 class ShaftAtSpeed:
     """The free shaft model at any speed from two builds (K is affine in speed^2, G fixed per rad/s).
 
@@ -155,8 +159,11 @@ class ShaftAtSpeed:
         from ... import shaftline
 
         self.m0 = shaftline.build(cfg, bearings="free", speed_rpm=0.0)
-        m1 = shaftline.build(cfg, bearings="free", speed_rpm=60.0 / (2 * np.pi))
-        self.K2 = (m1.K - self.m0.K).tocsr()
+        # K2 from a fast reference spin: at 1 rad/s the difference K(1) - K(0) would keep only
+        # ~1e-7 of its digits (spin stiffening is tiny against K); at 1000 rpm it keeps ~1e-11
+        ref = 2 * np.pi * REFERENCE_RPM / 60.0
+        m1 = shaftline.build(cfg, bearings="free", speed_rpm=REFERENCE_RPM)
+        self.K2 = ((m1.K - self.m0.K) / ref**2).tocsr()
         self.G = m1.G
 
     def at(self, speed_rpm: float):
