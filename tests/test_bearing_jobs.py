@@ -117,6 +117,7 @@ def _make(tmp: Path, form: str) -> Path:
                      ("f_max = 250.0", "f_max = 80.0"), ("n = 13", "n = 3"), ("n_samples = 60", "n_samples = 20")]:
         assert old in job
         job = job.replace(old, new)
+    job = job[:job.index("[operation]")]  # the operating response's 60-200 rpm lie outside forms_a's journal table
     if form == "forms_b":
         job = job.replace('method = "linear"', 'method = "both"')
     job += "\n[modal]\nmax_order = 24\n\n" + extra
