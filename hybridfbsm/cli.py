@@ -359,16 +359,22 @@ def _cmd_operate(args) -> int:
     return 0
 
 
-def _cmd_identify(args) -> int:
+def _warned(command: str, fn, *args):
+    """``fn(*args)`` with each warning it gives printed once as ``hybridfbsm COMMAND: warning: ...``."""
     import warnings
-
-    from .bearing_id import identify_job
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = identify_job(args.job)
+        res = fn(*args)
     for w in caught:
-        print(f"hybridfbsm identify: warning: {w.message}", file=sys.stderr)
+        print(f"hybridfbsm {command}: warning: {w.message}", file=sys.stderr)
+    return res
+
+
+def _cmd_identify(args) -> int:
+    from .bearing_id import identify_job
+
+    res = _warned("identify", identify_job, args.job)
     rows = [e.summary() for e in res.estimates]
     if args.json:
         print(json.dumps(rows, default=_json_default))
@@ -400,15 +406,9 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_tpa(args) -> int:
-    import warnings
-
     from .pipeline.stages.tpa import tpa_job
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        res = tpa_job(args.job)
-    for w in caught:
-        print(f"hybridfbsm tpa: warning: {w.message}", file=sys.stderr)
+    res = _warned("tpa", tpa_job, args.job)
     summary = res.summary()["tpa"]
     if args.json:
         print(json.dumps(summary, default=_json_default))

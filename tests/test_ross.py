@@ -67,13 +67,27 @@ def ross_pairs(rotor, rpm):
         return lateral_pairs(m.wd / (2 * np.pi), m.whirl_direction())
 
 
+def ross_standstill(rotor, n=3):
+    """ROSS's first ``n`` lateral frequencies at standstill, one per degenerate pair.
+
+    At 0 rpm the two members of a pair are degenerate, so their whirl labels are arbitrary (they
+    changed with the BLAS thread count); each pair is one frequency here, found by its twin.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        f = np.sort(rotor.run_modal(speed=0.0, num_modes=30).wd / (2 * np.pi))
+    twins = [a for a, b in zip(f[:-1], f[1:], strict=True) if a > 1e-3 and abs(b - a) <= 1e-6 * b]
+    return np.array(twins[:n])
+
+
 def test_whirl_frequencies_agree_with_ross():
     cfg = rigid_config()
     rotor = ross_rotor(cfg)
     # standstill: the difference of the two models (mesh, shear coefficient, element) bounds the rest
-    r_b0, r_f0 = ross_pairs(rotor, 0.0)
-    ours0 = shaftline.build(cfg, "grounded").eigen(fmax=120).freq_hz
-    ours0 = np.array([f for f in ours0 if np.min(np.abs(r_b0 - f)) < 0.05 * f])[::2][:3]
+    r_b0 = ross_standstill(rotor)
+    assert len(r_b0) == 3
+    ours = shaftline.build(cfg, "grounded").eigen(fmax=120).freq_hz
+    ours0 = np.array([ours[np.argmin(np.abs(ours - f))] for f in r_b0])
     standstill = np.max(np.abs(ours0 / r_b0 - 1))
     for rpm in SPEEDS:
         cm = shaftline.build(cfg, "grounded", speed_rpm=rpm).complex_modes(fmax=150, damped=False)

@@ -1,11 +1,13 @@
 """The sample's modal file is a real fit of the sample test by hybridfbsm.modal_id, reproduced exactly.
 
 Independent truths: a fresh run of the generator's fit on the stored test file
-(byte-identical files), and the assembly truth's modes (assembly_truth.json),
+(the same files, every number to 1e-7: the BLAS thread count changes the fit's
+sums in the last digits), and the assembly truth's modes (assembly_truth.json),
 which the estimator never sees.
 """
 import importlib.util
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -23,13 +25,27 @@ def _generator():
     return mod
 
 
+def _same_text_and_numbers(got: Path, ref: Path, rtol: float = 1e-7):
+    """Files equal word for word, numbers to ``rtol`` (relative; a small absolute floor for zeros)."""
+    a, b = re.split(r"[\s,]+", got.read_text()), re.split(r"[\s,]+", ref.read_text())
+    assert len(a) == len(b), ref.name
+    for k, (x, y) in enumerate(zip(a, b, strict=True)):
+        if x == y:
+            continue
+        try:
+            fx, fy = float(x), float(y)
+        except ValueError:
+            raise AssertionError(f"{ref.name}: word {k}: {x!r} != {y!r}") from None
+        assert abs(fx - fy) <= rtol * max(abs(fy), 1e-12), f"{ref.name}: word {k}: {x} != {y}"
+
+
 def test_stored_modal_fit_is_regenerated_exactly_from_the_stored_test(tmp_path):
     shutil.copy(SAMPLE / "assembly_test.uff", tmp_path)
     est = _generator().write_modal_fit(tmp_path)
     for name in ("assembly_modal.uff", "assembly_modal.csv", "assembly_modal_shapes.csv"):
-        assert (tmp_path / name).read_bytes() == (SAMPLE / name).read_bytes(), name
+        _same_text_and_numbers(tmp_path / name, SAMPLE / name)
     np.testing.assert_allclose(importers.read_modal(SAMPLE / "assembly_modal.csv").freq_hz, est.frequency_hz,
-                               rtol=1e-15)
+                               rtol=1e-7)
     # UFF 55 keeps 6 significant digits of the frequency (importers.uff.write_modal)
     np.testing.assert_allclose(importers.read_modal(SAMPLE / "assembly_modal.uff").freq_hz, est.frequency_hz,
                                rtol=5e-6)

@@ -150,15 +150,21 @@ class Campbell:
         if self.crossings:
             ax.plot([c["speed_rpm"] for c in self.crossings], [c["frequency_hz"] for c in self.crossings], "o",
                     mfc="none", mec="k", ms=8, label="critical speeds")
-        ax.set_xlim(ends[0], ends[1])
-        ax.set_ylim(0, self.fmax)
-        ax.set_xlabel("shaft speed (rpm)")
-        ax.set_ylabel("natural frequency (Hz)")
-        ax.set_title(f"Campbell diagram{': ' + self.source if self.source else ''}", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-        fig.subplots_adjust(left=0.08, right=0.74)
-        ax.grid(alpha=0.3)
+        finish_speed_axes(fig, ax, ends, self.fmax, "natural frequency (Hz)",
+                          f"Campbell diagram{': ' + self.source if self.source else ''}")
         return fig
+
+
+def finish_speed_axes(fig, ax, ends, fmax: float, ylabel: str, title: str) -> None:
+    """Limits, labels, legend (right of the axes) and grid of a frequency-against-speed diagram."""
+    ax.set_xlim(ends[0], ends[1])
+    ax.set_ylim(0, fmax)
+    ax.set_xlabel("shaft speed (rpm)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.subplots_adjust(left=0.08, right=0.74)
+    ax.grid(alpha=0.3)
 
 
 def check_speeds(lo: float, hi: float, n: int, where: str = "--speeds") -> np.ndarray:

@@ -125,14 +125,10 @@ class CampbellResult:
                 if group:
                     ax.plot([c["speed_rpm"] for c in group], [c["frequency_hz"] for c in group], "o", mfc="none",
                             mec=col, ms=8, mew=1.4, label=lab)
-        ax.set_xlim(ends[0], ends[1])
-        ax.set_ylim(0, fmax)
-        ax.set_xlabel("shaft speed (rpm)")
-        ax.set_ylabel("coupled natural frequency (Hz)")
-        ax.set_title(f"Interference diagram of the coupled system (hub {self.hub})", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-        fig.subplots_adjust(left=0.08, right=0.74)
-        ax.grid(alpha=0.3)
+        from ...shaftline.speed import finish_speed_axes
+
+        finish_speed_axes(fig, ax, ends, fmax, "coupled natural frequency (Hz)",
+                          f"Interference diagram of the coupled system (hub {self.hub})")
         return fig
 
 
