@@ -60,7 +60,13 @@ def _check_frame(job):
 
 
 def _check_virtual_points(job):
+    seen = {}
     for j, vp in enumerate(job.table("hull").get("virtual_points", [])):
+        for key in ("name", "node"):
+            if (key, vp.get(key)) in seen:
+                raise ConfigError(f"{job.path}: [[hull.virtual_points]] #{j + 1}: {key} = {vp.get(key)!r} is also "
+                                  f"the {key} of #{seen[key, vp.get(key)]}: each virtual point needs its own")
+            seen[key, vp.get(key)] = j + 1
         for key in ("sensors", "impacts"):
             if vp.get(key) == []:
                 raise ConfigError(f"{job.path}: [[hull.virtual_points]] #{j + 1} ({vp.get('name')!r}): {key} = []: "

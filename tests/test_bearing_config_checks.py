@@ -163,3 +163,29 @@ def test_rigid_motor_spring_is_refused_too():
     cfg["motor"]["mount_stiffness"] = {"x": float("inf")}
     with pytest.raises(ConfigError, match="motor.mount_stiffness.x': is inf"):
         shaftline.build(cfg)
+
+
+# ----------------------------------------------------------------------------- the second trial's tracebacks
+@pytest.mark.parametrize("old,new,words", [
+    ("n_blades = 5", "n_blades = 0", ["propeller.n_blades", "integer >= 2"]),
+    ("hub_radius = 0.07", "hub_radius = 0.7", ["propeller.hub_radius", "below tip_radius"]),
+])
+def test_a_propeller_that_cannot_be_built_is_one_line(tmp_path, capsys, old, new, words):
+    text = (SAMPLE / "propeller_shaft.toml").read_text()
+    assert old in text
+    path = tmp_path / "shaft.toml"
+    path.write_text(text.replace(old, new))
+    assert cli.main(["modes", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and all(w in err[0] for w in words), err
+
+
+def test_a_bearing_table_that_is_not_utf8_is_one_line(tmp_path, capsys):
+    (tmp_path / "j.csv").write_bytes(b"speed_rpm,k_yy,k_zz # \xe9\n0,1e7,1e7\n300,2e7,2e7\n")
+    text = (SAMPLE / "propeller_shaft.toml").read_text().replace(STERN, 'position = [0.33, 0.0, 0.0]\n'
+                                                                        'table = "j.csv"')
+    path = tmp_path / "shaft.toml"
+    path.write_text(text)
+    assert cli.main(["modes", str(path), "--speed-rpm", "150"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "j.csv" in err[0] and "not UTF-8" in err[0], err

@@ -177,3 +177,17 @@ def test_a_missing_input_is_not_reported_under_out(tmp_path):
     assert r.returncode == 2
     assert "--out" not in r.stderr and re.search(r"\[test\] frf = 'no_such_test.uff': no such file", r.stderr), \
         r.stderr
+
+
+# ----------------------------------------------------------------------------- the second trial's tracebacks
+@pytest.mark.parametrize("old,new,words", [
+    ('name = "intermediate seat"', 'name = "stern seat"', r"name = 'stern seat' is also the name of #1"),
+    ("node = 92", "node = 91", r"node = 91 is also the node of #1"),
+])
+def test_two_virtual_points_may_not_share_a_name_or_node(tmp_path, old, new, words):
+    text = (SAMPLE / "shaft_hull_job.toml").read_text()
+    assert old in text
+    path = tmp_path / "job.toml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ConfigError, match=words):
+        jobs.load_job(path)

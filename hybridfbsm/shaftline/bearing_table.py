@@ -119,8 +119,13 @@ def read_table(path, bearing: str) -> BearingTable:
     path = Path(path)
     where = f"{path}: bearing {bearing!r}"
     if not path.is_file():
-        raise ConfigError(f"{where}: the table file does not exist")
-    lines = [ln.split("#", 1)[0].strip() for ln in path.read_text(encoding="utf-8").splitlines()]
+        raise ConfigError(f"{where}: the table file " + ("is a folder" if path.is_dir() else "does not exist"))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"{where}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r}); "
+                          "save the table as UTF-8") from None
+    lines = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
     lines = [ln for ln in lines if ln]
     if len(lines) < 2:
         raise FormatError(f"{where}: a header row and at least one data row are needed")

@@ -75,6 +75,14 @@ def blade_array(cfg: dict):
     c = ConfigReader(cfg, cfg["_source"])
     p = cfg["propeller"]
     n_el = c.get("n_elements", 10, int, p, "propeller.")
+    n_blades = c.get("n_blades", ..., int, p, "propeller.")
+    if n_blades < 2:
+        raise c.err("propeller.n_blades", f"must be an integer >= 2 (blades of the propeller), got {n_blades!r}")
+    if n_el < 1:
+        raise c.err("propeller.n_elements", f"must be an integer >= 1 (elements per blade), got {n_el!r}")
+    if c.positive("hub_radius", p, "propeller.") >= c.positive("tip_radius", p, "propeller."):
+        raise c.err("propeller.hub_radius", f"must be below tip_radius ({p['tip_radius']!r} m), got "
+                    f"{p['hub_radius']!r} m")
     sec = blade_from_table3(n_elements=n_el, radius=c.positive("tip_radius", p, "propeller."),
                             thickness_scale=c.positive("thickness_scale", p, "propeller."),
                             rho=c.positive("density", p, "propeller."),
@@ -85,7 +93,7 @@ def blade_array(cfg: dict):
     torsion = c.get("torsion", True, None, p, "propeller.")
     if not isinstance(torsion, bool):
         raise c.err("propeller.torsion", f"must be true or false, got {torsion!r}")
-    return BladeArray(c.get("n_blades", ..., int, p, "propeller."), sec, n_el, torsion=torsion)
+    return BladeArray(n_blades, sec, n_el, torsion=torsion)
 
 
 def propeller_split(cfg: dict) -> dict:
