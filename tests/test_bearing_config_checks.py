@@ -189,3 +189,9 @@ def test_a_bearing_table_that_is_not_utf8_is_one_line(tmp_path, capsys):
     assert cli.main(["modes", str(path), "--speed-rpm", "150"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "j.csv" in err[0] and "not UTF-8" in err[0], err
+
+
+def test_a_speed_at_which_the_stiffness_is_indefinite_is_one_line(capsys):
+    assert cli.main(["modes", str(SAMPLE / "propeller_shaft.toml"), "--speed-rpm", "1e6"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not positive semi-definite at 1e+06 rpm" in err[0], err

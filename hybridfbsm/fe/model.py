@@ -299,13 +299,24 @@ class FEModel:
 
         return complex_modes(self, fmax=fmax, damped=damped)
 
+    def _real_modes(self, K, M):
+        """:func:`~hybridfbsm.modal.real_modes`, with a clear error where K has lost positive definiteness."""
+        try:
+            return real_modes(K, M, self.eig_shift)
+        except np.linalg.LinAlgError:
+            spin = float(getattr(self, "spin", 0.0) or 0.0)
+            why = (f" at {spin * 60 / (2 * np.pi):.4g} rpm: the blades' spin terms make it indefinite "
+                   "(no real modes at that speed; lower the speed)" if spin else ": check for negative stiffness")
+            raise ConfigError(f"{self.name or 'model'}: the stiffness matrix is not positive semi-definite{why}") \
+                from None
+
     def _dense_eigen(self) -> Eigen:
         M, K = self.dense()
         if self.K is not None and (abs(self.K - self.K.T).max() > 0):
             K = 0.5 * (K + K.T)         # the real modes are those of the symmetric part (the skew part is not in them)
         s = self._condensation()
         if len(s) == 0:
-            lam, phi = real_modes(K, M, self.eig_shift)
+            lam, phi = self._real_modes(K, M)
             return self._finish(lam, phi, True)
         m = np.setdiff1d(np.arange(self.n_dof), s)
         Kss = K[np.ix_(s, s)]
@@ -316,7 +327,7 @@ class FEModel:
             raise ConfigError(f"{self.name or 'model'}: DOFs without mass are not held by any stiffness: "
                               f"{bad}") from None
         Kc = K[np.ix_(m, m)] + K[np.ix_(m, s)] @ G
-        lam, pm = real_modes(Kc, M[np.ix_(m, m)], self.eig_shift)
+        lam, pm = self._real_modes(Kc, M[np.ix_(m, m)])
         phi = np.zeros((self.n_dof, len(lam)))
         phi[m] = pm
         phi[s] = G @ pm
