@@ -195,3 +195,22 @@ def test_a_speed_at_which_the_stiffness_is_indefinite_is_one_line(capsys):
     assert cli.main(["modes", str(SAMPLE / "propeller_shaft.toml"), "--speed-rpm", "1e6"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not positive semi-definite at 1e+06 rpm" in err[0], err
+
+
+@pytest.mark.parametrize("edit,words", [
+    (lambda t: t.replace('name = "intermediate_bearing"', 'name = "stern_bearing"'),
+     ["bearing.stern_bearing", "two [[bearing]] tables have this name"]),
+    (lambda t: t.replace('name = "intermediate_bearing"', 'name = ""'), ["bearing.name", "non-empty"]),
+    (lambda t: t + "\n[[shaft.segment]]\nfrom = 2.0\nto = 1.0\ndiameter = 0.1\n",
+     ["shaft.segment[0]", "from < to"]),
+    (lambda t: t + "\n[[shaft.segment]]\nfrom = 3.0\nto = 6.0\ndiameter = 0.1\n", ["shaft.segment[0]", "(the shaft)"]),
+    (lambda t: t + "\n[[shaft.segment]]\nfrom = 1.0\nto = 2.0\ndiameter = 0.1\n"
+               "\n[[shaft.segment]]\nfrom = 1.5\nto = 2.5\ndiameter = 0.1\n", ["shaft.segment[1]", "overlaps"]),
+])
+def test_bearing_names_and_segments_are_checked(tmp_path, capsys, edit, words):
+    text = (SAMPLE / "propeller_shaft.toml").read_text()
+    path = tmp_path / "shaft.toml"
+    path.write_text(edit(text))
+    assert cli.main(["modes", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and all(w in err[0] for w in words), err

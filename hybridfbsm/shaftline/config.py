@@ -102,13 +102,36 @@ def _validate(cfg: dict):
         if model not in ("rigid", "harmonic"):
             raise c.err("propeller.model", f"must be 'rigid' or 'harmonic', got {model!r}")
     damping_from(c)
+    _check_segments(c, sh, float(cfg.get("layout", {}).get("propeller", 0.0)))
+    names = set()
     for b in cfg.get("bearing", []):
         if "name" not in b:
             raise c.err("bearing", "every [[bearing]] needs a name")
+        if not isinstance(b["name"], str) or not b["name"].strip():
+            raise c.err("bearing.name", f"must be a non-empty text, got {b['name']!r}")
+        if b["name"] in names:
+            raise c.err(f"bearing.{b['name']}", "two [[bearing]] tables have this name; each needs its own")
+        names.add(b["name"])
         if "stiffness" not in b and "matrix" not in b and "table" not in b:
             raise c.err(f"bearing.{b['name']}", "needs 'stiffness' (per direction), 'matrix' (6x6) or 'table' "
                         "(a coefficient file)")
     _layout(cfg)
+
+
+def _check_segments(c: ConfigReader, sh: dict, x0: float):
+    """``[[shaft.segment]]``: from < to, inside the shaft (x0 .. x0 + length, x0 the propeller's), no overlap."""
+    L = x0 + c.positive("length", sh, "shaft.")
+    spans = []
+    for i, seg in enumerate(sh.get("segment", [])):
+        where = f"shaft.segment[{i}]"
+        a, b = (c.get(k, ..., float, seg, f"{where}.") for k in ("from", "to"))
+        if not (x0 - 1e-12 <= a < b <= L + 1e-12):
+            raise c.err(where, f"from = {a:g} m, to = {b:g} m: expected {x0:g} <= from < to <= {L:g} m (the shaft)")
+        spans.append((a, b, i))
+    spans.sort()
+    for (_, b0, i0), (a1, _, i1) in zip(spans[:-1], spans[1:], strict=True):
+        if a1 < b0 - 1e-12:
+            raise c.err(f"shaft.segment[{i1}]", f"overlaps shaft.segment[{i0}] ({a1:g} m < {b0:g} m)")
 
 
 # ---------------------------------------------------------------------------- layout and mesh
