@@ -134,11 +134,36 @@ def _read_frame(path: Path, names: list[str], skip: int, label_cols: list[int]):
 
     dtypes = {names[i]: str for i in label_cols}
     try:
-        return pd.read_csv(path, skiprows=skip, header=None, names=names, dtype=dtypes, comment=None,
-                           skipinitialspace=True, skip_blank_lines=True, encoding="utf-8-sig",
-                           keep_default_na=False, na_values=["", "nan", "NaN", "NAN"])
+        frame = pd.read_csv(path, skiprows=skip, header=None, names=names, dtype=dtypes, comment=None,
+                            skipinitialspace=True, skip_blank_lines=True, encoding="utf-8-sig",
+                            keep_default_na=False, na_values=["", "nan", "NaN", "NAN"])
     except (ValueError, pd.errors.ParserError) as exc:
         raise FormatError(f"{path}: cannot be read as CSV: {' '.join(str(exc).split())}") from None
+    _check_row_lengths(path, frame, names, skip)
+    return frame
+
+
+def _check_row_lengths(path: Path, frame, names: list[str], skip: int) -> None:
+    """Refuse a row with fewer fields than columns (pandas fills them with NaN: a cut line, a lost value).
+
+    Only rows whose last cell is NaN can be short, so a complete file is not read a second time.
+    """
+    suspect = set(np.flatnonzero(frame[names[-1]].isna().to_numpy()).tolist())
+    if not suspect:
+        return
+    k = -1
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
+        for n, raw in enumerate(fh, 1):
+            if n <= skip or not raw.strip():
+                continue
+            k += 1
+            if k not in suspect:
+                continue
+            got = len(next(_csv.reader([raw.rstrip("\r\n")])))
+            if got < len(names):
+                more = f" and {len(names) - got - 1} after it" if len(names) - got > 1 else ""
+                raise FormatError(f"{path}: line {n}: {got} of {len(names)} fields: column {names[got]!r}{more} "
+                                  "missing (a cut line?); every row needs a cell for each column, empty if none")
 
 
 def _numbers(frame, name: str, path: Path, skip: int, allow_missing: bool) -> np.ndarray:

@@ -1,0 +1,56 @@
+"""Files from a new user's second trial of the FRF file commands: a CSV row that lost a field, ``inspect``
+agreeing with the readers, and output paths that cannot be written (run through ``cli.main`` as a user would)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hybridfbsm import cli, importers
+from hybridfbsm.errors import FormatError
+from hybridfbsm.importers import csv as fcsv
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+
+
+def run(capsys, *args):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line(code, err, *needles):
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+
+
+def _data_line(lines: list[str], k: int) -> int:
+    """Index of the k-th data row (after the ``#`` lines and the column names)."""
+    return [i for i, ln in enumerate(lines) if ln and not ln.startswith("#")][k + 1]
+
+
+# ------------------------------------------------------------------ 1: a row missing its last field
+def test_convert_refuses_a_csv_row_missing_its_last_field(tmp_path, capsys):
+    lines = (SAMPLE / "assembly_test.csv").read_text().split("\n")
+    i = _data_line(lines, 2)
+    names = lines[_data_line(lines, 0) - 1].split(",")
+    lines[i] = lines[i].rsplit(",", 1)[0]  # cut the final ",coh" value
+    src, out = tmp_path / "cut.csv", tmp_path / "o.h5"
+    src.write_text("\n".join(lines))
+    code, _, err = run(capsys, "convert", src, out)
+    one_line(code, err, "cut.csv", f"line {i + 1}", repr(names[-1]), "missing")
+    assert not out.exists()
+
+
+def test_a_short_long_layout_row_is_refused_but_an_empty_cell_is_not(tmp_path):
+    p = tmp_path / "l.csv"
+    head = "# kind: mobility\n# units: SI\nfreq_hz,output,input,real,imag,coherence\n"
+    p.write_text(head + "1,1:+X,1:+X,1,0,0.9\n2,1:+X,1:+X,1,0,\n3,1:+X,1:+X,1,0\n")
+    with pytest.raises(FormatError, match=r"l\.csv: line 6: 5 of 6 fields: column 'coherence'"):
+        fcsv.read(p)
+    p.write_text(head + "1,1:+X,1:+X,1,0,0.9\n2,1:+X,1:+X,1,0,\n3,1:+X,1:+X,1,0,0.8\n")
+    frf = fcsv.read(p)  # an empty coherence cell is "none for that line", as documented
+    assert frf.coherence[0, 0, 0] == 0.9 and frf.coherence[1, 0, 0] != frf.coherence[1, 0, 0]
+    assert importers.read(p).data.shape == (3, 1, 1)
