@@ -85,8 +85,9 @@ def _cmd_convert(args) -> int:
     src, dst = Path(args.input), Path(args.output)
     if dst.resolve() == src.resolve():
         raise ConfigError(f"{dst}: the output would overwrite the input; choose another file name")
-    if dst.exists() and not args.force:
+    if dst.exists() and not args.force and not dst.is_dir():
         raise ConfigError(f"{dst}: the output file exists; pass --force to replace it")
+    importers._io.check_writable(dst)  # folder missing or read-only, or the output a folder: before any work
     info = importers.summary(src)
     frf = importers.read(src)
     opts = _write_options(dst, _stored_format(src, info), args)

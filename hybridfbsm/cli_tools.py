@@ -150,19 +150,13 @@ def model_frf_to_file(config, out, outputs=None, inputs=None, freq=None, kind=No
 
 def check_output(out) -> None:
     """Refuse, before any computation, an output whose suffix names no format or whose folder is not writable."""
-    import os
-
-    from .importers import SUFFIXES
+    from .importers import SUFFIXES, _io
 
     out = Path(out)
     if SUFFIXES.get(out.suffix.lower()) is None:
         raise ConfigError(f"{out}: cannot tell which format to write from the suffix {out.suffix!r}; use .uff, "
                           ".unv, .csv, .h5 or .hdf5")
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"cannot write {out}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise PermissionError(f"cannot write {out}: folder {folder} is not writable")
+    _io.check_writable(out)
 
 
 def check_new_files(outputs, inputs=(), force: bool = False) -> None:
@@ -197,6 +191,8 @@ def check_new_files(outputs, inputs=(), force: bool = False) -> None:
         if real in seen:
             raise ConfigError(f"{out}: {opt} and {seen[real]} name the same file; choose different names")
         seen[real] = opt
+        if out.is_dir():
+            raise ConfigError(f"{out}: {opt} names a folder; give the output a file name")
         if (out.exists() or out.is_symlink()) and not force:
             raise ConfigError(f"{out}: the file exists; {opt} does not replace a file unless --force is given")
     from .importers import _io

@@ -54,3 +54,58 @@ def test_a_short_long_layout_row_is_refused_but_an_empty_cell_is_not(tmp_path):
     frf = fcsv.read(p)  # an empty coherence cell is "none for that line", as documented
     assert frf.coherence[0, 0, 0] == 0.9 and frf.coherence[1, 0, 0] != frf.coherence[1, 0, 0]
     assert importers.read(p).data.shape == (3, 1, 1)
+
+
+# ------------------------------------------------------------------ 3: outputs that cannot be written
+@pytest.fixture
+def no_reading(monkeypatch):
+    """Fail if the input is read: the output's problems must be found before any work."""
+    def read(*a, **k):
+        raise AssertionError("the input was read before the output was checked")
+
+    monkeypatch.setattr(importers, "read", read)
+
+
+def test_convert_into_a_missing_folder_names_the_output(tmp_path, capsys, no_reading):
+    out = tmp_path / "nofolder" / "o.h5"
+    code, _, err = run(capsys, "convert", SAMPLE / "hull_measured.h5", out)
+    one_line(code, err, str(out), "nofolder does not exist")
+    assert ".tmp" not in err and "Errno" not in err
+
+
+def test_convert_into_a_folder_that_refuses_files_names_the_output(tmp_path, capsys, monkeypatch, no_reading):
+    """As /proc does for root: the permission bits say writable, creating a file fails (ENOENT)."""
+    import tempfile
+
+    from hybridfbsm.importers import _io
+
+    real = tempfile.mkstemp
+    locked = tmp_path / "locked"
+    locked.mkdir()
+
+    def mkstemp(*a, dir=None, **k):
+        if Path(dir) == locked:
+            raise FileNotFoundError(2, "No such file or directory", str(Path(dir) / ".o.h5.x.tmp"))
+        return real(*a, dir=dir, **k)
+
+    monkeypatch.setattr(_io.tempfile, "mkstemp", mkstemp)
+    out = locked / "o.h5"
+    code, _, err = run(capsys, "convert", SAMPLE / "hull_measured.h5", out)
+    one_line(code, err, str(out), "is not writable")
+    assert ".tmp" not in err and "Errno" not in err
+
+
+@pytest.mark.parametrize("force", [[], ["--force"]])
+def test_convert_onto_a_folder_says_it_is_a_folder(tmp_path, capsys, no_reading, force):
+    out = tmp_path / "v2.h5"
+    out.mkdir()
+    code, _, err = run(capsys, "convert", SAMPLE / "hull_measured.h5", out, *force)
+    one_line(code, err, str(out), "is a folder")
+    assert ".tmp" not in err and out.is_dir() and not any(out.iterdir())
+
+
+def test_frf_out_onto_a_folder_says_it_is_a_folder(tmp_path, capsys):
+    out = tmp_path / "v2.h5"
+    out.mkdir()
+    code, _, err = run(capsys, "frf", SAMPLE / "propeller_shaft.toml", "--out", out, "--force")
+    one_line(code, err, str(out), "names a folder")

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
-from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.errors import ConfigError, DofMismatchError, FormatError
 
 
 # ------------------------------------------------------------------ writing
@@ -40,8 +40,6 @@ def publish(tmp: Path, path: Path) -> None:
     ConfigError
         A file appeared at a :data:`NEW_ONLY` path meanwhile (it is left as it is).
     """
-    from hybridfbsm.errors import ConfigError
-
     path = Path(path)
     if path.resolve() not in NEW_ONLY:
         os.replace(tmp, path)
@@ -58,6 +56,30 @@ def publish(tmp: Path, path: Path) -> None:
         os.replace(tmp, path)
         return
     os.unlink(tmp)
+
+
+def check_writable(path: str | os.PathLike) -> Path:
+    """The folder of an output ``path`` after checking that it exists, is writable and ``path`` is no folder.
+
+    Raises
+    ------
+    ConfigError
+        Names ``path`` and what is wrong.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise ConfigError(f"cannot write {path}: it is a folder; give the output a file name")
+    if not folder.is_dir():
+        raise ConfigError(f"cannot write {path}: folder {folder} does not exist")
+    try:  # a trial file: os.access trusts the permission bits, which /proc or a read-only mount contradict
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise ConfigError(f"cannot write {path}: folder {folder} is not writable ({exc.strerror or exc}); "
+                          "choose another folder") from None
+    os.close(fd)
+    os.unlink(probe)
+    return folder
 
 
 @contextlib.contextmanager
@@ -79,9 +101,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         Where the writer must write.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"cannot write {path}: folder {folder} does not exist")
+    folder = check_writable(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     os.close(fd)
     tmp = Path(tmp)
