@@ -28,20 +28,24 @@ def _cmd_inspect(args) -> int:
     from .cli_tools import file_unit_label
 
     info = importers.summary(args.file)
-    label = file_unit_label(args.file, info) if info.get("kind") else None
+    problem = info.get("problem")
+    label = file_unit_label(args.file, info) if info.get("kind") and not problem else None
     if args.json:
         print(json.dumps(dict(info, file_unit_label=label), default=_json_default))
         return 0
     units = info.get("units") or "-"
     if label and label != units:
         units = f"{units}; the file says {label}"
-    print(f"{args.file}: {info.get('format', '?')}, {info.get('kind') or 'no FRF'} ({units})")
+    if problem:  # the readers' own message: never a kind or unit they refuse shown as if fine
+        print(f"{args.file}: {info.get('format', '?')}, not readable: {problem}")
+    else:
+        print(f"{args.file}: {info.get('format', '?')}, {info.get('kind') or 'no FRF'} ({units})")
     if info.get("n_freq"):
         print(f"  {info['n_freq']} lines, {info['f_min_hz']:g} - {info['f_max_hz']:g} Hz")
     print(f"  {len(info.get('outputs') or [])} outputs: {_short(info.get('outputs') or [])}")
     print(f"  {len(info.get('inputs') or [])} inputs: {_short(info.get('inputs') or [])}")
     for key, value in info.items():
-        if key not in ("format", "kind", "units", "n_freq", "f_min_hz", "f_max_hz", "outputs", "inputs"):
+        if key not in ("format", "kind", "units", "n_freq", "f_min_hz", "f_max_hz", "outputs", "inputs", "problem"):
             print(f"  {key}: {value}")
     return 0
 

@@ -109,3 +109,55 @@ def test_frf_out_onto_a_folder_says_it_is_a_folder(tmp_path, capsys):
     out.mkdir()
     code, _, err = run(capsys, "frf", SAMPLE / "propeller_shaft.toml", "--out", out, "--force")
     one_line(code, err, str(out), "names a folder")
+
+
+# ------------------------------------------------------------------ 2: inspect says what the readers refuse
+def _header_edit(tmp_path, key: str, value: str) -> Path:
+    text = (SAMPLE / "assembly_test.csv").read_text()
+    lines = [f"# {key}: {value}" if ln.startswith(f"# {key}:") else ln for ln in text.split("\n")]
+    p = tmp_path / f"{key}.csv"
+    p.write_text("\n".join(lines))
+    return p
+
+
+def _inspect_and_convert(capsys, tmp_path, src):
+    """inspect's text, its exit code and convert's one-line error for the same file."""
+    code, out, err = run(capsys, "inspect", src)
+    assert code == 0, err
+    c2, _, err2 = run(capsys, "convert", src, tmp_path / "o.h5")
+    one_line(c2, err2)
+    return out.splitlines(), err2.strip().split("convert: ", 1)[1]
+
+
+@pytest.mark.parametrize(("key", "value", "needle"), [("units", "furlongs/N", "furlongs"),
+                                                      ("kind", "inertance", "inertance")])
+def test_inspect_shows_the_csv_header_problem_convert_refuses(tmp_path, capsys, key, value, needle):
+    src = _header_edit(tmp_path, key, value)
+    lines, refused = _inspect_and_convert(capsys, tmp_path, src)
+    assert lines[0] == f"{src}: csv, not readable: {refused}" and needle in refused and src.name in refused
+    assert "SI" not in lines[0].split("not readable")[0] and not any(ln.startswith("  problem:") for ln in lines)
+    assert importers.summary(src)["problem"] == refused
+
+
+def test_inspect_shows_an_hdf5_units_attribute_the_reader_refuses(tmp_path, capsys):
+    import h5py
+
+    src = tmp_path / "fur.h5"
+    src.write_bytes((SAMPLE / "hull_measured.h5").read_bytes())
+    with h5py.File(src, "a") as f:
+        f.attrs["units"] = "furlongs"
+    lines, refused = _inspect_and_convert(capsys, tmp_path, src)
+    assert lines[0] == f"{src}: hdf5, not readable: {refused}" and "'furlongs'" in refused
+    assert importers.summary(src)["problem"] == refused
+    assert importers.summary(SAMPLE / "hull_measured.h5")["problem"] is None
+
+
+def test_inspect_of_a_csv_cut_mid_line_gives_the_readers_error(tmp_path, capsys):
+    text = (SAMPLE / "assembly_test.csv").read_text()
+    src = tmp_path / "cut.csv"
+    src.write_text(text[:text.index(",", text.index("\n", 30000) + 200) + 3])  # ends "...,-4"
+    code, out, err = run(capsys, "inspect", src)
+    one_line(code, err, "cut.csv", "fields", "missing")
+    assert "problem: None" not in out
+    c2, _, err2 = run(capsys, "convert", src, tmp_path / "o.h5")
+    assert c2 == 2 and err2.split(": ", 1)[1] == err.split(": ", 1)[1]

@@ -401,7 +401,10 @@ def _load_table(path, layout=None, allow_missing=False) -> _Table:
 def _kind_units(t: _Table, kind, units) -> tuple[str, float, str]:
     hk = t.meta.get("kind") or None
     if hk is not None:
-        check_kind(hk)
+        try:
+            check_kind(hk)
+        except KindError as exc:
+            raise KindError(f"{t.path}: the header: '# kind: {hk}': {exc}") from None
     if kind is not None:
         check_kind(kind)
         if hk and hk != kind:
@@ -470,12 +473,13 @@ def summary(path) -> dict:
     t = _load_table(path, allow_missing=True)
     hk = t.meta.get("kind") or None
     units = t.meta.get("units")
+    problem = _header_problem(t)
     return {"format": "csv", "layout": t.layout, "n_freq": len(t.freq), "f_min_hz": float(t.freq[0]),
             "f_max_hz": float(t.freq[-1]), "kind": hk,
-            "units": None if units is None else ("unknown" if units.lower() == "unknown" else "SI"),
+            "units": None if units is None or problem else ("unknown" if units.lower() == "unknown" else "SI"),
             "unit_label": units, "outputs": t.outputs.labels, "inputs": t.inputs.labels,
             "n_functions": int(t.have.sum()), "missing_pairs": int((~t.have).sum()),
-            "coherence": t.coherence is not None, "problem": _header_problem(t)}
+            "coherence": t.coherence is not None, "problem": problem}
 
 
 def _header_problem(t: _Table) -> str | None:

@@ -367,6 +367,9 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
 
 def _declared(path, fkind, funits, kind, units) -> tuple[str, float, str]:
     """Kind, factor and units after checking the arguments against the file."""
+    if funits not in ("SI", "unknown"):
+        raise KindError(f"{path}: attribute 'units' is {funits!r}; expected 'SI' or 'unknown' (the file's own "
+                        "unit goes in 'unit_label')")
     try:
         fkind = check_kind(fkind) if fkind else None
     except KindError as exc:
@@ -391,9 +394,14 @@ def summary(path) -> dict:
     with _open(path) as f:
         freq, outs, ins, kind, units = _meta(f, path)
         d = f["data"]
+        problem = None
+        try:  # the attribute checks of read(); no kind at all is not a file problem (read takes kind=)
+            _declared(path, kind, units, None if kind else "receptance", None)
+        except KindError as exc:
+            problem = str(exc)
         return {"format": "hdf5", "schema": SCHEMA, "version": VERSION, "n_freq": len(freq),
                 "f_min_hz": float(freq[0]), "f_max_hz": float(freq[-1]), "kind": kind, "units": units,
                 "outputs": outs.labels, "inputs": ins.labels, "n_functions": len(outs) * len(ins),
                 "dtype": str(d.dtype), "chunks": list(d.chunks) if d.chunks else None,
                 "coherence": "coherence" in f, "source": _attr(f, "source", ""),
-                "unit_label": _attr(f, "unit_label", None), "problem": None}
+                "unit_label": _attr(f, "unit_label", None), "problem": problem}
