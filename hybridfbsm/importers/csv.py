@@ -134,11 +134,36 @@ def _read_frame(path: Path, names: list[str], skip: int, label_cols: list[int]):
 
     dtypes = {names[i]: str for i in label_cols}
     try:
-        return pd.read_csv(path, skiprows=skip, header=None, names=names, dtype=dtypes, comment=None,
-                           skipinitialspace=True, skip_blank_lines=True, encoding="utf-8-sig",
-                           keep_default_na=False, na_values=["", "nan", "NaN", "NAN"])
+        frame = pd.read_csv(path, skiprows=skip, header=None, names=names, dtype=dtypes, comment=None,
+                            skipinitialspace=True, skip_blank_lines=True, encoding="utf-8-sig",
+                            keep_default_na=False, na_values=["", "nan", "NaN", "NAN"])
     except (ValueError, pd.errors.ParserError) as exc:
         raise FormatError(f"{path}: cannot be read as CSV: {' '.join(str(exc).split())}") from None
+    _check_row_lengths(path, frame, names, skip)
+    return frame
+
+
+def _check_row_lengths(path: Path, frame, names: list[str], skip: int) -> None:
+    """Refuse a row with fewer fields than columns (pandas fills them with NaN: a cut line, a lost value).
+
+    Only rows whose last cell is NaN can be short, so a complete file is not read a second time.
+    """
+    suspect = set(np.flatnonzero(frame[names[-1]].isna().to_numpy()).tolist())
+    if not suspect:
+        return
+    k = -1
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
+        for n, raw in enumerate(fh, 1):
+            if n <= skip or not raw.strip():
+                continue
+            k += 1
+            if k not in suspect:
+                continue
+            got = len(next(_csv.reader([raw.rstrip("\r\n")])))
+            if got < len(names):
+                more = f" and {len(names) - got - 1} after it" if len(names) - got > 1 else ""
+                raise FormatError(f"{path}: line {n}: {got} of {len(names)} fields: column {names[got]!r}{more} "
+                                  "missing (a cut line?); every row needs a cell for each column, empty if none")
 
 
 def _numbers(frame, name: str, path: Path, skip: int, allow_missing: bool) -> np.ndarray:
@@ -376,7 +401,10 @@ def _load_table(path, layout=None, allow_missing=False) -> _Table:
 def _kind_units(t: _Table, kind, units) -> tuple[str, float, str]:
     hk = t.meta.get("kind") or None
     if hk is not None:
-        check_kind(hk)
+        try:
+            check_kind(hk)
+        except KindError as exc:
+            raise KindError(f"{t.path}: the header: '# kind: {hk}': {exc}") from None
     if kind is not None:
         check_kind(kind)
         if hk and hk != kind:
@@ -445,12 +473,13 @@ def summary(path) -> dict:
     t = _load_table(path, allow_missing=True)
     hk = t.meta.get("kind") or None
     units = t.meta.get("units")
+    problem = _header_problem(t)
     return {"format": "csv", "layout": t.layout, "n_freq": len(t.freq), "f_min_hz": float(t.freq[0]),
             "f_max_hz": float(t.freq[-1]), "kind": hk,
-            "units": None if units is None else ("unknown" if units.lower() == "unknown" else "SI"),
+            "units": None if units is None or problem else ("unknown" if units.lower() == "unknown" else "SI"),
             "unit_label": units, "outputs": t.outputs.labels, "inputs": t.inputs.labels,
             "n_functions": int(t.have.sum()), "missing_pairs": int((~t.have).sum()),
-            "coherence": t.coherence is not None, "problem": _header_problem(t)}
+            "coherence": t.coherence is not None, "problem": problem}
 
 
 def _header_problem(t: _Table) -> str | None:
