@@ -204,6 +204,10 @@ def _cmd_frf(args) -> int:
     elif (args.fmin, args.fmax, args.df) != (None, None, None):
         raise ConfigError("give all of --fmin, --fmax and --df, or none (then [frf] of the configuration applies)")
     cfg = load_shaft_config(args.config)
+    if args.speed_rpm is not None:
+        if not (math.isfinite(args.speed_rpm) and args.speed_rpm >= 0):
+            raise ConfigError(f"{args.config}: --speed-rpm {args.speed_rpm:g}: the shaft speed must be >= 0 rpm")
+        cfg = dict(cfg, shaft=dict(cfg["shaft"], speed_rpm=args.speed_rpm))  # build() reads [shaft] speed_rpm
     from .cli_tools import check_new_files, shaft_config_files
 
     check_new_files([("--out", args.out)], shaft_config_files(cfg), args.force)
@@ -659,6 +663,9 @@ def _add_model(sub):
     f.add_argument("--fmax", type=float, default=None, help="last line, Hz")
     f.add_argument("--df", type=float, default=None, help="line spacing, Hz (> 0)")
     f.add_argument("--kind", choices=KINDS, default=None, help="FRF kind (default: [frf] kind, else receptance)")
+    f.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
+                   help="shaft speed: the shaft spins (gyroscopic terms) and bearing tables are read at it "
+                        "(default: [shaft] speed_rpm, else standstill)")
     f.add_argument("--force", action="store_true", help="replace an existing output file (never an input)")
     f.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     f.set_defaults(func=_cmd_frf)

@@ -179,6 +179,9 @@ class FEModel:
         node, sep, direction = rest.rpartition(":")
         if sep and node.strip() in self.named_nodes:
             text = f"{grp + '/' if grp else ''}{self.named_nodes[node.strip()]}:{direction}"
+        elif sep and self.named_nodes and not node.strip().lstrip("+-").isdigit():
+            raise DofMismatchError(f"DOF {label!r}: unknown node name {node.strip()!r} in {self.name or 'the model'}; "
+                                   f"known names: {', '.join(sorted(self.named_nodes))} (or a node number)")
         d = Dof.parse(text, group=self.group)
         if not self.dofs.contains(d):
             near = [x.label for x in self.dofs if x.node == d.node]

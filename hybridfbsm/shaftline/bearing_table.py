@@ -73,7 +73,7 @@ class BearingTable:
             raise ConfigError(f"{self._where()}: the table is against frequency (freq_hz), not speed")
         if speed_rpm is None:
             raise ConfigError(f"{self._where()}: the table is against shaft speed; give the speed "
-                              "([shaft] speed_rpm in the job, speed_rpm= in the API)")
+                              "(--speed-rpm of `modes` and `frf`, [shaft] speed_rpm in the job, speed_rpm= in the API)")
         s = float(speed_rpm)
         lo, hi = self.points[0], self.points[-1]
         if not (lo - 1e-9 <= s <= hi + 1e-9):

@@ -102,6 +102,10 @@ def _validate(cfg: dict):
         if model not in ("rigid", "harmonic"):
             raise c.err("propeller.model", f"must be 'rigid' or 'harmonic', got {model!r}")
     damping_from(c)
+    fmax = cfg.get("modes", {}).get("fmax")
+    if fmax is not None and (isinstance(fmax, bool) or not isinstance(fmax, (int, float)) or not np.isfinite(fmax)
+                             or fmax <= 0):
+        raise c.err("modes.fmax", f"must be a frequency > 0 Hz (the highest mode listed), got {fmax!r}")
     _check_segments(c, sh, float(cfg.get("layout", {}).get("propeller", 0.0)))
     names = set()
     for b in cfg.get("bearing", []):
@@ -166,6 +170,9 @@ def _layout(cfg: dict) -> dict[str, float]:
 
 #: largest difference (m) between a bearing's ``position`` x and its node's x without ``allow_axial_offset = true``
 AXIAL_OFFSET_TOL = 1e-3
+#: largest stiffness (N/m, N m/rad) a bearing or motor spring may have: a stiffer one swamps the shaft's own
+#: stiffness (1e8 N/m) beyond double precision (at 1e18 every mode came out 0 Hz); rigid directions are not supported
+MAX_STIFFNESS = 1e16
 #: relative round-off allowed in the eigenvalues of a symmetric bearing matrix (times its largest |entry|)
 _PSD_RTOL = 1e-9
 
@@ -182,6 +189,9 @@ def _dir6(c: ConfigReader, value, key: str) -> dict:
         if np.isinf(v):
             raise c.err(f"{key}.{k}", "is inf: rigid directions are not supported; give a large finite value "
                         "(e.g. 1e3 times the stiffest bearing; docs/shaft_model.md, bearings)")
+        if v > MAX_STIFFNESS and "stiffness" in key:
+            raise c.err(f"{key}.{k}", f"{v:g} is above {MAX_STIFFNESS:g} (N/m or N m/rad): larger values lose the "
+                        "model's precision and rigid directions are not supported; give at most 1e16")
         out[k.lower()] = float(v)
     return out
 
@@ -206,6 +216,12 @@ def _rows6(c: ConfigReader, value, key: str) -> np.ndarray:
         i, j = bad[0]
         raise c.err(key, f"entry [{_lumped.AXES[i]}, {_lumped.AXES[j]}] (row {i + 1}, column {j + 1}) is "
                     f"{float(a[i, j])}; every entry must be a finite number (rigid directions are not supported)")
+    big = np.argwhere(np.abs(a) > MAX_STIFFNESS)
+    if len(big) and "damping" not in key:
+        i, j = big[0]
+        raise c.err(key, f"entry [{_lumped.AXES[i]}, {_lumped.AXES[j]}] (row {i + 1}, column {j + 1}) = "
+                    f"{float(a[i, j]):g} is above {MAX_STIFFNESS:g} in size (N/m or N m/rad): larger values lose "
+                    "the model's precision and rigid directions are not supported")
     return a
 
 

@@ -138,7 +138,12 @@ def modes_rows(config_path, fmax: float | None = None) -> list[dict]:
     if fmax is None:
         fmax = cfg.get("modes", {}).get("fmax")
     model = build(cfg, "grounded")
-    rows = attach_table4(mode_table(model), cfg)
+    solve_to = None
+    if model.n_dof > model.dense_limit and fmax is not None:
+        # the sparse solver finds modes up to a limit: fmax, raised to reach the Table 4 values shown beyond it
+        refs = [r.get("harmonic_hz") or 0.0 for r in cfg.get("reference", {}).get("table4", [])]
+        solve_to = max([float(fmax)] + [1.25 * float(f) for f in refs])
+    rows = attach_table4(mode_table(model, fmax=solve_to), cfg)
     if fmax is None:
         return rows
     out = [r for r in rows if r["frequency_hz"] <= fmax]
