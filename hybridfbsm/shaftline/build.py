@@ -64,7 +64,7 @@ def _section_at(cfg: dict, xm: float) -> _beam.Section:
             di = c.get("inner_diameter", 0.0, float, seg, f"shaft.segment[{i}].")
             where = f"shaft.segment[{i}]"
     if not (0 <= di < d):
-        raise c.err(f"{where}.inner_diameter", f"= {di:g} m: expected 0 <= inner_diameter < diameter = {d:g} m")
+        raise c.err(f"{where}.inner_diameter", f"is {di:g} m; expected 0 <= inner_diameter < diameter = {d:g} m")
     kappa = sh.get("shear_coefficient", "cowper")
     if not (kappa == "cowper" or (isinstance(kappa, (int, float)) and 0 < kappa <= 1)):
         raise c.err("shaft.shear_coefficient", f"must be 'cowper' or a number in (0, 1], got {kappa!r}")
