@@ -173,3 +173,10 @@ def test_frf_speed_rpm_reads_the_table_at_that_speed(tmp_path, capsys):
     assert not np.allclose(got.data, still.frf(want.freq, ["stern_bearing:+Y"], ["propeller:+Y"]).data, rtol=1e-3)
     assert cli.main(["frf", str(path), "--out", str(tmp_path / "n.h5"), "--speed-rpm", "-1"]) == 2
     assert "--speed-rpm -1" in capsys.readouterr().err
+
+
+def test_table_stiffness_above_the_bound_is_refused(tmp_path, capsys):
+    (tmp_path / "j.csv").write_text("speed_rpm,k_yy,k_zz\n0,1.0e7,1.1e7\n1000,1e18,1.2e7\n")
+    path = _config(tmp_path, STERN, 'table = "j.csv"')
+    _one_line(capsys, cli.main(["modes", str(path), "--speed-rpm", "500"]), "j.csv", "data row 2 column 'k_yy'",
+              "above 1e+16", "rigid directions are not supported")

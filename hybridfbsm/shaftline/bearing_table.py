@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, FormatError, GridError
+from .config import MAX_STIFFNESS
 
 _COEF = re.compile(r"^([kc])_([xyz])([xyz])$")
 _AX = {"x": 0, "y": 1, "z": 2}
@@ -157,6 +158,12 @@ def read_table(path, bearing: str) -> BearingTable:
             r = int(np.argmax(rows[:, col] < 0))
             raise FormatError(f"{where}: data row {r + 1} column {head[col]!r} is {rows[r, col]:g}; a direct damping "
                               "coefficient must be >= 0 (a passive film dissipates energy)")
+    for col, (what, _, _) in enumerate(cells, start=1):
+        if what == "k" and np.any(np.abs(rows[:, col]) > MAX_STIFFNESS):
+            r = int(np.argmax(np.abs(rows[:, col]) > MAX_STIFFNESS))
+            raise FormatError(f"{where}: data row {r + 1} column {head[col]!r} is {rows[r, col]:g}, above "
+                              f"{MAX_STIFFNESS:g} N/m in size: larger values lose the model's precision and rigid "
+                              "directions are not supported")
     x = rows[:, 0]
     if np.any(np.diff(x) <= 0) or np.any(x < 0):
         raise FormatError(f"{where}: the {head[0]} column must be >= 0 and strictly increasing")
