@@ -17,7 +17,7 @@ import math
 import os
 import sys
 
-from .errors import ConfigError, HybridFBSMError
+from .errors import ConfigError, DofMismatchError, HybridFBSMError
 
 KINDS = ["receptance", "mobility", "accelerance"]
 
@@ -213,7 +213,10 @@ def _cmd_frf(args) -> int:
     check_new_files([("--out", args.out)], shaft_config_files(cfg), args.force)
     outputs = args.outputs.split(",") if args.outputs else None
     inputs = args.inputs.split(",") if args.inputs else None
-    text = model_frf_to_file(cfg, args.out, outputs, inputs, freq, kind=args.kind, progress=not args.quiet)
+    try:
+        text = model_frf_to_file(cfg, args.out, outputs, inputs, freq, kind=args.kind, progress=not args.quiet)
+    except DofMismatchError as exc:  # a label of --outputs/--inputs or [frf]: name the configuration
+        raise DofMismatchError(f"{args.config}: {exc}") from None
     print(f"wrote {args.out}: {text}")
     return 0
 

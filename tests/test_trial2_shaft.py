@@ -84,8 +84,8 @@ def test_config_fmax_must_be_positive_and_finite(tmp_path, capsys, value):
 def test_unknown_layout_name_in_frf_outputs_lists_the_known_names(tmp_path, capsys):
     code = cli.main(["frf", str(SAMPLE / "propeller_shaft.toml"), "--outputs", "nowhere:+Y", "--inputs",
                      "propeller:+Y", "--out", str(tmp_path / "o.h5"), "--quiet"])
-    line = _one_line(capsys, code, "'nowhere'", "unknown node name", "known names:", "stern_bearing",
-                     "thrust_bearing", "propeller")
+    line = _one_line(capsys, code, str(SAMPLE / "propeller_shaft.toml"), "'nowhere'", "unknown node name",
+                     "known names:", "stern_bearing", "thrust_bearing", "propeller")
     assert "expected 'node:dir'" not in line
     assert not (tmp_path / "o.h5").exists()
 
@@ -136,6 +136,8 @@ def test_fine_mesh_modes_with_fmax_use_the_sparse_solver(tmp_path, capsys):
     dense = model.eigen(sparse=False).freq_hz
     np.testing.assert_allclose([r["frequency_hz"] for r in rows], dense[dense <= 60], rtol=1e-7, atol=1e-6)
     assert len(rows) >= 5
+    path.write_text(path.read_text().replace("fmax = 650.0", ""))  # no [modes] fmax, no --fmax: say what to give
+    _one_line(capsys, cli.main(["modes", str(path)]), str(path), "DOFs", "--fmax of `modes` or [modes] fmax")
 
 
 # ----------------------------------------------------------------------------- 6. speed for bearing tables

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..fe.config import ConfigReader
 from ..fe.model import FEModel
 from .build import build
@@ -139,7 +140,10 @@ def modes_rows(config_path, fmax: float | None = None) -> list[dict]:
         fmax = cfg.get("modes", {}).get("fmax")
     model = build(cfg, "grounded")
     solve_to = None
-    if model.n_dof > model.dense_limit and fmax is not None:
+    if model.n_dof > model.dense_limit and fmax is None:
+        raise ConfigError(f"{cfg['_source']}: the model has {model.n_dof} DOFs (more than {model.dense_limit}, "
+                          "solved sparse): give the highest frequency, --fmax of `modes` or [modes] fmax")
+    if model.n_dof > model.dense_limit:
         # the sparse solver finds modes up to a limit: fmax, raised to reach the Table 4 values shown beyond it
         refs = [r.get("harmonic_hz") or 0.0 for r in cfg.get("reference", {}).get("table4", [])]
         solve_to = max([float(fmax)] + [1.25 * float(f) for f in refs])
