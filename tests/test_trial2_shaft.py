@@ -126,15 +126,20 @@ def test_shaft_inner_diameter_above_diameter_names_the_key(tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- 5. sparse solver gets fmax
 def test_fine_mesh_modes_with_fmax_use_the_sparse_solver(tmp_path, capsys):
-    """n_elements = 600 (beyond the dense limit) with --fmax: the modes agree with the dense solve."""
-    path = _config(tmp_path, "n_elements = 17 ", "n_elements = 600 ")
+    """n_elements = 510 (beyond the dense limit) with --fmax: the modes agree with the dense solve."""
+    path = _config(tmp_path, "n_elements = 17 ", "n_elements = 510 ")
     cfg = shaftline.load_config(path)
     model = shaftline.build(cfg, "grounded")
     assert model.n_dof > model.dense_limit
     assert cli.main(["modes", str(path), "--fmax", "60", "--json"]) == 0
-    rows = [r for r in json.loads(capsys.readouterr().out) if not r.get("beyond_fmax")]
+    every = json.loads(capsys.readouterr().out)
+    rows = [r for r in every if not r.get("beyond_fmax")]
     dense = model.eigen(sparse=False).freq_hz
     np.testing.assert_allclose([r["frequency_hz"] for r in rows], dense[dense <= 60], rtol=1e-7, atol=1e-6)
+    beyond = [r for r in every if r.get("beyond_fmax")]    # the Table 4 rows above 60 Hz are still shown
+    assert sorted(r["table4_hz"] for r in beyond) == [139.9, 217.9, 426.1, 608.4]
+    np.testing.assert_allclose([r["frequency_hz"] for r in beyond], dense[[r["index"] - 1 for r in beyond]],
+                               rtol=1e-7)
     assert len(rows) >= 5
     path.write_text(path.read_text().replace("fmax = 650.0", ""))  # no [modes] fmax, no --fmax: say what to give
     _one_line(capsys, cli.main(["modes", str(path)]), str(path), "DOFs", "--fmax of `modes` or [modes] fmax")

@@ -144,9 +144,9 @@ def modes_rows(config_path, fmax: float | None = None) -> list[dict]:
         raise ConfigError(f"{cfg['_source']}: the model has {model.n_dof} DOFs (more than {model.dense_limit}, "
                           "solved sparse): give the highest frequency, --fmax of `modes` or [modes] fmax")
     if model.n_dof > model.dense_limit:
-        # the sparse solver finds modes up to a limit: fmax, raised to reach the Table 4 values shown beyond it
+        # the sparse solver finds modes up to a limit: fmax, raised to 1.5 x the Table 4 values shown beyond it
         refs = [r.get("harmonic_hz") or 0.0 for r in cfg.get("reference", {}).get("table4", [])]
-        solve_to = max([float(fmax)] + [1.25 * float(f) for f in refs])
+        solve_to = max([float(fmax)] + [1.5 * float(f) for f in refs])
     rows = attach_table4(mode_table(model, fmax=solve_to), cfg)
     if fmax is None:
         return rows
