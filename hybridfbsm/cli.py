@@ -157,6 +157,10 @@ def _speed_modes(args, cfg) -> int:
     return 0
 
 
+#: campbell prints progress lines from this many speeds on
+CAMPBELL_PROGRESS_MIN = 50
+
+
 def _cmd_campbell(args) -> int:
     from pathlib import Path
 
@@ -176,7 +180,12 @@ def _cmd_campbell(args) -> int:
         if not (out.parent if str(out.parent) else Path(".")).is_dir():
             raise FileNotFoundError(f"cannot write {out}: folder {out.parent} does not exist")
     cfg = load_shaft_config(args.config)
-    c = campbell(cfg, speeds, orders, fmax=args.fmax)
+    from .progress import Progress
+
+    # a line every 5 s on stderr for long diagrams (about 0.2 s per speed); short ones stay quiet
+    bar = Progress(len(speeds), "campbell", unit="speeds", enabled=len(speeds) >= CAMPBELL_PROGRESS_MIN,
+                   interval=5.0)
+    c = campbell(cfg, speeds, orders, fmax=args.fmax, progress=bar)
     if args.plot is not None:
         import os
 

@@ -214,3 +214,13 @@ def test_bearing_names_and_segments_are_checked(tmp_path, capsys, edit, words):
     assert cli.main(["modes", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and all(w in err[0] for w in words), err
+
+
+def test_a_layout_point_may_not_rename_a_placed_point(tmp_path, capsys):
+    text = (SAMPLE / "propeller_shaft.toml").read_text()
+    assert "[layout.points]" not in text
+    path = tmp_path / "shaft.toml"
+    path.write_text(text + "\n[layout.points]\nstern_bearing = 0.5\n")
+    assert cli.main(["modes", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "layout.points.stern_bearing" in err[0] and "already places" in err[0], err

@@ -187,3 +187,12 @@ def test_table_stiffness_above_the_bound_is_refused(tmp_path, capsys):
     path = _config(tmp_path, STERN, 'table = "j.csv"')
     _one_line(capsys, cli.main(["modes", str(path), "--speed-rpm", "500"]), "j.csv", "data row 2 column 'k_yy'",
               "above 1e+16", "rigid directions are not supported")
+
+
+def test_a_long_campbell_diagram_prints_progress(monkeypatch, capsys):
+    """campbell --n 2000 ran for minutes without a word (second trial); long diagrams now print progress."""
+    monkeypatch.setattr(cli, "CAMPBELL_PROGRESS_MIN", 3)
+    assert cli.main(["campbell", str(SAMPLE / "propeller_shaft.toml"), "--speeds", "0", "100", "--n", "3",
+                     "--json"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("campbell: 1/3 speeds") and err[-1].startswith("campbell: 3/3 speeds (100%)"), err

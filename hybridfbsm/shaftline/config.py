@@ -160,6 +160,9 @@ def _layout(cfg: dict) -> dict[str, float]:
     for k, v in lay.get("points", {}).items():
         if not isinstance(v, (int, float)):
             raise c.err(f"layout.points.{k}", f"must be a number (x in m), got {v!r}")
+        if k in pts:
+            raise c.err(f"layout.points.{k}", f"names a point the layout already places at x = {pts[k]:g} m "
+                        "(from its distances); give this point another name")
         pts[k] = float(v)
     pts["shaft_end"] = x0 + L
     for k, v in pts.items():

@@ -197,7 +197,7 @@ def default_orders(cfg: dict) -> tuple:
     return (1.0, float(z), 2.0 * z) if z else (1.0,)
 
 
-def campbell(config, speeds_rpm, orders=None, fmax: float | None = None) -> Campbell:
+def campbell(config, speeds_rpm, orders=None, fmax: float | None = None, progress=None) -> Campbell:
     """Campbell diagram of the grounded shaft line over ``speeds_rpm``.
 
     Branch k is the k-th lowest complex mode (undamped) at each speed, with
@@ -206,7 +206,8 @@ def campbell(config, speeds_rpm, orders=None, fmax: float | None = None) -> Camp
     that each degenerate lateral pair is split into its forward and backward
     member. ``orders`` default to :func:`default_orders`; ``fmax`` (Hz) to
     1.25 times the highest order line at the top speed, but at least 1.1
-    times the third natural frequency.
+    times the third natural frequency. ``progress``, when given, has its
+    ``advance()`` called once per speed (a :class:`hybridfbsm.progress.Progress`).
     """
     cfg = _as_config(config)
     speeds = np.asarray(speeds_rpm, float)
@@ -235,6 +236,8 @@ def campbell(config, speeds_rpm, orders=None, fmax: float | None = None) -> Camp
             model.K, model.G, model._eig = (base.K + model.spin**2 * K2).tocsr(), unit.G, None
         cm = model.complex_modes(fmax=fmax, damped=False)
         per_speed.append([(f, w or "none") for f, w in zip(cm.freq_hz, cm.whirl, strict=True)])
+        if progress is not None:
+            progress.advance()
     n_b = max((len(r) for r in per_speed), default=0)
     freq = np.full((len(speeds), n_b), np.nan)
     whirl = np.full((len(speeds), n_b), None, dtype=object)
