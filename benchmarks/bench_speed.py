@@ -38,6 +38,7 @@ def main():
     from hybridfbsm.pipeline.stages import campbell
     from hybridfbsm.report import render
     from hybridfbsm.results import JobResult
+    from hybridfbsm.shaftline.speed import ShaftAtSpeed
 
     # baseline: one full job run (compute + report)
     t0 = time.perf_counter()
@@ -57,7 +58,7 @@ def main():
     once = time.perf_counter() - t0
 
     # split of one speed
-    family = campbell.ShaftAtSpeed(r.inputs.shaft_cfg)
+    family = ShaftAtSpeed(r.inputs.shaft_cfg)
     t0 = time.perf_counter()
     H = campbell.hub_receptance(r, family, 150.0)
     t_frf = time.perf_counter() - t0

@@ -383,7 +383,7 @@ def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
         spinning = operate.shaft_at_speed(res.inputs, rpm)[0]          # built anew at this speed
         one = operate.OperatingModel(om.hull, _Fixed(spinning, cons), om.shaft_labels, om.inputs,
                                      om.outputs, om.excitations, om.band, om.exc_index).evaluate([rpm])
-        for key in ("response", "power"):  # the job's shaft comes from two builds (campbell.ShaftAtSpeed)
+        for key in ("response", "power"):  # the job's shaft comes from two builds (shaftline.speed.ShaftAtSpeed)
             np.testing.assert_allclose(got[key][k], one[key][0], rtol=1e-9, atol=1e-12 * np.nanmax(np.abs(one[key][0])),
                                        equal_nan=True)
     lo, hi = (operate.OperatingModel(om.hull, _Fixed(res.inputs.shaft_model, om.shaft.static), om.shaft_labels,

@@ -167,6 +167,44 @@ def finish_speed_axes(fig, ax, ends, fmax: float, ylabel: str, title: str) -> No
     ax.grid(alpha=0.3)
 
 
+#: spin at which ShaftAtSpeed takes the speed-squared stiffness (rpm)
+REFERENCE_RPM = 1000.0
+
+
+class ShaftAtSpeed:
+    """The shaft model at any speed from two builds (K is affine in speed^2, G fixed per rad/s).
+
+    ``K(Omega) = K(0) + Omega^2 K2`` holds exactly for the blades' spin
+    stiffening (the only speed dependence of the matrices when no bearing is
+    tabulated against speed); with ``bearings="free"`` tabulated bearings are
+    connectors, taken at each speed by :func:`hybridfbsm.shaftline.connectors`.
+
+    Parameters
+    ----------
+    cfg : dict
+        Shaft configuration (:func:`~hybridfbsm.shaftline.load_config`).
+    bearings : {"free", "grounded"}
+        As :func:`~hybridfbsm.shaftline.build`.
+    """
+
+    def __init__(self, cfg: dict, bearings: str = "free"):
+        self.m0 = build(cfg, bearings=bearings, speed_rpm=0.0)
+        # K2 from a fast reference spin: at 1 rad/s the difference K(1) - K(0) would keep only
+        # ~1e-7 of its digits (spin stiffening is tiny against K); at 1000 rpm it keeps ~1e-11
+        ref = 2 * np.pi * REFERENCE_RPM / 60.0
+        m1 = build(cfg, bearings=bearings, speed_rpm=REFERENCE_RPM)
+        self.K2 = ((m1.K - self.m0.K) / ref**2).tocsr()
+        self.G = m1.G
+
+    def at(self, speed_rpm: float):
+        """An :class:`~hybridfbsm.fe.FEModel` at ``speed_rpm`` (a copy; the standstill model is kept)."""
+        spin = 2 * np.pi * float(speed_rpm) / 60.0
+        m = copy.copy(self.m0)
+        m.K = (self.m0.K + spin**2 * self.K2).tocsr() if spin else self.m0.K
+        m.G, m.spin, m._eig = self.G, spin, None
+        return m
+
+
 def check_speeds(lo: float, hi: float, n: int, where: str = "--speeds") -> np.ndarray:
     """``n`` speeds from ``lo`` to ``hi`` rpm; ConfigError for negative, reversed or non-finite values."""
     if not (np.isfinite(lo) and np.isfinite(hi)):
@@ -217,23 +255,16 @@ def campbell(config, speeds_rpm, orders=None, fmax: float | None = None, progres
         connectors(cfg, speed_rpm=float(s))
     orders = default_orders(cfg) if orders is None else tuple(orders)
     tabled = any("table" in b for b in cfg.get("bearing", []))
-    base = build(cfg, "grounded", speed_rpm=0.0 if not tabled else float(speeds[0]))
+    family = None if tabled else ShaftAtSpeed(cfg, "grounded")  # two builds serve every speed
+    base = family.m0 if family is not None else build(cfg, "grounded", speed_rpm=float(speeds[0]))
     if fmax is None:
         third = base.eigen().freq_hz[2] if base.n_dof > 2 else 0.0
         fmax = float(max(1.25 * max(orders) * speeds[-1] / 60.0, 1.1 * third))
-    if not tabled:  # K is affine in speed^2 and G is per rad/s: two builds serve every speed
-        unit = build(cfg, "grounded", speed_rpm=60.0 / (2 * np.pi))
-        K2 = (unit.K - base.K).tocsr()
     per_speed = []
     for s in speeds:
         # standstill has no whirl sense (degenerate pairs): 0 rpm is solved at STANDSTILL_RPM to label the branches
         rpm = max(float(s), STANDSTILL_RPM)
-        if tabled:
-            model = build(cfg, "grounded", speed_rpm=rpm)
-        else:
-            model = copy.copy(base)
-            model.spin = 2 * np.pi * rpm / 60.0
-            model.K, model.G, model._eig = (base.K + model.spin**2 * K2).tocsr(), unit.G, None
+        model = family.at(rpm) if family is not None else build(cfg, "grounded", speed_rpm=rpm)
         cm = model.complex_modes(fmax=fmax, damped=False)
         per_speed.append([(f, w or "none") for f, w in zip(cm.freq_hz, cm.whirl, strict=True)])
         if progress is not None:

@@ -21,12 +21,12 @@ critical speeds, each with its separation from the service range.
 """
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...operation import OperationSettings, parse_operation
+from ...shaftline.speed import ShaftAtSpeed
 
 #: a mode whose hub axial share |phi_x|^2 / |phi|^2 exceeds this has no whirl (axial / torsional)
 AXIAL_SHARE = 0.5
@@ -136,39 +136,6 @@ def blade_count(cfg: dict) -> int | None:
     """Z of the propeller (``[propeller] n_blades``), None when not given."""
     n = cfg.get("propeller", {}).get("n_blades")
     return int(n) if isinstance(n, int) and not isinstance(n, bool) and n > 0 else None
-
-
-#: spin at which ShaftAtSpeed takes the speed-squared stiffness (rpm)
-REFERENCE_RPM = 1000.0
-
-
-class ShaftAtSpeed:
-    """The free shaft model at any speed from two builds (K is affine in speed^2, G fixed per rad/s).
-
-    ``K(Omega) = K(0) + Omega^2 (K(1 rad/s) - K(0))`` holds exactly for the
-    blades' spin stiffening (the only speed dependence of a free shaft's
-    matrices); bearings tabulated against speed are connectors, taken at
-    each speed by :func:`hybridfbsm.shaftline.connectors`.
-    """
-
-    def __init__(self, cfg: dict):
-        from ... import shaftline
-
-        self.m0 = shaftline.build(cfg, bearings="free", speed_rpm=0.0)
-        # K2 from a fast reference spin: at 1 rad/s the difference K(1) - K(0) would keep only
-        # ~1e-7 of its digits (spin stiffening is tiny against K); at 1000 rpm it keeps ~1e-11
-        ref = 2 * np.pi * REFERENCE_RPM / 60.0
-        m1 = shaftline.build(cfg, bearings="free", speed_rpm=REFERENCE_RPM)
-        self.K2 = ((m1.K - self.m0.K) / ref**2).tocsr()
-        self.G = m1.G
-
-    def at(self, speed_rpm: float):
-        """An :class:`~hybridfbsm.fe.FEModel` at ``speed_rpm`` (a copy; the standstill model is kept)."""
-        spin = 2 * np.pi * float(speed_rpm) / 60.0
-        m = copy.copy(self.m0)
-        m.K = (self.m0.K + spin**2 * self.K2).tocsr() if spin else self.m0.K
-        m.G, m.spin, m._eig = self.G, spin, None
-        return m
 
 
 def _tabled_against_speed(cfg: dict) -> bool:

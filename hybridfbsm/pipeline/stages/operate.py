@@ -115,7 +115,7 @@ def shaft_at_speed(inputs, speed_rpm: float, family=None):
 
     Bearings tabulated against speed take their coefficients at that speed.
     The shaft model is the spinning one (gyroscopic matrix, spin stiffening)
-    at that speed, from ``family`` (a :class:`~hybridfbsm.pipeline.stages.campbell.ShaftAtSpeed`:
+    at that speed, from ``family`` (a :class:`~hybridfbsm.shaftline.speed.ShaftAtSpeed`:
     two builds serve every speed) or built anew when none is given.
     """
     from ... import shaftline
@@ -150,7 +150,7 @@ class JobShaft:
         if self.key(rpm) is None:
             return self.inputs.shaft_model, self.static
         if self.family is None and hasattr(self.inputs.shaft_model, "spin"):
-            from .campbell import ShaftAtSpeed
+            from ...shaftline.speed import ShaftAtSpeed
 
             self.family = ShaftAtSpeed(self.inputs.shaft_cfg)
         model, bearings = shaft_at_speed(self.inputs, rpm, self.family)
