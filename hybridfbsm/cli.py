@@ -345,7 +345,7 @@ def _cmd_modal(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .jobs import run_job
+    from .pipeline.runner import run_job
 
     out = run_job(args.job, out_dir=args.out, progress=not args.quiet)
     print(f"report: {out}")
@@ -353,10 +353,11 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_operate(args) -> int:
-    from .jobs import load_job
+    from .pipeline.job import load_job
+    from .pipeline.result import JobResult
     from .pipeline.stages import operate
-    from .results import JobResult
-    from .stages import read_inputs, setup
+    from .pipeline.stages.inputs import read_inputs
+    from .pipeline.stages.setup import setup
 
     job = load_job(args.job)
     if job.operating is None or not job.operating.active:
@@ -393,7 +394,7 @@ def _warned(command: str, fn, *args):
 
 
 def _cmd_identify(args) -> int:
-    from .bearing_id import identify_job
+    from .pipeline.stages.identify import identify_job
 
     res = _warned("identify", identify_job, args.job)
     rows = [e.summary() for e in res.estimates]

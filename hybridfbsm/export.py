@@ -22,13 +22,11 @@ them back.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .dofs import Dof, DofTable
-from .errors import ConfigError
 from .frf import FRF
 
 
@@ -163,37 +161,8 @@ def _peak_bands_csv(path: Path, uncertainty) -> Path:
         "damping_high": p.damping_band[:, 1], "found_fraction": p.found}))
 
 
-def _with_coord(d: Dof, inp) -> Dof:
-    """``d`` with global coordinates (m): hull DOFs from the test file's geometry, shaft DOFs from the model."""
-    if d.group == "shaft":
-        xyz = inp.shaft_model.nodes.get(d.node)
-        return d if xyz is None else replace(d, coord=tuple(float(v) for v in xyz))
-    for t in list(inp.test_frf.outputs) + list(inp.hull_frf.outputs):
-        if t.node == d.node and t.coord is not None:
-            return replace(d, coord=tuple(float(v) for v in inp.hull_frame.point_to_global(t.coord)))
-    return d
-
-
-def prediction_export(res) -> Export:
-    """The :class:`Export` of a job run (stages up to load paths run)."""
-    from .stages import bearing_forces
-
-    st, inp = res.setup, res.inputs
-    kind = res.job.table("output").get("kind", "accelerance")
-    extra = []
-    for x in res.job.table("output").get("export", []):
-        try:
-            extra.append(Dof.parse(x))
-        except Exception as exc:
-            raise ConfigError(f"{res.job.path}: [output] export: {x!r} is not a DOF label such as "
-                              f"'shaft/5:+Y' ({exc})") from None
-    outs = list(dict.fromkeys(list(st.test_outputs) + extra))
-    if len(outs) == len(st.test_outputs):
-        frf = res.prediction.frf
-    else:
-        frf = st.assembly.couple(outs, st.test_inputs, kind=kind, diagnostics=False).frf
-    frf = replace(frf, outputs=DofTable([_with_coord(d, inp) for d in frf.outputs]),
-                  inputs=DofTable([_with_coord(d, inp) for d in frf.inputs]), source="hybridfbsm prediction")
-    names = res.input_names
-    forces = res.load_paths.forces if res.load_paths is not None else bearing_forces(st, st.test_inputs)
-    return Export(frf, forces, [names[d.label] for d in st.test_inputs])
+def __getattr__(name):
+    if name in ("prediction_export", "_with_coord"):
+        raise AttributeError(f"hybridfbsm.export.{name} moved to hybridfbsm.pipeline.stages.export.{name} (the job "
+                             "stage adapter; see CHANGELOG.md)")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,78 +10,24 @@ verdict that the test cannot see it (:mod:`.estimate`,
 """
 from __future__ import annotations
 
-import numpy as np
-
-from ..errors import ConfigError
 from .estimate import ConvergenceWarning, identify_bearings
 from .fit import Misfit, sandwich_covariance, weights
 from .instrument import InstrumentBootstrap, Tolerances
 from .result import BandFit, Estimate, IdentifyResult
-from .spec import TOLERANCES, IdentifySpec, Parameter, parse_identify
+from .spec import IdentifySpec, Parameter, parse_identify
 from .update import ReducedModel, reduced_model
 
-__all__ = ["identify", "identify_job", "identify_bearings", "parse_identify", "IdentifySpec", "Parameter",
+__all__ = ["identify_bearings", "parse_identify", "IdentifySpec", "Parameter",
            "IdentifyResult", "BandFit", "Estimate", "ReducedModel", "reduced_model", "Misfit", "weights",
            "sandwich_covariance", "ConvergenceWarning", "InstrumentBootstrap", "Tolerances"]
 
-
-def identify(res) -> IdentifyResult | None:
-    """The job stage: estimate the ``[[identify]]`` directions from the test (None when the job has none)."""
-    spec = parse_identify(res.job, res.setup)
-    if spec is None:
-        return None
-    st = res.setup
-    freq = res.inputs.test_frf.freq
-    for lo, hi in spec.settings["bands"] or []:
-        if not np.any((freq >= lo - 1e-9) & (freq <= hi + 1e-9)):
-            raise ConfigError(f"{res.job.path}: [[identify]] bands: [{lo:g}, {hi:g}] Hz holds no line of the test "
-                              f"data ({freq[0]:g}-{freq[-1]:g} Hz, lines {freq[1] - freq[0]:g} Hz apart); widen it")
-    kind = res.job.table("output").get("kind", "accelerance")
-    return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind,
-                             _instrument(res, spec), _shaft_scaled(res))
+#: names that moved to the job's stage adapter (this package imports no job code)
+_MOVED = {"identify": "hybridfbsm.pipeline.stages.identify", "identify_job": "hybridfbsm.pipeline.stages.identify",
+          "_instrument": "hybridfbsm.pipeline.stages.identify", "_shaft_scaled": "hybridfbsm.pipeline.stages.identify"}
 
 
-def _shaft_scaled(res):
-    """``c`` -> the job's assembly with the shaft model's frequencies scaled by ``c`` (for the model-form term)."""
-    from .modelform import scaled_shaft_assembly
-
-    st, model = res.setup, res.inputs.shaft_model
-    shaft = st.assembly.subs["shaft"]
-    outs, ins = [d.label for d in shaft.outputs], [d.label for d in shaft.inputs]
-    return scaled_shaft_assembly(st.assembly, lambda f: model.frf(f, outs, ins, kind="receptance"))
-
-
-def _instrument(res, spec) -> InstrumentBootstrap | None:
-    """The instrument bootstrap of the job's tolerances (None when they are all 0 or there are no draws)."""
-    from ..uncertainty import HybridModel
-
-    s = spec.settings
-    tol = Tolerances(*(float(s[k]) for k in TOLERANCES))
-    if not tol.any or not s["instrument_draws"]:
-        return None
-    st = res.setup
-    return InstrumentBootstrap(HybridModel.from_setup(res.inputs, st), res.inputs.shaft_model, res.inputs.freq,
-                               st.test_outputs, st.test_inputs, tol, int(s["instrument_draws"]),
-                               int(s["instrument_seed"]))
-
-
-def identify_job(path) -> IdentifyResult:
-    """Read a job file's inputs and run only the identification (what ``hybridfbsm identify`` prints).
-
-    Raises
-    ------
-    ConfigError
-        The job has no ``[[identify]]`` table, or one is wrong.
-    """
-    from ..errors import ConfigError
-    from ..jobs import load_job
-    from ..results import JobResult
-    from ..stages import read_inputs, setup
-
-    job = load_job(path)
-    if not job.table("identify", []):
-        raise ConfigError(f"{job.path}: the job has no [[identify]] table (see docs/bearing_id.md)")
-    res = JobResult(job)
-    res.inputs = read_inputs(job)
-    res.setup = setup(res.inputs)
-    return identify(res)
+def __getattr__(name):
+    if name in _MOVED:
+        raise AttributeError(f"hybridfbsm.bearing_id.{name} moved to {_MOVED[name]}.{name} (the job stage adapter; "
+                             "see CHANGELOG.md)")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

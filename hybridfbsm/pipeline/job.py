@@ -1,27 +1,23 @@
-"""A job file (TOML) run end to end: measured hull + modelled shaft -> report.
+"""A job file (TOML): its schema, :class:`Job`, :func:`load_job`, and the checks of its settings.
 
-This module owns the job file (schema, :class:`Job`, :func:`load_job`) and
-:func:`run_job`, which checks the report folder, runs the stages of
-:mod:`hybridfbsm.stages` (each returns a typed result of
-:mod:`hybridfbsm.results`) and hands the :class:`JobResult` to
-:func:`hybridfbsm.report.render`. Every input is read and checked before any
-output is written; the report folder appears whole or not at all. The job
-format is documented in ``docs/job.md``; the stages in ``docs/architecture.md``.
+This module owns the job file: the keys and types of every table
+(:func:`check_job`) and the values each stage will use
+(:func:`check_stage_settings`, called when the job is read), so that a bad
+value is a one-line ConfigError naming the job file, table and key before
+any input is read or anything is computed. Running a job is
+:mod:`hybridfbsm.pipeline.runner`. The job format is documented in
+``docs/job.md``; the stages in ``docs/architecture.md``.
 """
 from __future__ import annotations
 
 import math
-import sys
-import time
+import re
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ConfigError, HybridFBSMError
-from .frf import KINDS
-from .peaks import track_peaks
-from .results import Inputs, JobResult, Setup
-from .stages import STAGES, Stage, bearing_forces, read_inputs, run_stages, setup, sha256, to_global
+from ..errors import ConfigError
+from ..frf import KINDS
 
 #: every table of a job: key -> (type, required); arrays of tables are lists of such tables
 _NUM, _STR, _LIST, _TABLE, _INT = (int, float), str, list, dict, int
@@ -146,7 +142,7 @@ def check_job(path: Path, spec: dict):
                 _check_sweep_values(path, k, sw)
     check_values(path, spec)
     if "operation" in spec:
-        from .operation import parse_operation
+        from ..operation import parse_operation
 
         parse_operation(spec["operation"], path)
 
@@ -260,12 +256,10 @@ class Job:
         self.base = self.path.parent
         check_job(self.path, self.spec)
         if self.spec.get("operation") is not None or self.spec.get("excitation"):
-            from .pipeline.stages.operate import parse_settings
+            from .stages.operate import parse_settings
 
             self.operating = parse_settings(self)
-        from .job_checks import check_stage_settings  # every stage's settings, before any input is read
-
-        check_stage_settings(self)
+        check_stage_settings(self)  # every stage's settings, before any input is read
 
     def table(self, key: str, default=None) -> dict:
         """A table of the job (``{}`` or ``default`` when absent)."""
@@ -325,123 +319,139 @@ def load_job(path: str | Path) -> Job:
     return Job(path, spec)
 
 
-# ----------------------------------------------------------------------------- progress
-class _Progress:
-    def __init__(self, enabled: bool, n_steps: int):
-        self.enabled, self.n, self.k, self.t0 = enabled, n_steps, 0, time.perf_counter()
-
-    def step(self, text: str):
-        self.k += 1
-        if self.enabled:
-            print(f"[{self.k}/{self.n}] {time.perf_counter() - self.t0:6.1f} s  {text}", file=sys.stderr, flush=True)
 
 
-# ----------------------------------------------------------------------------- main entry
-def run(path: str | Path, progress: bool = False) -> JobResult:
-    """Run every stage of a job file; nothing is written.
+# ----------------------------------------------------------------------------- stage settings
+def check_stage_settings(job):
+    """Every stage setting of ``job`` that can be judged without its input files."""
+    from .stages.modal import modal_settings
+    from .stages.uncertainty import settings as uncertainty_settings
 
-    Parameters
-    ----------
-    path : str or Path
-        Job file (TOML), see ``docs/job.md``.
-    progress : bool
-        Print progress lines on stderr.
+    path = job.path
+    _check_frame(job)
+    _check_virtual_points(job)
+    _check_input_names(job)
+    _check_sweeps(job)
+    _check_labels(job)
+    if "modal" in job.spec or "window_decay" in job.table("test"):
+        modal_settings(job)
+    if job.spec.get("uncertainty"):
+        cfg = uncertainty_settings(job)
+        if cfg is not None and cfg["weighting"] and cfg["coherence_file"] is not None:
+            job.file("uncertainty", "coherence_file")  # exists (it is read by the stage)
+    rel = job.table("reliability")
+    if "nsr_max" in rel and not (_finite(rel["nsr_max"]) and rel["nsr_max"] > 0):
+        raise ConfigError(f"{path}: [reliability] nsr_max = {rel['nsr_max']!r}: expected a noise-to-signal "
+                          "ratio > 0 (default 0.3)")
+    if job.spec.get("identify"):
+        _check_identify(job)
 
-    Returns
-    -------
-    JobResult
-    """
-    return _run(load_job(path), _Progress(progress, len(STAGES)))
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _run(job: Job, prog: _Progress, pool=None) -> JobResult:
-    """The stages in order; with a running ``pool``, the uncertainty stage's first-order part runs in
-    a worker from the moment the prediction exists, beside the stages in between."""
-    from . import stage_uncertainty
+def _check_frame(job):
+    """``[hull] frame``: a valid, right-handed frame (a mirrored hull is a sign error of one axis)."""
+    from ..interface import Frame
 
-    ahead = {}
-
-    def on_stage(stage: Stage):
-        prog.step(stage.progress_line(job))
-        if pool is not None and res.prediction is not None and "uncertainty" not in ahead:
-            ahead["uncertainty"] = stage_uncertainty.start(res, pool)
-
-    def collect_uncertainty(r: JobResult):
-        future = ahead.get("uncertainty")
-        if future is not None and not future.done():
-            _warm_report()  # while the worker finishes
-        return stage_uncertainty.finish(r, future)
-
-    stages = [replace(s, run=collect_uncertainty) if s.field == "uncertainty" else s for s in STAGES]
-    res = JobResult(job, _version())
+    spec = job.table("hull").get("frame")
+    if spec is None:
+        return
     try:
-        return run_stages(job, stages, result=res, on_stage=on_stage)
-    except HybridFBSMError as exc:
-        if str(job.path) in str(exc):
-            raise
-        raise type(exc)(f"{job.path}: {exc}") from None
+        frame = Frame.from_dict(spec)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"{job.path}: [hull] frame = {spec!r}: {str(exc).splitlines()[0]}") from None
+    if frame.handedness < 0:
+        raise ConfigError(f"{job.path}: [hull] frame = {spec!r} is left-handed (det = -1, a mirror): the hull axes "
+                          "must form a right-handed set; check the sign of one axis, or give two axes only")
 
 
-def _warm_report():
-    """Import what writing the report needs here (pandas, matplotlib's figure and Agg canvas: ~1 s)."""
-    import pandas  # noqa: F401
-
-    from . import validation  # noqa: F401
-    from .report import _warm
-
-    _warm()
-
-
-def _version() -> str:
-    from . import __version__
-
-    return __version__
-
-
-def run_job(path: str | Path, out_dir: str | Path | None = None, progress: bool = True) -> Path:
-    """Run a job file end to end and write its report.
-
-    The report folder is checked first (:func:`hybridfbsm.report.check_target`),
-    before any input is read.
-
-    Parameters
-    ----------
-    path : str or Path
-        Job file (TOML), see ``docs/job.md``.
-    out_dir : str or Path, optional
-        Report folder, relative to the current directory (default: ``[output]
-        folder`` of the job, else ``report``, relative to the job file).
-    progress : bool
-        Print progress lines on stderr.
-
-    Returns
-    -------
-    Path of ``report.html``.
-    """
-    from .report import check_target, close_pool, figure_pool, render
-
-    prog = _Progress(progress, len(STAGES) + 1)
-    job = load_job(path)
-    protect = job.input_paths()  # a missing input is the input's fault, not the report folder's
-    try:
-        out = check_target(job.report_folder(out_dir), protect=protect, writable=True)
-    except HybridFBSMError as exc:
-        key = "--out" if out_dir is not None else "[output] folder"
-        raise type(exc)(f"{job.path}: {key}: {exc}") from None
-    pool = None
-    try:
-        pool = figure_pool()  # its workers get ready while the stages compute
-        res = _run(job, prog, pool)
-        prog.step(f"figures and tables, written to {out}")
-        try:
-            return render(res, out, workers=pool)
-        except OSError as exc:
-            raise ConfigError(f"{job.path}: cannot write the report folder {out}: {exc.strerror or exc}") from None
-    finally:
-        if pool is not None:  # after an error or Ctrl-C its workers are stopped at once
-            close_pool(pool, abort=sys.exc_info()[0] is not None)
+def _check_virtual_points(job):
+    seen = {}
+    for j, vp in enumerate(job.table("hull").get("virtual_points", [])):
+        for key in ("name", "node"):
+            if (key, vp.get(key)) in seen:
+                raise ConfigError(f"{job.path}: [[hull.virtual_points]] #{j + 1}: {key} = {vp.get(key)!r} is also "
+                                  f"the {key} of #{seen[key, vp.get(key)]}: each virtual point needs its own")
+            seen[key, vp.get(key)] = j + 1
+        for key in ("sensors", "impacts"):
+            if vp.get(key) == []:
+                raise ConfigError(f"{job.path}: [[hull.virtual_points]] #{j + 1} ({vp.get('name')!r}): {key} = []: "
+                                  f"the {key} list is empty; name the hull nodes of its "
+                                  f"{'accelerometers' if key == 'sensors' else 'impact points'}")
 
 
-__all__ = ["Job", "load_job", "check_job", "run", "run_job", "read_inputs", "setup", "to_global", "track_peaks",
-           "bearing_forces", "sha256", "Inputs", "Setup", "JobResult"]
+def _check_input_names(job):
+    """``input_names`` of [test] / [prediction]: one name per input (a repeated name would hide an input)."""
+    for table in ("test", "prediction"):
+        names = job.table(table).get("input_names") or {}
+        seen = {}
+        for label, name in names.items():
+            if name in seen:
+                raise ConfigError(f"{job.path}: [{table}] input_names: {label!r} and {seen[name]!r} are both "
+                                  f"named {name!r}; every input needs its own name")
+            seen[name] = label
 
+
+#: a DOF label of a job: "[group/]node:dir", the node a number or a layout name of the shaft
+_LABEL = re.compile(r"^\s*(?:[^/:\s]+/)?[^/:\s]+\s*:\s*[+-]?R?[XYZ]\s*$", re.IGNORECASE)
+#: (table, key) of DOF label lists (and of tables keyed by labels)
+_LABEL_KEYS = (("shaft", "extra_dofs"), ("output", "export"), ("prediction", "inputs"), ("prediction", "outputs"),
+               ("sweep", "outputs"), ("test", "input_names"), ("prediction", "input_names"))
+
+
+def _check_labels(job):
+    """DOF labels written as labels (whether the DOF exists is known once the files are read)."""
+    for table, key in _LABEL_KEYS:
+        tables = job.table(table, []) if table == "sweep" else [job.table(table)]
+        for k, t in enumerate(tables):
+            where = f"[[{table}]] #{k + 1}" if table == "sweep" else f"[{table}]"
+            for label in t.get(key) or []:  # a list, or the keys of a table
+                if not isinstance(label, str) or not _LABEL.match(label):
+                    raise ConfigError(f"{job.path}: {where} {key}: {label!r} is not a DOF label: expected 'node:dir' "
+                                      "such as \"shaft/15:+X\", \"hull/1005:-Z\" or \"stern_bearing:+Y\"")
+
+
+def _check_sweeps(job):
+    for k, sw in enumerate(job.table("sweep", [])):
+        for key in ("bearing", "input", "name"):
+            if sw.get(key) == "":
+                raise ConfigError(f"{job.path}: [[sweep]] #{k + 1} {key} = '': expected a name")
+        dirs = [d.upper() for d in sw.get("directions", [])]
+        twice = sorted({d for d in dirs if dirs.count(d) > 1})
+        if twice:
+            raise ConfigError(f"{job.path}: [[sweep]] #{k + 1} directions = {sw['directions']!r}: "
+                              f"{', '.join(twice)} given twice; name each direction once")
+
+
+def _check_identify(job):
+    """[[identify]] settings (bearing_id.spec) and its bands against the job's [band]."""
+    from ..bearing_id.spec import check_settings
+
+    s = check_settings(job)
+    dirs = {"X", "Y", "Z", "RX", "RY", "RZ"}
+    for k, t in enumerate(job.table("identify", [])):
+        where = f"{job.path}: [[identify]] #{k + 1}"
+        names = [str(d).upper().lstrip("+") for d in t["directions"]]
+        if not names or not all(isinstance(d, str) for d in t["directions"]) or not set(names) <= dirs \
+                or len(set(names)) < len(names):
+            raise ConfigError(f"{where}: directions = {t['directions']!r}: expected a list of different directions "
+                              f"among {sorted(dirs)}")
+        if not t["bearing"]:
+            raise ConfigError(f"{where}: bearing = '': expected the name of a connected bearing")
+        r = t.get("range")
+        if r is not None and not (len(r) == 2 and all(_finite(v) for v in r) and 0 < r[0] < r[1]):
+            raise ConfigError(f"{where}: range = {r!r}: expected [low, high] stiffnesses in N/m, 0 < low < high")
+        loss = t.get("loss_factor")
+        if loss is not None and not isinstance(loss, bool) and not (_finite(loss) and 0 <= loss < 1):
+            raise ConfigError(f"{where}: loss_factor = {loss!r}: expected true, false or a number in [0, 1)")
+    band = job.table("band")
+    lo, hi = band.get("f_min"), band.get("f_max")
+    for b in s["bands"] or []:
+        if b[0] < lo - 1e-9 or b[1] > hi + 1e-9:
+            raise ConfigError(f"{job.path}: [[identify]] bands: [{b[0]:g}, {b[1]:g}] Hz lies beyond the job's data, "
+                              f"[band] {lo:g}-{hi:g} Hz; give bands inside it")
+
+
+__all__ = ["Job", "load_job", "check_job", "check_values", "check_stage_settings"]

@@ -1,4 +1,4 @@
-"""Bearing connectors of a job and the reliability of the virtual-point DOFs they use.
+"""Bearing connectors of a job (used by setup, sweeps, campbell, operate, tpa).
 
 :func:`bearing_connector` turns a shaft bearing (:class:`~hybridfbsm.coupling.BearingSpec`)
 and a hull node into a coupling connector (offsets and full matrices kept,
@@ -7,15 +7,14 @@ the virtual-point DOFs each connector row uses.
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 
 import numpy as np
 
-from .coupling import Connector
-from .dofs import Dof
-from .errors import ConfigError
-from .results import Inputs, JobResult
+from ...coupling import Connector
+from ...dofs import Dof
+from ...errors import ConfigError
+from ..result import Inputs
 
 
 def _bearing_connector(bearing, hull_node: int, freq: np.ndarray, translations_only: bool = False,
@@ -62,7 +61,7 @@ def neglected_by_translations_only(bearing, freq: np.ndarray) -> str:
         return f"{bearing.name}: translations only changes nothing (it acts in {list(bearing.directions)})."
     K, _ = bearing.matrices(bearing.grid(freq))
     K = np.abs(K if K.ndim == 2 else K[0])
-    from .dofs import AXES
+    from ...dofs import AXES
 
     terms = sorted(((K[i, j], f"K[{AXES[i]},{AXES[j]}]") for i in axes for j in axes if (i >= 3 or j >= 3)
                     and K[i, j] > 0), reverse=True)[:4]
@@ -75,7 +74,7 @@ def neglected_by_translations_only(bearing, freq: np.ndarray) -> str:
 
 def _points(inp: Inputs) -> list:
     """The job's virtual points, with noise weights where ``weights = "noise"``."""
-    from .reliability import noise_weights
+    from ...reliability import noise_weights
 
     how = {vp["name"]: vp.get("weights", "none") for vp in inp.job.table("hull").get("virtual_points", [])}
     out = []
@@ -109,48 +108,3 @@ def _with_row_stiffness(con: Connector, rows: list, value) -> Connector:
     idx = np.asarray(rows)
     k[..., idx, idx] = value
     return replace(con, stiffness=k)
-
-
-# ----------------------------------------------------------------------------- stage 8: VP reliability
-def reliability(res: JobResult):
-    """Per-seat reliability of the virtual-point DOFs; warns on connector rows that use noisy DOFs.
-
-    Returns
-    -------
-    hybridfbsm.reliability.ReliabilityResult
-    """
-    from .errors import UnreliableDofWarning
-    from .interface import frame_map
-    from .reliability import NSR_MAX, ReliabilityResult, seat_reliability
-
-    inp, st = res.inputs, res.setup
-    threshold = float(res.job.table("reliability").get("nsr_max", NSR_MAX))
-    points = st.points or _points(inp)
-    seats = {vp.name: seat_reliability(inp.hull_frf, vp, st.vp_result.frf) for vp in points}
-    by_node = {vp.node: vp.name for vp in points}
-    out = ReliabilityResult(seats, threshold)
-    band = f"{inp.freq[0]:g}-{inp.freq[-1]:g} Hz"
-    for c in st.connectors:
-        for r, terms in enumerate(c.terms("a")):
-            hull = [d for d, w in terms if d.group == "hull" and w != 0]
-            local, _ = frame_map(inp.hull_frame, hull)
-            for d in local:
-                seat = by_node.get(d.node)
-                if seat is None:
-                    continue
-                s = seats[seat]
-                v = float(s.nsr_median[s.dofs.index(d.label)])
-                if v <= threshold:
-                    continue
-                out.flagged.append({"connector": c.name, "row": st.interface_rows[c.name][r], "seat": seat,
-                                    "dof": d.label, "nsr": v})
-                warnings.warn(f"connector {c.name!r} row {st.interface_rows[c.name][r]} uses DOF {d.label} of seat "
-                              f"{seat!r}: noise-to-signal {v:.3g} (median over {band}) > {threshold:g}; weight the "
-                              "virtual point (weights = 'noise'), add sensors, or couple translations only",
-                              UnreliableDofWarning, stacklevel=2)
-    for spec in res.job.table("connection"):
-        if spec.get("translations_only"):
-            out.notes.append(neglected_by_translations_only(inp.bearings[spec["bearing"]], inp.freq))
-    return out
-
-

@@ -150,7 +150,7 @@ def _hub(res) -> int:
 def _connectors(res, speed_rpm: float):
     """The setup's connectors, or (bearings tabulated against speed) those at ``speed_rpm``."""
     from ... import shaftline
-    from ...stage_bearings import _bearing_connector
+    from .bearings import _bearing_connector
 
     st, inp = res.setup, res.inputs
     if not _tabled_against_speed(inp.shaft_cfg):

@@ -1,4 +1,4 @@
-"""Stage 1 of a job: read and check its inputs (:func:`read_inputs` -> :class:`~hybridfbsm.results.Inputs`).
+"""Stage 1 of a job: read and check its inputs (:func:`read_inputs` -> :class:`~hybridfbsm.pipeline.result.Inputs`).
 
 Every value read from the job is wrapped so that an error from deep inside
 (a file, a frame, a DOF) names the job file and the key (:class:`_Key`).
@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .dofs import Dof
-from .errors import ConfigError, DofMismatchError, GridError, HybridFBSMError
-from .frf import FRF, unit_factor
-from .interface import Frame, VirtualPoint
-from .results import Inputs
+from ...dofs import Dof
+from ...errors import ConfigError, DofMismatchError, GridError, HybridFBSMError
+from ...frf import FRF, unit_factor
+from ...interface import Frame, VirtualPoint
+from ..result import Inputs
 
 
 def sha256(path: Path) -> str:
@@ -54,7 +54,7 @@ def read_inputs(job) -> Inputs:
     """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
     from hybridfbsm import importers
 
-    from . import shaftline
+    from ... import shaftline
 
     files = {}
     hull_t = job.table("hull")
@@ -95,7 +95,7 @@ def read_inputs(job) -> Inputs:
         bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=speed)}
         files.update({f"bearing_table:{name}": p for name, p in shaftline.table_files(cfg).items()})
     if job.spec.get("operation") is not None:  # the diagram's end speeds against any journal table, before computing
-        from .operation import parse_operation
+        from ...operation import parse_operation
 
         with _Key(job, "[operation]"):
             ends = parse_operation(job.spec["operation"], job.path).speeds_rpm
@@ -225,3 +225,8 @@ def _in_band(frf: FRF, path: Path, f_min: float, f_max: float) -> FRF:
     return frf.band(f_min, f_max)
 
 
+
+
+def run(res) -> Inputs:
+    """The stage entry: :func:`read_inputs` of the job."""
+    return read_inputs(res.job)

@@ -132,7 +132,7 @@ class JobShaft:
     """``rpm -> (shaft FE model, connectors)`` of a job's inputs and setup (picklable, for the workers)."""
 
     def __init__(self, inputs, setup):
-        from ...stage_bearings import _bearing_connector
+        from .bearings import _bearing_connector
 
         self._connector = _bearing_connector
         self.inputs = inputs
@@ -360,7 +360,7 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
     job = inputs.job
     model0 = inputs.shaft_model
     exc_dofs, exc_index = excitation_dofs(model0, settings.excitations, job.path)
-    from ...stages import _shaft_dof
+    from .setup import _shaft_dof
 
     named = list(settings.response.outputs) + list(extra_outputs)
     outs = list(dict.fromkeys(list(setup.test_outputs) + [_shaft_dof(job, model0, x, "[operation] outputs")

@@ -270,14 +270,14 @@ def _rows(res) -> tuple[list[Dof], list[str]]:
 def _frf_at_seats(res, cfg: dict):
     """Hull FRFs with the impacts reduced to the seat centres (outputs as measured), and their variance."""
     from hybridfbsm.interface import _side_transform, apply_virtual_points
-    from hybridfbsm.stage_bearings import _points
+    from hybridfbsm.pipeline.stages.bearings import _points
 
     points = [replace(p, sensors=()) for p in _points(res.inputs)]
     hull = res.inputs.hull_frf
     vp = apply_virtual_points(hull, points, keep_others=True).frf
     var = None
     if cfg["coherence_file"] and cfg["n_averages"]:
-        from hybridfbsm.stage_uncertainty import _coherence_from
+        from hybridfbsm.pipeline.stages.uncertainty import _coherence_from
         from hybridfbsm.uncertainty import frf_variance
 
         path = res.job.file(*cfg["coherence_file"])
@@ -405,9 +405,11 @@ def tpa_job(path) -> TPAResult:
     ConfigError
         The job has no ``[tpa]`` table, or a key of it is wrong.
     """
-    from hybridfbsm.jobs import load_job
-    from hybridfbsm.results import JobResult
-    from hybridfbsm.stages import load_paths, read_inputs, setup
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.result import JobResult
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.load_paths import load_paths
+    from hybridfbsm.pipeline.stages.setup import setup
 
     job = load_job(path)
     if not job.spec.get("tpa"):

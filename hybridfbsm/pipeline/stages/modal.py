@@ -1,0 +1,196 @@
+"""The modes stage: modes of the test and of the prediction (:func:`identify_modes_stage` -> :class:`ModalResult`).
+
+Also the job's ``[modal]`` settings (:func:`modal_settings`) and the mode tags
+(T<k>, P<k>) every later stage, table and figure uses.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...dofs import Dof
+from ...errors import ConfigError
+from ..result import JobResult, Setup
+
+
+def mode_tags(n: int, prefix: str) -> list[str]:
+    """The tags of ``n`` modes: ``T1..Tn`` (prefix "T": identified test modes), ``P1..Pn`` (predicted).
+
+    The one naming scheme of the figures, tables and summary: a figure marks
+    the predicted modes P<k>, the tables name test modes T<k> and predicted
+    modes P<k>, and an FRF peak carries the tag of the identified mode it
+    falls on (:func:`nearest_tags`).
+    """
+    return [f"{prefix}{k + 1}" for k in range(n)]
+
+
+def nearest_tags(peaks_hz, modes_hz, tags: list, rel_tol: float = 0.01) -> list[str]:
+    """Tag of the identified mode nearest each peak, "" when none lies within ``rel_tol`` (relative)."""
+    modes_hz = np.asarray(modes_hz, float)
+    out = []
+    for f in np.atleast_1d(np.asarray(peaks_hz, float)):
+        if len(modes_hz) == 0:
+            out.append("")
+            continue
+        k = int(np.argmin(np.abs(modes_hz - f)))
+        out.append(tags[k] if abs(modes_hz[k] - f) <= rel_tol * f else "")
+    return out
+
+
+
+def _mode_records(est, tags: list) -> list[dict]:
+    return [{"tag": t, "frequency_hz": float(f), "damping": float(z), "mpc": float(c), "mpd_deg": float(d)}
+            for t, f, z, c, d in zip(tags, est.frequency_hz, est.damping, est.mpc, est.mpd, strict=True)]
+
+
+def _found_by(est) -> list[str]:
+    """Per mode: "selection", or how :func:`hybridfbsm.modal_id.revisit.revisit_peaks` added it."""
+    how = {round(float(r["frequency_hz"]), 9): r["how"] for r in est.extra.get("revisited", [])}
+    return [how.get(round(float(f), 9), "selection") for f in est.frequency_hz]
+
+
+@dataclass
+class ModalResult:
+    """Modes identified from the test FRFs and from the predicted FRFs (:mod:`hybridfbsm.modal_id`).
+
+    Parameters
+    ----------
+    test : ModalEstimate
+        From the test FRFs in the job's band (shapes at the test outputs).
+    predicted : ModalEstimate
+        From the coupled FRFs at the test's outputs, with the test's inputs
+        and every other translation of the excitation node as references.
+    band : (lo_hz, hi_hz)
+    weighting : str
+        Equation weighting used for the test (the prediction has no noise
+        estimate and uses per-output rms).
+    """
+
+    test: object
+    predicted: object
+    band: tuple
+    weighting: str = "rms"
+
+    @property
+    def test_tags(self) -> list[str]:
+        """T1..Tn, the identified test modes by frequency."""
+        return mode_tags(self.test.n_modes, "T")
+
+    @property
+    def predicted_tags(self) -> list[str]:
+        """P1..Pm, the identified predicted modes by frequency."""
+        return mode_tags(self.predicted.n_modes, "P")
+
+    def to_frame(self):
+        """Both mode lists stacked: source, tag, frequency_hz, damping, mpc, mpd_deg."""
+        import pandas as pd
+
+        rows = [{"source": "test", **r, "found_by": h}
+                for r, h in zip(_mode_records(self.test, self.test_tags), _found_by(self.test), strict=True)]
+        rows += [{"source": "prediction", **r, "found_by": h}
+                 for r, h in zip(_mode_records(self.predicted, self.predicted_tags), _found_by(self.predicted),
+                                 strict=True)]
+        return pd.DataFrame(rows, columns=["source", "tag", "frequency_hz", "damping", "mpc", "mpd_deg", "found_by"])
+
+    def plot(self, which: str = "test", ax=None):
+        """Stabilisation diagram of the test ("test") or of the prediction ("predicted"); returns the figure."""
+        est = {"test": self.test, "predicted": self.predicted}[which]
+        return est.diagram.plot(ax=ax).figure
+
+    def summary(self) -> dict:
+        """``test_modes`` and ``predicted_modes``: tag, frequency_hz, damping, mpc, mpd_deg each."""
+        return {"test_modes": _mode_records(self.test, self.test_tags),
+                "predicted_modes": _mode_records(self.predicted, self.predicted_tags),
+                "revisited_peaks": {"test": list(self.test.extra.get("revisited", [])),
+                                    "prediction": list(self.predicted.extra.get("revisited", []))},
+                "weak_poles": {"test": list(self.test.extra.get("weak_poles", [])),
+                               "prediction": list(self.predicted.extra.get("weak_poles", []))}}
+
+
+
+#: modal identification settings of a job ([modal] table, docs/job.md)
+MODAL_DEFAULTS = {"max_order": None, "weighting": "rms", "close": 0.01}
+
+
+def modal_settings(job) -> dict:
+    """The job's ``[modal]`` settings with defaults; a ConfigError names the job file and key."""
+    from ...modal_id import default_max_order
+
+    s = {**MODAL_DEFAULTS, **job.table("modal")}
+    if s["weighting"] not in ("rms", "coherence", "auto", "none"):
+        raise ConfigError(f"{job.path}: [modal] weighting = {s['weighting']!r}: expected rms, coherence, auto "
+                          "or none")
+    if s["max_order"] is not None and not 2 <= s["max_order"] <= 100:
+        raise ConfigError(f"{job.path}: [modal] max_order = {s['max_order']!r}: expected an integer 2-100 "
+                          f"(default {default_max_order(2)} for two references)")
+    if not 0 <= s["close"] < 0.1:
+        raise ConfigError(f"{job.path}: [modal] close = {s['close']!r}: expected a relative gap 0-0.1")
+    s["window_decay"] = job.table("test").get("window_decay", 0.0)
+    if not (np.isfinite(s["window_decay"]) and s["window_decay"] >= 0):
+        raise ConfigError(f"{job.path}: [test] window_decay = {s['window_decay']!r}: expected the exponential "
+                          "window's decay rate >= 0 in 1/s (ln(1 / end value) / record length)")
+    return s
+
+
+def reference_dofs(st: Setup) -> list[Dof]:
+    """The test's inputs plus every other translation of their node(s) that the shaft model has.
+
+    A prediction costs nothing more at another hub direction; an extra
+    reference lets the estimator separate modes that the test's own inputs
+    excite alike (the two bending planes).
+    """
+    shaft = st.assembly.subs["shaft"]
+    have = {(d.node, d.axis) for d in shaft.inputs}
+    refs = list(st.test_inputs)
+    for node in dict.fromkeys(d.node for d in st.test_inputs):
+        for axis in range(3):
+            if (node, axis) in have and not any(d.node == node and d.axis == axis for d in refs):
+                refs.append(Dof(node, axis, 1, "shaft"))
+    return refs
+
+
+def identify_modes_stage(res: JobResult) -> ModalResult:
+    """Modes of the test FRFs and of the predicted FRFs in the job's band (:mod:`hybridfbsm.modal_id`).
+
+    The test keeps the default selection (a mode must carry a quarter of the
+    whole measured response at its frequency). The prediction is noise-free
+    and its extra references exist to excite modes the others do not, so its
+    weak-mode rule is judged per reference
+    (``SelectionRules(contribution_per_reference=True)``): a mode one
+    reference excites is not dropped beside a large mode of another, and a
+    predicted close pair keeps both poles (docs/modal_id.md, "Test and
+    prediction in a job").
+
+    On both sides, an FRF peak of the peaks stage with no mode near it is
+    refitted in its own band, or kept as a mode estimate
+    (:func:`hybridfbsm.modal_id.revisit.revisit_peaks`).
+    """
+    from ...modal_id import SelectionRules, identify_modes, merge_modes
+    from ...modal_id.revisit import revisit_peaks
+
+    s = modal_settings(res.job)
+    test = res.inputs.test_frf
+    band = (float(res.inputs.freq[0]), float(res.inputs.freq[-1]))
+    test_est = identify_modes(test, band=band, max_order=s["max_order"], weighting=s["weighting"],
+                              window_decay=s["window_decay"])
+    refs = reference_dofs(res.setup)
+    kind = res.job.table("output").get("kind", "accelerance")
+    pred = res.prediction.frf
+    per_ref = SelectionRules(contribution_per_reference=True)
+    pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
+    if len(refs) > len(res.setup.test_inputs):  # more references; keep the modes only the test's own show
+        wide = res.setup.assembly.couple(res.setup.test_outputs, refs, kind=kind, diagnostics=False).frf
+        wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
+        pred_est = merge_modes(wide, wide_est, pred_est, band, freq_tol=s["close"])
+        pred = wide
+    if res.peaks is not None:  # a clear peak without a mode is looked at again (docs/modal_id.md)
+        pk = res.peaks
+        test_est = revisit_peaks(test, test_est, pk.test.frequency_hz, pk.test.damping, band,
+                                 window_decay=s["window_decay"])
+        pred_est = revisit_peaks(pred, pred_est, pk.predicted.frequency_hz, pk.predicted.damping, band)
+    return ModalResult(test_est, pred_est, band, s["weighting"])
+
+
+
+run = identify_modes_stage

@@ -1,0 +1,1 @@
+"""One module per stage, named as the stage's module in :mod:`hybridfbsm.pipeline.stages`: its report section."""
