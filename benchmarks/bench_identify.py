@@ -40,11 +40,13 @@ single_thread_blas()  # as the CLI does, before numpy loads
 
 import numpy as np  # noqa: E402
 
-from hybridfbsm import jobs, stages  # noqa: E402
 from hybridfbsm.bearing_id import Misfit, identify_bearings, parse_identify, reduced_model, weights  # noqa: E402
 from hybridfbsm.bearing_id.estimate import _ordered, _screen  # noqa: E402
 from hybridfbsm.bearing_id.fit import weighted_log_ratio  # noqa: E402
 from hybridfbsm.coupling import Assembly  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
+from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
+from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
 
 JOB = os.path.join(os.path.dirname(__file__), "..", "sample_data", "shaft_hull_identify_job.toml")
 
@@ -71,9 +73,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20)
     args = ap.parse_args(argv)
-    job = jobs.load_job(JOB)
-    inp = stages.read_inputs(job)
-    st = stages.setup(inp)
+    job = load_job(JOB)
+    inp = read_inputs(job)
+    st = setup(inp)
     spec = parse_identify(job, st)
     params = _ordered(spec)
     s = spec.settings
@@ -131,13 +133,13 @@ def main(argv=None) -> int:
             a = b.axes[par.row]
             K[a, a] = dv[0, j]
             bearings[par.bearing] = replace(b, stiffness=K)
-        st2 = stages.setup(replace(inp, bearings=bearings))
+        st2 = setup(replace(inp, bearings=bearings))
         Y = st2.assembly.couple(st2.test_outputs, st2.test_inputs, kind="receptance", diagnostics=False).data
         return weighted_log_ratio(Y[misfit.mask] / misfit.test_kept, misfit.w)
 
     diff2 = np.max(np.abs(pipeline(d) - r_full)) / np.max(np.abs(r_full))
     t_pipe = _median_time(lambda: pipeline(d), 3)
-    print(f"    against recoupling from scratch (the pipeline: stages.setup with the new bearings + coupling) "
+    print(f"    against recoupling from scratch (the pipeline: setup with the new bearings + coupling) "
           f"{1e3 * t_pipe:.0f} ms: ratio {t_pipe / t_fast:.0f}x (7 free), {t_pipe / t1:.0f}x (1 free); target 20x; "
           f"residuals agree to {diff2:.1e}")
 

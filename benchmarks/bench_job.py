@@ -48,11 +48,11 @@ def main():
 
     single_thread_blas()  # as the CLI does, before numpy loads
     t0 = time.perf_counter()
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.runner import run
     from hybridfbsm.report import render
     t_import = time.perf_counter() - t0
 
-    res = jobs.run(args.job)
+    res = run(args.job)
     tmp = Path(tempfile.mkdtemp())
     out = Path(args.out) if args.out else tmp / "report"
     times = {}

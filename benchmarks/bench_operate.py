@@ -30,9 +30,11 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from hybridfbsm import jobs, stages  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
+from hybridfbsm.pipeline.result import JobResult  # noqa: E402
 from hybridfbsm.pipeline.stages import operate  # noqa: E402
-from hybridfbsm.results import JobResult  # noqa: E402
+from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
+from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
 
 
 class _PerSpeed:
@@ -73,10 +75,10 @@ def main():
     ap.add_argument("--speeds", type=int, default=200)
     ap.add_argument("--baseline-speeds", type=int, default=20, help="speeds timed for the baseline (scaled up)")
     args = ap.parse_args()
-    job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
+    job = load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
     res = JobResult(job)
-    res.inputs = stages.read_inputs(job)
-    res.setup = stages.setup(res.inputs)
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
     lo, hi = job.operating.operation.speeds_rpm[0], job.operating.operation.speeds_rpm[-1]
     speeds = np.linspace(lo, hi, args.speeds)
     settings = operate.OperatingSettings(operate.parse_operation({"speed_rpm": [lo, hi], "n_speeds": args.speeds},

@@ -34,27 +34,30 @@ def main():
     from hybridfbsm.cli import single_thread_blas
 
     single_thread_blas()
-    from hybridfbsm import jobs, stages
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.result import JobResult
+    from hybridfbsm.pipeline.runner import run
     from hybridfbsm.pipeline.stages import campbell
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
     from hybridfbsm.report import render
-    from hybridfbsm.results import JobResult
     from hybridfbsm.shaftline.speed import ShaftAtSpeed
 
     # baseline: one full job run (compute + report)
     t0 = time.perf_counter()
-    res = jobs.run(ROOT / "sample_data" / "shaft_hull_job.toml")
+    res = run(ROOT / "sample_data" / "shaft_hull_job.toml")
     tmp = Path(tempfile.mkdtemp())
     render(res, tmp / "report")
     full = time.perf_counter() - t0
     shutil.rmtree(tmp, ignore_errors=True)
     rss_job = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_speed_job.toml")
+    job = load_job(ROOT / "sample_data" / "shaft_hull_speed_job.toml")
     job.spec["operation"]["n_speeds"] = args.n_speeds
     r = JobResult(job)
     t0 = time.perf_counter()
-    r.inputs = stages.read_inputs(job)
-    r.setup = stages.setup(r.inputs)
+    r.inputs = read_inputs(job)
+    r.setup = setup(r.inputs)
     once = time.perf_counter() - t0
 
     # split of one speed

@@ -30,9 +30,10 @@ import make_sample_data as msd  # noqa: E402
 from samplegen import lab  # noqa: E402
 
 from hybridfbsm import bearing_id  # noqa: E402
-from hybridfbsm.jobs import load_job  # noqa: E402
-from hybridfbsm.results import JobResult  # noqa: E402
-from hybridfbsm.stages import read_inputs, setup  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
+from hybridfbsm.pipeline.result import JobResult  # noqa: E402
+from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
+from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
 
 
 def _contexts(case: str) -> dict | None:

@@ -24,7 +24,7 @@ def two_dof_setup(freq):
     from hybridfbsm import FRF
     from hybridfbsm.coupling import Assembly, Connector, Substructure
     from hybridfbsm.dofs import Dof
-    from hybridfbsm.results import Setup
+    from hybridfbsm.pipeline.result import Setup
 
     w2 = (2 * np.pi * freq) ** 2
     m1, k1, m2, eta = (TWO_DOF[k] for k in ("m1", "k1", "m2", "eta"))

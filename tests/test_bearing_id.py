@@ -171,14 +171,16 @@ def test_no_convergence_warns_with_best_point():
 # ----------------------------------------------------------------------------- job tables
 @pytest.fixture(scope="module")
 def sample_setup():
-    from hybridfbsm import jobs, stages
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
 
-    job = jobs.load_job(SAMPLE / "shaft_hull_identify_job.toml")
-    return job, stages.setup(stages.read_inputs(job))
+    job = load_job(SAMPLE / "shaft_hull_identify_job.toml")
+    return job, setup(read_inputs(job))
 
 
 def _with_identify(job, tables):
-    from hybridfbsm.jobs import Job
+    from hybridfbsm.pipeline.job import Job
 
     return Job(job.path, dict(job.spec, identify=tables))
 
@@ -212,7 +214,7 @@ def test_without_the_instrument_term_the_summary_says_residual_scatter_only(synt
                                    {"orientation_deg": 0, "position_mm": 0, "tilt_deg": 0, "impact_position_mm": 0}])
 def test_job_settings_can_switch_the_instrument_term_off(sample_setup, extra):
     """No draws, or every tolerance zero: no bootstrap (the sample run's test covers the default, with it)."""
-    from hybridfbsm.bearing_id import _instrument
+    from hybridfbsm.pipeline.stages.identify import _instrument
 
     job, st = sample_setup
     spec = parse_identify(_with_identify(job, [{"bearing": "thrust_bearing", "directions": ["X"], **extra}]), st)
@@ -227,7 +229,7 @@ def test_range_outside_nominal_allowed_when_said(sample_setup):
 
 
 def test_schema_rejects_unknown_key(tmp_path):
-    from hybridfbsm.jobs import load_job
+    from hybridfbsm.pipeline.job import load_job
 
     text = (SAMPLE / "shaft_hull_identify_job.toml").read_text().replace('loss_factor = true\n',
                                                                           'loss_factor = true\nstiff = 1\n', 1)
@@ -240,9 +242,9 @@ def test_schema_rejects_unknown_key(tmp_path):
 # ----------------------------------------------------------------------------- sample data
 @pytest.fixture(scope="module")
 def sample_run():
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.runner import run
 
-    return jobs.run(SAMPLE / "shaft_hull_identify_job.toml")
+    return run(SAMPLE / "shaft_hull_identify_job.toml")
 
 
 def test_sample_bearings_within_3_percent(sample_run):

@@ -122,13 +122,15 @@ def test_hull_draw_through_the_coupling_equals_recoupling_to_first_order():
     """On the sample job: the first-order maps of a hull draw against coupling the changed hull FRFs."""
     from dataclasses import replace
 
-    from hybridfbsm import jobs, stages
     from hybridfbsm.coupling import Assembly, Substructure
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
     from hybridfbsm.uncertainty.linear import _sensitivities
 
-    job = jobs.load_job(SAMPLE / "shaft_hull_identify_job.toml")
-    inp = stages.read_inputs(job)
-    st = stages.setup(inp)
+    job = load_job(SAMPLE / "shaft_hull_identify_job.toml")
+    inp = read_inputs(job)
+    st = setup(inp)
     boot = InstrumentBootstrap.__new__(InstrumentBootstrap)
     boot.hybrid = HybridModel.from_setup(inp, st)
     boot._terms = boot._hull_terms()

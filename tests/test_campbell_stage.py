@@ -142,10 +142,11 @@ def test_bad_speed_input_stops_before_any_output(tmp_path, capsys, old, new, wor
 
 def test_journal_bearing_takes_its_coefficients_at_each_speed_of_the_diagram(tmp_path):
     """A stern bearing tabulated against speed: the diagram's connector at each speed is the table's, not the job's."""
-    from hybridfbsm import stages
-    from hybridfbsm.jobs import load_job
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.result import JobResult
     from hybridfbsm.pipeline.stages.campbell import _connectors
-    from hybridfbsm.results import JobResult
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
 
     job = _job_copy(tmp_path)
     (tmp_path / "journal.csv").write_text("speed_rpm,k_yy,k_zz,k_yz,k_zy\n0,1.0e7,1.0e7,0,0\n"
@@ -156,8 +157,8 @@ def test_journal_bearing_takes_its_coefficients_at_each_speed_of_the_diagram(tmp
     (tmp_path / "propeller_shaft.toml").unlink()
     (tmp_path / "propeller_shaft.toml").write_text(shaft.replace(old, 'table = "journal.csv"'))
     res = JobResult(load_job(job))
-    res.inputs = stages.read_inputs(res.job)
-    res.setup = stages.setup(res.inputs)
+    res.inputs = read_inputs(res.job)
+    res.setup = setup(res.inputs)
     stern = [c for c in res.setup.connectors if c.name.startswith("stern")][0]
 
     def k(cons):

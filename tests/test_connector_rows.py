@@ -16,10 +16,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from uncertainty_case import model  # noqa: E402
 
-from hybridfbsm import stages  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.coupling import Assembly, Connector  # noqa: E402
-from hybridfbsm.results import Setup  # noqa: E402
+from hybridfbsm.pipeline.result import Setup  # noqa: E402
+from hybridfbsm.pipeline.stages.load_paths import bearing_forces  # noqa: E402
 
 INS = ("shaft/12:+X", "hull/9:+Z")
 FREQ = np.linspace(5, 150, 5)
@@ -60,7 +60,7 @@ def test_uncertainty_forces_through_offsets_equal_the_load_path_forces():
     names, forces = unc.connector_forces(m, INS)
     asm = m.assembly()
     st = Setup(asm, list(m.connectors), None, [], [], {"bearing": ["0", "1"]})
-    ref = stages.bearing_forces(st, list(INS))
+    ref = bearing_forces(st, list(INS))
     assert names == ["bearing:0", "bearing:1"]
     for r, key in enumerate(["bearing:0", "bearing:1"]):
         assert np.allclose(forces[:, r], ref[key], rtol=1e-10, atol=0)

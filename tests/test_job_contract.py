@@ -9,8 +9,14 @@ import numpy as np
 import pytest
 from job_stub import JobStub, two_dof_setup
 
-from hybridfbsm import ConfigError, DofMismatchError, jobs, stages
+from hybridfbsm import ConfigError, DofMismatchError
 from hybridfbsm.dofs import Dof
+from hybridfbsm.pipeline import runner
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.runner import run, run_job
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.setup import _shaft_dof, setup
+from hybridfbsm.pipeline.stages.sweeps import sweep_study
 from hybridfbsm.report import MANIFEST, Report, check_target
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
@@ -68,18 +74,18 @@ def test_a_folder_without_manifest_is_refused_unless_empty(tmp_path):
 def test_an_unwritable_out_is_refused_before_any_input_is_read(tmp_path, monkeypatch):
     blocker = tmp_path / "somefile.txt"
     blocker.write_text("x")
-    monkeypatch.setattr(stages, "read_inputs", lambda job: pytest.fail("inputs read"))
+    monkeypatch.setattr(runner, "read_inputs", lambda job: pytest.fail("inputs read"))
     job = _variant(tmp_path)
     with pytest.raises(ConfigError, match=re.escape(f"{job}: --out: ") + ".*somefile.txt is a file"):
-        jobs.run_job(job, blocker / "sub", progress=False)
+        run_job(job, blocker / "sub", progress=False)
     with pytest.raises(ConfigError, match=r"\[output\] folder"):
-        jobs.run_job(_variant(tmp_path, 'folder = "report"', 'folder = "somefile.txt/sub"'), progress=False)
+        run_job(_variant(tmp_path, 'folder = "report"', 'folder = "somefile.txt/sub"'), progress=False)
 
 
 # ----------------------------------------------------------------------------- item 19: default folder
 def test_the_default_report_folder_is_relative_to_the_job_file(tmp_path, monkeypatch):
     (tmp_path / "jobs").mkdir()
-    job = jobs.load_job(_variant(tmp_path / "jobs"))
+    job = load_job(_variant(tmp_path / "jobs"))
     monkeypatch.chdir(tmp_path)
     assert job.report_folder() == (tmp_path / "jobs" / "report").resolve()
     assert job.report_folder("here") == (tmp_path / "here").resolve()     # --out: the current folder
@@ -102,22 +108,22 @@ def test_the_default_report_folder_is_relative_to_the_job_file(tmp_path, monkeyp
 def test_bad_values_name_the_job_file_table_and_key(tmp_path, old, new, words):
     path = _variant(tmp_path, old, new)
     with pytest.raises(ConfigError, match=re.escape(str(path)) + ".*" + words) as info:
-        jobs.load_job(path)
+        load_job(path)
     assert "\n" not in str(info.value)
 
 
 def test_an_input_name_that_is_not_a_test_input_is_named(tmp_path):
     path = _variant(tmp_path, '"1:+Y" = "lateral"', '"1:+Y" = "lateral", "2:+Z" = "vertical"')
-    job = jobs.load_job(path)
+    job = load_job(path)
     with pytest.raises(ConfigError, match=re.escape(str(path)) + r": \[test\] input_names: '2:\+Z' is not an "
                        r"input of the test file assembly_test.uff; its inputs are \['1:\+X', '1:\+Y'\]"):
-        stages.setup(stages.read_inputs(job))
+        setup(read_inputs(job))
 
 
 def test_an_unknown_shaft_dof_of_a_sweep_names_job_and_key(tmp_path):
     path = _variant(tmp_path, '"shaft/15:+X"', '"shaft/999:+X"')
     with pytest.raises(DofMismatchError, match=re.escape(str(path)) + r".*\[\[sweep\]\] #1 outputs: 'shaft/999"):
-        stages.setup(stages.read_inputs(jobs.load_job(path)))
+        setup(read_inputs(load_job(path)))
 
 
 # ----------------------------------------------------------------------------- item 10: unconnected bearing
@@ -125,9 +131,9 @@ def test_a_bearing_left_without_connection_is_stated(tmp_path):
     path = _variant(tmp_path, '[[connection]]\nbearing = "intermediate_bearing"\nhull_node = 92\n', "")
     path.write_text(path.read_text().replace('bearing = "stern_bearing"\ndirections = ["Y", "Z"]',
                                              'bearing = "thrust_bearing"\ndirections = ["Y"]'))
-    job = jobs.load_job(path)
+    job = load_job(path)
     with pytest.warns(UserWarning, match="intermediate_bearing .*no \\[\\[connection\\]\\]: left free"):
-        st = stages.setup(stages.read_inputs(job))
+        st = setup(read_inputs(job))
     assert len(st.notes) == 1 and str(path) in st.notes[0]
 
 
@@ -140,17 +146,17 @@ def test_layout_names_address_the_right_dof_after_a_renumbering(tmp_path):
     (tmp_path / "shaft.toml").write_text(renum)
     path = _variant(tmp_path, '"shaft/15:+X"', '"shaft/stern_bearing:+X"')
     path.write_text(path.read_text().replace(f'"{(SAMPLE / "propeller_shaft.toml").as_posix()}"', '"shaft.toml"'))
-    job = jobs.load_job(path)
+    job = load_job(path)
     from hybridfbsm import shaftline
 
     model = shaftline.build(shaftline.load_config(tmp_path / "shaft.toml"), bearings="free")
     old = shaftline.build(shaftline.load_config(SAMPLE / "propeller_shaft.toml"), bearings="free")
     assert model.named_nodes["stern_bearing"] != old.named_nodes["stern_bearing"]   # renumbered
-    d = stages._shaft_dof(job, model, "shaft/stern_bearing:+X", "[[sweep]] #1 outputs")
+    d = _shaft_dof(job, model, "shaft/stern_bearing:+X", "[[sweep]] #1 outputs")
     assert d == Dof(model.named_nodes["stern_bearing"], 0, 1, "shaft")
     # the sample test file still carries the old node numbers, with coordinates: flagged, naming the channel
     with pytest.raises(DofMismatchError, match=r"assembly_test.uff: channel \d+:\+\w+ lies at .* a stale node"):
-        stages.read_inputs(job)
+        read_inputs(job)
 
 
 # ----------------------------------------------------------------------------- item 18: prediction only
@@ -162,7 +168,7 @@ def test_a_prediction_only_job_runs_every_stage_and_renders(tmp_path):
         + text[end:]
     path = tmp_path / "predict.toml"
     path.write_text(text)
-    res = jobs.run(path)
+    res = run(path)
     assert res.inputs.test_frf is None and res.correlation is None
     assert len(res.peaks.predicted) > 3 and len(res.peaks.test) == 0
     assert res.load_paths.inputs == ["longitudinal", "lateral"] and len(res.sweeps) == 2
@@ -183,9 +189,9 @@ def test_a_prediction_only_job_with_a_lateral_input_alone_renders(tmp_path):
     text = text[:text.index("[[sweep]]")]  # the sample's sweeps name the longitudinal input
     path = tmp_path / "predict_y.toml"
     path.write_text(text)
-    res = jobs.run(path)
+    res = run(path)
     from hybridfbsm.report import render
-    from hybridfbsm.validation import _shaft_driving_points
+    from hybridfbsm.report.sections.setup import _shaft_driving_points
 
     assert [d.full_label for d in _shaft_driving_points(res.setup)] == [res.setup.test_inputs[0].full_label]
     html = render(res, tmp_path / "out", workers=1)
@@ -210,7 +216,7 @@ def test_two_dof_sweep_tracks_do_not_depend_on_the_sampling():
     for n in (9, 13, 25):
         job = _Job({"sweep": [{"bearing": "b", "directions": ["X"], "range": [1e5, 1e7], "n": n,
                                "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
-        got[n] = _ends(stages.sweep_study(st, job, 0, {"longitudinal": d_in}))
+        got[n] = _ends(sweep_study(st, job, 0, {"longitudinal": d_in}))
     assert len(got[9]) == 2
     for n in (13, 25):
         np.testing.assert_allclose(got[n], got[9], rtol=0.02)
@@ -218,8 +224,8 @@ def test_two_dof_sweep_tracks_do_not_depend_on_the_sampling():
 
 @pytest.fixture(scope="module")
 def sample_setup():
-    job = jobs.load_job(JOB)
-    st = stages.setup(stages.read_inputs(job))
+    job = load_job(JOB)
+    st = setup(read_inputs(job))
     return job, st
 
 
@@ -229,7 +235,7 @@ def test_the_thrust_sweep_gives_the_same_tracks_at_9_13_and_25_values(sample_set
     got = {}
     for n in (9, 13, 25):
         job.spec["sweep"][0]["n"] = n
-        sw = stages.sweep_study(st, job, 0, by)
+        sw = sweep_study(st, job, 0, by)
         got[n] = _ends(sw)
         assert len(sw.peaks) == len(sw.values) and all(len(p) for p in sw.peaks)   # per-value peaks kept
     job.spec["sweep"][0]["n"] = 13

@@ -12,8 +12,16 @@ from pathlib import Path
 
 import pytest
 
-from hybridfbsm import jobs, stages
 from hybridfbsm.errors import ConfigError, HybridFBSMError
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.runner import STAGES
+from hybridfbsm.pipeline.stages.correlate import correlate
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.modal import identify_modes_stage
+from hybridfbsm.pipeline.stages.peaks import find_peaks
+from hybridfbsm.pipeline.stages.reliability import reliability
+from hybridfbsm.pipeline.stages.setup import setup
+from hybridfbsm.pipeline.stages.sweeps import sweeps
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 N_CASES = 200
@@ -131,8 +139,8 @@ def test_fuzzed_jobs_give_success_or_a_one_line_error_naming_the_job(cached_read
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # e.g. a bearing left without [[connection]]: stated, legitimate
-                job = jobs.load_job(path)
-                stages.setup(stages.read_inputs(job))
+                job = load_job(path)
+                setup(read_inputs(job))
             outcomes["ok"] += 1
         except HybridFBSMError as exc:
             msg = str(exc)
@@ -238,7 +246,7 @@ def stage_cases(cached_reads):
             path = cached_reads / f"stage_{name}.toml"
             _write(path, spec)
             try:
-                job = jobs.load_job(path)
+                job = load_job(path)
             except ConfigError as exc:
                 msg = str(exc)
                 assert str(path) in msg and "\n" not in msg.strip(), f"{name}: {msg}"
@@ -264,14 +272,14 @@ def test_every_bad_stage_setting_is_refused_at_read_naming_table_and_key(stage_c
 def _base_result(cached_reads):
     """The sample job through the stages the fuzzed ones need (its inputs serve the identification job too:
     the same files, connections and test)."""
-    from hybridfbsm.results import JobResult
+    from hybridfbsm.pipeline.result import JobResult
 
     path = cached_reads / "base.toml"
     _write(path, _spec())
-    res = JobResult(jobs.load_job(path), "fuzz")
+    res = JobResult(load_job(path), "fuzz")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for s in stages.STAGES:  # the modes (seconds) only where fuzzed: the correlation then pairs peaks only
+        for s in STAGES:  # the modes (seconds) only where fuzzed: the correlation then pairs peaks only
             setattr(res, s.field, None if s.field in ("modes", "load_paths", "sweeps") else s.run(res))
             if s.field == "reliability":
                 break
@@ -289,12 +297,12 @@ def test_accepted_stage_settings_run_their_stages_or_give_a_one_line_error(stage
     from dataclasses import replace
 
     from hybridfbsm.bearing_id import parse_identify
-    from hybridfbsm.stage_uncertainty import uncertainty
+    from hybridfbsm.pipeline.stages.uncertainty import uncertainty
 
     accepted, _ = stage_cases
     base = _base_result(cached_reads)
-    run = {"peaks": stages.find_peaks, "correlation": stages.correlate, "modes": stages.identify_modes_stage,
-           "uncertainty": uncertainty, "reliability": stages.reliability, "sweeps": stages.sweeps,
+    run = {"peaks": find_peaks, "correlation": correlate, "modes": identify_modes_stage,
+           "uncertainty": uncertainty, "reliability": reliability, "sweeps": sweeps,
            "identify": lambda r: parse_identify(r.job, r.setup)}
     rng = random.Random(19)
     by_table = {}
@@ -310,7 +318,7 @@ def test_accepted_stage_settings_run_their_stages_or_give_a_one_line_error(stage
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     if table == "sweep":  # the sweeps' output DOFs are resolved by the setup
-                        res.setup = stages.setup(res.inputs)
+                        res.setup = setup(res.inputs)
                     for field in USED_BY[table]:
                         setattr(res, field, run[field](res))
             except HybridFBSMError as exc:

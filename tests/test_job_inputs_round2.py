@@ -12,8 +12,12 @@ from pathlib import Path
 
 import pytest
 
-from hybridfbsm import jobs, stages
 from hybridfbsm.errors import ConfigError
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.predict import predict
+from hybridfbsm.pipeline.stages.setup import setup
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
@@ -43,7 +47,7 @@ def _refused_at_read(path, words, monkeypatch):
 
     monkeypatch.setattr(importers, "read", no_read)
     with pytest.raises(ConfigError, match=re.escape(str(path)) + ".*" + words) as info:
-        jobs.load_job(path)
+        load_job(path)
     assert "\n" not in str(info.value)
     return str(info.value)
 
@@ -101,12 +105,12 @@ def test_a_band_between_two_lines_names_the_band_and_the_data(tmp_path, monkeypa
     nxt = "\n\n[[identify]]\nbearing = \"intermediate_bearing\""
     path = _variant(tmp_path, "loss_factor = true" + nxt, "loss_factor = true\nbands = [[100.01, 100.02]]" + nxt,
                     job=ID_JOB)
-    job = jobs.load_job(path)
-    res = jobs.JobResult(job, "test")
-    res.inputs = stages.read_inputs(job)
-    res.setup = stages.setup(res.inputs)
+    job = load_job(path)
+    res = JobResult(job, "test")
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
     monkeypatch.setattr(estimate, "_fit_band", lambda *a, **k: pytest.fail("fitted a band without lines"))
-    from hybridfbsm.bearing_id import identify
+    from hybridfbsm.pipeline.stages.identify import identify
 
     with pytest.raises(ConfigError, match=re.escape(str(path)) + r".*bands: \[100.01, 100.02\] Hz holds no line of "
                        r"the test data \(2-250 Hz"):
@@ -117,14 +121,15 @@ def test_a_virtual_point_centre_typo_names_the_point_and_the_distance(tmp_path):
     path = _variant(tmp_path, "centre = [0.0, -0.25, 0.83]", "centre = [0.0, -0.25, 83.0]")
     with pytest.raises(ConfigError, match=re.escape(str(path)) + r": \[\[hull.virtual_points\]\] #1 \('stern seat'\): "
                        r"centre = \[0.0, -0.25, 83.0\] m is 82.1 m from its channels") as info:
-        stages.read_inputs(jobs.load_job(path))
+        read_inputs(load_job(path))
     assert "\n" not in str(info.value)
 
 
 # ----------------------------------------------------------------------------- item 7: n_samples of "linear"
 def test_n_samples_sets_the_draws_of_a_linear_job(monkeypatch):
     """``n_samples`` reaches the first-order peak and share bands (60 draws were fixed in the code)."""
-    from hybridfbsm import stage_uncertainty, uncertainty
+    from hybridfbsm.pipeline.stages import uncertainty
+    from hybridfbsm.pipeline.stages import uncertainty as stage_uncertainty
 
     seen = []
     real = uncertainty.linear_peak_and_share_bands
@@ -137,11 +142,11 @@ def test_n_samples_sets_the_draws_of_a_linear_job(monkeypatch):
         pass
 
     monkeypatch.setattr(uncertainty, "linear_peak_and_share_bands", spy)
-    job = jobs.load_job(JOB)
-    res = jobs.JobResult(job, "test")
-    res.inputs = stages.read_inputs(job)
-    res.setup = stages.setup(res.inputs)
-    res.prediction = stages.predict(res)
+    job = load_job(JOB)
+    res = JobResult(job, "test")
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
+    res.prediction = predict(res)
     for n in (17, 60):
         job.spec["uncertainty"]["n_samples"] = n
         with pytest.raises(_Stop):
@@ -155,7 +160,7 @@ def test_n_samples_sets_the_draws_of_a_linear_job(monkeypatch):
 def test_a_byte_order_mark_is_accepted(tmp_path):
     path = _variant(tmp_path)
     path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
-    assert jobs.load_job(path).spec["band"]["f_max"] == 250.0
+    assert load_job(path).spec["band"]["f_max"] == 250.0
 
 
 @pytest.mark.parametrize("content,words", [
@@ -190,4 +195,4 @@ def test_two_virtual_points_may_not_share_a_name_or_node(tmp_path, old, new, wor
     path = tmp_path / "job.toml"
     path.write_text(text.replace(old, new))
     with pytest.raises(ConfigError, match=words):
-        jobs.load_job(path)
+        load_job(path)

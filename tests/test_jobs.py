@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridfbsm import ConfigError, DofMismatchError, GridError, stages
-from hybridfbsm.jobs import run_job
+from hybridfbsm import ConfigError, DofMismatchError, GridError
 from hybridfbsm.peaks import track_peaks
+from hybridfbsm.pipeline import runner
+from hybridfbsm.pipeline.runner import run_job
+from hybridfbsm.pipeline.stages.sweeps import sweep_study
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
@@ -98,15 +100,17 @@ def test_bad_inputs_stop_before_any_output(tmp_path, old, new, error, words):
 
 def test_sweep_keeps_the_bearing_loss_factor():
     """A sweep value equal to the nominal stiffness reproduces the plain coupling of a lossy bearing."""
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
 
-    job = jobs.load_job(JOB)
-    inp = jobs.read_inputs(job)
+    job = load_job(JOB)
+    inp = read_inputs(job)
     tb = inp.bearings["thrust_bearing"]
     inp.bearings["thrust_bearing"] = replace(tb, stiffness=tb.stiffness.real * (1 + 0.02j))
-    st = jobs.setup(inp)
+    st = setup(inp)
     job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
-    sw = stages.sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
+    sw = sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
     swept = sw.result.frfs[0]
     direct = st.assembly.couple(swept.outputs, [st.test_inputs[0]], diagnostics=False).frf
     assert np.abs(swept.data - direct.data).max() < 1e-10 * np.abs(direct.data).max()
@@ -144,15 +148,15 @@ def test_check_target_refuses_files_foreign_folders_and_input_folders(tmp_path):
 
 
 def test_run_job_checks_the_report_folder_before_reading_any_input(tmp_path, monkeypatch):
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.runner import run_job
 
     def fail(job):
         raise AssertionError("inputs read before the report folder was checked")
 
-    monkeypatch.setattr(stages, "read_inputs", fail)
+    monkeypatch.setattr(runner, "read_inputs", fail)
     job = _job_variant(tmp_path, "n = 13", "n = 13")
     with pytest.raises(ConfigError, match="would hold the input"):
-        jobs.run_job(job, tmp_path, progress=False)     # the folder that holds the job itself
+        run_job(job, tmp_path, progress=False)     # the folder that holds the job itself
     assert job.is_file()
 
 
@@ -182,7 +186,7 @@ def test_to_global_rotations_follow_the_motion_of_points(axes):
     """A small local rotation moves a point as the global rotation DOF says, in mirrored frames too."""
     from hybridfbsm.dofs import Dof
     from hybridfbsm.interface import Frame
-    from hybridfbsm.jobs import to_global
+    from hybridfbsm.pipeline.stages.setup import to_global
 
     frame = Frame.from_dict(axes)
     R = frame.rotation
@@ -202,7 +206,8 @@ def test_bearing_forces_use_the_full_impedance_matrix():
     """Two free masses joined by a spring matrix with cross terms, against the monolithic model."""
     from hybridfbsm import FRF
     from hybridfbsm.coupling import Assembly, Connector, Substructure
-    from hybridfbsm.jobs import Setup, bearing_forces
+    from hybridfbsm.pipeline.result import Setup
+    from hybridfbsm.pipeline.stages.load_paths import bearing_forces
 
     freq = np.linspace(5.0, 60.0, 12)
     w2 = (2 * np.pi * freq) ** 2
@@ -234,11 +239,13 @@ def test_decade_values_are_exact_powers_of_ten():
 
 
 def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
-    from hybridfbsm import importers, jobs
+    from hybridfbsm import importers
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
 
-    job = jobs.load_job(JOB)
+    job = load_job(JOB)
     job.spec["output"]["kind"] = "mobility"
-    inp = jobs.read_inputs(job)
+    inp = read_inputs(job)
     raw = importers.read(SAMPLE / "assembly_test.uff").band(inp.freq[0], inp.freq[-1])
     assert raw.kind == "accelerance" and inp.test_frf.kind == "mobility"
     w = 2 * np.pi * raw.freq
@@ -246,12 +253,14 @@ def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
 
 
 def test_sweep_condition_at_the_nominal_value_equals_the_plain_coupling():
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
 
-    job = jobs.load_job(JOB)
-    st = jobs.setup(jobs.read_inputs(job))
+    job = load_job(JOB)
+    st = setup(read_inputs(job))
     job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
-    sw = stages.sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
+    sw = sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
     cond, msgs = sw.condition[1.2e8]
     plain = st.assembly.couple([st.test_inputs[0]], [st.test_inputs[0]]).cond
     assert cond == pytest.approx(np.nanmax(plain), rel=1e-9) and msgs == []

@@ -9,12 +9,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hybridfbsm import stages
 from hybridfbsm.correlate import close_groups, mac, pair_mode_groups, subspace_mac
 from hybridfbsm.modal import ModalModel
 from hybridfbsm.modal_id import ModalEstimate
 from hybridfbsm.peaks import PeakTable
-from hybridfbsm.results import JobResult, ModalResult, PeakResult, mode_tags, nearest_tags
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.correlate import correlate
+from hybridfbsm.pipeline.stages.modal import ModalResult, modal_settings, mode_tags, nearest_tags
+from hybridfbsm.pipeline.stages.peaks import PeakResult
 
 
 def _unit(*v):
@@ -135,7 +137,7 @@ def _sample_sets():
 
 def test_correlate_stage_pairs_groups_and_tags_every_table():
     test, pred, t, outs = _sample_sets()
-    cor = stages.correlate(_result(test, pred))
+    cor = correlate(_result(test, pred))
     np.testing.assert_array_equal(cor.mode_pairs, [[0, 0], [1, 1], [2, 2]])
     np.testing.assert_allclose(cor.pair_score, [1.0, 1.0, np.cos(t) ** 2], atol=1e-12)
     table = cor.to_frame()
@@ -156,7 +158,7 @@ def test_correlate_stage_compares_the_modal_file_with_the_identified_test_modes(
     test, pred, _, outs = _sample_sets()
     phi = np.column_stack([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
     modal = ModalModel([50.2, 50.3, 71.5, 300.0], [0.01] * 4, phi, outs)  # the 300 Hz mode is out of the band
-    cor = stages.correlate(_result(test, pred, modal))
+    cor = correlate(_result(test, pred, modal))
     files = cor.file_frame()
     assert files["tag"].tolist() == ["F1", "F2", "F3"] and files["test_tag"].tolist() == ["T1", "T2", "T3"]
     np.testing.assert_allclose(files["mac"], 1.0)
@@ -167,7 +169,7 @@ def test_correlate_stage_without_modes_keeps_the_peak_pairs():
     test, pred, _, _ = _sample_sets()
     res = _result(test, pred)
     res.modes = None
-    cor = stages.correlate(res)
+    cor = correlate(res)
     assert cor.mode_pairs is None and cor.to_frame() is None
     assert list(cor.summary()) == ["frf_peak_pairs"]
 
@@ -190,13 +192,13 @@ def test_bad_modal_settings_name_the_job_and_key(modal, words):
     from hybridfbsm.errors import ConfigError
 
     with pytest.raises(ConfigError) as err:
-        stages.modal_settings(_Job({"modal": modal}))
+        modal_settings(_Job({"modal": modal}))
     assert "stub.toml" in str(err.value) and words in str(err.value)
 
 
 def test_modal_table_is_part_of_the_job_schema(tmp_path):
     from hybridfbsm.errors import ConfigError
-    from hybridfbsm.jobs import check_job
+    from hybridfbsm.pipeline.job import check_job
 
     spec = {"band": {"f_min": 1, "f_max": 2}, "hull": {"file": "h.uff"}, "shaft": {"config": "s.toml"},
             "connection": [{"bearing": "b", "hull_node": 1}], "test": {"frf": "t.uff"}}

@@ -12,14 +12,17 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hybridfbsm import hull, jobs, stages
+from hybridfbsm import hull
 from hybridfbsm.coupling import Connector, Substructure
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError
 from hybridfbsm.excitation import parse_excitations
 from hybridfbsm.operation import parse_operation
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.result import JobResult
 from hybridfbsm.pipeline.stages import operate
-from hybridfbsm.results import JobResult
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.setup import setup
 
 ROOT = Path(__file__).resolve().parents[1]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
@@ -43,10 +46,10 @@ def gen():
 
 @pytest.fixture(scope="module")
 def sample():
-    job = jobs.load_job(JOB)
+    job = load_job(JOB)
     res = JobResult(job)
-    res.inputs = stages.read_inputs(job)
-    res.setup = stages.setup(res.inputs)
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
     return res
 
 
@@ -326,7 +329,7 @@ def test_a_bad_excitation_is_found_when_the_job_is_read(tmp_path):
     job.write_text(text)
     with pytest.raises(ConfigError, match=r"job.toml: \[\[excitation\]\] #1 \('blade rate'\): amplitude_N: "
                                           r"unknown component 'W'"):
-        jobs.load_job(job)
+        load_job(job)
 
 
 def test_cli_operate_prints_the_peaks(capsys):
@@ -350,7 +353,7 @@ def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
     import re
 
     from hybridfbsm import shaftline
-    from hybridfbsm.stage_bearings import _bearing_connector
+    from hybridfbsm.pipeline.stages.bearings import _bearing_connector
 
     sample = ROOT / "sample_data"
     (tmp_path / "journal.csv").write_text("speed_rpm,k_yy,k_yz,k_zy,k_zz,c_yy,c_yz,c_zy,c_zz\n"
@@ -366,10 +369,10 @@ def test_bearings_tabulated_against_speed_are_taken_at_each_speed(tmp_path):
         job = job.replace(f'"{name}"', f'"{sample / name}"')
     job = re.sub(r"n_speeds = \d+.*", "n_speeds = 4", job)
     (tmp_path / "job.toml").write_text(job)
-    j = jobs.load_job(tmp_path / "job.toml")
+    j = load_job(tmp_path / "job.toml")
     res = JobResult(j)
-    res.inputs = stages.read_inputs(j)
-    res.setup = stages.setup(res.inputs)
+    res.inputs = read_inputs(j)
+    res.setup = setup(res.inputs)
     om = operate.build_model(res.inputs, res.setup, j.operating)
     assert om.shaft.key(100.0) == 100.0                            # speed by speed
     got = om.evaluate(np.array(j.operating.operation.speeds_rpm))

@@ -23,13 +23,16 @@ import numpy as np
 import pytest
 from job_stub import JobStub
 
-from hybridfbsm import stages
 from hybridfbsm.correlate import CLAIMED, MAC_LOW, NO_PARTNER, pair_modes_global
 from hybridfbsm.dofs import Dof
 from hybridfbsm.interface import Frame
 from hybridfbsm.modal_id import ModalEstimate
 from hybridfbsm.peaks import PeakTable
-from hybridfbsm.results import JobResult, ModalResult, PeakResult
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.correlate import correlate
+from hybridfbsm.pipeline.stages.modal import ModalResult
+from hybridfbsm.pipeline.stages.peaks import PeakResult
+from hybridfbsm.pipeline.stages.setup import to_global
 
 F_TEST = np.array([6.1, 10.2, 10.29, 17.3, 24.8, 31.5, 38.0, 38.4, 52.0, 61.7, 75.3, 88.0, 103.0, 120.5])
 F_PRED = np.array([6.11, 10.205, 10.31, 17.31, 24.86, 31.45, 38.05, 38.40, 52.1, 61.6, 75.5, 88.2, 102.8, 120.7])
@@ -72,7 +75,7 @@ def rotated_frame_case():
     test_global = phi + 0.01 * np.abs(phi).max() * rng.standard_normal(phi.shape)
     pred = _mix(phi + 0.01 * np.abs(phi).max() * rng.standard_normal(phi.shape), 6, 7, np.deg2rad(40))
     hull_local = [Dof.parse(x, "hull") for x in HULL_ROWS]
-    hull_global = [stages.to_global(HULL_FRAME, d, "hull") for d in hull_local]
+    hull_global = [to_global(HULL_FRAME, d, "hull") for d in hull_local]
     # a local reading is the global motion along the signed global DOF that to_global gives; the prediction
     # is computed at those signed DOFs, so both sides carry the sign
     sign = np.array([1.0] * 6 + [d.sign for d in hull_global])
@@ -98,7 +101,7 @@ def test_the_rotated_frame_flips_the_hull_x_and_y_rows():
 
 def test_every_mode_of_the_rotated_frame_case_pairs_with_its_own_partner():
     test, pred, _ = rotated_frame_case()
-    cor = stages.correlate(_result(test, pred))
+    cor = correlate(_result(test, pred))
     np.testing.assert_array_equal(cor.mode_pairs, np.column_stack([np.arange(14), np.arange(14)]))
     table = cor.to_frame()
     assert table["subspace_mac"].min() >= 0.9
@@ -158,7 +161,7 @@ def test_modes_identified_from_the_frfs_of_the_case_all_pair():
     rng = np.random.default_rng(5)
     part = np.abs(rng.standard_normal((2, 14))) + 0.3
     part[:, 1], part[:, 2], part[:, 6], part[:, 7] = [1.0, 0.2], [0.2, 1.0], [1.0, 0.3], [0.3, 1.0]
-    hull_global = [stages.to_global(HULL_FRAME, Dof.parse(x, "hull"), "hull") for x in HULL_ROWS]
+    hull_global = [to_global(HULL_FRAME, Dof.parse(x, "hull"), "hull") for x in HULL_ROWS]
     sign = np.array([1.0] * 6 + [d.sign for d in hull_global])[:, None]
     freq = np.arange(1, 6001) * 0.025
     pred_phi = _mix(phi + 0.01 * rng.standard_normal(phi.shape), 6, 7, np.deg2rad(40))
@@ -171,6 +174,6 @@ def test_modes_identified_from_the_frfs_of_the_case_all_pair():
     p_est = identify_modes(pred, band=(4, 130), weighting="rms")
     np.testing.assert_allclose(t_est.frequency_hz, F_TEST, rtol=5e-4)
     np.testing.assert_allclose(p_est.frequency_hz, F_PRED, rtol=5e-4)
-    cor = stages.correlate(_result(t_est, p_est))
+    cor = correlate(_result(t_est, p_est))
     np.testing.assert_array_equal(cor.mode_pairs, np.column_stack([np.arange(14), np.arange(14)]))
     assert cor.to_frame()["subspace_mac"].min() > 0.99 and cor.unpaired == []

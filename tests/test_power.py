@@ -14,11 +14,14 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hybridfbsm import jobs, shaftline, stages
+from hybridfbsm import shaftline
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.coupling.forces import connector_forces
 from hybridfbsm.dofs import Dof
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.stages.inputs import read_inputs
 from hybridfbsm.pipeline.stages.power import PowerFlow, power_flow
+from hybridfbsm.pipeline.stages.setup import setup
 
 ROOT = Path(__file__).resolve().parents[1]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
@@ -28,9 +31,9 @@ AXES = ("X", "Y", "Z", "RX", "RY", "RZ")
 
 @pytest.fixture(scope="module")
 def sample():
-    job = jobs.load_job(JOB)
-    inp = stages.read_inputs(job)
-    st = stages.setup(inp)
+    job = load_job(JOB)
+    inp = read_inputs(job)
+    st = setup(inp)
     return inp, st
 
 
@@ -107,7 +110,7 @@ def test_an_undamped_shaft_passes_all_injected_power_to_the_hull(sample):
     inp, st0 = sample
     cfg = dict(inp.shaft_cfg, damping={"kind": "none"})
     undamped = replace(inp, shaft_model=shaftline.build(cfg, bearings="free"))
-    st = stages.setup(undamped)
+    st = setup(undamped)
     pf = power_flow(st.assembly, st.test_inputs)
     scale = np.abs(pf.injected).max(axis=0)
     assert np.all(np.abs(pf.dissipated) <= 1e-10 * scale), (np.abs(pf.dissipated) / scale).max()

@@ -8,10 +8,10 @@ import numpy as np
 import pandas as pd
 from job_stub import JobStub, two_dof_setup
 
-from hybridfbsm import stages
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.sweeps import sweep_study
 from hybridfbsm.report import Report
-from hybridfbsm.results import JobResult
-from hybridfbsm.validation import _sweep_section
+from hybridfbsm.report.sections.sweeps import _sweep_section
 
 
 def _rows_in_html(html: str) -> int:
@@ -37,7 +37,7 @@ def test_a_sweeps_every_peak_table_goes_to_its_csv_even_when_short(tmp_path):
     job = JobStub({"sweep": [{"name": "s", "bearing": "b", "directions": ["X"], "range": [1e5, 1e6], "n": 10,
                               "also": [], "input": "axial", "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
     res = JobResult(job)
-    res.sweeps = [stages.sweep_study(st, job, 0, {"axial": d_in})]
+    res.sweeps = [sweep_study(st, job, 0, {"axial": d_in})]
     rep = Report("sweep")
     _sweep_section(rep, res)
     page = rep.write(tmp_path / "out").read_text()

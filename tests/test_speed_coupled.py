@@ -9,11 +9,14 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hybridfbsm import hull, importers, shaftline, stages
+from hybridfbsm import hull, importers, shaftline
 from hybridfbsm.dofs import Dof
 from hybridfbsm.fe.lumped import offset_transform
-from hybridfbsm.jobs import load_job
-from hybridfbsm.results import JobResult
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.predict import predict
+from hybridfbsm.pipeline.stages.setup import setup
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
@@ -114,10 +117,10 @@ def _global_to_hull(d: Dof) -> Dof:
 def test_coupled_prediction_at_speed_equals_the_monolithic_model(tmp_path, hull_model, speed_rpm):
     job = load_job(write_job(tmp_path, hull_model, speed_rpm))
     res = JobResult(job)
-    res.inputs = stages.read_inputs(job)
+    res.inputs = read_inputs(job)
     assert res.inputs.shaft_model.speed_rpm == pytest.approx(speed_rpm)
-    res.setup = stages.setup(res.inputs)
-    pred = stages.predict(res).frf
+    res.setup = setup(res.inputs)
+    pred = predict(res).frf
     outs = [d if d.group == "shaft" else _global_to_hull(d) for d in pred.outputs]
     truth = monolithic_receptance(hull_model, speed_rpm, outs, list(pred.inputs))
     err = np.linalg.norm(pred.data - truth, axis=(1, 2)) / np.linalg.norm(truth, axis=(1, 2))
@@ -150,8 +153,8 @@ def test_sample_job_prediction_at_speed_zero_is_the_standstill_one(tmp_path):
         (tmp_path / name).write_text(body)
         job = load_job(tmp_path / name)
         res = JobResult(job)
-        res.inputs = stages.read_inputs(job)
-        res.setup = stages.setup(res.inputs)
-        preds.append(stages.predict(res).frf.data)
+        res.inputs = read_inputs(job)
+        res.setup = setup(res.inputs)
+        preds.append(predict(res).frf.data)
     assert "speed_rpm = 0.0" in b
     np.testing.assert_array_equal(preds[0], preds[1])

@@ -14,10 +14,14 @@ import numpy as np
 import pytest
 from job_stub import TWO_DOF, JobStub, two_dof_setup
 
-from hybridfbsm import FRF, stages
+from hybridfbsm import FRF
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
-from hybridfbsm.results import JobResult, Setup, SweepStudy, SweepTrack
+from hybridfbsm.pipeline.result import JobResult, Setup
+from hybridfbsm.pipeline.runner import STAGES
+from hybridfbsm.pipeline.stages.inputs import sha256
+from hybridfbsm.pipeline.stages.load_paths import load_paths
+from hybridfbsm.pipeline.stages.sweeps import SweepStudy, SweepTrack, sweep_study
 
 ROOT = Path(__file__).resolve().parents[1]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
@@ -46,9 +50,9 @@ def _compare(got, ref, where="summary"):
 
 @pytest.fixture(scope="module")
 def sample_run():
-    from hybridfbsm import jobs
+    from hybridfbsm.pipeline.runner import run
 
-    return jobs.run(JOB)
+    return run(JOB)
 
 
 def test_sample_job_summary_equals_the_stored_copy(sample_run):
@@ -58,9 +62,9 @@ def test_sample_job_summary_equals_the_stored_copy(sample_run):
     got = json.loads(json.dumps(_strict(res.summary()), default=lambda o: o.item()))
     ref = json.loads(REFERENCE.read_text())
     assert Path(got.pop("job")).name == Path(ref.pop("job")).name  # the folder of the checkout differs
-    assert got.pop("job_sha256") == stages.sha256(JOB)  # not stored: the sample job's comments may change
+    assert got.pop("job_sha256") == sha256(JOB)  # not stored: the sample job's comments may change
     _compare(got, ref)
-    assert set(res.timings) == {s.field for s in stages.STAGES}
+    assert set(res.timings) == {s.field for s in STAGES}
 
 
 def test_compare_catches_a_changed_number():
@@ -145,7 +149,7 @@ def test_load_paths_of_two_masses_against_the_closed_form():
                {"b": ["X", "Y"]})
     res = JobResult(_Job({"test": {"input_names": {"2:+X": "axial", "2:+Y": "lateral"}}}))
     res.setup, res.inputs = st, SimpleNamespace(freq=freq)
-    lp = stages.load_paths(res)
+    lp = load_paths(res)
     w2 = (2 * np.pi * freq) ** 2
     for j, k in enumerate(np.diag(K)):
         # force in the spring per unit force on the shaft mass: k m_h / (k (m_h + m_s) - w^2 m_h m_s)
@@ -165,7 +169,7 @@ def test_sweep_tracks_follow_the_closed_form_frequencies():
     m1, k1, m2 = TWO_DOF["m1"], TWO_DOF["k1"], TWO_DOF["m2"]
     job = _Job({"sweep": [{"name": "s", "bearing": "b", "directions": ["X"], "range": [1e5, 1e6], "n": 10,
                            "also": [], "input": "axial", "outputs": ["hull/1:+X", "shaft/2:+X"]}]})
-    sw = stages.sweep_study(st, job, 0, {"axial": d_in})
+    sw = sweep_study(st, job, 0, {"axial": d_in})
     assert isinstance(sw, SweepStudy) and len(sw.values) == 10
     for v, peaks in zip(sw.values, sw.peaks, strict=True):
         M, Kt = np.diag([m1, m2]), np.array([[k1 + v, -v], [-v, v]])

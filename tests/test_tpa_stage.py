@@ -11,12 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridfbsm import jobs, stages
 from hybridfbsm.cli import main
 from hybridfbsm.errors import ConfigError, DofMismatchError, FormatError, PoorlyPosedWarning
 from hybridfbsm.importers import operational as opio
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.runner import run_job
 from hybridfbsm.pipeline.stages import tpa
-from hybridfbsm.results import JobResult
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.load_paths import load_paths
+from hybridfbsm.pipeline.stages.setup import setup
 from hybridfbsm.tpa import force_error
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
@@ -25,16 +29,16 @@ JOB = SAMPLE / "shaft_hull_tpa_job.toml"
 
 @pytest.fixture(scope="module")
 def base():
-    job = jobs.load_job(JOB)
+    job = load_job(JOB)
     res = JobResult(job)
-    res.inputs = stages.read_inputs(job)
-    res.setup = stages.setup(res.inputs)
-    res.load_paths = stages.load_paths(res)
+    res.inputs = read_inputs(job)
+    res.setup = setup(res.inputs)
+    res.load_paths = load_paths(res)
     return res
 
 
 def _with(res, **tpa_keys):
-    res.job.spec["tpa"] = dict(jobs.load_job(JOB).spec["tpa"], **tpa_keys)
+    res.job.spec["tpa"] = dict(load_job(JOB).spec["tpa"], **tpa_keys)
     return res
 
 
@@ -133,7 +137,7 @@ def test_cli_and_report(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["rows"][0] == "91:+X"
     assert main(["tpa", str(SAMPLE / "shaft_hull_job.toml")]) == 2
     assert "has no [tpa] table" in capsys.readouterr().err
-    out = jobs.run_job(JOB, out_dir=tmp_path / "rep", progress=False).parent
+    out = run_job(JOB, out_dir=tmp_path / "rep", progress=False).parent
     html = (out / "report.html").read_text()
     assert "Transfer path analysis" in html and "tpa_contributions_0" in html
     assert (out / "figures" / "tpa_contributions_0.png").stat().st_size > 10_000

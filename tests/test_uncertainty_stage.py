@@ -17,10 +17,12 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from uncertainty_case import model  # noqa: E402
 
-from hybridfbsm import jobs, stage_uncertainty, stages  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.errors import ConfigError, DofMismatchError, FormatError  # noqa: E402
-from hybridfbsm.results import JobResult  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
+from hybridfbsm.pipeline.result import JobResult  # noqa: E402
+from hybridfbsm.pipeline.runner import STAGES, run_job  # noqa: E402
+from hybridfbsm.pipeline.stages import uncertainty as stage_uncertainty  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
@@ -97,9 +99,9 @@ def _job_with(tmp_path, table: str, name="job.toml", hull_file=None) -> Path:
 @pytest.fixture(scope="module")
 def sample_res():
     """The sample job's stages up to the sweeps (the uncertainty stage is run by each test)."""
-    job = jobs.load_job(SAMPLE / "shaft_hull_job.toml")
+    job = load_job(SAMPLE / "shaft_hull_job.toml")
     res = JobResult(job)
-    for s in stages.STAGES:
+    for s in STAGES:
         if s.field != "uncertainty":
             setattr(res, s.field, s.run(res))
     return res
@@ -199,16 +201,16 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     job = _job_with(tmp_path, '[uncertainty]\nmethod = "monte_carlo"\nn_averages = 5\n'
                               'coherence_file = "hull_measured.h5"\nscheduler = "tcp://127.0.0.1:9"')
     out = tmp_path / "report"
-    res = JobResult(jobs.load_job(job))
-    k = next(i for i, s in enumerate(stages.STAGES) if s.field == "uncertainty")
-    for s in stages.STAGES[:k]:
+    res = JobResult(load_job(job))
+    k = next(i for i, s in enumerate(STAGES) if s.field == "uncertainty")
+    for s in STAGES[:k]:
         setattr(res, s.field, s.run(res))
     t0 = time.perf_counter()
     with pytest.raises(unc.SchedulerError, match="127.0.0.1:9"):
-        stages.STAGES[k].run(res)
+        STAGES[k].run(res)
     assert time.perf_counter() - t0 < 8.0
     with pytest.raises(unc.SchedulerError, match="tcp://127.0.0.1:9"):
-        jobs.run_job(job, out, progress=False)
+        run_job(job, out, progress=False)
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
 
 

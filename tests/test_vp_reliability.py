@@ -4,11 +4,11 @@ import warnings
 import numpy as np
 import pytest
 
-from hybridfbsm import jobs
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import UnreliableDofWarning
 from hybridfbsm.frf import FRF
 from hybridfbsm.interface import Channel, VirtualPoint, _weighted_pinv, interface_modes
+from hybridfbsm.pipeline.runner import run
 from hybridfbsm.reliability import noise_weights, seat_reliability
 
 
@@ -84,7 +84,7 @@ def test_noise_weights_downweight_the_noisy_sensor():
 def test_sample_tilt_job_warns_on_the_noisy_thrust_seat_dofs():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = jobs.run("sample_data/shaft_hull_tilt_job.toml")
+        res = run("sample_data/shaft_hull_tilt_job.toml")
     msgs = [str(w.message) for w in caught if issubclass(w.category, UnreliableDofWarning)]
     assert msgs and all("thrust_bearing" in m and "thrust seat" in m for m in msgs)
     assert any("93:+RY" in m or "93:+RZ" in m or "93:+RX" in m for m in msgs)

@@ -10,10 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridfbsm import jobs, stages
 from hybridfbsm import uncertainty as unc
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.result import JobResult
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+from hybridfbsm.pipeline.stages.predict import predict
+from hybridfbsm.pipeline.stages.setup import setup
 from hybridfbsm.reliability import noise_weights
-from hybridfbsm.results import JobResult
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_data"
@@ -29,9 +32,9 @@ def weighted(tmp_path_factory):
     text = text.replace("impacts = [311,", 'weights = "noise"\nimpacts = [311,')
     path = tmp_path_factory.mktemp("noise") / "job.toml"
     path.write_text(text)
-    job = jobs.load_job(path)
-    inp = stages.read_inputs(job)
-    return inp, stages.setup(inp)
+    job = load_job(path)
+    inp = read_inputs(job)
+    return inp, setup(inp)
 
 
 def _hand_pinv(channels, centre, w):
@@ -69,7 +72,7 @@ def test_uncertainty_nominal_equals_the_prediction_with_noise_weights(weighted):
     inp, st = weighted
     res = JobResult(inp.job)
     res.inputs, res.setup = inp, st
-    pred = stages.predict(res).frf
+    pred = predict(res).frf
     model = unc.HybridModel.from_setup(inp, st)
     nominal = model.couple([d.full_label for d in pred.outputs], [d.full_label for d in pred.inputs],
                            kind=pred.kind)
