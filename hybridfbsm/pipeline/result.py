@@ -103,6 +103,16 @@ class Setup:
 
 
 
+def sweeps_summary(sweeps: list) -> dict:
+    """``sweeps`` (each study's table as records) and ``sweep_condition``; {} without sweeps."""
+    if not sweeps:
+        return {}
+    return {"sweeps": {s.name: s.to_frame().to_dict(orient="records") for s in sweeps},
+            "sweep_peaks_hz": {s.name: [np.atleast_1d(p).tolist() for p in s.peaks] for s in sweeps},
+            "sweep_condition": {s.name: {f"{v:.3g}": c for v, (c, _) in s.condition.items()} for s in sweeps}}
+
+
+
 # ----------------------------------------------------------------------------- the whole job
 @dataclass
 class JobResult:
@@ -151,8 +161,6 @@ class JobResult:
                      self.uncertainty):
             if part is not None:
                 out.update(part.summary())
-        from .stages.sweeps import sweeps_summary
-
         out.update(sweeps_summary(self.sweeps or []))
         if self.identify is not None:
             out.update(self.identify.summary())

@@ -9,7 +9,7 @@ import numpy as np
 from ...coupling import Assembly, Connector
 from ...dofs import Dof
 from ...errors import ConfigError, IllConditionedWarning
-from ..result import JobResult, Setup
+from ..result import JobResult, Setup, sweeps_summary  # noqa: F401  (sweeps_summary: the sweeps' part of summary.json)
 from .bearings import _row_stiffness, _with_row_stiffness
 
 #: least share of the swept values a peak track must cover to be reported
@@ -130,15 +130,6 @@ def draw_sweep(values, labelled, peaks, *, xlabel, title="", ax=None):
         axes.semilogx(xs, ys, ".", color="0.6", ms=4, zorder=0, label="peaks at each value")
         axes.legend(fontsize=7, ncol=2)
     return fig
-
-
-def sweeps_summary(sweeps: list[SweepStudy]) -> dict:
-    """``sweeps`` (each study's table as records) and ``sweep_condition``; {} without sweeps."""
-    if not sweeps:
-        return {}
-    return {"sweeps": {s.name: s.to_frame().to_dict(orient="records") for s in sweeps},
-            "sweep_peaks_hz": {s.name: [np.atleast_1d(p).tolist() for p in s.peaks] for s in sweeps},
-            "sweep_condition": {s.name: {f"{v:.3g}": c for v, (c, _) in s.condition.items()} for s in sweeps}}
 
 
 def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
