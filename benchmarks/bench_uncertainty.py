@@ -34,10 +34,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hybridfbsm import importers, jobs  # noqa: E402
+from hybridfbsm import importers  # noqa: E402
 from hybridfbsm import uncertainty as unc  # noqa: E402
 from hybridfbsm.coupling import Assembly, Substructure  # noqa: E402
 from hybridfbsm.interface import apply_virtual_points  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
+from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
+from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,9 +52,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
-    inp = jobs.read_inputs(job)
-    st = jobs.setup(inp)
+    job = load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
+    inp = read_inputs(job)
+    st = setup(inp)
     h5 = importers.read(ROOT / "sample_data" / "hull_measured.h5").band(inp.freq[0], inp.freq[-1])
     h5 = h5.sel(outputs=inp.hull_frf.outputs.labels, inputs=inp.hull_frf.inputs.labels)
     measured = inp.hull_frf.replace(coherence=h5.coherence)

@@ -50,7 +50,7 @@ class Export:
     def write(self, folder, uncertainty=None) -> list[Path]:
         """Write predicted.uff, predicted.h5 and bearing_forces.csv into ``folder``; returns the paths.
 
-        With ``uncertainty`` (the job's :class:`~hybridfbsm.results_uncertainty.UncertaintyResult`),
+        With ``uncertainty`` (the job's :class:`~hybridfbsm.pipeline.stages.uncertainty.UncertaintyResult`),
         predicted.h5 gets the bands per value and the two frequency-band CSVs are written too.
         """
         from . import importers

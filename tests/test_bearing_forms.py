@@ -17,12 +17,13 @@ import fe_helpers as fe
 import numpy as np
 import pytest
 
-from hybridfbsm import shaftline, stages
+from hybridfbsm import shaftline
 from hybridfbsm.coupling import Assembly, Connector, Substructure
 from hybridfbsm.dofs import Dof
 from hybridfbsm.errors import ConfigError, GridError
 from hybridfbsm.fe import ModelBuilder, circular_section
 from hybridfbsm.fe.lumped import offset_transform
+from hybridfbsm.pipeline.stages.bearings import _bearing_connector, neglected_by_translations_only
 from hybridfbsm.shaftline.bearing_table import read_table
 
 FREQ = np.linspace(3.0, 300.0, 60)
@@ -222,8 +223,8 @@ def test_rotational_rows_on_a_3_dof_virtual_point_are_refused():
     spec = shaftline.connectors(tilt_config())[0]
     with pytest.raises(ConfigError, match=r"connection 'stern_bearing': the bearing acts in \['RX', 'RY', 'RZ'\].*"
                                           r"hull node 91 has 3 DOFs"):
-        stages._bearing_connector(spec, 91, FREQ, vp_dofs=3)
-    con, dirs, _ = stages._bearing_connector(spec, 91, FREQ, translations_only=True, vp_dofs=3)
+        _bearing_connector(spec, 91, FREQ, vp_dofs=3)
+    con, dirs, _ = _bearing_connector(spec, 91, FREQ, translations_only=True, vp_dofs=3)
     assert dirs == ["X", "Y", "Z"] and con.size == 3
-    text = stages.neglected_by_translations_only(spec, FREQ)
+    text = neglected_by_translations_only(spec, FREQ)
     assert "RX" in text and "K[RY,RY] = 6" in text and "neglects" in text

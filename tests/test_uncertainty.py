@@ -230,11 +230,14 @@ def test_dask_local_cluster_equals_local_run(synthetic):
 
 # -------------------------------------------------------------- sample data
 def test_sample_job_monte_carlo_agrees_with_linear():
-    from hybridfbsm import importers, jobs
+    from hybridfbsm import importers
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+    from hybridfbsm.pipeline.stages.setup import setup
 
-    job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
-    inp = jobs.read_inputs(job)
-    st = jobs.setup(inp)
+    job = load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
+    inp = read_inputs(job)
+    st = setup(inp)
     full = unc.HybridModel.from_setup(inp, st)
     # coherence from the HDF5 copy of the same measurement, matched by channel
     h5 = importers.read(ROOT / "sample_data" / "hull_measured.h5").band(inp.freq[0], inp.freq[-1])

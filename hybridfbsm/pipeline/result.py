@@ -119,7 +119,7 @@ class JobResult:
     """Every stage's result of one job run; a stage not run yet is None.
 
     A new stage adds a field here and an entry to
-    :data:`hybridfbsm.stages.STAGES`. ``timings`` holds the seconds each
+    :data:`hybridfbsm.pipeline.runner.STAGES`. ``timings`` holds the seconds each
     stage took.
     """
 

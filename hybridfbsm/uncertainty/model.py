@@ -64,8 +64,8 @@ class HybridModel:
 
         Parameters
         ----------
-        inputs : hybridfbsm.jobs.Inputs
-        setup : hybridfbsm.jobs.Setup
+        inputs : hybridfbsm.pipeline.result.Inputs
+        setup : hybridfbsm.pipeline.result.Setup
         name : str
             Name of the measured substructure in the job's assembly.
         """

@@ -23,7 +23,7 @@ from hybridfbsm.pipeline.stages.reliability import reliability
 from hybridfbsm.pipeline.stages.setup import setup
 from hybridfbsm.pipeline.stages.sweeps import sweeps
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data"
 N_CASES = 200
 _ODD = [None, True, -1, 0, 0.0, -1e300, 1e300, float("nan"), float("inf"), "", "x", "101.5", 101.5, [], [1],
         ["a", "b"], [0.0, -0.25], [1e9, 1e7], {}, {"a": 1}, [[1, 2]], 2**63 - 1]

@@ -19,7 +19,7 @@ from hybridfbsm.pipeline.stages.setup import _shaft_dof, setup
 from hybridfbsm.pipeline.stages.sweeps import sweep_study
 from hybridfbsm.report import MANIFEST, Report, check_target
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
 
 

@@ -23,7 +23,7 @@ from hybridfbsm.pipeline.stages.inputs import sha256
 from hybridfbsm.pipeline.stages.load_paths import load_paths
 from hybridfbsm.pipeline.stages.sweeps import SweepStudy, SweepTrack, sweep_study
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
 REFERENCE = ROOT / "tests" / "data" / "sample_summary_reference.json"
 

@@ -18,7 +18,7 @@ import pytest
 
 from hybridfbsm.pipeline.runner import run_job
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_data"
 JOURNAL = "speed_rpm,k_yy,k_zz\n300,1.0e7,1.0e7\n1200,1.2e7,1.2e7\n"  # near the sample's 1.1e7 N/m
 

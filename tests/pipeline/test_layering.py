@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parents[1] / "hybridfbsm"
+PKG = Path(__file__).resolve().parents[2] / "hybridfbsm"
 
 #: the old flat modules kept as shims for one release (CHANGELOG.md): only users import them
 SHIMS = {f"hybridfbsm.{m}" for m in ("stages", "stage_inputs", "stage_uncertainty", "stage_bearings", "results",

@@ -14,7 +14,7 @@ from hybridfbsm.errors import ConfigError
 from hybridfbsm.operation import DEFAULT_MARGIN, OperationSettings, parse_operation
 from hybridfbsm.pipeline.stages.campbell import directional, identify_at_speed
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data"
 JOB = SAMPLE / "shaft_hull_speed_job.toml"
 
 

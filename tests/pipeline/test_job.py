@@ -17,7 +17,7 @@ from hybridfbsm.pipeline import runner
 from hybridfbsm.pipeline.runner import run_job
 from hybridfbsm.pipeline.stages.sweeps import sweep_study
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
 
 

@@ -23,7 +23,7 @@ from hybridfbsm.pipeline.stages.inputs import read_inputs
 from hybridfbsm.pipeline.stages.power import PowerFlow, power_flow
 from hybridfbsm.pipeline.stages.setup import setup
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 JOB = ROOT / "sample_data" / "shaft_hull_job.toml"
 SEATS = {"stern_bearing": 91, "intermediate_bearing": 92, "thrust_bearing": 93}
 AXES = ("X", "Y", "Z", "RX", "RY", "RZ")

@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parents[1]))
 from uncertainty_case import model  # noqa: E402
 
 from hybridfbsm import uncertainty as unc  # noqa: E402
@@ -24,7 +24,7 @@ from hybridfbsm.pipeline.result import JobResult  # noqa: E402
 from hybridfbsm.pipeline.runner import STAGES, run_job  # noqa: E402
 from hybridfbsm.pipeline.stages import uncertainty as stage_uncertainty  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_data"
 OUTS = ("hull/4:+X", "shaft/12:+Z", "hull/4:-Y")
 INS = ("shaft/12:+X", "hull/4:+Z")
@@ -240,7 +240,7 @@ def test_peak_and_share_bands_from_one_set_of_draws_equal_the_two_apart(syntheti
 def _close(a, b, where="summary"):
     """Equal structure, strings and ints; floats to 1e-7 (relative).
 
-    1e-7 as in tests/test_stages.py: the BLAS thread count changes the order of sums, and the
+    1e-7 as in tests/pipeline/test_runner.py: the BLAS thread count changes the order of sums, and the
     modal figures behind the per-mode bands move by about 1e-9 between one and several threads.
     """
     if isinstance(a, dict):
@@ -278,7 +278,7 @@ def test_stage_started_in_a_worker_equals_the_stored_summary(sample_res, monkeyp
             there = stage_uncertainty.finish(sample_res, future)
     finally:
         pool.shutdown()
-    # the summary stored from the stage run in its turn (tests/test_stages.py compares the whole job's)
+    # the summary stored from the stage run in its turn (tests/pipeline/test_runner.py compares the whole job's)
     ref = json.loads((ROOT / "tests" / "data" / "sample_summary_reference.json").read_text())["uncertainty"]
     got = json.loads(json.dumps(_strict(there.summary()["uncertainty"]), default=lambda o: o.item()))
     _close(got, ref)

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 import pyuff
 
-from hybridfbsm import importers, jobs, report
+from hybridfbsm import importers, report
 from hybridfbsm.errors import UnreliableDofWarning
+from hybridfbsm.pipeline.runner import run
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     with pytest.warns(UnreliableDofWarning, match="thrust seat"):
-        res = jobs.run("sample_data/shaft_hull_tilt_job.toml")
+        res = run("sample_data/shaft_hull_tilt_job.toml")
     out = tmp_path_factory.mktemp("rep") / "report"
     report.render(res, out, workers=1)
     return res, out

@@ -10,14 +10,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hybridfbsm import importers, jobs
+from hybridfbsm import importers
+from hybridfbsm.pipeline.runner import run
 
-JOB = Path(__file__).resolve().parents[1] / "sample_data" / "shaft_hull_job.toml"
+JOB = Path(__file__).resolve().parents[2] / "sample_data" / "shaft_hull_job.toml"
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    res = jobs.run(JOB)
+    res = run(JOB)
     out = tmp_path_factory.mktemp("export")
     paths = res.export.write(out, res.uncertainty)
     return res, out, paths
