@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: wall-time target of the whole sample job (issue 8), s
 TARGET_S = 8.0
 
-#: bench line -> stage fields of hybridfbsm.stages.STAGES it sums
+#: bench line -> stage fields of hybridfbsm.pipeline.runner.STAGES it sums
 _SPLIT = {"read": ["inputs"], "virtual points": ["setup"], "couple": ["prediction"],
           "peaks": ["peaks", "correlation", "load_paths"], "modal identification": ["modes"],
           "power flow, operating response": ["power", "operate"],
@@ -67,7 +67,7 @@ def main():
     if missed:  # a new stage: count it, and say so
         split["other stages (" + ", ".join(sorted(missed)) + ")"] = sum(res.timings[f] for f in missed)
     compute = sum(split.values())
-    print(f"import hybridfbsm.jobs  {t_import:7.3f} s")
+    print(f"import pipeline.runner {t_import:7.3f} s")
     for k, v in split.items():
         print(f"{k:<22s} {v:7.3f} s")
     print(f"{'compute (sum)':<22s} {compute:7.3f} s")

@@ -136,7 +136,7 @@ class JobResult:
     sweeps: list | None = None
     reliability: object | None = None   # hybridfbsm.reliability.ReliabilityResult
     export: object | None = None        # hybridfbsm.export.Export
-    uncertainty: object | None = None  # results_uncertainty.UncertaintyResult
+    uncertainty: object | None = None  # pipeline.stages.uncertainty.UncertaintyResult
     identify: object | None = None  # bearing_id.IdentifyResult when the job has [[identify]]
     tpa: object | None = None  # pipeline.stages.tpa.TPAResult when the job has [tpa]
     campbell: object | None = None  # pipeline.stages.campbell.CampbellResult when the job has [operation]

@@ -106,7 +106,7 @@ def read_inputs(job) -> Inputs:
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
     unc = job.table("uncertainty")
-    weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as stage_uncertainty.settings
+    weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as pipeline.stages.uncertainty.settings
     name = unc.get("coherence_file")
     if unc and unc.get("enabled", True) and weighting and isinstance(name, str):  # read and checked in its stage
         coherence = (job.base / name).resolve()
