@@ -20,6 +20,7 @@ if TYPE_CHECKING:  # annotations only
     from .stages.modal import ModalResult
     from .stages.peaks import PeakResult
     from .stages.predict import Prediction
+    from .stages.sweeps import SweepStudy
 
 
 # ----------------------------------------------------------------------------- inputs and setup
@@ -103,7 +104,7 @@ class Setup:
 
 
 
-def sweeps_summary(sweeps: list) -> dict:
+def sweeps_summary(sweeps: list[SweepStudy]) -> dict:
     """``sweeps`` (each study's table as records) and ``sweep_condition``; {} without sweeps."""
     if not sweeps:
         return {}
