@@ -128,7 +128,7 @@ def test_a_virtual_point_centre_typo_names_the_point_and_the_distance(tmp_path):
 # ----------------------------------------------------------------------------- item 7: n_samples of "linear"
 def test_n_samples_sets_the_draws_of_a_linear_job(monkeypatch):
     """``n_samples`` reaches the first-order peak and share bands (60 draws were fixed in the code)."""
-    from hybridfbsm.pipeline.stages import uncertainty
+    from hybridfbsm import uncertainty
     from hybridfbsm.pipeline.stages import uncertainty as stage_uncertainty
 
     seen = []
