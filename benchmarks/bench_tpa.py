@@ -12,7 +12,10 @@ on both the FRFs and the responses:
     ratio (b) / (a) (issue 24 asks for >= 20);
 (c) the bare minimum per line, ``numpy.linalg.lstsq`` (forces only: no
     regularisation, no variance): ratio (c) / (a), for scale;
-(d) plain least squares (no regularisation, no variances), batched and line by line.
+(d) plain least squares (no regularisation, no variances), batched and line by line;
+(e) the floor: the batched ``eigh`` of the 400 Gram matrices ``H^H H`` alone (every singular value and
+    right vector of every line, which the truncated SVD with GCV needs), and the ceiling of (b)/(a) it
+    sets: (b)/(e).
 Checks: (a) and (b) give the same forces (1e-10). Peak memory: tracemalloc's
 peak of (a) and the process's resident high-water mark.
 """
@@ -67,6 +70,9 @@ def main(argv=None):
     t_plain, _ = best(lambda: invert(H, a), args.repeat)
     t_plain_loop, _ = best(lambda: [invert(H[k:k + 1], a[k:k + 1]) for k in range(n_l)], max(1, args.repeat // 2))
     t_lstsq, _ = best(lambda: invert_loop(H, a), args.repeat)
+    G = H.conj().transpose(0, 2, 1) @ H
+    t_eigh, _ = best(lambda: np.linalg.eigh(G), args.repeat)
+    t_gram, _ = best(lambda: H.conj().transpose(0, 2, 1) @ H, args.repeat)
     tracemalloc.start()
     invert(H, a, **kw)
     peak = tracemalloc.get_traced_memory()[1]
@@ -82,6 +88,9 @@ def main(argv=None):
     print(f"(d) plain least squares (no regularisation, no variance): batched {t_plain * 1e3:.2f} ms, line by line "
           f"{t_plain_loop * 1e3:.2f} ms: ratio {t_plain_loop / t_plain:.1f}x; lstsq loop / batched "
           f"{t_lstsq / t_plain:.1f}x")
+    print(f"(e) floor: batched eigh of the Gram matrices {t_eigh * 1e3:.2f} ms ({t_eigh / n_l * 1e6:.0f} us per line; "
+          f"the Gram products {t_gram * 1e3:.2f} ms): ceiling of (b)/(a) = (b)/(e) = {t_loop / t_eigh:.1f}x; "
+          f"(a) spends {t_eigh / t_batch:.0%} of its time in it")
     print(f"max |(b) - (a)| / max |F| = {same:.2e}; peak traced memory of (a) {peak / 1e6:.1f} MB; "
           f"process high-water mark {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3:.0f} MB")
     assert same < 1e-10

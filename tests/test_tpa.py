@@ -194,3 +194,20 @@ def test_batched_decomposition_against_numpy_svd():
     assert 1e7 > GRAM_MAX_CONDITION
     np.testing.assert_allclose((U * s[:, None, :]) @ Vh, H, atol=1e-12 * np.abs(H).max())
     np.testing.assert_allclose(U.conj().transpose(0, 2, 1) @ U, np.broadcast_to(np.eye(5), (3, 5, 5)), atol=1e-9)
+
+
+def test_lcurve_choice_does_not_follow_rounding_noise():
+    # lambda far below s_min: the L-curve stands still and its curvature is rounding noise (1/eps); the rule must
+    # pick the same corner when the data change at 1e-13
+    rng = np.random.default_rng(1)
+    n_l, n_c, n_r = 50, 30, 7
+    H = rng.standard_normal((n_l, n_c, n_r)) + 1j * rng.standard_normal((n_l, n_c, n_r))
+    U, s, Vh = np.linalg.svd(H, full_matrices=False)
+    s = s * np.geomspace(1, 1e-6, n_r)[None, :] ** rng.uniform(0, 1, (n_l, 1))   # condition 1 to 1e6
+    H = (U * s[:, None, :]) @ Vh
+    a = np.einsum("lcr,lr->lc", H, _cn(rng, (n_l, n_r))) + 0.01 * _cn(rng, (n_l, n_c))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PoorlyPosedWarning)
+        r1 = invert(H, a, method="tikhonov", parameter="lcurve")
+        r2 = invert(H, a * (1 + 1e-13 * _cn(rng, a.shape)), method="tikhonov", parameter="lcurve")
+    np.testing.assert_allclose(r2.parameter, r1.parameter, rtol=1e-6)

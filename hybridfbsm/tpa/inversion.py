@@ -100,30 +100,51 @@ class Inversion:
 GRAM_MAX_CONDITION = 1e4
 
 
-def _svd(H: np.ndarray):
-    """Thin SVD of every line's matrix (n_l, n_c, n_r), largest singular value first.
+def _decompose(H: np.ndarray, Hc: np.ndarray | None = None):
+    """Singular values and right singular vectors of every line's matrix (n_l, n_c, n_r), largest first.
 
     For a tall matrix (n_c >= n_r) through the Gram matrix: one stacked product ``H^H H`` and one batched
-    ``eigh`` of n_r x n_r matrices (LAPACK's SVD of the tall matrices costs 5-10x more), ``s = sqrt(w)``,
-    ``U = H V / s``. Squaring costs accuracy as ``eps cond^2``; lines above :data:`GRAM_MAX_CONDITION`
-    are recomputed by ``numpy.linalg.svd`` (batched over those lines only).
+    ``eigh`` of n_r x n_r matrices (LAPACK's SVD of the tall matrices costs 2-3x more), ``s = sqrt(w)``.
+    The left vectors ``U = H V / s`` are not formed: every use of ``U^H`` goes through
+    ``diag(1/s) V^H H^H``. Squaring costs accuracy as ``eps cond^2``; lines above
+    :data:`GRAM_MAX_CONDITION` are recomputed by ``numpy.linalg.svd`` (batched over those lines only), whose
+    ``U`` is returned for them. ``Hc`` is ``H.conj()`` if the caller has it (saves a copy of the size of H).
+
+    Returns
+    -------
+    s : (n_l, k) float
+    V : (n_l, n_r, k) complex
+    svd_lines : (n_b,) int
+        Lines decomposed by a true SVD (all lines for a wide matrix).
+    U_svd : (n_b, n_c, k) complex
+        Their left singular vectors.
     """
     n_l, n_c, n_r = H.shape
     if n_c < n_r:
-        return np.linalg.svd(H, full_matrices=False)
-    Hh = H.conj().transpose(0, 2, 1)
-    w, V = np.linalg.eigh(Hh @ H)
+        U, s, Vh = np.linalg.svd(H, full_matrices=False)
+        return s, Vh.conj().transpose(0, 2, 1), np.arange(n_l), U
+    Hc = H.conj() if Hc is None else Hc
+    w, V = np.linalg.eigh(Hc.transpose(0, 2, 1) @ H)
     # largest first; contiguous, as matmul on reversed (negative-stride) views leaves BLAS (3x slower here)
     w, V = np.maximum(w[:, ::-1], 0.0), np.ascontiguousarray(V[:, :, ::-1])
     s = np.sqrt(w)
     with np.errstate(divide="ignore", invalid="ignore"):
-        U = (H @ V) * np.where(s > 0, 1.0 / s, 0.0)[:, None, :]
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
-    Vh = V.conj().transpose(0, 2, 1)
     bad = np.flatnonzero(~(cond <= GRAM_MAX_CONDITION))
+    U_bad = np.zeros((0, n_c, n_r), complex)
     if bad.size:
-        U[bad], s[bad], Vh[bad] = np.linalg.svd(H[bad], full_matrices=False)
-    return U, s, Vh
+        U_bad, s[bad], Vh = np.linalg.svd(H[bad], full_matrices=False)
+        V[bad] = Vh.conj().transpose(0, 2, 1)
+    return s, V, bad, U_bad
+
+
+def _svd(H: np.ndarray):
+    """Thin SVD ``U, s, V^H`` of every line's matrix from :func:`_decompose` (``U = H V / s`` on Gram lines)."""
+    s, V, bad, U_bad = _decompose(H)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        U = (H @ V) * np.where(s > 0, 1.0 / s, 0.0)[:, None, :]
+    U[bad] = U_bad
+    return U, s, V.conj().transpose(0, 2, 1)
 
 
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -151,21 +172,37 @@ def _filters(s: np.ndarray, lam: np.ndarray, method: str) -> np.ndarray:
 def _choose(s, beta, perp2, n_c, method, rule) -> np.ndarray:
     """Lambda per line by GCV or the L-curve, on a log grid (all lines and grid values at once)."""
     lam = _grid(s)
-    phi = _filters(s, lam, method)                                   # (n_l, n_g, k)
-    b2 = np.abs(beta)[:, None, :] ** 2
-    res2 = ((1 - phi) ** 2 * b2).sum(-1) + perp2[:, None]
-    if rule == "gcv":
+    b2 = np.abs(beta) ** 2
+    if method == "tsvd":
+        # s is sorted: a trial lambda keeps the first n_kept values, so both norms are cumulative sums
+        kept = (s[:, None, :] >= lam[:, :, None]).sum(-1)           # (n_l, n_g)
+        zero = np.zeros((len(s), 1))
+        tail = np.concatenate([np.cumsum(b2[:, ::-1], -1)[:, ::-1], zero], -1)   # sum over i >= k
+        res2 = np.take_along_axis(tail, kept, 1) + perp2[:, None]
+        dof = n_c - kept
+    else:
+        phi = _filters(s, lam, method)                               # (n_l, n_g, k)
+        res2 = ((1 - phi) ** 2 * b2[:, None, :]).sum(-1) + perp2[:, None]
         dof = n_c - phi.sum(-1)
+    if rule == "gcv":
         with np.errstate(divide="ignore", invalid="ignore"):
             g = np.where(dof > 0.5, res2 / np.maximum(dof, 1e-12) ** 2, np.inf)
         return lam[np.arange(len(s)), np.argmin(g, axis=1)]
-    sol2 = (phi ** 2 * b2 / np.maximum(s[:, None, :], 1e-300) ** 2).sum(-1)
+    if method == "tsvd":
+        x2 = b2 / np.maximum(s, 1e-300) ** 2
+        sol2 = np.take_along_axis(np.concatenate([zero, np.cumsum(x2, -1)], -1), kept, 1)   # sum over i < k
+    else:
+        sol2 = (phi ** 2 * b2[:, None, :] / np.maximum(s[:, None, :], 1e-300) ** 2).sum(-1)
     x, y = 0.5 * np.log(np.maximum(res2, 1e-300)), 0.5 * np.log(np.maximum(sol2, 1e-300))
     # curvature is a property of the curve: the grid index (uniform in log lambda) serves as its parameter
     dx, dy = np.gradient(x, axis=1), np.gradient(y, axis=1)
     ddx, ddy = np.gradient(dx, axis=1), np.gradient(dy, axis=1)
     kappa = (dx * ddy - ddx * dy) / np.maximum((dx ** 2 + dy ** 2) ** 1.5, 1e-300)
     kappa[:, [0, -1]] = -np.inf                                      # the ends have one-sided derivatives
+    # where the curve stands still (lambda far below s_min or above s_max) its derivatives are rounding noise and
+    # their curvature ~ 1/noise: only points moving at least 1e-3 of the line's fastest count
+    speed = np.hypot(dx, dy)
+    kappa[speed < 1e-3 * speed.max(axis=1, keepdims=True)] = -np.inf
     return lam[np.arange(len(s)), np.argmax(kappa, axis=1)]
 
 
@@ -214,8 +251,14 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
             raise ConfigError(f"tpa: parameter {parameter!r} is neither a rule {RULES} nor a number")
     elif not (np.isfinite(parameter) and parameter >= 0):
         raise ConfigError(f"tpa: a fixed parameter must be a number >= 0 (relative to s_max), got {parameter!r}")
-    U, s, Vh = _svd(H)                                               # batched over every line
-    beta = (a.conj()[:, None, :] @ U)[:, 0, :].conj()                # U^H a, conjugating the small arrays only
+    Hc = H.conj()
+    s, V, svd_lines, U_svd = _decompose(H, Hc)                       # batched over every line
+    with np.errstate(divide="ignore"):
+        inv_s = np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    # U^H a = diag(1/s) V^H H^H a on the Gram lines: stacked matrix-vector products, no U
+    beta = ((a[:, None, :] @ Hc) @ V.conj())[:, 0, :] * inv_s
+    if svd_lines.size:
+        beta[svd_lines] = (a[svd_lines].conj()[:, None, :] @ U_svd)[:, 0, :].conj()
     perp2 = np.maximum((np.abs(a) ** 2).sum(-1) - (np.abs(beta) ** 2).sum(-1), 0.0)   # part outside range(H)
     smax = s[:, 0]
     if method == "none":
@@ -230,28 +273,30 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
         lam = float(parameter) * smax
         phi = _filters(s, lam, method)
         rule = "fixed"
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.where(phi > 0, phi / s, 0.0)                          # (n_l, k)
-    V = Vh.conj().transpose(0, 2, 1)
+    g = phi * inv_s                                                  # (n_l, k)
     F = _mv(V, g * beta)
     norm_a2 = (np.abs(a) ** 2).sum(-1)
     res2 = (np.abs(a - _mv(H, F)) ** 2).sum(-1)                       # direct: U^H a would cancel to 1e-8
     residual = np.sqrt(res2 / np.where(norm_a2 > 0, norm_a2, 1.0))
     P = None
     if a_var is not None or H_var is not None or keep_pinv:          # regularised inverse (n_l, n_r, n_c)
-        Pc = (V.conj() * g[:, None, :]) @ U.transpose(0, 2, 1)        # conj(P): no copy of the large U
-        P2 = np.abs(Pc) ** 2
-        P = Pc.conj() if keep_pinv else None
+        # P = V diag(phi/s) U^H = (V diag(phi/s^2) V^H) H^H: one small product and one of the size of H
+        M = (V * (g * inv_s)[:, None, :]) @ V.conj().transpose(0, 2, 1)
+        P = M @ Hc.transpose(0, 2, 1)
+        if svd_lines.size:
+            P[svd_lines] = (V[svd_lines] * g[svd_lines, None, :]) @ U_svd.conj().transpose(0, 2, 1)
+        P2 = np.abs(P)
+        P2 *= P2                                                     # |P|^2: one temporary of the size of P
     v_a = _mv(P2, np.asarray(a_var, float)) if a_var is not None else np.zeros(F.shape)
     v_h = _mv(P2, _mv(np.asarray(H_var, float), np.abs(F) ** 2)) if H_var is not None else np.zeros(F.shape)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, smax / s[:, -1], np.inf)
-    msgs = _warn(Vh, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
+    msgs = _warn(V, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
     return Inversion(F, v_h, v_a, s, cond, n_c / n_r, lam / np.where(smax > 0, smax, 1.0), phi.sum(-1), residual,
                      phi, method, rule, msgs, P if keep_pinv else None)
 
 
-def _warn(Vh, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, method) -> list[str]:
+def _warn(V, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, method) -> list[str]:
     """One PoorlyPosedWarning for a low ratio, one per run of ill-conditioned lines (naming rows and lines)."""
     rows = list(row_names) if row_names is not None else [f"row {j + 1}" for j in range(n_r)]
     lines = list(line_names) if line_names is not None else [f"line {k + 1}" for k in range(len(cond))]
@@ -262,7 +307,7 @@ def _warn(Vh, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition,
     bad = np.flatnonzero(~(cond <= max_condition))
     if bad.size:
         worst = int(bad[np.argmax(np.where(np.isfinite(cond[bad]), cond[bad], np.finfo(float).max))])
-        weak = np.abs(Vh[worst, -1])                                 # rows in the weakest force direction
+        weak = np.abs(V[worst, :, -1])                               # rows in the weakest force direction
         names = [rows[j] for j in np.argsort(-weak) if weak[j] > 0.3] or [rows[int(np.argmax(weak))]]
         shown = "; ".join(lines[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
         fix = "" if method != "none" else "; use regularisation (tsvd or tikhonov)"
