@@ -211,3 +211,24 @@ def test_lcurve_choice_does_not_follow_rounding_noise():
         r1 = invert(H, a, method="tikhonov", parameter="lcurve")
         r2 = invert(H, a * (1 + 1e-13 * _cn(rng, a.shape)), method="tikhonov", parameter="lcurve")
     np.testing.assert_allclose(r2.parameter, r1.parameter, rtol=1e-6)
+
+
+def test_blocks_of_lines_agree_with_line_by_line():
+    from hybridfbsm.tpa.inversion import BLOCK
+
+    rng, H, F, a = _system(n_l=2 * BLOCK + 7, n_c=12, n_r=5, seed=11)     # three blocks, the last one short
+    U, s, Vh = np.linalg.svd(H[BLOCK + 3], full_matrices=False)
+    H[BLOCK + 3] = (U * np.geomspace(1.0, 1e-7, 5)) @ Vh                # second block: a true SVD (condition 1e7)
+    a = np.einsum("lcr,lr->lc", H, F) + 1e-3 * _cn(rng, a.shape)
+    H_var, a_var = (0.01 * np.abs(H)) ** 2, np.full(a.shape, 1e-6)
+    names = [f"line {k}" for k in range(len(H))]
+    kw = dict(method="tsvd", parameter="gcv", keep_pinv=True)
+    with pytest.warns(PoorlyPosedWarning, match=rf"1 of {len(H)} lines \(line {BLOCK + 3}\)"):
+        r = invert(H, a, H_var=H_var, a_var=a_var, line_names=names, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PoorlyPosedWarning)
+        one = [invert(H[k:k + 1], a[k:k + 1], H_var=H_var[k:k + 1], a_var=a_var[k:k + 1], **kw) for k in range(len(H))]
+    for name in ("forces", "var_from_frf", "var_from_data", "singular", "parameter", "effective_rank", "pinv"):
+        np.testing.assert_allclose(getattr(r, name), np.concatenate([getattr(o, name) for o in one]), rtol=1e-12,
+                                   atol=0, err_msg=name)
+    assert r.effective_rank[BLOCK + 3] < 5 and r.pinv.shape == (len(H), 5, 12)

@@ -17,9 +17,10 @@ largest singular value) or chosen by
   ``(log ||a - H F||, log ||F||)``.
 
 Both are evaluated for every line and grid value at once from ``U^H a``
-(no second decomposition). The decomposition itself is batched: the Gram
-matrices' eigenvalues for well-conditioned lines, a true SVD for the others
-(:func:`_svd`). Variances are first order: ``Var F_r = sum_c |P_rc|^2
+(no second decomposition). The decomposition itself is batched (blocks of
+:data:`BLOCK` lines): the Gram matrices' eigenvalues for well-conditioned
+lines, a true SVD for the others (:func:`_decompose`); ``U`` is not formed on
+the Gram lines (``U^H = diag(1/s) V^H H^H``). Variances are first order: ``Var F_r = sum_c |P_rc|^2
 Var a_c`` from the operational data and ``sum_c |P_rc|^2 sum_j |F_j|^2
 Var H_cj`` from the FRFs, ``P = V diag(phi/s) U^H`` (the regularised
 inverse), every entry independent.
@@ -116,8 +117,8 @@ def _decompose(H: np.ndarray, Hc: np.ndarray | None = None):
     V : (n_l, n_r, k) complex
     svd_lines : (n_b,) int
         Lines decomposed by a true SVD (all lines for a wide matrix).
-    U_svd : (n_b, n_c, k) complex
-        Their left singular vectors.
+    U_svd : (n_b, n_c, k) complex or None
+        Their left singular vectors (None when n_b = 0).
     """
     n_l, n_c, n_r = H.shape
     if n_c < n_r:
@@ -128,10 +129,9 @@ def _decompose(H: np.ndarray, Hc: np.ndarray | None = None):
     # largest first; contiguous, as matmul on reversed (negative-stride) views leaves BLAS (3x slower here)
     w, V = np.maximum(w[:, ::-1], 0.0), np.ascontiguousarray(V[:, :, ::-1])
     s = np.sqrt(w)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    cond = np.divide(s[:, 0], s[:, -1], out=np.full(n_l, np.inf), where=s[:, -1] > 0)
     bad = np.flatnonzero(~(cond <= GRAM_MAX_CONDITION))
-    U_bad = np.zeros((0, n_c, n_r), complex)
+    U_bad = None
     if bad.size:
         U_bad, s[bad], Vh = np.linalg.svd(H[bad], full_matrices=False)
         V[bad] = Vh.conj().transpose(0, 2, 1)
@@ -143,7 +143,8 @@ def _svd(H: np.ndarray):
     s, V, bad, U_bad = _decompose(H)
     with np.errstate(divide="ignore", invalid="ignore"):
         U = (H @ V) * np.where(s > 0, 1.0 / s, 0.0)[:, None, :]
-    U[bad] = U_bad
+    if bad.size:
+        U[bad] = U_bad
     return U, s, V.conj().transpose(0, 2, 1)
 
 
@@ -152,12 +153,15 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     return (A @ x[..., None])[..., 0]
 
 
-def _grid(s: np.ndarray, n: int = 60) -> np.ndarray:
-    """Trial lambda per line (n_l, n): log-spaced from 1e-4 s_min (or 1e-8 s_max) to s_max."""
+#: positions of the trial values between the ends of the grid (log scale)
+_T = np.linspace(0.0, 1.0, 60)
+
+
+def _grid(s: np.ndarray) -> np.ndarray:
+    """Trial lambda per line (n_l, 60): log-spaced from 1e-4 s_min (or 1e-8 s_max) to s_max."""
     smax = s[:, 0]
-    smin = np.maximum(s[:, -1], 1e-8 * smax)
-    t = np.linspace(0.0, 1.0, n)
-    return np.exp(np.log(1e-4 * smin)[:, None] * (1 - t) + np.log(smax)[:, None] * t)
+    lo, hi = np.log(1e-4 * np.maximum(s[:, -1], 1e-8 * smax))[:, None], np.log(smax)[:, None]
+    return np.exp(lo * (1 - _T) + hi * _T)
 
 
 def _filters(s: np.ndarray, lam: np.ndarray, method: str) -> np.ndarray:
@@ -173,12 +177,12 @@ def _choose(s, beta, perp2, n_c, method, rule) -> np.ndarray:
     """Lambda per line by GCV or the L-curve, on a log grid (all lines and grid values at once)."""
     lam = _grid(s)
     b2 = np.abs(beta) ** 2
-    if method == "tsvd":
-        # s is sorted: a trial lambda keeps the first n_kept values, so both norms are cumulative sums
+    if method == "tsvd" and rule == "gcv":
+        # s is sorted: a trial lambda keeps the first n_kept values, so the residual is a cumulative sum
         kept = (s[:, None, :] >= lam[:, :, None]).sum(-1)           # (n_l, n_g)
-        zero = np.zeros((len(s), 1))
-        tail = np.concatenate([np.cumsum(b2[:, ::-1], -1)[:, ::-1], zero], -1)   # sum over i >= k
-        res2 = np.take_along_axis(tail, kept, 1) + perp2[:, None]
+        tail = np.zeros((len(s), s.shape[1] + 1))
+        tail[:, :-1] = np.cumsum(b2[:, ::-1], -1)[:, ::-1]            # sum over i >= k
+        res2 = tail[np.arange(len(s))[:, None], kept] + perp2[:, None]
         dof = n_c - kept
     else:
         phi = _filters(s, lam, method)                               # (n_l, n_g, k)
@@ -188,11 +192,7 @@ def _choose(s, beta, perp2, n_c, method, rule) -> np.ndarray:
         with np.errstate(divide="ignore", invalid="ignore"):
             g = np.where(dof > 0.5, res2 / np.maximum(dof, 1e-12) ** 2, np.inf)
         return lam[np.arange(len(s)), np.argmin(g, axis=1)]
-    if method == "tsvd":
-        x2 = b2 / np.maximum(s, 1e-300) ** 2
-        sol2 = np.take_along_axis(np.concatenate([zero, np.cumsum(x2, -1)], -1), kept, 1)   # sum over i < k
-    else:
-        sol2 = (phi ** 2 * b2[:, None, :] / np.maximum(s[:, None, :], 1e-300) ** 2).sum(-1)
+    sol2 = (phi ** 2 * b2[:, None, :] / np.maximum(s[:, None, :], 1e-300) ** 2).sum(-1)
     x, y = 0.5 * np.log(np.maximum(res2, 1e-300)), 0.5 * np.log(np.maximum(sol2, 1e-300))
     # curvature is a property of the curve: the grid index (uniform in log lambda) serves as its parameter
     dx, dy = np.gradient(x, axis=1), np.gradient(y, axis=1)
@@ -251,10 +251,34 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
             raise ConfigError(f"tpa: parameter {parameter!r} is neither a rule {RULES} nor a number")
     elif not (np.isfinite(parameter) and parameter >= 0):
         raise ConfigError(f"tpa: a fixed parameter must be a number >= 0 (relative to s_max), got {parameter!r}")
-    Hc = H.conj()
-    s, V, svd_lines, U_svd = _decompose(H, Hc)                       # batched over every line
+    a_var = None if a_var is None else np.asarray(a_var, float)
+    H_var = None if H_var is None else np.asarray(H_var, float)
+    rule = "none" if method == "none" else parameter if isinstance(parameter, str) else "fixed"
+    # blocks of lines: the temporaries (the size of H and P) stay in the cache, 10-20 % faster than one block of 400
+    parts = [_solve(H[k:k + BLOCK], a[k:k + BLOCK], method, parameter,
+                    None if H_var is None else H_var[k:k + BLOCK], None if a_var is None else a_var[k:k + BLOCK],
+                    keep_pinv) for k in range(0, max(n_l, 1), BLOCK)]
+    if len(parts) > 1:
+        parts = [[None if x[0] is None else np.concatenate(x) for x in zip(*parts, strict=True)]]
+    F, v_h, v_a, s, lam, phi, residual, weak, P = parts[0]
+    smax = s[:, 0]
     with np.errstate(divide="ignore"):
-        inv_s = np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+        cond = np.where(s[:, -1] > 0, smax / s[:, -1], np.inf)
+    msgs = _warn(weak, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
+    return Inversion(F, v_h, v_a, s, cond, n_c / n_r, lam / np.where(smax > 0, smax, 1.0), phi.sum(-1), residual,
+                     phi, method, rule, msgs, P)
+
+
+#: lines per block of :func:`invert`
+BLOCK = 64
+
+
+def _solve(H, a, method, parameter, H_var, a_var, keep_pinv):
+    """The numbers of :func:`invert` for one block of lines (arguments checked there)."""
+    n_l, n_c, n_r = H.shape
+    Hc = H.conj()
+    s, V, svd_lines, U_svd = _decompose(H, Hc)                       # batched over every line of the block
+    inv_s = np.divide(1.0, s, out=np.zeros_like(s), where=s > 0)
     # U^H a = diag(1/s) V^H H^H a on the Gram lines: stacked matrix-vector products, no U
     beta = ((a[:, None, :] @ Hc) @ V.conj())[:, 0, :] * inv_s
     if svd_lines.size:
@@ -264,21 +288,19 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
     if method == "none":
         lam = np.zeros(n_l)
         phi = (s > max(n_c, n_r) * np.finfo(float).eps * smax[:, None]).astype(float)
-        rule = "none"
     elif isinstance(parameter, str):
         lam = _choose(s, beta, perp2, n_c, method, parameter)
         phi = _filters(s, lam, method)
-        rule = parameter
     else:
         lam = float(parameter) * smax
         phi = _filters(s, lam, method)
-        rule = "fixed"
     g = phi * inv_s                                                  # (n_l, k)
     F = _mv(V, g * beta)
     norm_a2 = (np.abs(a) ** 2).sum(-1)
     res2 = (np.abs(a - _mv(H, F)) ** 2).sum(-1)                       # direct: U^H a would cancel to 1e-8
     residual = np.sqrt(res2 / np.where(norm_a2 > 0, norm_a2, 1.0))
     P = None
+    v_a = v_h = np.zeros(F.shape)
     if a_var is not None or H_var is not None or keep_pinv:          # regularised inverse (n_l, n_r, n_c)
         # P = V diag(phi/s) U^H = (V diag(phi/s^2) V^H) H^H: one small product and one of the size of H
         M = (V * (g * inv_s)[:, None, :]) @ V.conj().transpose(0, 2, 1)
@@ -287,17 +309,18 @@ def invert(H: np.ndarray, a: np.ndarray, *, method: str = "none", parameter="gcv
             P[svd_lines] = (V[svd_lines] * g[svd_lines, None, :]) @ U_svd.conj().transpose(0, 2, 1)
         P2 = np.abs(P)
         P2 *= P2                                                     # |P|^2: one temporary of the size of P
-    v_a = _mv(P2, np.asarray(a_var, float)) if a_var is not None else np.zeros(F.shape)
-    v_h = _mv(P2, _mv(np.asarray(H_var, float), np.abs(F) ** 2)) if H_var is not None else np.zeros(F.shape)
-    with np.errstate(divide="ignore"):
-        cond = np.where(s[:, -1] > 0, smax / s[:, -1], np.inf)
-    msgs = _warn(V, cond, n_c / n_r, n_r, line_names, row_names, min_ratio, max_condition, method)
-    return Inversion(F, v_h, v_a, s, cond, n_c / n_r, lam / np.where(smax > 0, smax, 1.0), phi.sum(-1), residual,
-                     phi, method, rule, msgs, P if keep_pinv else None)
+        if a_var is not None:
+            v_a = _mv(P2, a_var)
+        if H_var is not None:
+            v_h = _mv(P2, _mv(H_var, np.abs(F) ** 2))
+    return F, v_h, v_a, s, lam, phi, residual, V[:, :, -1], P if keep_pinv else None
 
 
-def _warn(V, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, method) -> list[str]:
-    """One PoorlyPosedWarning for a low ratio, one per run of ill-conditioned lines (naming rows and lines)."""
+def _warn(weak, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, method) -> list[str]:
+    """One PoorlyPosedWarning for a low ratio, one per run of ill-conditioned lines (naming rows and lines).
+
+    ``weak`` (n_l, n_r): each line's weakest force direction (the right singular vector of ``s_min``).
+    """
     rows = list(row_names) if row_names is not None else [f"row {j + 1}" for j in range(n_r)]
     lines = list(line_names) if line_names is not None else [f"line {k + 1}" for k in range(len(cond))]
     msgs = []
@@ -307,7 +330,7 @@ def _warn(V, cond, ratio, n_r, line_names, row_names, min_ratio, max_condition, 
     bad = np.flatnonzero(~(cond <= max_condition))
     if bad.size:
         worst = int(bad[np.argmax(np.where(np.isfinite(cond[bad]), cond[bad], np.finfo(float).max))])
-        weak = np.abs(V[worst, :, -1])                               # rows in the weakest force direction
+        weak = np.abs(weak[worst])                                   # rows in the weakest force direction
         names = [rows[j] for j in np.argsort(-weak) if weak[j] > 0.3] or [rows[int(np.argmax(weak))]]
         shown = "; ".join(lines[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
         fix = "" if method != "none" else "; use regularisation (tsvd or tikhonov)"
