@@ -1,6 +1,6 @@
 """Where the TPA force errors on the sample's operational run come from, and what channel rules can do.
 
-Run:  python sample_data/tpa_error_study.py [--oracle]     (about 30 s; --oracle adds about 1 min)
+Run:  python sample_data/tpa_error_study.py [--oracle]     (about 10 s; --oracle adds about 20 s)
 
 The job ``shaft_hull_tpa_job.toml`` inverts the operational responses through
 the measured hull FRFs with the impacts reduced to the seats' rigid virtual
@@ -191,22 +191,28 @@ def rules(s: Study) -> None:
            invert(s.H(s.vp, s.all, rows=six), a_all, method="tsvd").forces[:, pos])
     vp3 = apply_virtual_points(s.res.inputs.hull_frf, [replace(p, n_dof=3) for p in s.points]).frf
     s.line("translations-only virtual points (n_dof = 3)", invert(s.H(vp3, s.all), a_all, method="tsvd").forces)
+    s.line("FRFs smoothed by a local quadratic over +-4 lines (1 Hz each side)",
+           invert(smoothed(s, s.all, s.rows), a_all).forces)
+
+
+def smoothed(s: Study, chans, rows) -> np.ndarray:
+    """Measured virtual-point FRFs at the operating lines from a quadratic fit over the 9 lines around each."""
     grid = s.vp.freq
     lines, m = np.searchsorted(grid, s.freq), np.arange(-4, 5)
     W = np.linalg.pinv(np.vander(m.astype(float), 3, increasing=True))[0]
-    io, so = s.vp.outputs.locate([Dof.parse(c) for c in s.all])
-    ii, si = s.vp.inputs.locate(s.rows)
+    io, so = s.vp.outputs.locate([Dof.parse(c) for c in chans])
+    ii, si = s.vp.inputs.locate(rows)
     D = s.vp.data[:, io][:, :, ii] * so[None, :, None] * si[None, None, :]
-    Hs = np.einsum("m,lm...->l...", W, np.stack([D[lines + j] for j in m], 1))
-    s.line("FRFs smoothed by a local quadratic over +-4 lines (1 Hz each side)", invert(Hs, a_all).forces)
+    return np.einsum("m,lm...->l...", W, np.stack([D[lines + j] for j in m], 1))
 
 
 def oracle(s: Study) -> None:
     print("3. Oracle (scored on the truth; a bound on channel selection, not a rule): greedy backward elimination")
     six = [d for d in s.vp.inputs if d.node in (91, 92, 93)]
-    for name, rows in (("7 rows", s.rows), ("18 virtual-point DOFs", six)):
+    for name, rows, smooth in (("7 rows", s.rows, False), ("18 virtual-point DOFs", six, False),
+                               ("7 rows, smoothed FRFs", s.rows, True), ("18 DOFs, smoothed FRFs", six, True)):
         pos = [[d.key for d in rows].index(r.key) for r in s.rows]
-        H, a = s.H(s.vp, s.all, rows=rows), s.a(s.all)
+        H, a = smoothed(s, s.all, rows) if smooth else s.H(s.vp, s.all, rows=rows), s.a(s.all)
 
         def worst(k, H=H, a=a, pos=pos):
             return s.error(invert(H[:, k], a[:, k]).forces[:, pos]).max()
