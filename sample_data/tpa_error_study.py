@@ -191,6 +191,8 @@ def rules(s: Study) -> None:
            invert(s.H(s.vp, s.all, rows=six), a_all, method="tsvd").forces[:, pos])
     vp3 = apply_virtual_points(s.res.inputs.hull_frf, [replace(p, n_dof=3) for p in s.points]).frf
     s.line("translations-only virtual points (n_dof = 3)", invert(s.H(vp3, s.all), a_all, method="tsvd").forces)
+    for method, parameter in (("tikhonov", "gcv"), ("tikhonov", "lcurve"), ("tikhonov", 1e-2), ("tikhonov", 3e-2)):
+        s.line(f"{method} with {parameter}", invert(H_all, a_all, method=method, parameter=parameter).forces)
     s.line("FRFs smoothed by a local quadratic over +-4 lines (1 Hz each side)",
            invert(smoothed(s, s.all, s.rows), a_all).forces)
 
