@@ -194,3 +194,41 @@ def test_batched_decomposition_against_numpy_svd():
     assert 1e7 > GRAM_MAX_CONDITION
     np.testing.assert_allclose((U * s[:, None, :]) @ Vh, H, atol=1e-12 * np.abs(H).max())
     np.testing.assert_allclose(U.conj().transpose(0, 2, 1) @ U, np.broadcast_to(np.eye(5), (3, 5, 5)), atol=1e-9)
+
+
+def test_lcurve_choice_does_not_follow_rounding_noise():
+    # lambda far below s_min: the L-curve stands still and its curvature is rounding noise (1/eps); the rule must
+    # pick the same corner when the data change at 1e-13
+    rng = np.random.default_rng(1)
+    n_l, n_c, n_r = 50, 30, 7
+    H = rng.standard_normal((n_l, n_c, n_r)) + 1j * rng.standard_normal((n_l, n_c, n_r))
+    U, s, Vh = np.linalg.svd(H, full_matrices=False)
+    s = s * np.geomspace(1, 1e-6, n_r)[None, :] ** rng.uniform(0, 1, (n_l, 1))   # condition 1 to 1e6
+    H = (U * s[:, None, :]) @ Vh
+    a = np.einsum("lcr,lr->lc", H, _cn(rng, (n_l, n_r))) + 0.01 * _cn(rng, (n_l, n_c))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PoorlyPosedWarning)
+        r1 = invert(H, a, method="tikhonov", parameter="lcurve")
+        r2 = invert(H, a * (1 + 1e-13 * _cn(rng, a.shape)), method="tikhonov", parameter="lcurve")
+    np.testing.assert_allclose(r2.parameter, r1.parameter, rtol=1e-6)
+
+
+def test_blocks_of_lines_agree_with_line_by_line():
+    from hybridfbsm.tpa.inversion import BLOCK
+
+    rng, H, F, a = _system(n_l=2 * BLOCK + 7, n_c=12, n_r=5, seed=11)     # three blocks, the last one short
+    U, s, Vh = np.linalg.svd(H[BLOCK + 3], full_matrices=False)
+    H[BLOCK + 3] = (U * np.geomspace(1.0, 1e-7, 5)) @ Vh                # second block: a true SVD (condition 1e7)
+    a = np.einsum("lcr,lr->lc", H, F) + 1e-3 * _cn(rng, a.shape)
+    H_var, a_var = (0.01 * np.abs(H)) ** 2, np.full(a.shape, 1e-6)
+    names = [f"line {k}" for k in range(len(H))]
+    kw = dict(method="tsvd", parameter="gcv", keep_pinv=True)
+    with pytest.warns(PoorlyPosedWarning, match=rf"1 of {len(H)} lines \(line {BLOCK + 3}\)"):
+        r = invert(H, a, H_var=H_var, a_var=a_var, line_names=names, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PoorlyPosedWarning)
+        one = [invert(H[k:k + 1], a[k:k + 1], H_var=H_var[k:k + 1], a_var=a_var[k:k + 1], **kw) for k in range(len(H))]
+    for name in ("forces", "var_from_frf", "var_from_data", "singular", "parameter", "effective_rank", "pinv"):
+        np.testing.assert_allclose(getattr(r, name), np.concatenate([getattr(o, name) for o in one]), rtol=1e-12,
+                                   atol=0, err_msg=name)
+    assert r.effective_rank[BLOCK + 3] < 5 and r.pinv.shape == (len(H), 5, 12)
