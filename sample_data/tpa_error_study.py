@@ -46,11 +46,12 @@ from samplegen import truth as tr  # noqa: E402
 from hybridfbsm.dofs import Dof  # noqa: E402
 from hybridfbsm.importers import operational as opio  # noqa: E402
 from hybridfbsm.interface import apply_virtual_points  # noqa: E402
-from hybridfbsm.jobs import load_job  # noqa: E402
+from hybridfbsm.pipeline.job import load_job  # noqa: E402
 from hybridfbsm.pipeline.stages import tpa as st  # noqa: E402
-from hybridfbsm.results import JobResult  # noqa: E402
-from hybridfbsm.stage_bearings import _points  # noqa: E402
-from hybridfbsm.stages import read_inputs, setup  # noqa: E402
+from hybridfbsm.pipeline.result import JobResult  # noqa: E402
+from hybridfbsm.pipeline.stages.bearings import _points  # noqa: E402
+from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
+from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
 from hybridfbsm.tpa import force_error, invert  # noqa: E402
 
 
