@@ -47,8 +47,8 @@ from hybridfbsm.dofs import Dof  # noqa: E402
 from hybridfbsm.importers import operational as opio  # noqa: E402
 from hybridfbsm.interface import apply_virtual_points  # noqa: E402
 from hybridfbsm.pipeline.job import load_job  # noqa: E402
-from hybridfbsm.pipeline.stages import tpa as st  # noqa: E402
 from hybridfbsm.pipeline.result import JobResult  # noqa: E402
+from hybridfbsm.pipeline.stages import tpa as st  # noqa: E402
 from hybridfbsm.pipeline.stages.bearings import _points  # noqa: E402
 from hybridfbsm.pipeline.stages.inputs import read_inputs  # noqa: E402
 from hybridfbsm.pipeline.stages.setup import setup  # noqa: E402
