@@ -19,12 +19,15 @@ sample test's grid) up to 800 Hz; the job's band is 2..250 Hz.
 
 Prints: the file size; reading the whole file once (h5py ``read_direct`` of
 ``data`` and ``coherence`` as stored, in this process) against the whole
-job (ratio, target <= 3x); the job's peak RSS (``wait4`` of the child), the
-same for the sample job on its own 49 x 18 x 1001 hull file (the fixed
-part: interpreter, libraries, shaft model, figures), and the data the job
-needs: the hull rows and columns it uses (virtual-point channels and the
-test's hull channels) over the band's lines, complex128 values and float64
-coherence. Ratio = (peak - sample job's peak + needed) / needed, target <= 2x.
+job and against the part of it that grows with the file (the job's time
+minus the sample job's, which runs the same stages on its own 49 x 18 x
+1001 hull: the fixed part of interpreter, libraries, shaft model,
+uncertainty, figures), target <= 3x; the peak memory of the job's process
+tree (PSS from /proc, sampled every 0.2 s: the uncertainty stage runs in a
+forked worker) and of the sample job's, and the data the job needs: the hull
+rows and columns it uses (virtual-point channels and the test's hull
+channels) over the band's lines, complex128 values and float64 coherence.
+Memory ratio = (peak - sample job's peak + needed) / needed, target <= 2x.
 
     python benchmarks/bench_large_job.py [--small] [--keep DIR]
 
@@ -185,19 +188,59 @@ def _job_text(hull_file: Path) -> str:
     return text
 
 
-def run_job(job: Path, out: Path) -> tuple[float, float, str]:
-    """Wall seconds, peak RSS (bytes) and stderr of ``hybridfbsm run JOB --out OUT`` in a child process."""
+def _tree_pss(pid: int) -> int:
+    """Proportional set size (bytes) of a process and its descendants, from /proc (0 where unreadable).
+
+    PSS shares the pages a forked worker has in common with its parent
+    between them, so the sum is the memory the tree holds.
+    """
+    kids: dict[int, list[int]] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(d))
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        todo += kids.get(p, [])
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as fh:
+                total += next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("Pss:"))
+        except (OSError, StopIteration):
+            pass
+    return total
+
+
+def run_job(job: Path, out: Path) -> tuple[float, float, float, str]:
+    """Wall seconds, peak RSS of its largest process, peak PSS of its process tree (bytes, sampled every
+    0.2 s) and stderr of ``hybridfbsm run JOB --out OUT`` in a child process."""
+    import threading
+
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, "-m", "hybridfbsm", "run", str(job), "--out", str(out)], cwd=ROOT,
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peak = [0]
+
+    def sample():
+        while p.returncode is None:
+            peak[0] = max(peak[0], _tree_pss(p.pid))
+            time.sleep(0.2)
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
     err = p.stderr.read()
     _, status, ru = os.wait4(p.pid, 0)
     p.returncode = os.waitstatus_to_exitcode(status)
     dt = time.perf_counter() - t0
     if p.returncode:
         raise SystemExit(f"{job}: the job failed (exit {p.returncode}):\n{err[-3000:]}")
-    return dt, ru.ru_maxrss * 1024.0, err
+    th.join()
+    return dt, ru.ru_maxrss * 1024.0, float(peak[0]), err
 
 
 def needed_bytes(hull_file: Path, job: Path) -> tuple[int, str]:
@@ -247,18 +290,21 @@ def main():
         job.write_text(_job_text(h5))
         t_read, n_read = read_once(h5)
         t_read = min(t_read, read_once(h5)[0])          # both from the page cache
-        t_job, rss_job, err = run_job(job, folder / "report")
-        t_small, rss_small, _ = run_job(SAMPLE / "shaft_hull_job.toml", folder / "report_sample")
+        t_job, rss_job, pss_job, err = run_job(job, folder / "report")
+        t_small, rss_small, pss_small, _ = run_job(SAMPLE / "shaft_hull_job.toml", folder / "report_sample")
         need, what = needed_bytes(h5, job)
         mb = 1 / 2 ** 20
         print(f"file: {h5.name}, {size * mb:.0f} MB ({n_out} x {n_in} x {n_lines}, complex64 + float32 coherence)")
         print(f"read once (h5py, whole file, {n_read * mb:.0f} MB): {t_read:.2f} s")
-        print(f"whole job: {t_job:.1f} s  -> ratio {t_job / t_read:.1f}x (target <= {TIME_TARGET:g}x); "
-              f"the sample job: {t_small:.1f} s")
-        print(f"peak RSS: job {rss_job * mb:.0f} MB, sample job {rss_small * mb:.0f} MB (fixed part)")
+        print(f"whole job: {t_job:.1f} s = {t_job / t_read:.1f}x the read; the sample job (same stages, 49 x 18 x "
+              f"1001 hull): {t_small:.1f} s; the part that grows with the file: {t_job - t_small:.1f} s = "
+              f"{(t_job - t_small) / t_read:.1f}x the read (target <= {TIME_TARGET:g}x)")
+        print(f"peak memory (PSS of the process tree): job {pss_job * mb:.0f} MB, sample job {pss_small * mb:.0f} MB; "
+              f"largest process (ru_maxrss): job {rss_job * mb:.0f} MB, sample job {rss_small * mb:.0f} MB")
         print(f"data the job needs: {what} = {need * mb:.1f} MB (complex128 + float64 coherence)")
-        ratio = (rss_job - rss_small + need) / need
-        print(f"memory ratio (peak - sample's peak + needed) / needed: {ratio:.1f}x (target <= {MEM_TARGET:g}x)")
+        ratio = (pss_job - pss_small + need) / need
+        print(f"memory ratio (job's peak - sample job's peak + needed) / needed: {ratio:.1f}x "
+              f"(target <= {MEM_TARGET:g}x)")
         stages = [ln for ln in err.splitlines() if " s" in ln][-20:]
         if stages:
             print("job progress lines:\n  " + "\n  ".join(stages))

@@ -52,16 +52,15 @@ class _Key:
 
 def read_inputs(job) -> Inputs:
     """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
-    from hybridfbsm import importers
-
     from . import shaftline
+    from .job_hull import read_hull
 
     files = {}
     hull_t = job.table("hull")
     with _Key(job, "[hull] file"):
         hull_path = job.file("hull", "file")
         files["hull"] = hull_path
-        hull = importers.read(hull_path)
+        hull = read_hull(job, hull_path)  # HDF5: only the band's lines and the channels the job uses
     units = hull_t.get("units")
     if hull.units == "unknown":
         if units is None:

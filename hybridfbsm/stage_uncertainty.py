@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from . import uncertainty as unc
-from .errors import ConfigError, DofMismatchError, FormatError
+from .errors import ConfigError, DofMismatchError, FormatError, GridError
 from .results_uncertainty import UncertaintyResult
 
 METHODS = ("linear", "monte_carlo", "both")
@@ -70,7 +70,17 @@ def _coherence_from(job, hull, path) -> np.ndarray:
     """The coherence of the hull FRFs from a companion file with the same channels and FRFs."""
     from . import importers
 
-    other = importers.read(path)
+    sub = {}
+    if importers.detect_format(path) == "hdf5":  # only the hull's lines and channels (a large file: issue 20)
+        sub = {"band": (hull.freq[0] - 1e-6, hull.freq[-1] + 1e-6), "outputs": hull.outputs.labels,
+               "inputs": hull.inputs.labels}
+    try:
+        other = importers.read(path, **sub)
+    except DofMismatchError as exc:
+        raise DofMismatchError(f"{path}: the coherence file lacks a channel of the hull FRFs: {exc}") from None
+    except GridError:
+        raise FormatError(f"{path}: its lines do not include the hull FRFs' lines "
+                          f"{hull.freq[0]:g}-{hull.freq[-1]:g} Hz") from None
     if other.coherence is None:
         raise FormatError(f"{path}: [uncertainty] coherence_file has no coherence (HDF5 'coherence' dataset, "
                           "UFF function type 6 or a CSV 'coherence' column)")

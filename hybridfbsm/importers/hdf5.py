@@ -389,6 +389,12 @@ def _declared(path, fkind, funits, kind, units) -> tuple[str, float, str]:
     return kind, factor, "SI"
 
 
+def tables(path) -> tuple[np.ndarray, DofTable, DofTable]:
+    """The file's lines (Hz) and output and input DOF tables, checked as ``read`` checks them; ``data`` is not read."""
+    with _open(path) as f:
+        return _meta(f, path)[:3]
+
+
 def summary(path) -> dict:
     """Attributes, shapes and DOF labels of an HDF5 FRF file; ``data`` is not read."""
     with _open(path) as f:

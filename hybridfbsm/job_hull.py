@@ -1,0 +1,86 @@
+"""Read of a job's hull FRFs: from an HDF5 file only the lines of the band and the channels the job uses.
+
+A hull test can be far larger than what a job couples (600 channels x 60
+impacts x 3,200 lines is about 1 GB on disk and 1.8 GB in complex128,
+while the coupling uses the virtual points' channels and the test's hull
+channels). The stages then hold, reduce and weight only those.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: job tables whose stages use hull channels not named elsewhere in the job (every channel is read then)
+_ALL_CHANNELS = ("tpa", "identify")
+
+
+def _node(label) -> int | None:
+    """Node number of a DOF label such as ``"hull/1005:+Z"`` or ``"101:+X"``; None when it has none."""
+    text = str(label).rpartition("/")[2].rpartition(":")[0].strip()
+    try:
+        return int(text)
+    except ValueError:
+        return None
+
+
+def used_nodes(job) -> set[int]:
+    """Hull nodes a job refers to: virtual-point sensors and impacts, connection nodes, the test file's
+    hull channels (``[test] hull_nodes``) and the DOF labels of ``[[sweep]] outputs``, ``[output] export``
+    and ``[prediction] outputs``."""
+    from hybridfbsm import importers
+
+    nodes = set()
+    for vp in job.table("hull").get("virtual_points", []):
+        nodes.update(int(n) for n in (*vp.get("sensors", []), *vp.get("impacts", [])))
+        nodes.add(int(vp["node"]))
+    nodes.update(int(c["hull_node"]) for c in job.table("connection", []) if "hull_node" in c)
+    labels = [*job.table("output").get("export", []), *job.table("prediction").get("outputs", [])]
+    labels += [x for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
+    if job.spec.get("test") is not None and job.table("test").get("frf") is not None:
+        lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+        s = importers.summary(job.file("test", "frf"))
+        labels += [x for x in (*s["outputs"], *s["inputs"]) if lo <= (_node(x) or -1) <= hi]
+    nodes.update(n for n in map(_node, labels) if n is not None)
+    return nodes
+
+
+def read_hull(job, path):
+    """The hull FRF of a job.
+
+    An HDF5 file gives only the channels at :func:`used_nodes` (in the file's
+    order; all of them when the job has a ``[tpa]`` or ``[[identify]]``) and the
+    lines of ``[band]`` plus one line on either side (so that the caller's
+    cover check and band cut see the same first and last lines as on the
+    whole file). Other formats are read whole.
+
+    Parameters
+    ----------
+    job : hybridfbsm.jobs.Job
+    path : Path
+        The ``[hull] file``.
+
+    Returns
+    -------
+    FRF
+        Values exactly as :func:`hybridfbsm.importers.read` gives them for these
+        lines and channels.
+    """
+    from hybridfbsm import importers
+    from hybridfbsm.importers import hdf5
+
+    if importers.detect_format(path) != "hdf5":
+        return importers.read(path)
+    band = job.table("band")
+    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
+    freq, outputs, inputs = hdf5.tables(path)
+    i0 = max(int(np.searchsorted(freq, f_min, side="right")) - 1, 0)
+    i1 = min(int(np.searchsorted(freq, f_max, side="left")), len(freq) - 1)
+    lines = (freq[i0], freq[max(i0, i1)])
+    if any(job.spec.get(k) is not None for k in _ALL_CHANNELS):
+        return importers.read(path, band=lines)
+    nodes = used_nodes(job)
+    outs = [d.full_label for d in outputs if d.node in nodes]
+    ins = [d.full_label for d in inputs if d.node in nodes]
+    if not outs or not ins:  # the job's own checks name what is missing
+        return importers.read(path, band=lines)
+    return importers.read(path, band=lines, outputs=None if len(outs) == len(outputs) else outs,
+                          inputs=None if len(ins) == len(inputs) else ins)
