@@ -491,7 +491,7 @@ def apply_virtual_points(frf: FRF, points: Sequence[VirtualPoint], keep_others: 
     if keep_others:
         T_out, out_dofs = _keep(frf.outputs, T_out, out_dofs, used_out)
         T_in, in_dofs = _keep(frf.inputs, T_in, in_dofs, used_in)
-    data = T_out[None] @ frf.data @ T_in.T[None]
+    data = transform(frf.data, T_out, T_in)
     sensor, impact = {}, {}
     for vp in points:
         if vp.sensors:
@@ -504,6 +504,49 @@ def apply_virtual_points(frf: FRF, points: Sequence[VirtualPoint], keep_others: 
             impact[vp.name] = _consistency(y, vp.R_f @ vp.T_f, [c.label for c in vp.impacts], axis=2)
     out = replace(frf, data=data, outputs=DofTable(out_dofs), inputs=DofTable(in_dofs), coherence=None)
     return VirtualPointResult(out, sensor, impact)
+
+
+def transform(data: np.ndarray, T_out: np.ndarray, T_in: np.ndarray) -> np.ndarray:
+    """``T_out @ data @ T_in.T`` at every line, rows of T that pick one channel taken as a selection.
+
+    A kept channel (:func:`apply_virtual_points` with ``keep_others``) is a
+    unit row of T: it is copied, not multiplied, and a point's rows multiply
+    only the channels they use, so the cost is that of the points' channels
+    and not of the whole test.
+
+    Parameters
+    ----------
+    data : (n_f, n_out, n_in) array
+    T_out : (m_out, n_out) array
+    T_in : (m_in, n_in) array
+
+    Returns
+    -------
+    (n_f, m_out, m_in) array
+    """
+    return _apply_rows(_apply_rows(data, T_out, 1), T_in, 2)
+
+
+def _apply_rows(data: np.ndarray, T: np.ndarray, axis: int) -> np.ndarray:
+    """``T`` applied along ``axis`` (1: T @ data, 2: data @ T.T) of a 3-D array."""
+    nz = T != 0
+    unit = (nz.sum(axis=1) == 1) & (T.max(axis=1, initial=0.0) == 1.0)
+    shape = list(data.shape)
+    shape[axis] = T.shape[0]
+    out = np.empty(shape, np.result_type(data, T))
+    pick, mult = np.flatnonzero(unit), np.flatnonzero(~unit)
+    src = np.argmax(nz[pick], axis=1) if len(pick) else pick
+    cols = np.flatnonzero(nz[mult].any(axis=0)) if len(mult) else mult
+    Tm = T[np.ix_(mult, cols)]
+    if axis == 1:
+        out[:, pick, :] = data[:, src, :]
+        if len(mult):
+            out[:, mult, :] = Tm[None] @ data[:, cols, :]
+    else:
+        out[:, :, pick] = data[:, :, src]
+        if len(mult):
+            out[:, :, mult] = data[:, :, cols] @ Tm.T[None]
+    return out
 
 
 def _side_transform(table: DofTable, points, side: str):

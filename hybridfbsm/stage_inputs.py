@@ -112,7 +112,13 @@ def read_inputs(job) -> Inputs:
         if coherence.is_file():
             files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  {k: sha256(p) for k, p in files.items()}, job_sha256=sha256(job.path))
+                  _digests(files), job_sha256=sha256(job.path))
+
+
+def _digests(files: dict) -> dict:
+    """SHA-256 of each input file, each distinct file read once (the hull file is often the coherence file too)."""
+    done = {p: sha256(p) for p in dict.fromkeys(files.values())}
+    return {k: done[p] for k, p in files.items()}
 
 
 def _check_centre(centre, hull: FRF, nodes: list):

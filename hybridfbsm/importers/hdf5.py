@@ -302,14 +302,16 @@ def _read_block(ds, lines: slice, so, si, dtype) -> np.ndarray:
         if out.size:
             ds.read_direct(out, np.s_[lines.start:lines.stop])
         return out
-    if so is not None and si is not None:
-        part = ds[lines, so[0], :]
-        part = part[:, :, si[0]]
-    elif so is not None:
-        part = ds[lines, so[0], :]
-    else:
-        part = ds[lines, :, si[0]]
-    part = part.astype(dtype, copy=False)
+    io = so[0] if so is not None else np.arange(ds.shape[1])
+    ii = si[0] if si is not None else np.arange(ds.shape[2])
+    part = np.empty((lines.stop - lines.start, len(io), len(ii)), dtype)
+    # whole chunks of lines at a time: the file's precision and the unused inputs are held for one block only
+    c = ds.chunks[0] if ds.chunks else 1
+    step = c * max(1, (16 * _CHUNK_BYTES) // (c * max(1, ds.shape[1] * ds.shape[2] * ds.dtype.itemsize)))
+    for a in range(lines.start, lines.stop, step):
+        b = min(a + step, lines.stop)
+        block = ds[a:b, io, :] if so is not None else ds[a:b, :, :]
+        part[a - lines.start:b - lines.start] = block[:, :, ii] if si is not None else block
     if so is not None and not np.array_equal(so[1], np.arange(len(so[1]))):
         part = part[:, so[1], :]
     if si is not None and not np.array_equal(si[1], np.arange(len(si[1]))):

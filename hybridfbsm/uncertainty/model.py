@@ -19,7 +19,7 @@ from ..coupling import Assembly, Connector, Substructure
 from ..dofs import Dof, DofTable
 from ..errors import ConfigError, DofMismatchError
 from ..frf import FRF, KIND_POWER
-from ..interface import Frame, apply_virtual_points, frame_map
+from ..interface import Frame, apply_virtual_points, frame_map, transform
 
 __all__ = ["HybridModel", "connector_forces", "path_shares"]
 
@@ -86,7 +86,7 @@ class HybridModel:
         if not self.points:
             return frf
         T_out, outs, T_in, ins = self._transforms()
-        return replace(frf, data=T_out[None] @ frf.data @ T_in.T[None], outputs=outs, inputs=ins, coherence=None)
+        return replace(frf, data=transform(frf.data, T_out, T_in), outputs=outs, inputs=ins, coherence=None)
 
     def assembly(self, measured: FRF | None = None) -> Assembly:
         """The assembly with ``measured`` (default: the nominal FRF) as the measured side."""
