@@ -78,8 +78,8 @@ def read_hull(job, path):
     if any(job.spec.get(k) is not None for k in _ALL_CHANNELS):
         return importers.read(path, band=lines)
     nodes = used_nodes(job)
-    outs = [d.full_label for d in outputs if d.node in nodes]
-    ins = [d.full_label for d in inputs if d.node in nodes]
+    outs = tuple(d.full_label for d in outputs if d.node in nodes)
+    ins = tuple(d.full_label for d in inputs if d.node in nodes)
     if not outs or not ins:  # the job's own checks name what is missing
         return importers.read(path, band=lines)
     return importers.read(path, band=lines, outputs=None if len(outs) == len(outputs) else outs,

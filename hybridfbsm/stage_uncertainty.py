@@ -72,8 +72,8 @@ def _coherence_from(job, hull, path) -> np.ndarray:
 
     sub = {}
     if importers.detect_format(path) == "hdf5":  # only the hull's lines and channels (a large file: issue 20)
-        sub = {"band": (hull.freq[0] - 1e-6, hull.freq[-1] + 1e-6), "outputs": hull.outputs.labels,
-               "inputs": hull.inputs.labels}
+        sub = {"band": (hull.freq[0] - 1e-6, hull.freq[-1] + 1e-6), "outputs": tuple(hull.outputs.labels),
+               "inputs": tuple(hull.inputs.labels)}
     try:
         other = importers.read(path, **sub)
     except DofMismatchError as exc:
