@@ -193,6 +193,8 @@ class FRF:
         keep = (self.freq >= lo) & (self.freq <= hi)
         if not keep.any():
             raise GridError(f"no line of {self!r} lies in {lo:g}-{hi:g} Hz")
+        if keep.all():  # as to_kind to its own kind: no copy of a large FRF
+            return self
         coh = None if self.coherence is None else self.coherence[keep]
         return replace(self, freq=self.freq[keep], data=self.data[keep], coherence=coh)
 

@@ -48,9 +48,11 @@ def read_hull(job, path):
 
     An HDF5 file gives only the channels at :func:`used_nodes` (in the file's
     order; all of them when the job has a ``[tpa]`` or ``[[identify]]``) and the
-    lines of ``[band]`` plus one line on either side (so that the caller's
-    cover check and band cut see the same first and last lines as on the
-    whole file). Other formats are read whole.
+    lines of ``[band]``, with the line below ``f_min`` and the one above
+    ``f_max`` when an end falls between two lines (so that the caller's cover
+    check and band cut see the same lines as on the whole file; when both ends
+    are lines the cut keeps everything and copies nothing). Other formats are
+    read whole.
 
     Parameters
     ----------
