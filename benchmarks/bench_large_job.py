@@ -29,7 +29,10 @@ rows and columns it uses (virtual-point channels and the test's hull
 channels) over the band's lines, complex128 values and float64 coherence.
 Memory ratio = (peak - sample job's peak + needed) / needed, target <= 2x.
 
-    python benchmarks/bench_large_job.py [--small] [--keep DIR]
+    python benchmarks/bench_large_job.py [--small] [--keep DIR [--reuse]] [--repeat N]
+
+Times are the best of ``--repeat`` alternated runs of each job (default 2),
+memory the highest.
 
 ``--small``: 120 channels x 60 impacts x 1000 lines (0.25..250 Hz) for a
 quick check.
@@ -274,6 +277,7 @@ def main():
     p.add_argument("--small", action="store_true", help="120 channels x 60 impacts x 1000 lines (quick check)")
     p.add_argument("--keep", default=None, help="folder for the test file, job and report (kept); default temporary")
     p.add_argument("--reuse", action="store_true", help="with --keep: reuse an existing test file")
+    p.add_argument("--repeat", type=int, default=2, help="runs of each job, alternated (best time, highest memory)")
     args = p.parse_args()
     n_out, n_in, n_lines = (120, 60, 1000) if args.small else (600, 60, 3200)
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_large_"))
@@ -290,8 +294,14 @@ def main():
         job.write_text(_job_text(h5))
         t_read, n_read = read_once(h5)
         t_read = min(t_read, read_once(h5)[0])          # both from the page cache
-        t_job, rss_job, pss_job, err = run_job(job, folder / "report")
-        t_small, rss_small, pss_small, _ = run_job(SAMPLE / "shaft_hull_job.toml", folder / "report_sample")
+        runs = {"job": [], "sample": []}
+        for _ in range(args.repeat):           # alternated, best of each: the machine is shared
+            runs["job"].append(run_job(job, folder / "report"))
+            runs["sample"].append(run_job(SAMPLE / "shaft_hull_job.toml", folder / "report_sample"))
+        t_job, t_small = (min(r[0] for r in runs[k]) for k in ("job", "sample"))
+        rss_job, rss_small = (max(r[1] for r in runs[k]) for k in ("job", "sample"))
+        pss_job, pss_small = (max(r[2] for r in runs[k]) for k in ("job", "sample"))
+        err = min(runs["job"])[3]
         need, what = needed_bytes(h5, job)
         mb = 1 / 2 ** 20
         print(f"file: {h5.name}, {size * mb:.0f} MB ({n_out} x {n_in} x {n_lines}, complex64 + float32 coherence)")
