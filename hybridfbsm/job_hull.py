@@ -22,23 +22,31 @@ def _node(label) -> int | None:
         return None
 
 
-def used_nodes(job) -> set[int]:
+def used_nodes(job) -> set[int] | None:
     """Hull nodes a job refers to: virtual-point sensors and impacts, connection nodes, the test file's
     hull channels (``[test] hull_nodes``) and the DOF labels of ``[[sweep]] outputs``, ``[output] export``
-    and ``[prediction] outputs``."""
-    from hybridfbsm import importers
+    and ``[prediction] outputs``.
 
-    nodes = set()
-    for vp in job.table("hull").get("virtual_points", []):
-        nodes.update(int(n) for n in (*vp.get("sensors", []), *vp.get("impacts", [])))
-        nodes.add(int(vp["node"]))
-    nodes.update(int(c["hull_node"]) for c in job.table("connection", []) if "hull_node" in c)
-    labels = [*job.table("output").get("export", []), *job.table("prediction").get("outputs", [])]
-    labels += [x for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
-    if job.spec.get("test") is not None and job.table("test").get("frf") is not None:
-        lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
-        s = importers.summary(job.file("test", "frf"))
-        labels += [x for x in (*s["outputs"], *s["inputs"]) if lo <= (_node(x) or -1) <= hi]
+    None when a value or the test file cannot be read here: every channel is then read, and the stage
+    that uses the value names the fault.
+    """
+    from hybridfbsm import importers
+    from hybridfbsm.errors import HybridFBSMError
+
+    try:
+        nodes = set()
+        for vp in job.table("hull").get("virtual_points", []):
+            nodes.update(int(n) for n in (*vp.get("sensors", []), *vp.get("impacts", [])))
+            nodes.add(int(vp["node"]))
+        nodes.update(int(c["hull_node"]) for c in job.table("connection", []) if "hull_node" in c)
+        labels = [*job.table("output").get("export", []), *job.table("prediction").get("outputs", [])]
+        labels += [x for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
+        if job.spec.get("test") is not None and job.table("test").get("frf") is not None:
+            lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+            s = importers.summary(job.file("test", "frf"))
+            labels += [x for x in (*s["outputs"], *s["inputs"]) if lo <= (_node(x) or -1) <= hi]
+    except (HybridFBSMError, ValueError, TypeError, KeyError, OSError):
+        return None
     nodes.update(n for n in map(_node, labels) if n is not None)
     return nodes
 
@@ -74,12 +82,16 @@ def read_hull(job, path):
     band = job.table("band")
     f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
     freq, outputs, inputs = hdf5.tables(path)
+    if freq[0] > f_min + 1e-9 or freq[-1] < f_max - 1e-9:  # read_inputs refuses it, naming the file's lines
+        return importers.read(path)
     i0 = max(int(np.searchsorted(freq, f_min, side="right")) - 1, 0)
     i1 = min(int(np.searchsorted(freq, f_max, side="left")), len(freq) - 1)
     lines = (freq[i0], freq[max(i0, i1)])
     if any(job.spec.get(k) is not None for k in _ALL_CHANNELS):
         return importers.read(path, band=lines)
     nodes = used_nodes(job)
+    if nodes is None:
+        return importers.read(path, band=lines)
     outs = tuple(d.full_label for d in outputs if d.node in nodes)
     ins = tuple(d.full_label for d in inputs if d.node in nodes)
     if not outs or not ins:  # the job's own checks name what is missing

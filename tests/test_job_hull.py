@@ -84,3 +84,15 @@ def test_coherence_from_subset(tmp_path):
     got = _coherence_from(res.job, hull, big)
     ref = _coherence_from(res.job, hull, SAMPLE / "hull_measured.h5")
     np.testing.assert_array_equal(got, ref)
+
+
+def test_band_beyond_the_file_names_the_files_lines(tmp_path):
+    """A band the HDF5 hull does not cover: the error gives the file's own lines (0-300 Hz), not the part read."""
+    from hybridfbsm.errors import GridError
+
+    big = tmp_path / "hull_big.h5"
+    _bigger(big)
+    job = _job(tmp_path, big, 2.0)
+    job.write_text(job.read_text().replace("f_max = 250.0", "f_max = 320.0"))
+    with pytest.raises(GridError, match=r"its lines 0-300 Hz do not cover the job's band 2-320 Hz"):
+        _run(job, ("inputs",))
