@@ -2,7 +2,7 @@
 
 Writes a hull hammer test of about 600 response channels x 60 impacts x
 3,200 lines (``hybridfbsm.frf`` HDF5, complex64 data and float32 coherence,
-about 1.4 GB) into a temporary folder (or ``--keep DIR``), then runs
+about 1.3 GB) into a temporary folder (or ``--keep DIR``), then runs
 ``hybridfbsm run`` on a copy of ``sample_data/shaft_hull_job.toml`` whose
 ``[hull] file`` and ``[uncertainty] coherence_file`` point at it, in a
 subprocess.
