@@ -52,16 +52,15 @@ class _Key:
 
 def read_inputs(job) -> Inputs:
     """Read the hull FRFs, the shaft model and the test data (when the job has a [test]); check band and DOFs."""
-    from hybridfbsm import importers
-
     from ... import shaftline
+    from ..job_hull import read_hull
 
     files = {}
     hull_t = job.table("hull")
     with _Key(job, "[hull] file"):
         hull_path = job.file("hull", "file")
         files["hull"] = hull_path
-        hull = importers.read(hull_path)
+        hull = read_hull(job, hull_path)  # HDF5: only the band's lines and the channels the job uses
     units = hull_t.get("units")
     if hull.units == "unknown":
         if units is None:
@@ -113,7 +112,13 @@ def read_inputs(job) -> Inputs:
         if coherence.is_file():
             files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  {k: sha256(p) for k, p in files.items()}, job_sha256=sha256(job.path))
+                  _digests(files), job_sha256=sha256(job.path))
+
+
+def _digests(files: dict) -> dict:
+    """SHA-256 of each input file, each distinct file read once (the hull file is often the coherence file too)."""
+    done = {p: sha256(p) for p in dict.fromkeys(files.values())}
+    return {k: done[p] for k, p in files.items()}
 
 
 def _check_centre(centre, hull: FRF, nodes: list):
