@@ -51,6 +51,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this checkout's package, installed or not
 SAMPLE = ROOT / "sample_data"
 DF = 0.25                           # Hz, the sample test's line spacing
 TIME_TARGET, MEM_TARGET = 3.0, 2.0
