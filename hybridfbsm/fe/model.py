@@ -134,6 +134,11 @@ class FEModel:
     spin : float
         Spin speed (rad/s) the model was built at (K includes the spin
         stiffening of blades at that speed).
+    modal_C : scipy.sparse or None
+        The model-wide modal damping as a fixed viscous matrix (N s/m); a
+        model at speed carries its standstill model's (damping is a property
+        of the structure, not of the spin: docs/shaft_model.md). None: from
+        this model's own real modes (:meth:`modal_damping_matrix`).
     """
 
     M: sp.spmatrix
@@ -156,7 +161,9 @@ class FEModel:
     eig_shift: float = (2 * np.pi) ** 2
     G: sp.spmatrix | None = None
     spin: float = 0.0
+    modal_C: sp.spmatrix | None = field(default=None, repr=False)
     _eig: Eigen | None = field(default=None, repr=False)
+    _dof_blocks: np.ndarray | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ basics
     @property
@@ -438,14 +445,33 @@ class FEModel:
         if d.kind == "hysteretic":
             return None, d.eta * self.K
         if d.kind == "modal" and np.any(np.asarray(d.ratio) > 0):
-            e = self.eigen(sparse=False)
-            if not e.complete:
-                raise ConfigError("modal damping in a direct solve needs every mode of a model without "
-                                  "massless DOFs; use method='modal' or Rayleigh/hysteretic damping")
-            MP = self.M @ e.shapes
-            z = d.ratios(2 * np.pi * e.freq_hz)
-            return sp.csr_matrix((MP * (2 * z * 2 * np.pi * e.freq_hz)) @ MP.T), None
+            return self.modal_damping_matrix(), None
         return None, None
+
+    def modal_damping_matrix(self) -> sp.csr_matrix | None:
+        """The modal damping as a viscous matrix ``C = M Phi diag(2 zeta_r w_r) Phi^T M`` (N s/m).
+
+        :attr:`modal_C` when set (a model at speed: its standstill model's),
+        else from every real mode of this model; None without modal damping.
+        Entries between DOFs that M and K do not couple (e.g. the axial /
+        torsional and the lateral DOFs of a straight shaft) are zero: there
+        they are rounding, and keeping them zero lets a direct solve take
+        each uncoupled block on its own.
+        """
+        d = self.damping
+        if self.modal_C is not None:
+            return self.modal_C
+        if d.kind != "modal" or not np.any(np.asarray(d.ratio) > 0):
+            return None
+        e = self.eigen(sparse=False)
+        if not e.complete:
+            raise ConfigError("modal damping in a direct solve needs every mode of a model without "
+                              "massless DOFs; use method='modal' or Rayleigh/hysteretic damping")
+        MP = self.M @ e.shapes
+        z = d.ratios(2 * np.pi * e.freq_hz)
+        C = (MP * (2 * z * 2 * np.pi * e.freq_hz)) @ MP.T
+        block = dof_blocks(self.M, self.K)
+        return sp.csr_matrix(np.where(block[:, None] == block[None, :], C, 0.0))
 
     def _check_grid(self, freq):
         freq = check_grid(np.asarray(freq, float), where=f"{self.name or 'model'} FRF grid")
@@ -513,7 +539,14 @@ class FEModel:
         Cx, Hx = self._damping_C()
         Cg = self.spin * self.G if self.gyroscopic else None
         return direct_receptance(freq, self.M, self.K, _add(_add(self.C, Cx), Cg), _add(self.H, Hx), io, ii,
-                                 dense_limit=self.dense_limit)
+                                 dense_limit=self.dense_limit, blocks=self.dof_blocks() if Cg is not None else None)
+
+    def dof_blocks(self) -> np.ndarray:
+        """Block label of each DOF: the DOFs that M, K, C, H, the modal damping and the spin terms couple."""
+        if self._dof_blocks is None:
+            Cx, Hx = self._damping_C()
+            self._dof_blocks = dof_blocks(self.M, self.K, self.C, self.H, Cx, Hx, self.G if self.gyroscopic else None)
+        return self._dof_blocks
 
     def _frf_modal(self, freq, io, ii, n_modes, fmax_modes, residuals):
         e = self.eigen(n_modes, fmax_modes)
@@ -566,6 +599,14 @@ class FEModel:
         return X[io] - kept
 
 
+def dof_blocks(*mats) -> np.ndarray:
+    """Block label of each DOF: the connected components of the matrices' joint sparsity pattern."""
+    from scipy.sparse.csgraph import connected_components
+
+    pattern = sum(abs(sp.csr_matrix(A)) for A in mats if A is not None)
+    return connected_components(pattern, directed=False)[1]
+
+
 def _add(a, b):
     if a is None:
         return b
@@ -582,7 +623,7 @@ def _proj(A, phi):
 
 
 def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_signs=None,
-                      dense_limit: int = DENSE_LIMIT, memory_mb: float = 128.0) -> np.ndarray:
+                      dense_limit: int = DENSE_LIMIT, memory_mb: float = 128.0, blocks=None) -> np.ndarray:
     """Receptance ``(K - w^2 M + j w C + j H)^-1`` at the rows and columns asked for.
 
     Only the columns ``cols`` are solved for. Up to ``dense_limit`` DOFs the
@@ -601,6 +642,9 @@ def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_sign
         Output and input DOF positions (default all).
     col_signs : (n_cols,) array, optional
         Weights of the unit loads (default 1).
+    blocks : (n,) int array, optional
+        Block label per DOF, equal labels for DOFs the matrices couple
+        (default: the connected components of their sparsity pattern).
 
     Returns
     -------
@@ -620,19 +664,29 @@ def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_sign
     B[cols, np.arange(len(cols))] = 1.0 if col_signs is None else col_signs
     w = 2 * np.pi * np.asarray(freq, float)
     out = np.empty((len(w), len(rows), len(cols)), complex)
-    mats = [None if A is None else (A.toarray() if sp.issparse(A) else np.asarray(A)) for A in (M, K, C, H)] \
-        if n <= dense_limit else None
-    if mats is not None:
-        Md, Kd, Cd, Hd = mats
-        step = max(1, int(memory_mb * 2 ** 20 // (16 * n * n)))
-        for a in range(0, len(w), step):
-            ww = w[a:a + step, None, None]
-            D = Kd[None] - ww ** 2 * Md[None] + 0j
-            if Cd is not None:
-                D = D + 1j * ww * Cd[None]
-            if Hd is not None:
-                D = D + 1j * Hd[None]
-            out[a:a + step] = np.linalg.solve(D, np.broadcast_to(B, (D.shape[0], n, len(cols))))[:, rows]
+    if n <= dense_limit:
+        # DOF blocks that no matrix couples (a straight shaft's axial-torsional and lateral DOFs) are solved
+        # apart: a fraction of the work of one dense solve, and only the blocks holding an input column
+        out[:] = 0.0
+        mats = [None if A is None else (A.toarray() if sp.issparse(A) else np.asarray(A)) for A in (M, K, C, H)]
+        block = dof_blocks(M, K, C, H) if blocks is None else np.asarray(blocks)
+        for b in np.unique(block[cols]):
+            idx = np.flatnonzero(block == b)
+            jc, jr = np.flatnonzero(block[cols] == b), np.flatnonzero(block[rows] == b)
+            Md, Kd, Cd, Hd = [None if A is None else A[np.ix_(idx, idx)] for A in mats]
+            Bb = B[np.ix_(idx, jc)]
+            at = np.searchsorted(idx, rows[jr])
+            m = len(idx)
+            step = max(1, int(memory_mb * 2 ** 20 // (16 * m * m)))
+            for a in range(0, len(w), step):
+                ww = w[a:a + step, None, None]
+                D = Kd[None] - ww ** 2 * Md[None] + 0j
+                if Cd is not None:
+                    D = D + 1j * ww * Cd[None]
+                if Hd is not None:
+                    D = D + 1j * Hd[None]
+                X = np.linalg.solve(D, np.broadcast_to(Bb, (D.shape[0], m, len(jc))))
+                out[a:a + step, jr[:, None], jc[None, :]] = X[:, at]
         return out
     for k, wk in enumerate(w):
         Z = (K - wk ** 2 * M).astype(complex)

@@ -188,9 +188,22 @@ def build(config_or_path, bearings: Literal["grounded", "free"] = "grounded",
     if bearings not in ("grounded", "free"):
         raise ConfigError(f"bearings must be 'grounded' or 'free', got {bearings!r}")
     cfg = _as_config(config_or_path)
-    c = ConfigReader(cfg, cfg["_source"])
     speed_rpm = shaft_speed(cfg, speed_rpm)
     spin = 0.0 if speed_rpm is None else 2 * np.pi * speed_rpm / 60.0
+    model = _assemble(cfg, bearings, speed_rpm, spin)
+    if spin:
+        # modal damping is the structure's: the modes of the model without its spin terms (at standstill
+        # unless a bearing is tabulated against speed), not those of the spinning model
+        try:
+            model.modal_C = _assemble(cfg, bearings, speed_rpm, 0.0).modal_damping_matrix()
+        except ConfigError:
+            pass  # massless DOFs: no modal damping matrix; a direct solve of the model says so
+    return model
+
+
+def _assemble(cfg: dict, bearings: str, speed_rpm: float | None, spin: float) -> FEModel:
+    """:func:`build` with the propeller spinning at ``spin`` rad/s and the bearings' tables read at ``speed_rpm``."""
+    c = ConfigReader(cfg, cfg["_source"])
     pts, xs, node_of = _shaft_nodes(cfg)
     asm = ModelBuilder(axial_axis=0)
     for i, x in enumerate(xs):

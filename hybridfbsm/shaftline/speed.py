@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..fe.model import dof_blocks
 from .build import build, connectors, shaft_speed
 from .config import _as_config
 
@@ -195,13 +196,22 @@ class ShaftAtSpeed:
         m1 = build(cfg, bearings=bearings, speed_rpm=REFERENCE_RPM)
         self.K2 = ((m1.K - self.m0.K) / ref**2).tocsr()
         self.G = m1.G
+        # the standstill model's modal damping matrix, which every speed keeps (m1's, built from m0's matrices)
+        self.C = m1.modal_C
+        # DOF blocks that no matrix couples at any speed (solved apart by a direct solve)
+        self.blocks = dof_blocks(self.m0.M, self.m0.K, self.K2, self.G, self.C)
 
     def at(self, speed_rpm: float):
-        """An :class:`~hybridfbsm.fe.FEModel` at ``speed_rpm`` (a copy; the standstill model is kept)."""
+        """An :class:`~hybridfbsm.fe.FEModel` at ``speed_rpm`` (a copy; the standstill model is kept).
+
+        Its modal damping matrix is the standstill model's (``modal_C``), as
+        :func:`~hybridfbsm.shaftline.build` gives a model at speed.
+        """
         spin = 2 * np.pi * float(speed_rpm) / 60.0
         m = copy.copy(self.m0)
         m.K = (self.m0.K + spin**2 * self.K2).tocsr() if spin else self.m0.K
         m.G, m.spin, m._eig = self.G, spin, None
+        m.modal_C, m._dof_blocks = self.C, self.blocks
         return m
 
 

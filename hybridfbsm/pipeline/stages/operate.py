@@ -141,6 +141,9 @@ class JobShaft:
         self.static = list(setup.connectors)
         self.dependent = speed_dependent(inputs)
         self.family = None  # the shaft at any speed from two builds, made on first use
+        #: True when no bearing is tabulated (its connectors, built at the first speed, serve every speed)
+        self.fixed_connectors = not any("table" in b for b in inputs.shaft_cfg.get("bearing", []))
+        self._cons = None
 
     def key(self, rpm: float):
         """None when the shaft and its bearings are the same at every speed (one coupling serves all speeds)."""
@@ -153,6 +156,8 @@ class JobShaft:
             from ...shaftline.speed import ShaftAtSpeed
 
             self.family = ShaftAtSpeed(self.inputs.shaft_cfg)
+        if self.fixed_connectors and self._cons is not None:
+            return self.family.at(rpm) if self.family is not None else self.inputs.shaft_model, self._cons
         model, bearings = shaft_at_speed(self.inputs, rpm, self.family)
         cons = []
         for spec in self.specs:
@@ -160,6 +165,8 @@ class JobShaft:
             con, _, _ = self._connector(bearings[spec["bearing"]], hull_node, freq,
                                         bool(spec.get("translations_only")), self.n_dof.get(hull_node))
             cons.append(con)
+        if self.fixed_connectors and all(c.freq is None for c in cons):
+            self._cons = cons
         return model, cons
 
 
@@ -209,14 +216,46 @@ class OperatingModel:
         f = self.orders * rpm / 60.0
         return np.where((f >= self.band[0] - 1e-9) & (f <= self.band[1] + 1e-9), f, np.nan)
 
-    def couple(self, rpm: float, freq: np.ndarray):
-        """Connector forces (and output responses) per unit force at each excitation DOF, on ``freq``."""
+    def shaft_frf(self, rpm: float, freq: np.ndarray):
+        """The shaft's FRFs at :attr:`shaft_labels` on ``freq`` at ``rpm``, and the connectors there."""
         model, cons = self.shaft(rpm, freq)
         # a spinning model's FRFs come from a state-space eigen solve by default: a direct solve is cheaper on few lines
         method = "direct" if getattr(model, "gyroscopic", False) and len(freq) <= 64 else "auto"
-        frf = model.frf(freq, self.shaft_labels, self.shaft_labels, method=method)
+        return model.frf(freq, self.shaft_labels, self.shaft_labels, method=method), cons
+
+    def couple(self, rpm: float, freq: np.ndarray):
+        """Connector forces (and output responses) per unit force at each excitation DOF, on ``freq``."""
+        return self._forces(*self.shaft_frf(rpm, freq))
+
+    def _forces(self, frf, cons):
         asm = Assembly([self.hull, Substructure("shaft", frf)], cons)
-        return connector_forces(asm, self.inputs, self.outputs, freq=freq)
+        return connector_forces(asm, self.inputs, self.outputs, freq=frf.freq)
+
+    def couple_stacked(self, rpms, grids) -> list:
+        """:meth:`couple` at each ``(rpm, grid)``, the couplings of all speeds in one call when the connectors
+        are the same at every speed (``shaft.fixed_connectors``): the shaft FRFs of every speed's lines are
+        stacked, line by line, against the hull's on those lines."""
+        if not getattr(self.shaft, "fixed_connectors", False) or len(grids) < 2:
+            return [self.couple(r, g) for r, g in zip(rpms, grids, strict=True)]
+        frfs = [self.shaft_frf(r, g) for r, g in zip(rpms, grids, strict=True)]
+        cons = frfs[0][1]
+        f = np.concatenate(grids)
+        data = np.concatenate([x.data for x, _ in frfs])
+        # a frequency may be a line of several speeds (with different shaft FRFs): couple in layers, each
+        # holding every frequency once (a coupling's grid increases strictly)
+        order = np.lexsort((np.arange(len(f)), f))
+        layer = np.zeros(len(f), int)
+        for a, b in zip(order[:-1], order[1:], strict=True):
+            if f[b] == f[a]:
+                layer[b] = layer[a] + 1
+        parts, where = [], np.empty(len(f), int)
+        for k in range(layer.max() + 1):
+            sel = order[layer[order] == k]
+            where[sel] = sum(len(p.freq) for p in parts) + np.arange(len(sel))
+            parts.append(self._forces(frfs[0][0].replace(freq=f[sel], data=data[sel]), cons))
+        cf = parts[0] if len(parts) == 1 else _concat(parts)
+        ends = np.cumsum([0] + [len(g) for g in grids])
+        return [cf.select(where[a:b]) for a, b in zip(ends[:-1], ends[1:], strict=True)]
 
     def loads(self, rpm: float) -> np.ndarray:
         """Complex load amplitudes per order (n_o, n_in) at ``rpm`` (N, N m); orders of several excitations add."""
@@ -251,11 +290,15 @@ class OperatingModel:
         out.update(rows=[f"{b}:{d}" for b, d in rows], bearing=[b for b, _ in rows], direction=[d for _, d in rows],
                    force=np.full((n_s, n_o, m), np.nan + 0j), power=np.full((n_s, n_o, m), np.nan),
                    injected=np.full((n_s, n_o), np.nan))
-        for members in groups.values():
-            f = lines[members]
-            grid = np.unique(np.round(f[np.isfinite(f)], 12))
+        members_of = list(groups.values())
+        grids = [np.unique(np.round(lines[m][np.isfinite(lines[m])], 12)) for m in members_of]
+        have = [j for j, g in enumerate(grids) if len(g)]
+        cfs = dict(zip(have, self.couple_stacked([speeds[members_of[j][0]] for j in have], [grids[j] for j in have]),
+                       strict=True))
+        for j, members in enumerate(members_of):
+            grid = grids[j]
             if len(grid):
-                cf = self.couple(speeds[members[0]], grid)
+                cf = cfs[j]
                 for k in members:
                     ok = np.flatnonzero(np.isfinite(lines[k]))
                     if not len(ok):
@@ -275,6 +318,15 @@ class OperatingModel:
                             h = cfb.response[:, :, self.exc_index[(e.name, c)]]
                             S[k] += np.abs(h) ** 2 * (v[:, None] if e.psd else v[:, None] ** 2)
         return out
+
+
+def _concat(parts: list):
+    """ConnectorForces of several couplings, their lines one after the other."""
+    from dataclasses import replace
+
+    cat = {k: np.concatenate([getattr(p, k) for p in parts]) for k in
+           ("freq", "force", "motion_a", "motion_b", "at_inputs", "response")}
+    return replace(parts[0], **cat)
 
 
 def _chunk(model: OperatingModel, speeds) -> dict:
