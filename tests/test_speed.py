@@ -101,6 +101,64 @@ def test_frf_at_speed_is_non_reciprocal_and_the_state_solve_equals_the_direct_so
         model.frf(f, dofs, dofs, method="modal")
 
 
+def _standstill_modal_C(model):
+    """C = M Phi diag(2 zeta w) Phi^T M from every real mode of ``model`` (scipy's dense eigh of K, M)."""
+    from scipy.linalg import eigh
+
+    M, K = model.M.toarray(), model.K.toarray()
+    lam, phi = eigh(K, M)                                # mass-normalised shapes
+    w = np.sqrt(np.clip(lam, 0, None))
+    w[lam < 1.0] = 0.0                                   # rigid-body modes (below 0.16 Hz) carry no damping
+    MP = M @ phi
+    return (MP * (2 * model.damping.ratio * w)) @ MP.T
+
+
+@pytest.mark.parametrize("bearings", ["grounded", "free"])
+def test_modal_damping_at_speed_is_the_standstill_models(bearings):
+    """At speed the modal damping matrix is the standstill model's, for ``build(..., speed_rpm=)`` and the
+    two-build family alike, and the direct solve at speed uses it: against a truth built here from the
+    standstill M and K (scipy's eigh). Any two eigen solvers give this C to ~1e-4 of its largest entry
+    (the stiffest modes' 2 zeta w reach 4e5 N s/m against eigenvector round-off), the FRFs to ~1e-7."""
+    from hybridfbsm.shaftline.speed import ShaftAtSpeed
+
+    still = shaftline.build(SAMPLE, bearings)
+    assert still.damping.kind == "modal" and still.modal_C is None
+    own = still.modal_damping_matrix().toarray()
+    truth = _standstill_modal_C(still)
+    np.testing.assert_allclose(own, truth, rtol=0, atol=1e-3 * np.abs(truth).max())
+    fast = shaftline.build(SAMPLE, bearings, speed_rpm=2000.0)
+    family = ShaftAtSpeed(shaftline.load_config(SAMPLE), bearings).at(2000.0)
+    f = np.array([4.0, 17.5, 33.0])
+    dofs = ["propeller:+Y", "propeller:+Z", "propeller:+X", "stern_bearing:+Y"]
+    for model in (fast, family):
+        np.testing.assert_array_equal(model.modal_damping_matrix().toarray(), own)   # the same matrix
+        got = model.frf(f, dofs, dofs, method="direct").data
+        i = [model.dofs.index(model.dof(d)) for d in dofs]
+        M, K, G = model.M.toarray(), model.K.toarray(), model.G.toarray()
+        for k, fk in enumerate(f):
+            w = 2 * np.pi * fk
+            ref = np.linalg.solve(K - w * w * M + 1j * w * (truth + model.spin * G), np.eye(model.n_dof)[:, i])[i]
+            np.testing.assert_allclose(got[k], ref, rtol=0, atol=1e-6 * np.abs(ref).max())
+
+
+def test_the_direct_solve_by_blocks_equals_one_dense_solve():
+    """The at-speed direct solve takes the uncoupled DOF blocks apart (axial-torsional, lateral): the same
+    receptance as one dense solve of the whole matrix, the cross terms between blocks exactly zero."""
+    from hybridfbsm.fe.model import direct_receptance
+
+    model = shaftline.build(SAMPLE, "free", speed_rpm=1500.0)
+    labels = np.unique(model.dof_blocks(), return_counts=True)
+    assert len(labels[0]) == 2 and sorted(labels[1]) == [97, 194]
+    f = np.array([2.5, 30.0, 140.0])
+    dofs = ["propeller:+X", "propeller:+Y", "propeller:+RX", "stern_bearing:+Z", "thrust_bearing:+X"]
+    got = model.frf(f, dofs, dofs, method="direct").data
+    i = [model.dofs.index(model.dof(d)) for d in dofs]
+    C = model.modal_damping_matrix() + model.spin * model.G
+    one = direct_receptance(f, model.M, model.K, C, None, i, i, blocks=np.zeros(model.n_dof, int))
+    np.testing.assert_allclose(got, one, rtol=0, atol=1e-12 * np.abs(one).max())
+    assert got[:, 0, 1].tolist() == [0j] * 3 and got[:, 1, 0].tolist() == [0j] * 3   # axial x lateral
+
+
 def test_disc_cross_receptance_is_antisymmetric_and_vanishes_at_standstill():
     """Isotropic rotor: H_zy = -H_yz at speed (gyroscopic skew coupling), both zero at standstill."""
     model, _ = overhung_disc()

@@ -68,15 +68,19 @@ outputs = [{outputs}]
 
 
 def monolithic_receptance(hull_model, speed_rpm, outs, ins):
-    """(K - w^2 M + j w (C + Omega G))^-1 of hull + shaft at speed + nominal bearings, solved on each line."""
+    """(K - w^2 M + j w (C + Omega G))^-1 of hull + shaft at speed + nominal bearings, solved on each line.
+
+    The shaft's modal damping C is that of its standstill model (the sample generator's ``modal_C`` of the
+    standstill build's M and K): damping is the structure's, the same at every speed."""
     g = _generator()
     shaft = shaftline.build(SAMPLE / "propeller_shaft.toml", bearings="free", speed_rpm=speed_rpm)
+    standstill = shaftline.build(SAMPLE / "propeller_shaft.toml", bearings="free", speed_rpm=0.0)
     R6 = sla.block_diag(hull.R_SHAFT_TO_HULL, hull.R_SHAFT_TO_HULL)
     nh, ns = hull_model.n_dof, shaft.n_dof
     n = nh + ns
     M = sla.block_diag(hull_model.M.toarray(), shaft.M.toarray())
     K = sla.block_diag(hull_model.K.toarray(), shaft.K.toarray())
-    C = sla.block_diag(g.modal_C(hull_model), g.modal_C(shaft) + shaft.spin * shaft.G.toarray())
+    C = sla.block_diag(g.modal_C(hull_model), g.modal_C(standstill) + shaft.spin * shaft.G.toarray())
     dofs = list(hull_model.dofs) + list(shaft.dofs)
     idx = {(d.group, d.node, d.axis): i for i, d in enumerate(dofs)}
     for con in shaftline.connectors(shaft.config):

@@ -200,6 +200,8 @@ class FEModel:
         """DOF table of the requested labels (all DOFs when None)."""
         if labels is None:
             return self.dofs
+        if isinstance(labels, DofTable):
+            return labels
         if isinstance(labels, (str, Dof)):
             labels = [labels]
         return DofTable([self.dof(x) for x in labels])

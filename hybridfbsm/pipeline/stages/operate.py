@@ -200,6 +200,7 @@ class OperatingModel:
     excitations: tuple
     band: tuple
     exc_index: dict = field(default_factory=dict)   # (excitation name, component) -> input column
+    _shaft_dofs: object = field(default=None, repr=False)  # shaft_labels as the shaft model's DofTable
 
     @property
     def orders(self) -> np.ndarray:
@@ -221,7 +222,9 @@ class OperatingModel:
         model, cons = self.shaft(rpm, freq)
         # a spinning model's FRFs come from a state-space eigen solve by default: a direct solve is cheaper on few lines
         method = "direct" if getattr(model, "gyroscopic", False) and len(freq) <= 64 else "auto"
-        return model.frf(freq, self.shaft_labels, self.shaft_labels, method=method), cons
+        if self._shaft_dofs is None:
+            self._shaft_dofs = model.table(self.shaft_labels)
+        return model.frf(freq, self._shaft_dofs, self._shaft_dofs, method=method), cons
 
     def couple(self, rpm: float, freq: np.ndarray):
         """Connector forces (and output responses) per unit force at each excitation DOF, on ``freq``."""
