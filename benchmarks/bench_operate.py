@@ -1,18 +1,21 @@
 """Operating response of the sample job: 200 speeds x 3 orders, against coupling the full grid at each speed.
 
 Baseline (same process): at each speed, couple the job's whole band (993
-lines) plus that speed's order lines, then take the order lines. Timed:
+lines) plus that speed's order lines, then take the order lines (the
+shaft's FRFs on the whole band from its state-space modes at that speed).
+Timed:
 
-* ``grouped``: the stage's path for a shaft without speed terms (one
-  coupling over every order line of every speed);
-* ``per speed``: each speed coupled on its own three lines (the path once
-  the shaft model changes with speed, issue 22);
+* ``stage``: the stage's path: the spinning shaft's FRFs at each speed's
+  three lines (a direct solve per uncoupled DOF block), every speed's lines
+  coupled in one call (the connectors are the same at every speed);
+* ``per speed``: the same shaft FRFs, one coupling per speed;
 * the Dask engine (a local in-process cluster), which must equal the local run.
 
+Each timing is the best of ``--repeat`` runs (the machine is shared).
 Prints seconds, ratios, the largest difference against the baseline
 (relative to the largest value) and the peak memory of this process.
 
-    python benchmarks/bench_operate.py [--speeds 200] [--baseline-speeds 20]
+    python benchmarks/bench_operate.py [--speeds 200] [--baseline-speeds 20] [--repeat 3]
 """
 from __future__ import annotations
 
@@ -72,6 +75,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=int, default=200)
     ap.add_argument("--baseline-speeds", type=int, default=20, help="speeds timed for the baseline (scaled up)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per timing (the best is kept; the baseline: one less)")
     args = ap.parse_args()
     job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
     res = JobResult(job)
@@ -84,6 +88,7 @@ def main():
                                          job.operating.response)
     t0 = time.perf_counter()
     om = operate.build_model(res.inputs, res.setup, settings)
+    om.shaft(lo, np.array([om.band[0]]))   # the shaft at any speed (ShaftAtSpeed: builds, standstill modes), once
     t_build = time.perf_counter() - t0
     grid = res.inputs.freq
     # the baseline's hull holds the whole band and the order lines (interpolated there only, as in the stage)
@@ -92,27 +97,30 @@ def main():
     base_om = operate.OperatingModel(hull, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations,
                                      om.band, om.exc_index)
     print(f"orders {[float(o) for o in om.orders]}, {len(speeds)} speeds {lo:g}-{hi:g} rpm, {len(om.outputs)} outputs; "
-          f"model built (hull interpolated onto the lines) in {t_build:.3f} s")
+          f"model built (hull interpolated onto the lines, the shaft's speed family) in {t_build:.3f} s")
 
-    t0 = time.perf_counter()
-    grouped = operate.evaluate_speeds(om, speeds, chunk=len(speeds))
-    t_grouped = time.perf_counter() - t0
+    def best(fn, n):
+        times = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        return out, min(times)
+
+    stage, t_stage = best(lambda: operate.evaluate_speeds(om, speeds, chunk=len(speeds)), args.repeat)
     per = operate.OperatingModel(om.hull, _PerSpeed(om.shaft), om.shaft_labels, om.inputs, om.outputs,
                                  om.excitations, om.band, om.exc_index)
-    t0 = time.perf_counter()
-    each = operate.evaluate_speeds(per, speeds, chunk=len(speeds))
-    t_each = time.perf_counter() - t0
+    each, t_each = best(lambda: operate.evaluate_speeds(per, speeds, chunk=len(speeds)), args.repeat)
     nb = min(args.baseline_speeds, len(speeds))
     pick = np.linspace(0, len(speeds) - 1, nb).round().astype(int)
-    t0 = time.perf_counter()
-    base = _baseline(base_om, speeds[pick], grid)
-    t_base = (time.perf_counter() - t0) * len(speeds) / nb
+    base, t_base = best(lambda: _baseline(base_om, speeds[pick], grid), max(1, args.repeat - 1))
+    t_base *= len(speeds) / nb
     print(f"baseline (full grid of {len(grid)} lines + the order lines, per speed): {t_base:.2f} s for "
-          f"{len(speeds)} speeds (timed on {nb}, scaled)")
-    print(f"grouped (one coupling, {np.isfinite(grouped['freq']).sum()} lines): {t_grouped:.3f} s   "
-          f"ratio {t_base / t_grouped:.0f}x")
-    print(f"per speed (3 lines each): {t_each:.3f} s   ratio {t_base / t_each:.1f}x")
-    for name, got in (("grouped", grouped), ("per speed", each)):
+          f"{len(speeds)} speeds (timed on {nb}, scaled; best of {max(1, args.repeat - 1)})")
+    print(f"stage (shaft FRFs per speed on its {len(om.orders)} lines, {np.isfinite(stage['freq']).sum()} lines "
+          f"coupled in one call): {t_stage:.3f} s   ratio {t_base / t_stage:.0f}x   (best of {args.repeat})")
+    print(f"per speed (one coupling per speed): {t_each:.3f} s   ratio {t_base / t_each:.1f}x")
+    for name, got in (("stage", stage), ("per speed", each)):
         print(f"max |difference| / max against the baseline, {name}: response "
               f"{_diff(got['response'][pick], base['response']):.1e}, bearing power "
               f"{_diff(got['power'][pick], base['power']):.1e}")
@@ -125,7 +133,8 @@ def main():
             t0 = time.perf_counter()
             remote = operate.evaluate_speeds(om, speeds, chunk=50, scheduler=client)
             t_dask = time.perf_counter() - t0
-        same = all(np.array_equal(remote[k], grouped[k], equal_nan=True) for k in ("response", "force", "power"))
+        same = all(np.array_equal(remote[k], stage[k], equal_nan=True) for k in ("response", "force", "power",
+                                                                                   "injected"))
         print(f"Dask (local in-process cluster, chunks of 50 speeds): {t_dask:.3f} s; identical to local: {same}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process: {peak:.0f} MB")

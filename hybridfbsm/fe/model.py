@@ -676,17 +676,21 @@ def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_sign
             idx = np.flatnonzero(block == b)
             jc, jr = np.flatnonzero(block[cols] == b), np.flatnonzero(block[rows] == b)
             Md, Kd, Cd, Hd = [None if A is None else A[np.ix_(idx, idx)] for A in mats]
+            real = all(A is None or np.isrealobj(A) for A in (Md, Kd, Cd, Hd))
             Bb = B[np.ix_(idx, jc)]
             at = np.searchsorted(idx, rows[jr])
             m = len(idx)
             step = max(1, int(memory_mb * 2 ** 20 // (16 * m * m)))
             for a in range(0, len(w), step):
-                ww = w[a:a + step, None, None]
-                D = Kd[None] - ww ** 2 * Md[None] + 0j
-                if Cd is not None:
-                    D = D + 1j * ww * Cd[None]
-                if Hd is not None:
-                    D = D + 1j * Hd[None]
+                D = np.empty((len(w[a:a + step]), m, m), complex)
+                for j, wk in enumerate(w[a:a + step]):   # line by line: no (n_f, m, m) temporaries
+                    if real:
+                        D[j].real = Kd - wk * wk * Md
+                        D[j].imag = 0.0 if Cd is None else wk * Cd
+                    else:
+                        D[j] = Kd - wk * wk * Md + (0.0 if Cd is None else 1j * wk * Cd)
+                    if Hd is not None:
+                        D[j] += 1j * Hd
                 X = np.linalg.solve(D, np.broadcast_to(Bb, (D.shape[0], m, len(jc))))
                 out[a:a + step, jr[:, None], jc[None, :]] = X[:, at]
         return out
