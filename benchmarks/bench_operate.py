@@ -11,7 +11,8 @@ Timed:
 * ``per speed``: the same shaft FRFs, one coupling per speed;
 * the Dask engine (a local in-process cluster), which must equal the local run.
 
-Each timing is the best of ``--repeat`` runs (the machine is shared).
+Each timing is the best of ``--repeat`` interleaved rounds, as CPU time of
+this process (the machine is shared; wall time printed too).
 Prints seconds, ratios, the largest difference against the baseline
 (relative to the largest value) and the peak memory of this process.
 
@@ -75,7 +76,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=int, default=200)
     ap.add_argument("--baseline-speeds", type=int, default=20, help="speeds timed for the baseline (scaled up)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per timing (the best is kept; the baseline: one less)")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds (the best of each timing is kept)")
     args = ap.parse_args()
     job = jobs.load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
     res = JobResult(job)
@@ -99,27 +100,31 @@ def main():
     print(f"orders {[float(o) for o in om.orders]}, {len(speeds)} speeds {lo:g}-{hi:g} rpm, {len(om.outputs)} outputs; "
           f"model built (hull interpolated onto the lines, the shaft's speed family) in {t_build:.3f} s")
 
-    def best(fn, n):
-        times = []
-        for _ in range(n):
-            t0 = time.perf_counter()
-            out = fn()
-            times.append(time.perf_counter() - t0)
-        return out, min(times)
-
-    stage, t_stage = best(lambda: operate.evaluate_speeds(om, speeds, chunk=len(speeds)), args.repeat)
     per = operate.OperatingModel(om.hull, _PerSpeed(om.shaft), om.shaft_labels, om.inputs, om.outputs,
                                  om.excitations, om.band, om.exc_index)
-    each, t_each = best(lambda: operate.evaluate_speeds(per, speeds, chunk=len(speeds)), args.repeat)
     nb = min(args.baseline_speeds, len(speeds))
     pick = np.linspace(0, len(speeds) - 1, nb).round().astype(int)
-    base, t_base = best(lambda: _baseline(base_om, speeds[pick], grid), max(1, args.repeat - 1))
-    t_base *= len(speeds) / nb
-    print(f"baseline (full grid of {len(grid)} lines + the order lines, per speed): {t_base:.2f} s for "
-          f"{len(speeds)} speeds (timed on {nb}, scaled; best of {max(1, args.repeat - 1)})")
+    runs = {"stage": lambda: operate.evaluate_speeds(om, speeds, chunk=len(speeds)),
+            "per speed": lambda: operate.evaluate_speeds(per, speeds, chunk=len(speeds)),
+            "baseline": lambda: _baseline(base_om, speeds[pick], grid)}
+    # interleaved rounds, the best of each kept: the machine is shared, and each round sees the same load
+    out, cpu, wall = {}, dict.fromkeys(runs, np.inf), dict.fromkeys(runs, np.inf)
+    for _ in range(args.repeat):
+        for name, fn in runs.items():
+            c0, t0 = time.process_time(), time.perf_counter()
+            out[name] = fn()
+            cpu[name] = min(cpu[name], time.process_time() - c0)
+            wall[name] = min(wall[name], time.perf_counter() - t0)
+    stage, each, base = out["stage"], out["per speed"], out["baseline"]
+    scale = len(speeds) / nb
+    print(f"baseline (full grid of {len(grid)} lines + the order lines, per speed): {cpu['baseline'] * scale:.2f} s "
+          f"CPU ({wall['baseline'] * scale:.2f} s wall) for {len(speeds)} speeds (timed on {nb}, scaled)")
     print(f"stage (shaft FRFs per speed on its {len(om.orders)} lines, {np.isfinite(stage['freq']).sum()} lines "
-          f"coupled in one call): {t_stage:.3f} s   ratio {t_base / t_stage:.0f}x   (best of {args.repeat})")
-    print(f"per speed (one coupling per speed): {t_each:.3f} s   ratio {t_base / t_each:.1f}x")
+          f"coupled in one call): {cpu['stage']:.3f} s CPU ({wall['stage']:.3f} s wall)   "
+          f"ratio {cpu['baseline'] * scale / cpu['stage']:.0f}x")
+    print(f"per speed (one coupling per speed): {cpu['per speed']:.3f} s CPU ({wall['per speed']:.3f} s wall)   "
+          f"ratio {cpu['baseline'] * scale / cpu['per speed']:.1f}x")
+    print(f"(best of {args.repeat} interleaved rounds each; CPU time of this process, the machine being shared)")
     for name, got in (("stage", stage), ("per speed", each)):
         print(f"max |difference| / max against the baseline, {name}: response "
               f"{_diff(got['response'][pick], base['response']):.1e}, bearing power "

@@ -165,7 +165,7 @@ def test_speed_laws():
 def test_sample_summary_and_tables(sample_operating):
     op = sample_operating
     s = op.summary()["operating"]
-    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 15 and "1e-06 m/s^2" in s["level"]
+    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 141 and "1e-06 m/s^2" in s["level"]
     assert any("outside the band" in n for n in s["notes"])           # 1x below 2 Hz at the low speeds
     t = op.track_frame()
     assert list(t.columns)[:4] == ["speed_rpm", "order", "frequency_hz", "output"]

@@ -675,7 +675,7 @@ def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_sign
         for b in np.unique(block[cols]):
             idx = np.flatnonzero(block == b)
             jc, jr = np.flatnonzero(block[cols] == b), np.flatnonzero(block[rows] == b)
-            Md, Kd, Cd, Hd = [None if A is None else A[np.ix_(idx, idx)] for A in mats]
+            Md, Kd, Cd, Hd = [None if A is None else A.take(idx, 0).take(idx, 1) for A in mats]
             real = all(A is None or np.isrealobj(A) for A in (Md, Kd, Cd, Hd))
             Bb = B[np.ix_(idx, jc)]
             at = np.searchsorted(idx, rows[jr])

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..fe.model import dof_blocks
-from .build import build, connectors, shaft_speed
+from .build import _assemble, build, connectors, shaft_speed
 from .config import _as_config
 
 #: speed (rpm) at which a Campbell diagram evaluates "0 rpm" (standstill has no whirl sense)
@@ -193,11 +193,14 @@ class ShaftAtSpeed:
         # K2 from a fast reference spin: at 1 rad/s the difference K(1) - K(0) would keep only
         # ~1e-7 of its digits (spin stiffening is tiny against K); at 1000 rpm it keeps ~1e-11
         ref = 2 * np.pi * REFERENCE_RPM / 60.0
-        m1 = build(cfg, bearings=bearings, speed_rpm=REFERENCE_RPM)
+        m1 = _assemble(_as_config(cfg), bearings, REFERENCE_RPM, ref)   # (build() would add its damping twin)
         self.K2 = ((m1.K - self.m0.K) / ref**2).tocsr()
         self.G = m1.G
-        # the standstill model's modal damping matrix, which every speed keeps (m1's, built from m0's matrices)
-        self.C = m1.modal_C
+        # the standstill model's modal damping matrix, which every speed keeps (as build(speed_rpm=) gives it)
+        try:
+            self.C = self.m0.modal_damping_matrix()
+        except ConfigError:
+            self.C = None    # massless DOFs: no modal damping matrix; a direct solve at speed says so
         # DOF blocks that no matrix couples at any speed (solved apart by a direct solve)
         self.blocks = dof_blocks(self.m0.M, self.m0.K, self.K2, self.G, self.C)
 
