@@ -145,6 +145,32 @@ def test_one_coupling_for_all_speeds_equals_coupling_speed_by_speed(sample, samp
         np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b[key])), equal_nan=True)
 
 
+class _OneByOne:
+    """The job's shaft, coupled speed by speed (no ``fixed_connectors``: one Assembly per speed)."""
+
+    def __init__(self, shaft):
+        self.shaft = shaft
+
+    def __call__(self, rpm, freq):
+        return self.shaft(rpm, freq)
+
+
+def test_spinning_shaft_all_speeds_coupled_in_one_call_equal_speed_by_speed(sample):
+    """The job's path for a spinning shaft with fixed connectors (every speed's shaft FRFs stacked, one
+    coupling) against one coupling per speed; 60 and 120 rpm share a line (10x and 5x at 10 Hz), coupled
+    in a second layer."""
+    om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)
+    assert om.shaft.fixed_connectors and om.shaft.key(120.0) == 120.0
+    speeds = np.array(sample.job.operating.operation.speeds_rpm)[[0, 17, 60, 91, 140]]   # 60, 77, 120, 151, 200
+    lines = np.array([om.lines(x) for x in speeds])
+    assert lines[0, 2] == lines[2, 1] == 10.0                # one frequency, two speeds: two shaft FRFs
+    slow = operate.OperatingModel(om.hull, _OneByOne(om.shaft), om.shaft_labels, om.inputs, om.outputs,
+                                  om.excitations, om.band, om.exc_index)
+    a, b = om.evaluate(speeds), slow.evaluate(speeds)
+    for key in ("response", "force", "power", "injected"):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b[key])), equal_nan=True)
+
+
 def test_unbalance_force_is_m_e_omega_squared_at_order_1():
     (e,) = parse_excitations([EXCITATION[1]], "job.toml")
     h = e.harmonics(150.0)
