@@ -544,7 +544,11 @@ class FEModel:
                                  dense_limit=self.dense_limit, blocks=self.dof_blocks() if Cg is not None else None)
 
     def dof_blocks(self) -> np.ndarray:
-        """Block label of each DOF: the DOFs that M, K, C, H, the modal damping and the spin terms couple."""
+        """Block label of each DOF: the DOFs that M, K, C, H, the modal damping and the spin terms couple.
+
+        Cached on first use (a copy whose matrices change must reset ``_dof_blocks``, as
+        :meth:`~hybridfbsm.shaftline.speed.ShaftAtSpeed.at` sets the pattern of every speed).
+        """
         if self._dof_blocks is None:
             Cx, Hx = self._damping_C()
             self._dof_blocks = dof_blocks(self.M, self.K, self.C, self.H, Cx, Hx, self.G if self.gyroscopic else None)

@@ -202,7 +202,7 @@ class ShaftAtSpeed:
         except ConfigError:
             self.C = None    # massless DOFs: no modal damping matrix; a direct solve at speed says so
         # DOF blocks that no matrix couples at any speed (solved apart by a direct solve)
-        self.blocks = dof_blocks(self.m0.M, self.m0.K, self.K2, self.G, self.C)
+        self.blocks = dof_blocks(self.m0.M, self.m0.K, self.m0.C, self.m0.H, self.K2, self.G, self.C)
 
     def at(self, speed_rpm: float):
         """An :class:`~hybridfbsm.fe.FEModel` at ``speed_rpm`` (a copy; the standstill model is kept).
