@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this checkout's package (the stage split runs in this process), as the CLI runs below
 #: wall-time target of the whole sample job (issue 8), s
 TARGET_S = 8.0
 
