@@ -161,7 +161,7 @@ def test_spinning_shaft_all_speeds_coupled_in_one_call_equal_speed_by_speed(samp
     in a second layer."""
     om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)
     assert om.shaft.fixed_connectors and om.shaft.key(120.0) == 120.0
-    speeds = np.array(sample.job.operating.operation.speeds_rpm)[[0, 17, 60, 91, 140]]   # 60, 77, 120, 151, 200
+    speeds = np.array(sample.job.operating.operation.speeds_rpm)[[0, 9, 30, 46, 70]]   # 60, 78, 120, 152, 200
     lines = np.array([om.lines(x) for x in speeds])
     assert lines[0, 2] == lines[2, 1] == 10.0                # one frequency, two speeds: two shaft FRFs
     slow = operate.OperatingModel(om.hull, _OneByOne(om.shaft), om.shaft_labels, om.inputs, om.outputs,
@@ -191,7 +191,7 @@ def test_speed_laws():
 def test_sample_summary_and_tables(sample_operating):
     op = sample_operating
     s = op.summary()["operating"]
-    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 141 and "1e-06 m/s^2" in s["level"]
+    assert s["orders"] == [1.0, 5.0, 10.0] and s["n_speeds"] == 71 and "1e-06 m/s^2" in s["level"]
     assert any("outside the band" in n for n in s["notes"])           # 1x below 2 Hz at the low speeds
     t = op.track_frame()
     assert list(t.columns)[:4] == ["speed_rpm", "order", "frequency_hz", "output"]
