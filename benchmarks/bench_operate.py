@@ -1,18 +1,22 @@
 """Operating response of the sample job: 200 speeds x 3 orders, against coupling the full grid at each speed.
 
 Baseline (same process): at each speed, couple the job's whole band (993
-lines) plus that speed's order lines, then take the order lines. Timed:
+lines) plus that speed's order lines, then take the order lines (the
+shaft's FRFs on the whole band from its state-space modes at that speed).
+Timed:
 
-* ``grouped``: the stage's path for a shaft without speed terms (one
-  coupling over every order line of every speed);
-* ``per speed``: each speed coupled on its own three lines (the path once
-  the shaft model changes with speed, issue 22);
+* ``stage``: the stage's path: the spinning shaft's FRFs at each speed's
+  three lines (a direct solve per uncoupled DOF block), every speed's lines
+  coupled in one call (the connectors are the same at every speed);
+* ``per speed``: the same shaft FRFs, one coupling per speed;
 * the Dask engine (a local in-process cluster), which must equal the local run.
 
+Each timing is the best of ``--repeat`` interleaved rounds, as CPU time of
+this process (the machine is shared; wall time printed too).
 Prints seconds, ratios, the largest difference against the baseline
 (relative to the largest value) and the peak memory of this process.
 
-    python benchmarks/bench_operate.py [--speeds 200] [--baseline-speeds 20]
+    python benchmarks/bench_operate.py [--speeds 200] [--baseline-speeds 20] [--repeat 3]
 """
 from __future__ import annotations
 
@@ -74,6 +78,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=int, default=200)
     ap.add_argument("--baseline-speeds", type=int, default=20, help="speeds timed for the baseline (scaled up)")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds (the best of each timing is kept)")
     args = ap.parse_args()
     job = load_job(ROOT / "sample_data" / "shaft_hull_job.toml")
     res = JobResult(job)
@@ -86,6 +91,7 @@ def main():
                                          job.operating.response)
     t0 = time.perf_counter()
     om = operate.build_model(res.inputs, res.setup, settings)
+    om.shaft(lo, np.array([om.band[0]]))   # the shaft at any speed (ShaftAtSpeed: builds, standstill modes), once
     t_build = time.perf_counter() - t0
     grid = res.inputs.freq
     # the baseline's hull holds the whole band and the order lines (interpolated there only, as in the stage)
@@ -94,27 +100,34 @@ def main():
     base_om = operate.OperatingModel(hull, om.shaft, om.shaft_labels, om.inputs, om.outputs, om.excitations,
                                      om.band, om.exc_index)
     print(f"orders {[float(o) for o in om.orders]}, {len(speeds)} speeds {lo:g}-{hi:g} rpm, {len(om.outputs)} outputs; "
-          f"model built (hull interpolated onto the lines) in {t_build:.3f} s")
+          f"model built (hull interpolated onto the lines, the shaft's speed family) in {t_build:.3f} s")
 
-    t0 = time.perf_counter()
-    grouped = operate.evaluate_speeds(om, speeds, chunk=len(speeds))
-    t_grouped = time.perf_counter() - t0
     per = operate.OperatingModel(om.hull, _PerSpeed(om.shaft), om.shaft_labels, om.inputs, om.outputs,
                                  om.excitations, om.band, om.exc_index)
-    t0 = time.perf_counter()
-    each = operate.evaluate_speeds(per, speeds, chunk=len(speeds))
-    t_each = time.perf_counter() - t0
     nb = min(args.baseline_speeds, len(speeds))
     pick = np.linspace(0, len(speeds) - 1, nb).round().astype(int)
-    t0 = time.perf_counter()
-    base = _baseline(base_om, speeds[pick], grid)
-    t_base = (time.perf_counter() - t0) * len(speeds) / nb
-    print(f"baseline (full grid of {len(grid)} lines + the order lines, per speed): {t_base:.2f} s for "
-          f"{len(speeds)} speeds (timed on {nb}, scaled)")
-    print(f"grouped (one coupling, {np.isfinite(grouped['freq']).sum()} lines): {t_grouped:.3f} s   "
-          f"ratio {t_base / t_grouped:.0f}x")
-    print(f"per speed (3 lines each): {t_each:.3f} s   ratio {t_base / t_each:.1f}x")
-    for name, got in (("grouped", grouped), ("per speed", each)):
+    runs = {"stage": lambda: operate.evaluate_speeds(om, speeds, chunk=len(speeds)),
+            "per speed": lambda: operate.evaluate_speeds(per, speeds, chunk=len(speeds)),
+            "baseline": lambda: _baseline(base_om, speeds[pick], grid)}
+    # interleaved rounds, the best of each kept: the machine is shared, and each round sees the same load
+    out, cpu, wall = {}, dict.fromkeys(runs, np.inf), dict.fromkeys(runs, np.inf)
+    for _ in range(args.repeat):
+        for name, fn in runs.items():
+            c0, t0 = time.process_time(), time.perf_counter()
+            out[name] = fn()
+            cpu[name] = min(cpu[name], time.process_time() - c0)
+            wall[name] = min(wall[name], time.perf_counter() - t0)
+    stage, each, base = out["stage"], out["per speed"], out["baseline"]
+    scale = len(speeds) / nb
+    print(f"baseline (full grid of {len(grid)} lines + the order lines, per speed): {cpu['baseline'] * scale:.2f} s "
+          f"CPU ({wall['baseline'] * scale:.2f} s wall) for {len(speeds)} speeds (timed on {nb}, scaled)")
+    print(f"stage (shaft FRFs per speed on its {len(om.orders)} lines, {np.isfinite(stage['freq']).sum()} lines "
+          f"coupled in one call): {cpu['stage']:.3f} s CPU ({wall['stage']:.3f} s wall)   "
+          f"ratio {cpu['baseline'] * scale / cpu['stage']:.0f}x")
+    print(f"per speed (one coupling per speed): {cpu['per speed']:.3f} s CPU ({wall['per speed']:.3f} s wall)   "
+          f"ratio {cpu['baseline'] * scale / cpu['per speed']:.1f}x")
+    print(f"(best of {args.repeat} interleaved rounds each; CPU time of this process, the machine being shared)")
+    for name, got in (("stage", stage), ("per speed", each)):
         print(f"max |difference| / max against the baseline, {name}: response "
               f"{_diff(got['response'][pick], base['response']):.1e}, bearing power "
               f"{_diff(got['power'][pick], base['power']):.1e}")
@@ -127,7 +140,8 @@ def main():
             t0 = time.perf_counter()
             remote = operate.evaluate_speeds(om, speeds, chunk=50, scheduler=client)
             t_dask = time.perf_counter() - t0
-        same = all(np.array_equal(remote[k], grouped[k], equal_nan=True) for k in ("response", "force", "power"))
+        same = all(np.array_equal(remote[k], stage[k], equal_nan=True) for k in ("response", "force", "power",
+                                                                                   "injected"))
         print(f"Dask (local in-process cluster, chunks of 50 speeds): {t_dask:.3f} s; identical to local: {same}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process: {peak:.0f} MB")
