@@ -67,3 +67,22 @@ def test_the_report_inputs_table_lists_the_job_the_tables_the_coherence_file_and
         assert rows[role]["sha256"] == _sha(path)[:16] + "..."
     assert rows["shaft speed"]["file"] == "600 rpm ([shaft] speed_rpm)"
     assert "journal.csv" in (out / "report.html").read_text()
+
+
+def test_background_digests_equal_hashlib_and_pickle_as_a_dict(tmp_path):
+    import pickle
+
+    from hybridfbsm.pipeline.stages.inputs import Digests
+
+    a, b = tmp_path / "a.bin", tmp_path / "b.bin"
+    a.write_bytes(bytes(range(256)) * 40_000)
+    b.write_bytes(b"coherence")
+    files = {"hull": a, "coherence": a, "test": b}
+    d = Digests(files)
+    truth = {k: hashlib.sha256(p.read_bytes()).hexdigest() for k, p in files.items()}
+    assert dict(d) == truth and list(d) == list(files)
+    copy = pickle.loads(pickle.dumps(d))
+    assert type(copy) is dict and copy == truth
+    gone = Digests({"hull": tmp_path / "missing.h5"})
+    with pytest.raises(FileNotFoundError, match="missing.h5"):
+        gone["hull"]

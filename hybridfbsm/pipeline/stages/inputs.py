@@ -6,6 +6,8 @@ Every value read from the job is wrapped so that an error from deep inside
 from __future__ import annotations
 
 import hashlib
+import threading
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -112,13 +114,54 @@ def read_inputs(job) -> Inputs:
         if coherence.is_file():
             files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
-                  _digests(files), job_sha256=sha256(job.path))
+                  Digests(files), job_sha256=sha256(job.path))
 
 
-def _digests(files: dict) -> dict:
-    """SHA-256 of each input file, each distinct file read once (the hull file is often the coherence file too)."""
-    done = {p: sha256(p) for p in dict.fromkeys(files.values())}
-    return {k: done[p] for k, p in files.items()}
+class Digests(Mapping):
+    """SHA-256 (hex) of each input file by role, computed in a background thread.
+
+    Hashing a 1.3 GB hull file takes about a second, twice as long as reading
+    the part of it a job needs; the stages run meanwhile and a lookup waits for
+    the hashes. Each distinct file is hashed once (the hull file is often the
+    coherence file too). Pickles as a plain dict.
+
+    Parameters
+    ----------
+    files : dict
+        Role -> path.
+    """
+
+    def __init__(self, files: dict):
+        self._files = dict(files)
+        self._done: dict = {}
+        self._error: OSError | None = None
+        self._thread = threading.Thread(target=self._hash, name="hybridfbsm-sha256", daemon=True)
+        self._thread.start()
+
+    def _hash(self):
+        try:
+            done = {p: sha256(p) for p in dict.fromkeys(self._files.values())}
+            self._done = {k: done[p] for k, p in self._files.items()}
+        except OSError as exc:        # raised where a hash is read
+            self._error = exc
+
+    def _wait(self) -> dict:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._done
+
+    def __getitem__(self, role):
+        return self._wait()[role]
+
+    def __iter__(self):
+        return iter(self._files)
+
+    def __len__(self):
+        return len(self._files)
+
+    def __reduce__(self):
+        return (dict, (dict(self._wait()),))
 
 
 def _check_centre(centre, hull: FRF, nodes: list):
