@@ -9,23 +9,37 @@ package, and ``hybridfbsm --help``, does not load numpy.
 """
 from .errors import (
     ConfigError,
+    ConvergenceWarning,
+    CorrelationError,
     DofMismatchError,
+    DroppedDataNote,
     FormatError,
     GridError,
     HybridFBSMError,
+    HybridFBSMWarning,
     IllConditionedWarning,
+    KeptFilesWarning,
     KindError,
+    PeakError,
+    PoorlyPosedWarning,
+    SchedulerError,
+    UnreliableDofWarning,
 )
 
 __version__ = "0.1.0"  # the single source of the version (pyproject reads it)
 
 #: public name -> module it lives in (imported on first access)
 _LAZY = {"Dof": "dofs", "DofTable": "dofs", "dof_list": "dofs", "FRF": "frf", "KINDS": "frf", "join": "frf",
-         "unit_factor": "frf", "ModalModel": "modal", "modes_from_matrices": "modal"}
+         "unit_factor": "frf", "ModalModel": "modal", "modes_from_matrices": "modal",
+         "SingularInterfaceError": "errors"}  # its LinAlgError base needs numpy
 
 __all__ = ["Dof", "DofTable", "dof_list", "FRF", "KINDS", "join", "unit_factor", "ModalModel",
            "modes_from_matrices", "HybridFBSMError", "FormatError", "DofMismatchError", "GridError",
-           "KindError", "ConfigError", "IllConditionedWarning", "__version__"]
+           "KindError", "ConfigError", "IllConditionedWarning", "__version__",
+           # the rest of errors.__all__ (every error and warning class is exported here)
+           "CorrelationError", "PeakError", "SingularInterfaceError", "SchedulerError", "HybridFBSMWarning",
+           "DroppedDataNote", "UnreliableDofWarning", "PoorlyPosedWarning", "KeptFilesWarning",
+           "ConvergenceWarning"]
 
 
 def __getattr__(name):

@@ -34,12 +34,8 @@ import numpy as np
 if TYPE_CHECKING:  # annotations only: pandas is imported where a table is made
     import pandas as pd
 
-from .errors import GridError, HybridFBSMError, KindError
+from .errors import CorrelationError, GridError, KindError
 from .frf import FRF
-
-
-class CorrelationError(HybridFBSMError, ValueError):
-    """Inputs to a correlation that do not fit together (shapes, zero vectors)."""
 
 
 # ---------------------------------------------------------------------------

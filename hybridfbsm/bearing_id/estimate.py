@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import GridError
+from ..errors import ConvergenceWarning, GridError
 from ..frf import FRF
 from .fit import Misfit, fit, weights
 from .modelform import ShaftTolerance
@@ -28,10 +28,6 @@ LOSS_BOUNDS = (0.0, 0.5)
 FLAT = 1e-3
 #: rounds of fit -> verdict -> refit without the unidentifiable directions
 MAX_ROUNDS = 4
-
-
-class ConvergenceWarning(UserWarning):
-    """The bearing-identification misfit did not converge; the best point found is reported."""
 
 
 def _ordered(spec) -> list:

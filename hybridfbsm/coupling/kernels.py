@@ -10,12 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..errors import HybridFBSMError
-
-
-class SingularInterfaceError(HybridFBSMError, np.linalg.LinAlgError):
-    """The interface matrix is singular on some lines (the message names them)."""
-
+from ..errors import SingularInterfaceError  # noqa: F401 (its old home; coupling imports it from here)
 
 
 def _rigid_mask(m: int, rigid, elastic_given: bool) -> np.ndarray:

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import HybridFBSMError
+from ..errors import PeakError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -16,10 +16,6 @@ _DB = 20.0 / np.log(10.0)  # dB per neper
 #: median |second difference| / std for real and complex Gaussian noise
 _MED_REAL = 0.6744897501960817 * np.sqrt(6.0)
 _MED_COMPLEX = np.sqrt(6.0 * np.log(2.0))
-
-
-class PeakError(HybridFBSMError, ValueError):
-    """A peak search that cannot be done as asked (bad signal or option)."""
 
 
 # ---------------------------------------------------------------------------

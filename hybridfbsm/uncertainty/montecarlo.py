@@ -15,14 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, HybridFBSMError
+from ..errors import ConfigError, SchedulerError
 from .model import HybridModel, connector_forces
 
 __all__ = ["SchedulerError", "CoupledFRFs", "ConnectorForces", "perturbed", "monte_carlo", "stderr_progress"]
-
-
-class SchedulerError(HybridFBSMError, ConnectionError):
-    """A Dask scheduler that cannot be reached (the message names the address)."""
 
 
 @dataclass(frozen=True)
