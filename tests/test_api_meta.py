@@ -1,7 +1,17 @@
-"""Meta-checks of the public API: every public function, class and method has a docstring."""
+"""Meta-checks of the public API: every public function, class and method has a docstring; every
+error and warning class lives in hybridfbsm/errors.py under one of its two bases."""
+import ast
+import builtins
 import importlib
 import inspect
 import pkgutil
+import subprocess
+import sys
+import tomllib
+import warnings
+from pathlib import Path
+
+import pytest
 
 import hybridfbsm
 from hybridfbsm import importers
@@ -34,3 +44,155 @@ def test_errors_subclass_builtins():
 
     assert issubclass(errors.FormatError, ValueError) and issubclass(errors.DofMismatchError, KeyError)
     assert str(errors.DofMismatchError("node 7 missing")) == "node 7 missing"
+
+
+# ----------------------------------------------------------------------------- the error and warning hierarchy
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "hybridfbsm"
+#: old homes of the classes that moved into errors.py: module -> names it must still give (the same objects)
+OLD_HOMES = {"hybridfbsm.coupling.kernels": ["SingularInterfaceError"], "hybridfbsm.correlate": ["CorrelationError"],
+             "hybridfbsm.peaks.table": ["PeakError"], "hybridfbsm.peaks": ["PeakError"],
+             "hybridfbsm.coupling": ["SingularInterfaceError"], "hybridfbsm.uncertainty.montecarlo": ["SchedulerError"],
+             "hybridfbsm.uncertainty": ["SchedulerError"], "hybridfbsm.bearing_id.estimate": ["ConvergenceWarning"],
+             "hybridfbsm.bearing_id": ["ConvergenceWarning"]}
+#: calls of warnings.warn that still give a bare UserWarning, in files another engineer owns this session
+#: (pipeline/stages/setup.py: the notes of the setup stage); the lead moves them to HybridFBSMWarning
+_BARE_USERWARNING = {"hybridfbsm/pipeline/stages/setup.py"}
+
+
+def _package_modules():
+    for info in pkgutil.walk_packages(hybridfbsm.__path__, "hybridfbsm."):
+        if not info.name.endswith("__main__"):
+            yield importlib.import_module(info.name)
+
+
+def test_every_class_in_errors_all_is_under_one_of_the_two_bases():
+    from hybridfbsm import errors
+
+    names = set(errors.__all__)
+    defined = {n for n in (*vars(errors), "SingularInterfaceError")
+               if inspect.isclass(getattr(errors, n)) and issubclass(getattr(errors, n), Warning | BaseException)}
+    assert names == defined, f"errors.__all__ differs from the classes defined there: {names ^ defined}"
+    assert len(names) == 17
+    for n in names:
+        cls = getattr(errors, n)
+        assert cls.__module__ == "hybridfbsm.errors", n
+        if issubclass(cls, Warning):
+            assert issubclass(cls, errors.HybridFBSMWarning) and issubclass(cls, UserWarning), n
+            assert not issubclass(cls, errors.HybridFBSMError), n
+        else:
+            assert issubclass(cls, errors.HybridFBSMError), n
+        assert getattr(hybridfbsm, n) is cls, f"hybridfbsm.{n} is not exported from the package top level"
+    assert names <= set(hybridfbsm.__all__)
+
+
+def test_errors_keep_their_builtin_bases():
+    import numpy as np
+
+    from hybridfbsm import errors
+
+    bases = {"FormatError": ValueError, "DofMismatchError": KeyError, "GridError": ValueError,
+             "KindError": ValueError, "ConfigError": ValueError, "CorrelationError": ValueError,
+             "PeakError": ValueError, "SingularInterfaceError": np.linalg.LinAlgError,
+             "SchedulerError": ConnectionError}
+    for n in errors.__all__:
+        cls = getattr(errors, n)
+        if issubclass(cls, errors.HybridFBSMError) and cls is not errors.HybridFBSMError:
+            assert issubclass(cls, bases.pop(n)), n
+    assert not bases, f"classes gone from errors: {bases}"
+    try:  # code written against the builtin keeps working
+        raise errors.SingularInterfaceError("the interface matrix is singular at 3 Hz")
+    except np.linalg.LinAlgError as exc:
+        assert str(exc) == "the interface matrix is singular at 3 Hz"
+    import pickle  # worker processes send errors back pickled
+
+    err = pickle.loads(pickle.dumps(errors.SingularInterfaceError("x")))
+    assert type(err) is errors.SingularInterfaceError
+
+
+def test_the_old_homes_give_the_same_objects():
+    from hybridfbsm import errors
+
+    for mod, names in OLD_HOMES.items():
+        for n in names:
+            assert getattr(importlib.import_module(mod), n) is getattr(errors, n), f"{mod}.{n}"
+
+
+def test_importing_errors_loads_no_numpy():
+    code = "import sys, hybridfbsm.errors, hybridfbsm; print('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.split() == ["False"]
+
+
+def test_no_error_or_warning_class_is_defined_outside_errors_py():
+    """Two scans: every exception class reachable in an imported module was made in errors.py, and no
+    ``class`` statement elsewhere (also inside functions, private ones too) derives from an exception."""
+    from hybridfbsm import errors
+
+    found = [f"{mod.__name__}.{n}" for mod in _package_modules() for n, obj in vars(mod).items()
+             if inspect.isclass(obj) and issubclass(obj, BaseException) and obj.__module__ != "hybridfbsm.errors"]
+    assert not found, f"exception classes made outside hybridfbsm/errors.py: {found}"
+
+    exception_names = {n for n, obj in vars(builtins).items()
+                       if inspect.isclass(obj) and issubclass(obj, BaseException)}
+    exception_names |= set(errors.__all__) | {"LinAlgError", "LinAlgWarning"}
+    bad = []
+    for path in sorted(PKG.rglob("*.py")):
+        if path == PKG / "errors.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ClassDef):
+                for base in node.bases:
+                    name = base.attr if isinstance(base, ast.Attribute) else getattr(base, "id", "")
+                    if name in exception_names or name.endswith(("Error", "Warning", "Exception", "Note")):
+                        bad.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({name})")
+    assert not bad, f"exception classes defined outside hybridfbsm/errors.py: {bad}"
+
+
+def test_every_warning_the_package_gives_is_a_hybridfbsm_warning():
+    """Each ``warnings.warn`` call names its category, and the category is a class of errors.py (or the
+    category of a warning caught and given again)."""
+    from hybridfbsm import errors
+
+    bad = []
+    for path in sorted(PKG.rglob("*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "warn":
+                cat = node.args[1] if len(node.args) > 1 else next(
+                    (k.value for k in node.keywords if k.arg == "category"), None)
+                name = getattr(cat, "id", None)
+                ok = name in errors.__all__ and issubclass(getattr(errors, name), errors.HybridFBSMWarning)
+                if not ok and name != "category" and rel not in _BARE_USERWARNING:
+                    bad.append(f"{rel}:{node.lineno} {ast.unparse(cat) if cat is not None else 'UserWarning'}")
+    assert not bad, f"warnings outside the hybridfbsm hierarchy: {bad}"
+
+
+@pytest.mark.parametrize("name", ["DroppedDataNote", "IllConditionedWarning", "UnreliableDofWarning",
+                                  "PoorlyPosedWarning", "KeptFilesWarning", "ConvergenceWarning",
+                                  "HybridFBSMWarning"])
+def test_the_cli_prints_each_warning_as_one_line(name, capsys):
+    """main() shows every warning as one line without its source location; a dropped-data note as ``note:``."""
+    from hybridfbsm import cli, errors
+
+    cli._SHOWN.clear()
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        shown, warnings.showwarning = warnings.showwarning, cli._show_warning
+        try:
+            warnings.warn(f"x.uff: record 3\n  repeats {name}", getattr(errors, name), stacklevel=1)
+        finally:
+            warnings.showwarning = shown
+    head = "note" if name == "DroppedDataNote" else "hybridfbsm: warning"
+    assert capsys.readouterr().err == f"{head}: x.uff: record 3 repeats {name}\n"
+
+
+def test_the_filterwarnings_of_pyproject_name_classes_that_exist():
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    for entry in cfg["filterwarnings"]:
+        parts = entry.split(":")
+        category = parts[2] if len(parts) > 2 else ""
+        if category:
+            mod, _, name = category.rpartition(".")
+            obj = getattr(importlib.import_module(mod) if mod else builtins, name)
+            assert issubclass(obj, Warning), entry

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
-from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.errors import DofMismatchError, FormatError, HybridFBSMWarning
 from hybridfbsm.modal import ModalModel
 
 from . import _io
@@ -56,7 +56,7 @@ def _read_55(path) -> list[dict]:
         units = next((_parse_164(f, r) for r in recs if r.dataset == 164), None)
     if units is not None and not units.is_si:
         warnings.warn(f"{path}: mode shapes are kept as stored; the dataset 164 factors are not applied to them",
-                      stacklevel=3)
+                      HybridFBSMWarning, stacklevel=3)
     numbers = [m["number"] for m in modes]
     if 0 in numbers or len(set(numbers)) != len(numbers):
         for k, m in enumerate(modes, 1):

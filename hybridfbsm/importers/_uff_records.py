@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hybridfbsm.errors import FormatError, GridError
+from hybridfbsm.errors import FormatError, GridError, HybridFBSMWarning
 
 from . import _io
 
@@ -398,7 +398,7 @@ def _warn_byte_counts(f: _File) -> None:
     r = [n[0] for n in f.notes]
     warnings.warn(f"{f.path}: {len(r)} 58b record(s) ({_record_list(r)}) give a byte count ({f.notes[0][1]}) that "
                   f"is not their data size ({f.notes[0][2]}); the closing '-1' follows after the data size, so it "
-                  "is used (pyuff writes such counts for complex data)", stacklevel=4)
+                  "is used (pyuff writes such counts for complex data)", HybridFBSMWarning, stacklevel=4)
 
 
 def _record_list(numbers: list[int]) -> str:

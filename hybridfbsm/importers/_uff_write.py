@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridfbsm.dofs import Dof
-from hybridfbsm.errors import FormatError, GridError
+from hybridfbsm.errors import FormatError, GridError, HybridFBSMWarning
 from hybridfbsm.frf import FRF
 
 from . import _io
@@ -92,7 +92,7 @@ def _grid_fields(freq: np.ndarray, binary: bool) -> tuple[bool, float, float]:
         if err > 1e-12 * abs(freq[-1]):
             warnings.warn(f"the frequency grid is not exactly representable in UFF 58 ASCII (E13.5 abscissa "
                           f"fields): it is written with up to {err:.3g} Hz rounding; write binary=True or HDF5 to "
-                          "keep it exactly", stacklevel=4)
+                          "keep it exactly", HybridFBSMWarning, stacklevel=4)
     return False, 0.0, 0.0
 
 
@@ -203,7 +203,7 @@ def _coherence_written(c: np.ndarray, frf: FRF, o: Dof, r: Dof) -> bool:
     if bad.any() and not bad.all():
         k = int(np.flatnonzero(bad)[0])
         warnings.warn(f"the coherence of {_io.pair_label(o, r)} is not finite at {frf.freq[k]:g} Hz (UFF has no "
-                      "missing values): it is not written", stacklevel=5)
+                      "missing values): it is not written", HybridFBSMWarning, stacklevel=5)
     return not bad.any()
 
 

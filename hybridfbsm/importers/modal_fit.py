@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
-from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.errors import DofMismatchError, FormatError, HybridFBSMWarning
 from hybridfbsm.modal import ModalModel
 
 from . import _io
@@ -199,7 +199,8 @@ def read(table, shapes=None, *, freq_tol: float = 0.01, group: str = "") -> Moda
         cols.append(c)
     extra = sorted(set(numbers) - set(tab.modes.tolist()))
     if extra:
-        warnings.warn(f"{shapes}: shapes of modes {extra} are not in the table {table} and are left out", stacklevel=2)
+        warnings.warn(f"{shapes}: shapes of modes {extra} are not in the table {table} and are left out",
+                      HybridFBSMWarning, stacklevel=2)
     return ModalModel(tab.freq_hz, tab.damping, phi[:, cols], dofs, tab.modal_mass, source=str(table))
 
 

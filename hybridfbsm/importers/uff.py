@@ -35,7 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hybridfbsm.dofs import AXES, Dof, DofTable
-from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
+from hybridfbsm.errors import DofMismatchError, FormatError, GridError, HybridFBSMWarning, KindError
 from hybridfbsm.frf import FRF, KINDS, check_grid, check_kind, unit_factor
 
 from . import _io
@@ -331,7 +331,8 @@ def _fill(f: _File, plans: list[_Plan], lines: slice, factors, allow_missing) ->
 def _duplicate(path, first: _Plan, again: _Plan, have: np.ndarray, new: np.ndarray) -> None:
     if np.array_equal(have, new):
         warnings.warn(f"{path}: record {again.head.record} repeats record {first.head.record} "
-                      f"({_io.pair_label(again.out, again.inp)}) with the same data; it is skipped", stacklevel=4)
+                      f"({_io.pair_label(again.out, again.inp)}) with the same data; it is skipped", HybridFBSMWarning,
+                      stacklevel=4)
         return
     raise DofMismatchError(f"{path}: records {first.head.record} and {again.head.record} both hold the FRF "
                            f"{_io.pair_label(first.out, first.inp)} with different data")
@@ -367,7 +368,7 @@ def _skip_warning(path, others: list[FunctionHeader]) -> None:
         counts.setdefault(h.type_name, []).append(h.record)
     text = "; ".join(f"{len(r)} {name} (record{'s' if len(r) > 1 else ''} {_record_list(r)})"
                      for name, r in counts.items())
-    warnings.warn(f"{path}: skipped functions that are not FRFs: {text}", stacklevel=3)
+    warnings.warn(f"{path}: skipped functions that are not FRFs: {text}", HybridFBSMWarning, stacklevel=3)
 
 
 def _no_frf_message(path, recs: list[Record]) -> str:
@@ -486,7 +487,7 @@ def _rotated_nodes(plans, geo: Geometry, policy: str, path) -> dict:
     for n in dict.fromkeys([p.out.node for p in plans] + [p.inp.node for p in plans]):
         if policy == "keep" and n in geo.nodes and geo.nodes[n][2] != 0:
             warnings.warn(f"{path}: node {n} displaces in local coordinate system {geo.nodes[n][2]}: its "
-                          "directions are kept local (local_cs='keep')", stacklevel=4)
+                          "directions are kept local (local_cs='keep')", HybridFBSMWarning, stacklevel=4)
             continue
         rot, cs = geo.rotation(n)
         if rot is None:
@@ -508,7 +509,8 @@ def _to_global(frf: FRF, rotated: dict) -> FRF:
             _rotate_side(data, outs, 1, n, base, rot, frf.source)
             _rotate_side(data, ins, 2, n, base, rot, frf.source)
     if frf.coherence is not None:
-        warnings.warn(f"{frf.source}: coherence is dropped: it cannot be rotated to global directions", stacklevel=4)
+        warnings.warn(f"{frf.source}: coherence is dropped: it cannot be rotated to global directions",
+                      HybridFBSMWarning, stacklevel=4)
     return frf.replace(data=data, outputs=DofTable(outs), inputs=DofTable(ins), coherence=None)
 
 
