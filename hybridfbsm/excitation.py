@@ -51,12 +51,17 @@ class Excitation:
     law : str
         Speed law of the amplitudes (``orders``, ``broadband``).
     reference_rpm : float or None
+        Shaft speed (rpm) at which ``amplitude`` (or ``spectrum``) holds.
     table_rpm, table_factor : tuples
         The ``table`` law.
     unbalance_kg_m : float
         ``m e`` of an unbalance (kg m).
     freq : (n,) array or None
-        Lines of a broadband spectrum (Hz); ``spectrum`` component -> (n,) values; ``psd`` True for N²/Hz.
+        Lines of a broadband spectrum (Hz).
+    spectrum : dict
+        Component -> (n,) broadband values on ``freq`` (N or N m, or their PSD).
+    psd : bool
+        True when ``spectrum`` is a power spectral density (N²/Hz), False for amplitudes.
     """
 
     name: str

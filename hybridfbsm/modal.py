@@ -37,6 +37,8 @@ class ModalModel:
     upper_residual, lower_residual : (n_dof, n_dof) arrays, optional
         Residual flexibility (m/N) and residual inertia (1/kg, applied as
         -R/w^2) for the modes left out.
+    source : str
+        Where the modes come from (a file name, or "" if built in memory); used in messages.
     """
 
     freq_hz: np.ndarray

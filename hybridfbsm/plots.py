@@ -76,8 +76,14 @@ def plot_frf_magnitudes(curves, *, title="", ylabel="|H|", peaks=None, ax=None, 
     curves : list of (label, freq_hz, values) or (label, freq_hz, values, style)
         ``values`` complex or real, one per line of ``freq_hz``; ``style`` a dict of
         matplotlib line properties (default: line width 1.1, the next colour).
+    title, ylabel : str
+        Axes title and y label.
     peaks : list of (freq_hz, tag), optional
         Vertical markers with tags (a, b, ...) above the curves.
+    ax : matplotlib Axes, optional
+        Axes to draw on (default: a new figure from :func:`new_figure`).
+    logx : bool
+        Log frequency axis as well.
     """
     fig, ax = _axes(ax)
     for label, freq, values, *style in curves:
@@ -111,6 +117,10 @@ def plot_frf_panels(panels, *, suptitle="", ylabel="|H|", width=4.0, height=3.4)
     ----------
     panels : list of (title, curves)
         ``curves`` as in :func:`plot_frf_magnitudes`.
+    suptitle, ylabel : str
+        Figure title and the y label of the first panel.
+    width, height : float
+        Size of one panel (inches); the figure is ``n`` panels wide.
     """
     n = len(panels)
     fig, axes = new_figure((width * n, height), ncols=n, sharey=True,
@@ -149,6 +159,10 @@ def plot_peak_tracks(values, tracks, *, xlabel, title="", ax=None):
         Swept values (e.g. stiffness in N/m).
     tracks : list of (label, (n_v,) array of Hz)
         One per track, NaN where the track has no peak; labels may repeat.
+    xlabel, title : str
+        X label (the swept parameter and its unit) and axes title.
+    ax : matplotlib Axes, optional
+        Axes to draw on (default: a new figure from :func:`new_figure`).
     """
     fig, ax = _axes(ax, figsize=(6.5, 4.0), margins=dict(left=0.11, right=0.97, bottom=0.13, top=0.91))
     for label, f in tracks:

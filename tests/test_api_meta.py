@@ -196,3 +196,173 @@ def test_the_filterwarnings_of_pyproject_name_classes_that_exist():
             mod, _, name = category.rpartition(".")
             obj = getattr(importlib.import_module(mod) if mod else builtins, name)
             assert issubclass(obj, Warning), entry
+
+
+# ----------------------------------------------------------------------------- numpydoc Parameters vs signatures
+#: packages whose ``__all__`` is the documented API (README's worked example, docs/coupling.md "this page is
+#: the API", docs/formats.md): every function and class there, and every public method of those classes, that
+#: takes parameters has a Parameters section
+API_PACKAGES = ("hybridfbsm", "hybridfbsm.importers", "hybridfbsm.coupling", "hybridfbsm.peaks")
+#: further callables the README's worked example calls: "module:qualified name"
+README_CALLS = ("hybridfbsm.interface:Frame.from_axes", "hybridfbsm.interface:VirtualPoint",
+                "hybridfbsm.interface:VirtualPoint.from_nodes", "hybridfbsm.interface:apply_virtual_points",
+                "hybridfbsm.shaftline:load_config", "hybridfbsm.shaftline:connectors", "hybridfbsm.shaftline:build")
+
+
+def _sections(doc: str) -> dict:
+    """numpydoc sections of ``doc``: title -> its lines (a title is an unindented line over a dashed line)."""
+    lines = inspect.cleandoc(doc or "").splitlines()
+    out, cur, i = {}, None, 0
+    while i < len(lines):
+        if (i + 1 < len(lines) and lines[i].strip() and not lines[i][0].isspace()
+                and set(lines[i + 1].strip()) == {"-"} and len(lines[i + 1].strip()) >= 3):
+            cur = lines[i].strip()
+            out[cur] = []
+            i += 2
+            continue
+        if cur is not None:
+            out[cur].append(lines[i])
+        i += 1
+    return out
+
+
+def _documented_parameters(doc: str) -> list | None:
+    """Names of the Parameters (and Other Parameters) entries, ``a, b : type`` split on commas; None: no section."""
+    sec = _sections(doc)
+    if "Parameters" not in sec:
+        return None
+    names = []
+    for title in ("Parameters", "Other Parameters"):
+        for line in sec.get(title, []):
+            if line.strip() and not line[0].isspace():
+                head = line.split(" : ")[0] if " : " in line else line.rstrip(": ")
+                names += [n.strip() for n in head.split(",") if n.strip()]
+    return names
+
+
+def _signature_parameters(obj, bound: bool) -> list | None:
+    """The parameters a caller passes: minus self/cls (``bound``) and private ``_x``; ``*args``, ``**kwargs``."""
+    try:
+        params = list(inspect.signature(obj).parameters.values())
+    except (TypeError, ValueError):
+        return None
+    if bound and params:
+        params = params[1:]
+    star = {inspect.Parameter.VAR_POSITIONAL: "*", inspect.Parameter.VAR_KEYWORD: "**"}
+    return [star.get(p.kind, "") + p.name for p in params if not p.name.startswith("_")]
+
+
+def _callables():
+    """(name, object, bound) of every public function, class and public method (and ``__init__``/``__call__``)."""
+    seen = set()
+    for mod in _package_modules():
+        for name, obj in vars(mod).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__ or id(obj) in seen:
+                continue
+            seen.add(id(obj))
+            if inspect.isfunction(obj):
+                yield f"{mod.__name__}.{name}", obj, False
+            elif inspect.isclass(obj):
+                yield f"{mod.__name__}.{name}", obj, False
+                yield from _methods(f"{mod.__name__}.{name}", obj, ("__init__", "__call__"))
+
+
+def _methods(prefix: str, cls, dunders=()):
+    for mname, meth in vars(cls).items():
+        if mname.startswith("_") and mname not in dunders:
+            continue
+        if isinstance(meth, staticmethod):
+            yield f"{prefix}.{mname}", meth.__func__, False
+        elif isinstance(meth, classmethod):
+            yield f"{prefix}.{mname}", meth.__func__, True
+        elif inspect.isfunction(meth):
+            yield f"{prefix}.{mname}", meth, True
+
+
+def _mismatch(obj, bound: bool) -> str | None:
+    documented = _documented_parameters(obj.__doc__)
+    actual = _signature_parameters(obj, bound)
+    if documented is None or actual is None:
+        return None
+    twice = sorted({n for n in documented if documented.count(n) > 1})
+    missing, extra = [n for n in actual if n not in documented], [n for n in documented if n not in actual]
+    if missing or extra or twice:
+        return f"undocumented {missing}, not parameters {extra}" + (f", twice {twice}" if twice else "")
+    return None
+
+
+def test_the_parameters_parser_sees_a_mismatch():
+    def f(a, b, *args, c=1, _private=None, **kwargs):
+        """F.
+
+        Parameters
+        ----------
+        a, b : float
+            Two numbers (m).
+        *args : float
+        d : int
+            Not a parameter.
+        **kwargs
+            Options.
+
+        Returns
+        -------
+        c : float
+        """
+
+    assert _documented_parameters(f.__doc__) == ["a", "b", "*args", "d", "**kwargs"]
+    assert _signature_parameters(f, False) == ["a", "b", "*args", "c", "**kwargs"]
+    assert _mismatch(f, False) == "undocumented ['c'], not parameters ['d']"
+    assert _documented_parameters("No section.\n\n    Returns\n    -------\n    x : int\n") is None
+
+
+def test_numpydoc_parameters_match_the_signatures():
+    """Every public function, class (its ``__init__`` signature, i.e. a dataclass's init fields) and public
+    method with a numpydoc Parameters section documents exactly the parameters of its signature (minus
+    self/cls and private ``_x`` ones; ``a, b : type`` entries split on commas; ``*args``/``**kwargs`` with
+    their stars); the order is free (``d_out, d_in`` may share an entry).
+
+    A Parameters section is not required everywhere (hundreds of small helpers and result dataclasses
+    document their fields in prose); it is required for the documented API, see
+    :func:`test_the_documented_api_has_parameters_sections`."""
+    checked, bad = 0, []
+    for name, obj, bound in _callables():
+        if _documented_parameters(obj.__doc__) is not None:
+            checked += 1
+            why = _mismatch(obj, bound)
+            if why:
+                bad.append(f"{name}: {why}")
+    assert checked > 150, checked  # the scan found the sections
+    assert not bad, f"{len(bad)} of {checked} Parameters sections differ from their signatures:\n" + "\n".join(bad)
+
+
+def _api_callables():
+    seen = set()
+    for pkg in API_PACKAGES:
+        mod = importlib.import_module(pkg)
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if id(obj) in seen or not (inspect.isfunction(obj) or inspect.isclass(obj)):
+                continue
+            seen.add(id(obj))
+            if inspect.isclass(obj) and issubclass(obj, BaseException | Warning):
+                continue
+            yield f"{pkg}.{name}", obj, False
+            if inspect.isclass(obj):
+                yield from _methods(f"{pkg}.{name}", obj)
+    for entry in README_CALLS:
+        mod, _, qual = entry.partition(":")
+        obj = importlib.import_module(mod)
+        for part in qual.split("."):
+            owner, obj = obj, getattr(obj, part)
+        bound = inspect.isclass(owner) and not isinstance(inspect.getattr_static(owner, part), staticmethod)
+        yield f"{mod}.{qual}", obj, bound
+
+
+def test_the_documented_api_has_parameters_sections():
+    """Rule: every function and class in the ``__all__`` of the API packages (API_PACKAGES) and every public
+    method of those classes, and the further calls of the README's worked example (README_CALLS), has a
+    Parameters section when it takes parameters (the comparison with the signature is the test above)."""
+    missing = [name for name, obj, bound in _api_callables()
+               if _signature_parameters(obj, bound) and _documented_parameters(obj.__doc__) is None]
+    assert not missing, f"{len(missing)} documented API callables without a Parameters section: {missing}"

@@ -68,6 +68,9 @@ class Misfit:
     loss : list
         Per row: True to estimate its loss factor, a number to fix it, None
         to keep the nominal impedance's imaginary part.
+    history : list, optional
+        Filled by each evaluation with ``(cost, p)``, the half sum of squared
+        weighted residuals and a copy of the parameter vector; starts empty.
     """
 
     model: object

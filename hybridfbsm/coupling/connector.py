@@ -47,6 +47,9 @@ class Connector:
         Equal length (one per row) unless a transform is given, e.g.
         ``["hull/101:+X", "hull/101:+Y"]`` and ``["shaft/7:+X", "shaft/7:+Y"]``.
     stiffness, damping, rigid, matrix, frf, freq : see above.
+    points : tuple, optional
+        ``(sub_a, point_a, sub_b, point_b, directions, tol)``: a connector
+        located by positions (m) instead of DOFs; set by :meth:`at_points`.
     transform_a, transform_b : (k, n_a), (k, n_b) arrays, optional
         Row motions from each side's DOFs (rigid offsets).
 

@@ -37,7 +37,9 @@ class ConnectorForces:
     at_inputs : (n_f, n_in, n_in) complex
         Receptance between the inputs (m/N); its diagonal is the driving point.
     outputs : list of Dof
-        Further outputs asked for; ``response`` (n_f, n_out, n_in) their receptance.
+        Further outputs asked for.
+    response : (n_f, n_out, n_in) complex
+        Receptance of ``outputs`` to the inputs (m/N).
     rigid : (m,) bool
         Rigid rows (no impedance): their force is not known here (0).
     """

@@ -116,7 +116,10 @@ def solve_interface(A: np.ndarray, rhs: np.ndarray, regularise: float | None = N
 
     Parameters
     ----------
-    A : (n_f, m, m), rhs : (n_f, m, n)
+    A : (n_f, m, m) complex array
+        Interface matrix per line (from :func:`interface_system`).
+    rhs : (n_f, m, n) complex array
+        Right-hand sides per line.
     regularise : float, optional
         Relative singular-value cutoff: singular values below
         ``regularise * s_max`` of the row-equilibrated A are dropped.
@@ -174,9 +177,11 @@ def couple_subset(Y_oi, Y_oc, Y_cc, Y_ci, B, z=None, Z=None, rigid=None, regular
 
     Parameters
     ----------
-    Y_oi : (n_f, n_o, n_i), Y_oc : (n_f, n_o, n_c), Y_cc : (n_f, n_c, n_c), Y_ci : (n_f, n_c, n_i)
-        Blocks of the block-diagonal uncoupled receptance (m/N); ``c`` are
-        the interface DOFs of all substructures.
+    Y_oi, Y_oc, Y_cc, Y_ci : complex arrays
+        Blocks of the block-diagonal uncoupled receptance (m/N), shaped
+        (n_f, n_o, n_i), (n_f, n_o, n_c), (n_f, n_c, n_c) and (n_f, n_c, n_i);
+        ``o`` are the outputs, ``i`` the inputs and ``c`` the interface DOFs
+        of all substructures.
     B : (m, n_c)
         Signed Boolean matrix on the interface DOFs.
     z, Z, rigid, regularise, cond : see :func:`couple_reduced`
@@ -282,6 +287,9 @@ def decouple_arrays(Y_asm: np.ndarray, Y_rem: np.ndarray, interface: Sequence[in
         (for an elastic joint: its own side of the joint).
     rows, cols : index arrays into Y_asm, optional
         Rows/columns of the result (default: all of Y_asm).
+    regularise : float, optional
+        Truncated-SVD cutoff (relative singular value) of the interface
+        solve, see :func:`solve_interface`; default: a plain solve.
     """
     n = Y_asm.shape[1]
     rows = np.arange(n) if rows is None else np.asarray(rows, int)

@@ -138,6 +138,8 @@ class ModelBuilder:
 
         Parameters
         ----------
+        node_a, node_b : int
+            Node ids; ``node_b`` None grounds the spring at ``node_a``.
         stiffness : dict, 6 values or (6, 6) array
             Per-direction values such as ``{"y": 1.1e7}`` (N/m, N m/rad) or a
             full matrix; a complex value ``k (1 + j eta)`` is a hysteretic
@@ -145,7 +147,12 @@ class ModelBuilder:
         damping : dict, 6 values or (6, 6) array
             Viscous damping (N s/m, N m s/rad).
         offset_a, offset_b : (3,) arrays
-            Connection point relative to each node (rigid offsets).
+            Connection point relative to each node (rigid offsets, m).
+        name : str
+            Element name (default ``"spring (node_a, node_b)"``).
+        category : str
+            Strain-energy category (see :class:`Element`); ``"directional"``
+            splits the energy by direction.
         """
         nodes = (node_a,) if node_b is None else (node_a, node_b)
         self._check(*nodes)
@@ -178,6 +185,11 @@ class ModelBuilder:
             or a string naming an internal DOF. Internal DOFs get virtual
             nodes (ids from 1000 up, six axes each) so that they have DOF
             labels; their names are kept in ``FEModel.dof_names``.
+        name : str
+            Element name.
+        category : str
+            Strain-energy category (see :class:`Element`): all of the
+            element's energy goes to it.
         virtual_xyz : (3,) array, optional
             Coordinates given to the virtual nodes (default: the first real
             node of ``dofs``).

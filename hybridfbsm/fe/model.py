@@ -481,6 +481,14 @@ class FEModel:
             ``dense_limit`` DOFs) for a spinning or non-symmetric model (its
             FRFs are not reciprocal), else modal when all damping is
             proportional, direct otherwise.
+        n_modes : int, optional
+            ``modal``: superpose the first ``n_modes`` modes (default: all, or
+            those up to ``fmax_modes``).
+        fmax_modes : float, optional
+            ``modal``: superpose the modes up to this frequency (Hz).
+        residuals : bool
+            ``modal`` with a truncated mode set: add the static upper residual
+            of the modes left out (default True).
         """
         check_kind(kind)
         freq = self._check_grid(freq)
@@ -601,6 +609,11 @@ def direct_receptance(freq, M, K, C=None, H=None, rows=None, cols=None, col_sign
         Output and input DOF positions (default all).
     col_signs : (n_cols,) array, optional
         Weights of the unit loads (default 1).
+    dense_limit : int
+        Largest number of DOFs solved as dense systems; beyond it a sparse
+        LU per line.
+    memory_mb : float
+        Memory (MiB) of one batch of dense systems.
 
     Returns
     -------

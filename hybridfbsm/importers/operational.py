@@ -81,6 +81,9 @@ class OperationalData:
     variance : (n_s, n_x, n_ch) array, optional
         Variance of ``data`` (SI squared), e.g. from the averages of the run.
     source : str
+        The file read ("" if built in memory).
+    info : dict, optional
+        Free-form metadata (e.g. the file's header entries); not used by the computations.
     """
 
     speeds_rpm: np.ndarray

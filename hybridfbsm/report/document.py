@@ -41,6 +41,9 @@ class Report:
     Parameters
     ----------
     title : str
+        Title of the page.
+    summary : dict, optional
+        The numbers of the report (written as ``summary.json``); sections add to it.
     """
 
     title: str

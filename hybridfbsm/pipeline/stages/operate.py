@@ -183,6 +183,8 @@ class OperatingModel:
     excitations : tuple of Excitation
     band : (lo, hi) Hz
         Lines outside are not evaluated (NaN).
+    exc_index : dict, optional
+        ``(excitation name, component)`` -> column of ``inputs`` it loads.
     """
 
     hull: Substructure
@@ -405,7 +407,12 @@ class OperatingResponse:
 
     Parameters
     ----------
-    speeds_rpm : (n_s,) ; orders : (n_o,) ; freq : (n_s, n_o) Hz (NaN: outside the band)
+    speeds_rpm : (n_s,) float array
+        Shaft speeds (rev/min).
+    orders : (n_o,) float array
+        Shaft orders evaluated.
+    freq : (n_s, n_o) float array
+        Frequency of each order at each speed (Hz; NaN: outside the band).
     outputs : list of str
         Response DOF labels (global).
     response : (n_s, n_o, n_out) complex
@@ -421,7 +428,13 @@ class OperatingResponse:
     level : str
         "acceleration" (dB re 1e-6 m/s^2) or "velocity" (dB re 1e-9 m/s), of the RMS value.
     broadband : (n_s, n_fb, n_out) or None
-        Response PSD (m²/Hz) or squared amplitude spectrum (m²) of the broadband excitation; ``broadband_freq``.
+        Response PSD (m²/Hz) or squared amplitude spectrum (m²) of the broadband excitation.
+    broadband_freq : (n_fb,) array or None
+        Lines of ``broadband`` (Hz).
+    broadband_psd : bool
+        True when ``broadband`` is a PSD (m²/Hz), False for squared amplitudes (m²).
+    notes : list of str
+        Remarks on the run (e.g. orders that some speeds put outside the band).
     """
 
     speeds_rpm: np.ndarray

@@ -141,6 +141,11 @@ def plot_band(freq, value, lower, upper, test=None, title: str = "", ylabel: str
     freq : (n_f,) Hz
     value, lower, upper : (n_f,) magnitudes (SI)
     test : (n_f,) complex or None
+        A test FRF drawn as its magnitude (SI).
+    title, ylabel : str
+        Axes title and y label.
+    ax : matplotlib Axes, optional
+        Axes to draw on (default: a new figure from :func:`hybridfbsm.plots.new_figure`).
     """
     from ...plots import _axes
 
