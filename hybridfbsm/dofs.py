@@ -54,7 +54,15 @@ class Dof:
 
     @classmethod
     def parse(cls, text: str | Dof, group: str | None = None) -> Dof:
-        """Parse ``"101:+X"``, ``"101:RZ"`` or ``"hull/101:-Y"``."""
+        """Parse ``"101:+X"``, ``"101:RZ"`` or ``"hull/101:-Y"``.
+
+        Parameters
+        ----------
+        text : str or Dof
+            The label (a Dof is returned as it is).
+        group : str, optional
+            Group (substructure) given to a label without one.
+        """
         if isinstance(text, Dof):
             return text
         m = _LABEL.match(str(text))
@@ -66,7 +74,17 @@ class Dof:
 
     @classmethod
     def from_uff(cls, node: int, code: int, group: str = "") -> Dof:
-        """Build from a UFF node and direction code (+-1..6; 0 is not a direction)."""
+        """Build from a UFF node and direction code (+-1..6; 0 is not a direction).
+
+        Parameters
+        ----------
+        node : int
+            UFF node number.
+        code : int
+            UFF direction code: +-1, 2, 3 for X, Y, Z and +-4, 5, 6 for RX, RY, RZ.
+        group : str
+            Group (substructure) of the DOF.
+        """
         code = int(code)
         if code == 0 or abs(code) > 6:
             raise DofMismatchError(f"UFF direction code {code} at node {node} is not one of +-1..6")
@@ -102,7 +120,13 @@ class Dof:
         return (self.group, self.node, self.axis)
 
     def with_group(self, group: str) -> Dof:
-        """The same DOF in another group (substructure)."""
+        """The same DOF in another group (substructure).
+
+        Parameters
+        ----------
+        group : str
+            The new group ("" for none).
+        """
         return replace(self, group=group)
 
     def __str__(self):
@@ -179,7 +203,13 @@ class DofTable(Sequence):
         return out
 
     def with_group(self, group: str) -> DofTable:
-        """Every DOF moved to ``group``."""
+        """Every DOF moved to ``group``.
+
+        Parameters
+        ----------
+        group : str
+            The new group ("" for none).
+        """
         return DofTable([d.with_group(group) for d in self._dofs])
 
     def _find(self, dof: Dof) -> int:
@@ -198,6 +228,11 @@ class DofTable(Sequence):
     def locate(self, dofs: Iterable[DofLike]) -> tuple[np.ndarray, np.ndarray]:
         """Positions and signs of the requested DOFs.
 
+        Parameters
+        ----------
+        dofs : iterable of Dof or labels
+            The DOFs asked for; a missing one raises :class:`~hybridfbsm.errors.DofMismatchError`.
+
         Returns
         -------
         index : ndarray of int
@@ -212,7 +247,12 @@ class DofTable(Sequence):
         return idx, sign
 
     def contains(self, dof: DofLike) -> bool:
-        """True when the table holds the physical coordinate of ``dof`` (any sign)."""
+        """True when the table holds the physical coordinate of ``dof`` (any sign).
+
+        Parameters
+        ----------
+        dof : Dof or label
+        """
         try:
             self._find(Dof.parse(dof))
         except DofMismatchError:
@@ -253,6 +293,17 @@ class DofTable(Sequence):
 def dof_list(nodes: Iterable[int], directions: Iterable[str] | str, group: str = "") -> DofTable:
     """Table of every node with every direction, node-major.
 
+    Parameters
+    ----------
+    nodes : iterable of int
+        Node ids.
+    directions : iterable of str, or str
+        Directions such as ``"XZ"`` or ``["X", "RZ"]`` (positive sense).
+    group : str
+        Group (substructure) of every DOF.
+
+    Examples
+    --------
     >>> dof_list([1, 2], "XZ").labels
     ['1:+X', '1:+Z', '2:+X', '2:+Z']
     """

@@ -162,7 +162,13 @@ class FRF:
                 f"{len(self.outputs)} outputs x {len(self.inputs)} inputs, units {self.unit_label})")
 
     def replace(self, **changes) -> FRF:
-        """Copy with some fields changed (validated again)."""
+        """Copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, e.g. ``data=...`` or ``kind="mobility"``.
+        """
         return replace(self, **changes)
 
     # --------------------------------------------------------------- selection
@@ -171,6 +177,11 @@ class FRF:
 
         A requested DOF whose sign is opposite to the stored one gets its
         data negated.
+
+        Parameters
+        ----------
+        outputs, inputs : iterables of Dof or labels, optional
+            The rows and columns wanted, in that order (default: all).
         """
         data, coh = self.data, self.coherence
         outs, ins = self.outputs, self.inputs
@@ -187,7 +198,13 @@ class FRF:
         return replace(self, data=data, outputs=outs, inputs=ins, coherence=coh)
 
     def band(self, f_min: float | None = None, f_max: float | None = None) -> FRF:
-        """Lines with f_min <= f <= f_max (Hz)."""
+        """Lines with f_min <= f <= f_max (Hz).
+
+        Parameters
+        ----------
+        f_min, f_max : float, optional
+            Band edges (Hz); None leaves that side open.
+        """
         lo = -np.inf if f_min is None else f_min
         hi = np.inf if f_max is None else f_max
         keep = (self.freq >= lo) & (self.freq <= hi)
@@ -202,6 +219,12 @@ class FRF:
 
         Multiplies by (j omega)^p. Dividing by omega at a 0 Hz line is refused
         (``at_zero="error"``) unless the line is dropped (``at_zero="drop"``).
+
+        Parameters
+        ----------
+        kind : {"receptance", "mobility", "accelerance"}
+        at_zero : {"error", "drop"}
+            What to do with a 0 Hz line when dividing by omega.
         """
         check_kind(kind)
         p = KIND_POWER[kind] - KIND_POWER[self.kind]
@@ -217,12 +240,27 @@ class FRF:
         return replace(frf, data=frf.data * factor[:, None, None], kind=kind)
 
     def scaled(self, factor: float, units: str = "SI") -> FRF:
-        """Values multiplied by ``factor`` (e.g. a unit factor), with new units."""
+        """Values multiplied by ``factor`` (e.g. a unit factor), with new units.
+
+        Parameters
+        ----------
+        factor : float
+            Multiplier of the data.
+        units : str
+            The units of the result (e.g. "SI").
+        """
         return replace(self, data=self.data * factor, units=units)
 
     # ------------------------------------------------------------------- grids
     def same_grid(self, other: FRF, rtol: float = 1e-9) -> bool:
-        """True when both FRFs have the same frequency lines."""
+        """True when both FRFs have the same frequency lines.
+
+        Parameters
+        ----------
+        other : FRF
+        rtol : float
+            Relative tolerance on each line.
+        """
         return len(self.freq) == len(other.freq) and np.allclose(self.freq, other.freq, rtol=rtol, atol=1e-12)
 
     def resample(self, freq: np.ndarray) -> FRF:
@@ -230,6 +268,11 @@ class FRF:
 
         Explicit only: nothing resamples silently. The new grid must lie
         inside the old one.
+
+        Parameters
+        ----------
+        freq : (n,) array
+            The new lines (Hz).
         """
         freq = check_grid(np.asarray(freq, float), where="target grid")
         if freq[0] < self.freq[0] - 1e-9 or freq[-1] > self.freq[-1] + 1e-9:
@@ -282,7 +325,15 @@ def check_grid(freq: np.ndarray, where: str = "") -> np.ndarray:
 
 
 def join(frfs: list[FRF], along: Literal["outputs", "inputs"]) -> FRF:
-    """Stack FRFs with the same grid and kind along outputs or inputs."""
+    """Stack FRFs with the same grid and kind along outputs or inputs.
+
+    Parameters
+    ----------
+    frfs : list of FRF
+        Same grid, kind and units; the other side's DOFs equal.
+    along : {"outputs", "inputs"}
+        The side whose DOFs are concatenated.
+    """
     first = frfs[0]
     for f in frfs[1:]:
         if not first.same_grid(f):

@@ -92,7 +92,13 @@ class ModalModel:
         return replace(self, shapes=self.shapes / np.sqrt(self.modal_mass)[None, :], modal_mass=None)
 
     def select(self, modes: Iterable[int]) -> ModalModel:
-        """Keep only the given mode indices (residuals kept as they are)."""
+        """Keep only the given mode indices (residuals kept as they are).
+
+        Parameters
+        ----------
+        modes : iterable of int
+            Zero-based mode indices, in the order wanted.
+        """
         m = np.asarray(list(modes), int)
         mm = None if self.modal_mass is None else self.modal_mass[m]
         return replace(self, freq_hz=self.freq_hz[m], damping=self.damping[m], shapes=self.shapes[:, m],

@@ -102,6 +102,11 @@ def interface_condition(A: np.ndarray) -> np.ndarray:
 def weak_connector_rows(A: np.ndarray) -> np.ndarray:
     """Share of each connector row in the weakest direction of A, per line.
 
+    Parameters
+    ----------
+    A : (n_f, m, m) complex array
+        Interface matrix per line (from :func:`interface_system`).
+
     Returns the squared moduli of the right singular vector of the smallest
     singular value of the row-equilibrated A, (n_f, m), rows summing to 1:
     large entries name the connector rows whose forces are ill-determined.
@@ -252,8 +257,19 @@ def couple(Y: np.ndarray, B: np.ndarray, z=None, Z=None, rigid=None, rows=None, 
 def elastic_couple(Y: np.ndarray, B: np.ndarray, Z: np.ndarray, rows=None, cols=None, **kw):
     """Elastic coupling ``Y - Y B^T (I + Z B Y B^T)^-1 Z B Y`` (rows/cols on request).
 
-    ``Z`` is the connector impedance: (m,) diagonal, (m, m) full or
-    (n_f, m, m) full per line (N/m). See :func:`couple` for the rest.
+    Parameters
+    ----------
+    Y : (n_f, n, n) complex array
+        Uncoupled (block-diagonal) receptance of all DOFs (m/N).
+    B : (m, n) array
+        Signed Boolean connector matrix.
+    Z : array
+        The connector impedance: (m,) diagonal, (m, m) full or (n_f, m, m)
+        full per line (N/m, N m/rad).
+    rows, cols : index arrays, optional
+        Coupled rows and columns wanted (default: all).
+    **kw
+        Further options of :func:`couple` (``regularise``, ``memory_mb``, ``cond``).
     """
     Z = np.asarray(Z, complex)
     if Z.ndim == 1:
@@ -262,7 +278,19 @@ def elastic_couple(Y: np.ndarray, B: np.ndarray, Z: np.ndarray, rows=None, cols=
 
 
 def lmfbs(Y: np.ndarray, B: np.ndarray, rows=None, cols=None, **kw):
-    """Rigid LM-FBS ``Y - Y B^T (B Y B^T)^-1 B Y`` (rows/cols on request)."""
+    """Rigid LM-FBS ``Y - Y B^T (B Y B^T)^-1 B Y`` (rows/cols on request).
+
+    Parameters
+    ----------
+    Y : (n_f, n, n) complex array
+        Uncoupled (block-diagonal) receptance of all DOFs (m/N).
+    B : (m, n) array
+        Signed Boolean connector matrix.
+    rows, cols : index arrays, optional
+        Coupled rows and columns wanted (default: all).
+    **kw
+        Further options of :func:`couple` (``regularise``, ``memory_mb``, ``cond``).
+    """
     return couple(Y, B, rows=rows, cols=cols, **kw)
 
 

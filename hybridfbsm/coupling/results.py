@@ -12,7 +12,7 @@ from ..frf import FRF
 class CoupledResult:
     """Result of :meth:`Assembly.couple`.
 
-    Attributes
+    Parameters
     ----------
     frf : FRF
         Coupled FRFs in the kind asked for.
@@ -47,14 +47,16 @@ class SweepResult:
     Peaks are not picked here: :func:`hybridfbsm.peaks.pick_peaks` on each
     FRF and the job's tracker follow them through the values.
 
-    Attributes
+    Parameters
     ----------
     values : list
-        The swept values, in order.
+        The swept values, in order (N/m, N s/m, or a factor for "scale").
     frfs : list of FRF
         Coupled FRFs per value (kind as asked).
     connector : list of str
+        Names of the connectors swept.
     parameter : str
+        "stiffness", "damping" or "scale".
     """
 
     values: list

@@ -51,6 +51,11 @@ def _by_suffix(path: Path) -> str | None:
 def detect_format(path) -> str:
     """``"uff"``, ``"csv"`` or ``"hdf5"`` from the file's first bytes, else its suffix.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file (it is opened for its first bytes when it exists).
+
     Raises
     ------
     FormatError
@@ -132,6 +137,11 @@ def write(frf: FRF, path, **opts) -> None:
 def summary(path) -> dict:
     """Summary of an FRF file, reading headers only where the format allows.
 
+    Parameters
+    ----------
+    path : str or Path
+        The FRF file (UFF, CSV or HDF5).
+
     Returns
     -------
     dict
@@ -170,7 +180,17 @@ def read_modal(path, *, shapes=None, **opts) -> ModalModel:
 
 
 def write_modal(model: ModalModel, path, **opts) -> None:
-    """Write a modal model as UFF dataset 55 (``.uff``/``.unv``) or as a table + shapes CSV (``.csv``)."""
+    """Write a modal model as UFF dataset 55 (``.uff``/``.unv``) or as a table + shapes CSV (``.csv``).
+
+    Parameters
+    ----------
+    model : ModalModel
+    path : str or Path
+        Target file; its suffix picks the format.
+    **opts
+        Options of the format's writer (:func:`hybridfbsm.importers.uff.write_modal`,
+        :func:`hybridfbsm.importers.modal_fit.write`).
+    """
     path = Path(path)
     fmt = _write_format(path)
     if fmt == "uff":

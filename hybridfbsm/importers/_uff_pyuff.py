@@ -51,7 +51,7 @@ _HEADER_LINES = 13  # records 1-13 of dataset 2414, after the type line
 class AnalysisData:
     """One dataset 2414 record (data at nodes).
 
-    Attributes
+    Parameters
     ----------
     record : int
         Record number in the file (1-based, as in error messages).
@@ -66,6 +66,7 @@ class AnalysisData:
     components : tuple of str
         Column names of ``values``: ``("+X", "+Y", "+Z")`` for a 3-DOF vector.
     nodes : ndarray of int, shape (n_nodes,)
+        Node numbers of the rows of ``values``.
     values : ndarray, shape (n_nodes, n_components)
         complex128 for complex data, float64 for real, as stored (file units).
     frequency_hz : float or None
@@ -93,7 +94,7 @@ class AnalysisData:
 class TraceLine:
     """One dataset 82 record: a wireframe line through test nodes.
 
-    Attributes
+    Parameters
     ----------
     record : int
         Record number in the file (1-based).
@@ -126,7 +127,7 @@ class TraceLine:
 class NodalResponse:
     """Frequency-response analysis records stacked along frequency.
 
-    Attributes
+    Parameters
     ----------
     freq_hz : ndarray, shape (n_f,)
         Solution frequencies (Hz), increasing.

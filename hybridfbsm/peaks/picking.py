@@ -352,6 +352,14 @@ def pick_shapes(frf: FRF, peak_freqs, input=0) -> np.ndarray:
 
     The part taken follows ``frf.kind``: imaginary for receptance and
     accelerance, real for mobility. Rows follow ``frf.outputs``.
+
+    Parameters
+    ----------
+    frf : FRF
+    peak_freqs : sequence of float, or PeakTable
+        Peak frequencies (Hz).
+    input : int, Dof or label
+        The input (column) whose responses give the shapes.
     """
     if not isinstance(frf, FRF):
         raise PeakError(f"pick_shapes needs an FRF object, got {type(frf).__name__}")

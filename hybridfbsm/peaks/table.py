@@ -81,7 +81,13 @@ class PeakTable:
                              "method": self.method})
 
     def take(self, index) -> PeakTable:
-        """Sub-table of the rows ``index`` (int array or boolean mask)."""
+        """Sub-table of the rows ``index`` (int array or boolean mask).
+
+        Parameters
+        ----------
+        index : int array or boolean mask
+            Rows to keep.
+        """
         return PeakTable(*(getattr(self, n)[index] for n in _FIELDS))
 
     @staticmethod
