@@ -76,6 +76,13 @@ class Frame:
         ``Frame.from_axes(x="+Z", y="+Y")`` says "the local x axis is the
         global +Z axis, local y is global +Y"; the missing axis completes a
         right-handed set. Give all three to describe a mirror.
+
+        Parameters
+        ----------
+        x, y, z : str, optional
+            Global direction of each local axis, e.g. "+Z" or "-X"; at least two.
+        origin : (3,) sequence
+            The local origin in the global frame (m).
         """
         given = {k: _axis_vector(v) for k, v in (("x", x), ("y", y), ("z", z)) if v is not None}
         if len(given) < 2:
@@ -363,6 +370,22 @@ class VirtualPoint:
         Positions come from the DOF coordinates of ``frf.outputs`` (sensors)
         and ``frf.inputs`` (impacts); a channel's direction is its axis times
         its sign. Rotational channels at those nodes are ignored.
+
+        Parameters
+        ----------
+        name : str
+        node : int
+            Node id of the virtual point.
+        centre : (3,) array
+            Its position (m, the FRF's frame).
+        frf : FRF
+            The FRF whose DOF coordinates give the channel positions.
+        sensors, impacts : sequences of int
+            Nodes whose translational outputs (sensors) and inputs (impacts) are used.
+        n_dof : {6, 3}
+            DOFs of the virtual point.
+        **kw
+            Further fields of :class:`VirtualPoint` (``sensor_weights``, ``impact_weights``, ``group``).
 
         Raises
         ------

@@ -80,7 +80,19 @@ class Assembly(_Sweeps):
         return replace(c, dofs_a=tuple(a), dofs_b=tuple(b), points=None)
 
     def dofs_at(self, sub: str, point, directions="XYZ", tol: float = 1e-3) -> list[Dof]:
-        """Global DOFs of substructure ``sub`` at the node nearest to ``point`` (m, global frame)."""
+        """Global DOFs of substructure ``sub`` at the node nearest to ``point`` (m, global frame).
+
+        Parameters
+        ----------
+        sub : str
+            Substructure name.
+        point : (3,) sequence
+            Position (m, global frame).
+        directions : str or sequence of str
+            Directions wanted, e.g. "XYZ".
+        tol : float
+            Largest distance (m) from ``point`` to the node.
+        """
         s = self._sub(sub, "dofs_at")
         return dofs_at([s.outputs, s.inputs], point, directions, tol, s.frame, s.name)
 

@@ -88,7 +88,15 @@ class BearingSpec:
         return self.freq is not None or callable(self.stiffness) or callable(self.damping)
 
     def dofs_at(self, node: int, group: str) -> list[Dof]:
-        """The active directions as DOFs of another node (e.g. the hull's seat)."""
+        """The active directions as DOFs of another node (e.g. the hull's seat).
+
+        Parameters
+        ----------
+        node : int
+            The node id.
+        group : str
+            Its group (substructure), e.g. "hull".
+        """
         return [Dof(node, a, 1, group) for a in self.axes]
 
     def matrices(self, freq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +126,13 @@ class BearingSpec:
         return out[0], out[1]
 
     def grid(self, freq: np.ndarray | None = None) -> np.ndarray | None:
-        """The grid (Hz) the matrices are given on: :attr:`freq`, else ``freq`` when a matrix is a callable."""
+        """The grid (Hz) the matrices are given on: :attr:`freq`, else ``freq`` when a matrix is a callable.
+
+        Parameters
+        ----------
+        freq : (n_f,) array, optional
+            The coupling grid (Hz), needed when a matrix is a callable.
+        """
         if self.freq is not None:
             return np.asarray(self.freq, float)
         if callable(self.stiffness) or callable(self.damping):

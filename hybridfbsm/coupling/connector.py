@@ -107,6 +107,18 @@ class Connector:
 
         The nodes nearest to the points (global frame, within ``tol`` m)
         are found when the connector joins an :class:`Assembly`.
+
+        Parameters
+        ----------
+        name : str
+        a, b : (str, (3,) sequence)
+            Substructure name and point (m, global frame) of each side.
+        directions : str or sequence of str
+            Directions joined, e.g. "XYZ".
+        tol : float
+            Largest distance (m) from a point to its node.
+        **kw
+            The impedance fields (``stiffness``, ``damping``, ``rigid``, ...).
         """
         return cls(name, points=(a[0], tuple(a[1]), b[0], tuple(b[1]), directions, float(tol)), **kw)
 
@@ -164,7 +176,12 @@ class Connector:
         return len(self.dofs_a) if self.transform_a is None else self.transform_a.shape[0]
 
     def terms(self, side: str) -> list[list[tuple[Dof, float]]]:
-        """Per row, the (DOF, weight) pairs whose sum is the row's motion on ``side`` ("a" or "b")."""
+        """Per row, the (DOF, weight) pairs whose sum is the row's motion on ``side`` ("a" or "b").
+
+        Parameters
+        ----------
+        side : {"a", "b"}
+        """
         dofs, T = (self.dofs_a, self.transform_a) if side == "a" else (self.dofs_b, self.transform_b)
         if T is None:
             return [[(d, 1.0)] for d in dofs]
@@ -175,6 +192,10 @@ class Connector:
 
         A spring point off its node reaches the row through the rigid offset,
         e.g. ``"shaft/2:+Y + 0.05 shaft/2:+RX"`` (weights in m for rotations).
+
+        Parameters
+        ----------
+        side : {"a", "b"}
         """
         out = []
         for terms in self.terms(side):
@@ -194,6 +215,11 @@ class Connector:
         the bearing's directions at its spring point, so the rows are named
         by those directions whatever the offset. ``signed=True`` keeps the
         DOF's sign ("+X", "-Z").
+
+        Parameters
+        ----------
+        signed : bool
+            Keep the DOF's sign.
         """
         for dofs, T in ((self.dofs_a, self.transform_a), (self.dofs_b, self.transform_b)):
             if T is None:
@@ -201,7 +227,13 @@ class Connector:
         return [str(r) for r in range(self.size)]
 
     def rows_of(self, directions) -> list[int]:
-        """Row numbers for row numbers or direction names (``"Y"``, ``"+RZ"``, matched on side a)."""
+        """Row numbers for row numbers or direction names (``"Y"``, ``"+RZ"``, matched on side a).
+
+        Parameters
+        ----------
+        directions : iterable of int or str
+            0-based row numbers or direction names.
+        """
         out = []
         for d in directions:
             if isinstance(d, str) and self.transform_a is not None:
@@ -261,6 +293,14 @@ class Connector:
         """Impedance on the coupling grid: (n_f, k) diagonal or (n_f, k, k) full (N/m).
 
         Rigid rows hold 0 (see :meth:`rigid_rows`).
+
+        Parameters
+        ----------
+        freq : (n_f,) array
+            The coupling grid (Hz).
+        resample : bool
+            Interpolate a tabulated impedance onto ``freq`` when its lines do
+            not include it (else a GridError).
         """
         freq = np.asarray(freq, float)
         w = 2 * np.pi * freq
@@ -309,7 +349,16 @@ class Connector:
         return full[0] + 1j * w[:, None, None] * full[1]
 
     def per_direction(self, freq: np.ndarray, resample: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Stiffness and damping per row on the grid, (n_f, k) each (per-direction form only)."""
+        """Stiffness and damping per row on the grid, (n_f, k) each (per-direction form only).
+
+        Parameters
+        ----------
+        freq : (n_f,) array
+            The coupling grid (Hz).
+        resample : bool
+            Interpolate tabulated values onto ``freq`` when its lines do not
+            include it (else a GridError).
+        """
         if not self.is_diagonal or self.rigid:
             raise ConfigError(f"connector {self.name!r} is not in the per-direction form")
         freq = np.asarray(freq, float)

@@ -107,9 +107,12 @@ def weak_connector_rows(A: np.ndarray) -> np.ndarray:
     A : (n_f, m, m) complex array
         Interface matrix per line (from :func:`interface_system`).
 
-    Returns the squared moduli of the right singular vector of the smallest
-    singular value of the row-equilibrated A, (n_f, m), rows summing to 1:
-    large entries name the connector rows whose forces are ill-determined.
+    Returns
+    -------
+    (n_f, m) float array
+        The squared moduli of the right singular vector of the smallest
+        singular value of the row-equilibrated A, rows summing to 1: large
+        entries name the connector rows whose forces are ill-determined.
     """
     Ae, _ = _equilibrate(A)
     _, _, vh = np.linalg.svd(Ae)

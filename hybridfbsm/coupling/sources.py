@@ -178,13 +178,38 @@ class Substructure:
     @classmethod
     def from_modal(cls, name: str, model: ModalModel, *, frame: Frame | None = None,
                    residuals: bool = True) -> Substructure:
-        """Substructure whose receptance is synthesised from modes on demand."""
+        """Substructure whose receptance is synthesised from modes on demand.
+
+        Parameters
+        ----------
+        name : str
+            Substructure name (the group of its DOFs).
+        model : ModalModel
+        frame : Frame, optional
+            Local axes in the global frame (default: the global axes).
+        residuals : bool
+            Add the model's upper and lower residuals (default True).
+        """
         model = replace(model, dofs=model.dofs.with_group(name))
         return cls(name, frame=frame, _source=_ModalSource(model, residuals))
 
     @classmethod
     def from_matrices(cls, name: str, M, K, dofs, C=None, *, frame: Frame | None = None) -> Substructure:
-        """Substructure from mass (kg), stiffness (N/m) and damping (N s/m) matrices."""
+        """Substructure from mass (kg), stiffness (N/m) and damping (N s/m) matrices.
+
+        Parameters
+        ----------
+        name : str
+            Substructure name (the group of its DOFs).
+        M, K : (n, n) arrays or sparse matrices
+            Mass (kg) and stiffness (N/m).
+        dofs : DofTable or sequence of labels
+            The DOF of each row.
+        C : (n, n) array, optional
+            Viscous damping (N s/m).
+        frame : Frame, optional
+            Local axes in the global frame (default: the global axes).
+        """
         dofs = (dofs if isinstance(dofs, DofTable) else DofTable(dofs)).with_group(name)
         return cls(name, frame=frame, _source=_MatrixSource(M, K, C, dofs))
 
@@ -221,11 +246,27 @@ class Substructure:
         return new
 
     def local_dofs(self, dofs: Sequence[Dof]) -> list[Dof]:
-        """Local DOFs the given global DOFs need (through the frame)."""
+        """Local DOFs the given global DOFs need (through the frame).
+
+        Parameters
+        ----------
+        dofs : sequence of Dof
+            Global DOFs of this substructure.
+        """
         return frame_map(self.frame, dofs)[0]
 
     def check(self, dofs: Sequence[Dof], role: str, why: Sequence[str]):
-        """Raise DofMismatchError when a DOF is missing from the outputs or inputs."""
+        """Raise DofMismatchError when a DOF is missing from the outputs or inputs.
+
+        Parameters
+        ----------
+        dofs : sequence of Dof
+            Global DOFs needed.
+        role : {"outputs", "inputs"}
+            The side they are needed on.
+        why : sequence of str
+            Per DOF, why it is needed (the message names it, e.g. "connector 'stern' row").
+        """
         table = self.outputs if role == "outputs" else self.inputs
         if all(table.contains(loc) for loc in self.local_dofs(dofs)):  # one frame map for all: the usual case
             return

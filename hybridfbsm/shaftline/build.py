@@ -465,6 +465,13 @@ def connectors(config, speed_rpm: float | None = None) -> list[BearingSpec]:
     shaft speed (see :mod:`.bearing_table`); bearings tabulated against
     frequency get matrices that are callables of frequency (Hz).
 
+    Parameters
+    ----------
+    config : dict or path
+        A configuration from :func:`load_config`, or its file.
+    speed_rpm : float, optional
+        Shaft speed (rev/min); default: the configuration's ``[shaft] speed_rpm``, if any.
+
     Returns
     -------
     list of BearingSpec

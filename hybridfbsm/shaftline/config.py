@@ -62,9 +62,20 @@ def _check_keys(data: dict, source: str):
 def load_config(path: str | Path) -> dict:
     """Read and validate a propeller-shaft configuration (TOML).
 
-    Returns the parsed dict with ``"_source"`` (the file path) and
-    ``"_dir"`` added. Raises :class:`~hybridfbsm.errors.ConfigError` naming
-    the file and the key that is missing, unknown or wrong.
+    Parameters
+    ----------
+    path : str or Path
+        The configuration file.
+
+    Returns
+    -------
+    dict
+        The parsed file with ``"_source"`` (the file path) and ``"_dir"`` added.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the key that is missing, unknown or wrong.
     """
     data = read_toml(path)
     _check_keys(data, str(path))
