@@ -8,7 +8,7 @@ import pytest
 import pyuff
 
 from hybridfbsm import FRF, Dof, importers
-from hybridfbsm.errors import DofMismatchError, FormatError, GridError, KindError
+from hybridfbsm.errors import DofMismatchError, FormatError, GridError, HybridFBSMWarning, KindError
 from hybridfbsm.importers import uff
 
 
@@ -210,7 +210,7 @@ def test_pyuff_58b_complex_byte_count_dialect(tmp_path):
     p = tmp_path / "b.uff"
     pyuff.UFF(str(p)).write_sets([_pyuff_frf(1, 1, 1, 1, x + 1j * x, x, binary=1)], mode="add")  # (pyuff's
     # binary writer truncates its own file in "overwrite" mode)
-    with pytest.warns(UserWarning, match="byte count"):
+    with pytest.warns(HybridFBSMWarning, match="byte count"):
         back = uff.read(p)
     np.testing.assert_array_equal(back.data[:, 0, 0], x + 1j * x)
 
@@ -419,7 +419,7 @@ def test_wrong_kind_of_dataset(tmp_path):
 def test_non_frf_functions_skipped_with_warning(tmp_path):
     text = rec58(flat(np.ones(4) + 0j)) + rec58([1.0, 2.0, 3.0, 4.0], ord_type=2, func_type=1,
                                                   specs=((17, "s"), (12, "m/s^2"), (0, "NONE")))
-    with pytest.warns(UserWarning, match="skipped functions that are not FRFs: 1 time response"):
+    with pytest.warns(HybridFBSMWarning, match="skipped functions that are not FRFs: 1 time response"):
         back = uff.read(write_text(tmp_path / "mix.uff", text))
     assert back.shape == (4, 1, 1)
 
@@ -429,7 +429,7 @@ def test_duplicate_pair_with_different_data_names_both_records(tmp_path):
     with pytest.raises(DofMismatchError, match="records 1 and 2 both hold the FRF 1:\\+X / 2:\\+X"):
         uff.read(write_text(tmp_path / "d.uff", text))
     same = rec58(flat(np.ones(4) + 0j)) * 2
-    with pytest.warns(UserWarning, match="same data"):
+    with pytest.warns(HybridFBSMWarning, match="same data"):
         uff.read(write_text(tmp_path / "s.uff", same))
 
 

@@ -13,7 +13,7 @@ import pytest
 import pyuff
 
 from hybridfbsm import importers
-from hybridfbsm.errors import DofMismatchError, FormatError
+from hybridfbsm.errors import DofMismatchError, FormatError, HybridFBSMWarning
 from hybridfbsm.importers import hdf5, uff
 
 REAL = Path(__file__).resolve().parent / "data" / "real"
@@ -114,7 +114,7 @@ def test_beam_peaks_and_antiresonances(real):
 
 def test_sdpy_ascii_and_58b_agree_node_zero_no_dc(real):
     a = importers.read(real / "ladisk-sdpy-beam-frf/beam_frf_ascii58.uff")
-    with pytest.warns(UserWarning, match="byte count .*79992.*159984"):
+    with pytest.warns(HybridFBSMWarning, match="byte count .*79992.*159984"):
         b = importers.read(real / "ladisk-sdpy-beam-frf/beam_frf_binary58b.uff")
     assert a.outputs.labels == ["0:+X"] and a.inputs.labels == ["1:+X"]
     assert a.shape == (9999, 1, 1) and a.freq[0] == pytest.approx(1.0002)
