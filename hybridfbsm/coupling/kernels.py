@@ -10,12 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..errors import HybridFBSMError
-
-
-class SingularInterfaceError(HybridFBSMError, np.linalg.LinAlgError):
-    """The interface matrix is singular on some lines (the message names them)."""
-
+from ..errors import SingularInterfaceError  # noqa: F401 (its old home; coupling imports it from here)
 
 
 def _rigid_mask(m: int, rigid, elastic_given: bool) -> np.ndarray:
@@ -107,9 +102,17 @@ def interface_condition(A: np.ndarray) -> np.ndarray:
 def weak_connector_rows(A: np.ndarray) -> np.ndarray:
     """Share of each connector row in the weakest direction of A, per line.
 
-    Returns the squared moduli of the right singular vector of the smallest
-    singular value of the row-equilibrated A, (n_f, m), rows summing to 1:
-    large entries name the connector rows whose forces are ill-determined.
+    Parameters
+    ----------
+    A : (n_f, m, m) complex array
+        Interface matrix per line (from :func:`interface_system`).
+
+    Returns
+    -------
+    (n_f, m) float array
+        The squared moduli of the right singular vector of the smallest
+        singular value of the row-equilibrated A, rows summing to 1: large
+        entries name the connector rows whose forces are ill-determined.
     """
     Ae, _ = _equilibrate(A)
     _, _, vh = np.linalg.svd(Ae)
@@ -121,7 +124,10 @@ def solve_interface(A: np.ndarray, rhs: np.ndarray, regularise: float | None = N
 
     Parameters
     ----------
-    A : (n_f, m, m), rhs : (n_f, m, n)
+    A : (n_f, m, m) complex array
+        Interface matrix per line (from :func:`interface_system`).
+    rhs : (n_f, m, n) complex array
+        Right-hand sides per line.
     regularise : float, optional
         Relative singular-value cutoff: singular values below
         ``regularise * s_max`` of the row-equilibrated A are dropped.
@@ -179,9 +185,11 @@ def couple_subset(Y_oi, Y_oc, Y_cc, Y_ci, B, z=None, Z=None, rigid=None, regular
 
     Parameters
     ----------
-    Y_oi : (n_f, n_o, n_i), Y_oc : (n_f, n_o, n_c), Y_cc : (n_f, n_c, n_c), Y_ci : (n_f, n_c, n_i)
-        Blocks of the block-diagonal uncoupled receptance (m/N); ``c`` are
-        the interface DOFs of all substructures.
+    Y_oi, Y_oc, Y_cc, Y_ci : complex arrays
+        Blocks of the block-diagonal uncoupled receptance (m/N), shaped
+        (n_f, n_o, n_i), (n_f, n_o, n_c), (n_f, n_c, n_c) and (n_f, n_c, n_i);
+        ``o`` are the outputs, ``i`` the inputs and ``c`` the interface DOFs
+        of all substructures.
     B : (m, n_c)
         Signed Boolean matrix on the interface DOFs.
     z, Z, rigid, regularise, cond : see :func:`couple_reduced`
@@ -252,8 +260,19 @@ def couple(Y: np.ndarray, B: np.ndarray, z=None, Z=None, rigid=None, rows=None, 
 def elastic_couple(Y: np.ndarray, B: np.ndarray, Z: np.ndarray, rows=None, cols=None, **kw):
     """Elastic coupling ``Y - Y B^T (I + Z B Y B^T)^-1 Z B Y`` (rows/cols on request).
 
-    ``Z`` is the connector impedance: (m,) diagonal, (m, m) full or
-    (n_f, m, m) full per line (N/m). See :func:`couple` for the rest.
+    Parameters
+    ----------
+    Y : (n_f, n, n) complex array
+        Uncoupled (block-diagonal) receptance of all DOFs (m/N).
+    B : (m, n) array
+        Signed Boolean connector matrix.
+    Z : array
+        The connector impedance: (m,) diagonal, (m, m) full or (n_f, m, m)
+        full per line (N/m, N m/rad).
+    rows, cols : index arrays, optional
+        Coupled rows and columns wanted (default: all).
+    **kw
+        Further options of :func:`couple` (``regularise``, ``memory_mb``, ``cond``).
     """
     Z = np.asarray(Z, complex)
     if Z.ndim == 1:
@@ -262,7 +281,19 @@ def elastic_couple(Y: np.ndarray, B: np.ndarray, Z: np.ndarray, rows=None, cols=
 
 
 def lmfbs(Y: np.ndarray, B: np.ndarray, rows=None, cols=None, **kw):
-    """Rigid LM-FBS ``Y - Y B^T (B Y B^T)^-1 B Y`` (rows/cols on request)."""
+    """Rigid LM-FBS ``Y - Y B^T (B Y B^T)^-1 B Y`` (rows/cols on request).
+
+    Parameters
+    ----------
+    Y : (n_f, n, n) complex array
+        Uncoupled (block-diagonal) receptance of all DOFs (m/N).
+    B : (m, n) array
+        Signed Boolean connector matrix.
+    rows, cols : index arrays, optional
+        Coupled rows and columns wanted (default: all).
+    **kw
+        Further options of :func:`couple` (``regularise``, ``memory_mb``, ``cond``).
+    """
     return couple(Y, B, rows=rows, cols=cols, **kw)
 
 
@@ -287,6 +318,9 @@ def decouple_arrays(Y_asm: np.ndarray, Y_rem: np.ndarray, interface: Sequence[in
         (for an elastic joint: its own side of the joint).
     rows, cols : index arrays into Y_asm, optional
         Rows/columns of the result (default: all of Y_asm).
+    regularise : float, optional
+        Truncated-SVD cutoff (relative singular value) of the interface
+        solve, see :func:`solve_interface`; default: a plain solve.
     """
     n = Y_asm.shape[1]
     rows = np.arange(n) if rows is None else np.asarray(rows, int)
