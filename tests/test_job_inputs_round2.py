@@ -147,12 +147,15 @@ def test_n_samples_sets_the_draws_of_a_linear_job(monkeypatch):
     res.inputs = read_inputs(job)
     res.setup = setup(res.inputs)
     res.prediction = predict(res)
-    for n in (17, 60):
-        job.spec["uncertainty"]["n_samples"] = n
+    from hybridfbsm.pipeline.job import Job
+
+    for n in (17, 60):  # the settings are parsed when the job is read: a changed table is a new Job
+        job = Job(job.path, {**job.spec, "uncertainty": {**job.spec["uncertainty"], "n_samples": n}})
         with pytest.raises(_Stop):
             stage_uncertainty._first_order_part(res, stage_uncertainty.settings(job))
     assert seen == [17, 60] and real is not spy
-    del job.spec["uncertainty"]["n_samples"]
+    job = Job(job.path, {**job.spec, "uncertainty": {k: v for k, v in job.spec["uncertainty"].items()
+                                                      if k != "n_samples"}})
     assert stage_uncertainty.settings(job)["n_samples"] == stage_uncertainty.N_FIRST_ORDER  # linear default
 
 

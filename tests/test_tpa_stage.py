@@ -38,7 +38,10 @@ def base():
 
 
 def _with(res, **tpa_keys):
-    res.job.spec["tpa"] = dict(load_job(JOB).spec["tpa"], **tpa_keys)
+    from hybridfbsm.pipeline.job import Job
+
+    # the settings are parsed when the job is read: a changed table is a new Job
+    res.job = Job(res.job.path, {**res.job.spec, "tpa": dict(load_job(JOB).spec["tpa"], **tpa_keys)})
     return res
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..frf import KINDS
+from .settings import Settings, parse_settings
 
 #: every table of a job: key -> (type, required); arrays of tables are lists of such tables
 _NUM, _STR, _LIST, _TABLE, _INT = (int, float), str, list, dict, int
@@ -250,16 +251,16 @@ class Job:
     path: Path
     spec: dict
     base: Path = field(init=False)
+    settings: Settings = field(init=False, repr=False)  # every table, typed (pipeline/settings.py)
     operating: object = field(init=False, default=None)  # [operation] and [[excitation]], parsed here
 
     def __post_init__(self):
         self.base = self.path.parent
         check_job(self.path, self.spec)
+        self.settings = parse_settings(self.path, self.spec)  # every table's values, before any input is read
         if self.spec.get("operation") is not None or self.spec.get("excitation"):
-            from .stages.operate import parse_settings
-
-            self.operating = parse_settings(self)
-        check_stage_settings(self)  # every stage's settings, before any input is read
+            self.operating = self.settings.operating
+        check_stage_settings(self)  # the checks across tables, also before any input is read
 
     def table(self, key: str, default=None) -> dict:
         """A table of the job (``{}`` or ``default`` when absent)."""
@@ -323,28 +324,19 @@ def load_job(path: str | Path) -> Job:
 
 # ----------------------------------------------------------------------------- stage settings
 def check_stage_settings(job):
-    """Every stage setting of ``job`` that can be judged without its input files."""
-    from .stages.modal import modal_settings
-    from .stages.uncertainty import settings as uncertainty_settings
+    """The settings of ``job`` that span tables or name files, judged without reading any input.
 
-    path = job.path
+    The values of each table are parsed (and checked) into ``job.settings`` by
+    :func:`hybridfbsm.pipeline.settings.parse_settings` first.
+    """
     _check_frame(job)
     _check_virtual_points(job)
     _check_input_names(job)
     _check_sweeps(job)
     _check_labels(job)
-    if "modal" in job.spec or "window_decay" in job.table("test"):
-        modal_settings(job)
-    if job.spec.get("uncertainty"):
-        cfg = uncertainty_settings(job)
-        if cfg is not None and cfg["weighting"] and cfg["coherence_file"] is not None:
-            job.file("uncertainty", "coherence_file")  # exists (it is read by the stage)
-    rel = job.table("reliability")
-    if "nsr_max" in rel and not (_finite(rel["nsr_max"]) and rel["nsr_max"] > 0):
-        raise ConfigError(f"{path}: [reliability] nsr_max = {rel['nsr_max']!r}: expected a noise-to-signal "
-                          "ratio > 0 (default 0.3)")
-    if job.spec.get("identify"):
-        _check_identify(job)
+    cfg = job.settings.uncertainty
+    if cfg is not None and cfg.weighting and cfg.coherence_file is not None:
+        job.file("uncertainty", "coherence_file")  # exists (it is read by the stage)
 
 
 def _finite(v) -> bool:
@@ -423,35 +415,6 @@ def _check_sweeps(job):
         if twice:
             raise ConfigError(f"{job.path}: [[sweep]] #{k + 1} directions = {sw['directions']!r}: "
                               f"{', '.join(twice)} given twice; name each direction once")
-
-
-def _check_identify(job):
-    """[[identify]] settings (bearing_id.spec) and its bands against the job's [band]."""
-    from ..bearing_id.spec import check_settings
-
-    s = check_settings(job)
-    dirs = {"X", "Y", "Z", "RX", "RY", "RZ"}
-    for k, t in enumerate(job.table("identify", [])):
-        where = f"{job.path}: [[identify]] #{k + 1}"
-        names = [str(d).upper().lstrip("+") for d in t["directions"]]
-        if not names or not all(isinstance(d, str) for d in t["directions"]) or not set(names) <= dirs \
-                or len(set(names)) < len(names):
-            raise ConfigError(f"{where}: directions = {t['directions']!r}: expected a list of different directions "
-                              f"among {sorted(dirs)}")
-        if not t["bearing"]:
-            raise ConfigError(f"{where}: bearing = '': expected the name of a connected bearing")
-        r = t.get("range")
-        if r is not None and not (len(r) == 2 and all(_finite(v) for v in r) and 0 < r[0] < r[1]):
-            raise ConfigError(f"{where}: range = {r!r}: expected [low, high] stiffnesses in N/m, 0 < low < high")
-        loss = t.get("loss_factor")
-        if loss is not None and not isinstance(loss, bool) and not (_finite(loss) and 0 <= loss < 1):
-            raise ConfigError(f"{where}: loss_factor = {loss!r}: expected true, false or a number in [0, 1)")
-    band = job.table("band")
-    lo, hi = band.get("f_min"), band.get("f_max")
-    for b in s["bands"] or []:
-        if b[0] < lo - 1e-9 or b[1] > hi + 1e-9:
-            raise ConfigError(f"{job.path}: [[identify]] bands: [{b[0]:g}, {b[1]:g}] Hz lies beyond the job's data, "
-                              f"[band] {lo:g}-{hi:g} Hz; give bands inside it")
 
 
 __all__ = ["Job", "load_job", "check_job", "check_values", "check_stage_settings"]

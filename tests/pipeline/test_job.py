@@ -240,11 +240,11 @@ def test_decade_values_are_exact_powers_of_ten():
 
 def test_test_frfs_are_compared_in_the_kind_of_the_prediction():
     from hybridfbsm import importers
-    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.job import Job, load_job
     from hybridfbsm.pipeline.stages.inputs import read_inputs
 
-    job = load_job(JOB)
-    job.spec["output"]["kind"] = "mobility"
+    job = load_job(JOB)  # the settings are parsed when the job is read: a changed table is a new Job
+    job = Job(job.path, {**job.spec, "output": {**job.spec.get("output", {}), "kind": "mobility"}})
     inp = read_inputs(job)
     raw = importers.read(SAMPLE / "assembly_test.uff").band(inp.freq[0], inp.freq[-1])
     assert raw.kind == "accelerance" and inp.test_frf.kind == "mobility"

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...operation import OperationSettings, parse_operation
+from ...operation import OperationSettings
 from ...shaftline.speed import ShaftAtSpeed
 
 #: a mode whose hub axial share |phi_x|^2 / |phi|^2 exceeds this has no whirl (axial / torsional)
@@ -245,8 +245,8 @@ def run(res):
 
     from ...peaks import track_peaks
 
-    settings = parse_operation(res.job.spec.get("operation"), res.job.path)
-    if settings is None or res.job.table("operation").get("diagram", True) is False:
+    settings = res.job.settings.operation
+    if settings is None or not res.job.settings.campbell.diagram:
         return None
     cfg = res.inputs.shaft_cfg
     z = blade_count(cfg)
@@ -261,7 +261,7 @@ def run(res):
     per_speed = []
     for s in settings.speeds_rpm:
         per_speed.append(identify_at_speed(hub_receptance(res, family, s), band,
-                                           res.job.table("modal").get("max_order")))
+                                           res.job.settings.campbell.max_order))
     elapsed = (time.perf_counter() - t0) / len(settings.speeds_rpm)
     speeds = np.asarray(settings.speeds_rpm)
     tracks, modes = [], []

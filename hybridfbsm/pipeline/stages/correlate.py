@@ -11,7 +11,7 @@ import numpy as np
 from ...errors import DofMismatchError
 from ...frf import FRF
 from ..result import Inputs, JobResult
-from .modal import ModalResult, modal_settings, mode_tags, nearest_tags
+from .modal import ModalResult, mode_tags, nearest_tags
 
 
 @dataclass
@@ -195,9 +195,9 @@ def correlate(res: JobResult) -> CorrelationResult:
     """
     from ...correlate import automac, mac, pair_frequencies, pair_modes_global
 
-    settings = res.job.table("peaks")
-    window, mac_min = float(settings.get("freq_window", 0.1)), float(settings.get("mac_min", 0.6))
-    close = modal_settings(res.job)["close"]
+    settings = res.job.settings.peaks
+    window, mac_min = settings.freq_window, settings.mac_min
+    close = res.job.settings.modal.close
     p_test, p_pred = res.peaks.test, res.peaks.predicted
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz, freq_window=window)
     out = CorrelationResult(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf)

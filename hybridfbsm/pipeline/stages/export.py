@@ -40,7 +40,7 @@ def prediction_export(res) -> Export:
     """The :class:`Export` of a job run (stages up to load paths run)."""
 
     st, inp = res.setup, res.inputs
-    kind = res.job.table("output").get("kind", "accelerance")
+    kind = res.job.settings.output.kind
     extra = []
     for x in res.job.table("output").get("export", []):
         try:

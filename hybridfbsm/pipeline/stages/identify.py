@@ -23,7 +23,7 @@ def identify(res) -> IdentifyResult | None:
         if not np.any((freq >= lo - 1e-9) & (freq <= hi + 1e-9)):
             raise ConfigError(f"{res.job.path}: [[identify]] bands: [{lo:g}, {hi:g}] Hz holds no line of the test "
                               f"data ({freq[0]:g}-{freq[-1]:g} Hz, lines {freq[1] - freq[0]:g} Hz apart); widen it")
-    kind = res.job.table("output").get("kind", "accelerance")
+    kind = res.job.settings.output.kind
     return identify_bearings(st.assembly, st.test_outputs, st.test_inputs, res.inputs.test_frf, spec, kind,
                              _instrument(res, spec), _shaft_scaled(res))
 

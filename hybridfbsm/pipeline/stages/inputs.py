@@ -90,26 +90,22 @@ def read_inputs(job) -> Inputs:
         shaft_path = job.file("shaft", "config")
         files["shaft"] = shaft_path
         cfg = shaftline.load_config(shaft_path)
-        speed = job.table("shaft").get("speed_rpm")      # one speed: the spinning shaft and its journal tables
+        speed = job.settings.shaft.speed_rpm             # one speed: the spinning shaft and its journal tables
         model = shaftline.build(cfg, bearings="free", speed_rpm=speed)
         bearings = {b.name: b for b in shaftline.connectors(cfg, speed_rpm=speed)}
         files.update({f"bearing_table:{name}": p for name, p in shaftline.table_files(cfg).items()})
-    if job.spec.get("operation") is not None:  # the diagram's end speeds against any journal table, before computing
-        from ...operation import parse_operation
-
+    if job.settings.operation is not None:  # the diagram's end speeds against any journal table, before computing
         with _Key(job, "[operation]"):
-            ends = parse_operation(job.spec["operation"], job.path).speeds_rpm
+            ends = job.settings.operation.speeds_rpm
             for s in (ends[0], ends[-1]):
                 shaftline.connectors(cfg, speed_rpm=s)
     _check_connections(job, bearings, shaft_path)
     test_frf = test_modal = None
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
-    unc = job.table("uncertainty")
-    weighting = unc.get("coherence_weighting", unc.get("noise") is None)  # as pipeline.stages.uncertainty.settings
-    name = unc.get("coherence_file")
-    if unc and unc.get("enabled", True) and weighting and isinstance(name, str):  # read and checked in its stage
-        coherence = (job.base / name).resolve()
+    unc = job.settings.uncertainty
+    if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
+        coherence = (job.base / unc.coherence_file).resolve()
         if coherence.is_file():
             files["coherence"] = coherence
     return Inputs(job, hull.freq, hull, frame, points, cfg, model, bearings, test_frf, test_modal, files,
@@ -166,7 +162,7 @@ def _read_test(job, files: dict, f_min: float, f_max: float, model):
         if test_frf.units == "unknown":
             raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
                               "(unit fields of the UFF, CSV or HDF5 file)")
-        test_frf = test_frf.to_kind(job.table("output").get("kind", "accelerance"))
+        test_frf = test_frf.to_kind(job.settings.output.kind)
     with _Key(job, "[test] frf"):
         check_shaft_positions(job, test_frf, model, files["test"])
     test_modal = None

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...dofs import Dof
-from ...errors import ConfigError
 from ..result import JobResult, Setup
+from ..settings import ModalSettings
 
 
 def mode_tags(n: int, prefix: str) -> list[str]:
@@ -109,28 +109,18 @@ class ModalResult:
 
 
 
-#: modal identification settings of a job ([modal] table, docs/job.md)
-MODAL_DEFAULTS = {"max_order": None, "weighting": "rms", "close": 0.01}
+#: modal identification settings of a job ([modal] table, docs/job.md; defaults: pipeline.settings.ModalSettings)
+MODAL_DEFAULTS = {"max_order": ModalSettings.max_order, "weighting": ModalSettings.weighting,
+                  "close": ModalSettings.close}
 
 
 def modal_settings(job) -> dict:
-    """The job's ``[modal]`` settings with defaults; a ConfigError names the job file and key."""
-    from ...modal_id import default_max_order
-
-    s = {**MODAL_DEFAULTS, **job.table("modal")}
-    if s["weighting"] not in ("rms", "coherence", "auto", "none"):
-        raise ConfigError(f"{job.path}: [modal] weighting = {s['weighting']!r}: expected rms, coherence, auto "
-                          "or none")
-    if s["max_order"] is not None and not 2 <= s["max_order"] <= 100:
-        raise ConfigError(f"{job.path}: [modal] max_order = {s['max_order']!r}: expected an integer 2-100 "
-                          f"(default {default_max_order(2)} for two references)")
-    if not 0 <= s["close"] < 0.1:
-        raise ConfigError(f"{job.path}: [modal] close = {s['close']!r}: expected a relative gap 0-0.1")
-    s["window_decay"] = job.table("test").get("window_decay", 0.0)
-    if not (np.isfinite(s["window_decay"]) and s["window_decay"] >= 0):
-        raise ConfigError(f"{job.path}: [test] window_decay = {s['window_decay']!r}: expected the exponential "
-                          "window's decay rate >= 0 in 1/s (ln(1 / end value) / record length)")
-    return s
+    """The job's ``[modal]`` settings with defaults (``job.settings.modal`` as a dict, parsed when the job
+    was read; parsed here for an object with only ``table`` and ``path``); a ConfigError names the key."""
+    parsed = getattr(job, "settings", None)
+    if parsed is not None:
+        return parsed.modal.as_dict()
+    return ModalSettings.parse(job.table("modal"), job.path, job.table("test")).as_dict()
 
 
 def reference_dofs(st: Setup) -> list[Dof]:
@@ -169,13 +159,13 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
     from ...modal_id import SelectionRules, identify_modes, merge_modes
     from ...modal_id.revisit import revisit_peaks
 
-    s = modal_settings(res.job)
+    s = res.job.settings.modal.as_dict()
     test = res.inputs.test_frf
     band = (float(res.inputs.freq[0]), float(res.inputs.freq[-1]))
     test_est = identify_modes(test, band=band, max_order=s["max_order"], weighting=s["weighting"],
                               window_decay=s["window_decay"])
     refs = reference_dofs(res.setup)
-    kind = res.job.table("output").get("kind", "accelerance")
+    kind = res.job.settings.output.kind
     pred = res.prediction.frf
     per_ref = SelectionRules(contribution_per_reference=True)
     pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)

@@ -30,21 +30,20 @@ class PeakResult:
 
 
 
-def _cmif_peaks(frf: FRF, settings: dict):
+def _cmif_peaks(frf: FRF, prominence: float):
     from ...peaks import pick_peaks
 
-    return pick_peaks(frf, method="cmif", n_curves=min(2, len(frf.inputs)),
-                      prominence=float(settings.get("prominence", 6.0)))
+    return pick_peaks(frf, method="cmif", n_curves=min(2, len(frf.inputs)), prominence=prominence)
 
 
 def find_peaks(res: JobResult) -> PeakResult:
     """Peaks of the predicted and of the test FRFs (first two CMIF curves)."""
     from ...peaks import PeakTable
 
-    settings = res.job.table("peaks")
+    prominence = res.job.settings.peaks.prominence
     test = res.inputs.test_frf
-    return PeakResult(_cmif_peaks(res.prediction.frf, settings),
-                      _cmif_peaks(test, settings) if test is not None else PeakTable.empty())
+    return PeakResult(_cmif_peaks(res.prediction.frf, prominence),
+                      _cmif_peaks(test, prominence) if test is not None else PeakTable.empty())
 
 
 

@@ -39,7 +39,7 @@ class Prediction:
 def predict(res: JobResult) -> Prediction:
     """Coupled FRFs at the test's outputs and inputs, in the job's kind; interface warnings kept."""
     st = res.setup
-    kind = res.job.table("output").get("kind", "accelerance")
+    kind = res.job.settings.output.kind
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IllConditionedWarning)
         pred = st.assembly.couple(st.test_outputs, st.test_inputs, kind=kind)

@@ -20,10 +20,10 @@ def reliability(res: JobResult):
     """
     from ...errors import UnreliableDofWarning
     from ...interface import frame_map
-    from ...reliability import NSR_MAX, ReliabilityResult, seat_reliability
+    from ...reliability import ReliabilityResult, seat_reliability
 
     inp, st = res.inputs, res.setup
-    threshold = float(res.job.table("reliability").get("nsr_max", NSR_MAX))
+    threshold = res.job.settings.reliability.nsr_max
     points = st.points or _points(inp)
     seats = {vp.name: seat_reliability(inp.hull_frf, vp, st.vp_result.frf) for vp in points}
     by_node = {vp.node: vp.name for vp in points}

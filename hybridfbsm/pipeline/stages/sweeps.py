@@ -157,7 +157,7 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     eta = base.imag / np.where(base.real != 0, base.real, 1.0)
     swept = [v * (1 + 1j * eta) if np.any(eta) else v for v in values]
     res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inp], kind="receptance", directions=rows)
-    prominence = float(job.table("peaks").get("prominence", 6.0))
+    prominence = job.settings.peaks.prominence
     peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz for f in res.frfs]
     cond = {float(values[j]): _condition_at(st, con, rows, swept[j], outputs, inp) for j in (0, len(values) - 1)}
     return SweepStudy(sw.get("name", con.name), con.name, dirs, inp_name, values, peaks,

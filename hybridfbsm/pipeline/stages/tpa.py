@@ -20,10 +20,10 @@ import numpy as np
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import ConfigError, DofMismatchError, PoorlyPosedWarning
 from hybridfbsm.importers import operational as opio
-from hybridfbsm.tpa import METHODS, RULES, Contributions, Inversion, band_rms, contributions, fit_sources, invert
+from hybridfbsm.pipeline.settings import TPA_KEYS, TpaSettings
+from hybridfbsm.tpa import Contributions, Inversion, band_rms, contributions, fit_sources, invert
 
-KEYS = {"operational", "targets", "indicators", "channels", "regularisation", "parameter", "max_condition",
-        "min_ratio", "coherence_file", "n_averages", "band_sigma", "cross_check"}
+KEYS = TPA_KEYS
 
 
 @dataclass
@@ -213,43 +213,12 @@ def plot_contributions(panel: dict, ax=None):
 
 # ----------------------------------------------------------------------------- settings
 def settings(job) -> dict:
-    """The ``[tpa]`` table checked; a ConfigError names the key."""
-    cfg = job.table("tpa")
-    where = f"{job.path}: [tpa]"
-    unknown = set(cfg) - KEYS
-    if unknown:
-        raise ConfigError(f"{where}: unknown keys {sorted(unknown)}; expected {sorted(KEYS)} (see docs/tpa.md)")
-    if "operational" not in cfg:
-        raise ConfigError(f"{where}: 'operational' is required (the operational spectra file; docs/tpa.md)")
-    for key in ("targets", "indicators", "channels"):
-        v = cfg.get(key, [])
-        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-            raise ConfigError(f"{where}: {key} = {v!r}: expected an array of channel labels such as \"1005:+Y\"")
-    if not cfg.get("targets"):
-        raise ConfigError(f"{where}: targets = [...] is required: the channels whose path contributions you want")
-    method = cfg.get("regularisation", "tsvd")
-    if method not in METHODS:
-        raise ConfigError(f"{where}: regularisation = {method!r}: expected one of {list(METHODS)}")
-    parameter = cfg.get("parameter", "gcv")
-    if isinstance(parameter, bool) or not (parameter in RULES or isinstance(parameter, (int, float))
-                                           and parameter >= 0):
-        raise ConfigError(f"{where}: parameter = {parameter!r}: expected \"gcv\", \"lcurve\" or a number >= 0 "
-                          "(lambda relative to the largest singular value)")
-    nums = {}
-    for key, default, lo in (("max_condition", 1e3, 1.0), ("min_ratio", 2.0, 0.0), ("band_sigma", 3.0, 0.0)):
-        v = cfg.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < lo:
-            raise ConfigError(f"{where}: {key} = {v!r}: expected a number >= {lo:g}")
-        nums[key] = float(v)
-    n_avg = cfg.get("n_averages", job.table("uncertainty").get("n_averages"))
-    if n_avg is not None and (isinstance(n_avg, bool) or not isinstance(n_avg, int) or n_avg < 1):
-        raise ConfigError(f"{where}: n_averages = {n_avg!r}: expected an integer >= 1 (the H1 averages)")
-    return {"operational": cfg["operational"], "targets": list(cfg["targets"]),
-            "indicators": list(cfg.get("indicators", [])), "channels": list(cfg.get("channels", [])),
-            "regularisation": method, "parameter": parameter, **nums, "n_averages": n_avg,
-            "coherence_file": ("tpa", "coherence_file") if "coherence_file" in cfg else
-            ("uncertainty", "coherence_file") if job.table("uncertainty").get("coherence_file") else None,
-            "cross_check": bool(cfg.get("cross_check", True))}
+    """The ``[tpa]`` table checked (``job.settings.tpa`` as a dict, parsed when the job was read); a
+    ConfigError names the key."""
+    parsed = getattr(job, "settings", None)
+    if parsed is not None and parsed.tpa is not None:
+        return parsed.tpa.as_dict()
+    return TpaSettings.parse(job.table("tpa"), job.path, job.table("uncertainty")).as_dict()
 
 
 # ----------------------------------------------------------------------------- the stage
@@ -317,7 +286,7 @@ def _labels(table: DofTable, wanted: list[str], what: str, where: str) -> list[D
 def run(res) -> TPAResult:
     """The ``tpa`` stage of a job with a ``[tpa]`` table."""
     job = res.job
-    cfg = settings(job)
+    cfg = job.settings.tpa.as_dict()
     path = job.file("tpa", "operational")
     data = opio.read(path)
     data.require_phase("transfer path analysis")
@@ -414,11 +383,10 @@ def tpa_job(path) -> TPAResult:
     job = load_job(path)
     if not job.spec.get("tpa"):
         raise ConfigError(f"{job.path}: the job has no [tpa] table (see docs/tpa.md)")
-    settings(job)                                      # its values, before any input is read
-    res = JobResult(job)
+    res = JobResult(job)                               # its values were checked when the job was read
     res.inputs = read_inputs(job)
     res.setup = setup(res.inputs)
-    if job.table("tpa").get("cross_check", True):
+    if job.settings.tpa.cross_check:
         res.load_paths = load_paths(res)
     return run(res)
 

@@ -17,16 +17,13 @@ import numpy as np
 
 from ... import uncertainty as unc
 from ...errors import ConfigError, DofMismatchError, FormatError
+from ..settings import N_FIRST_ORDER, UNCERTAINTY_METHODS, UncertaintySettings
 
-METHODS = ("linear", "monte_carlo", "both")
+METHODS = UNCERTAINTY_METHODS
 LEVEL = 0.95
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 #: relative window pairing a sample's peak (or the job's fitted peak) with a nominal half-power peak
 PEAK_WINDOW = 0.05
-#: default draws (``n_samples``) of a linear job's first-order (Gaussian) coupled FRFs for the peak and
-#: path-share bands: each costs a peak search (~25 ms); the bands are z * std, whose relative scatter is
-#: 1 / sqrt(2 n) ~ 9 %
-N_FIRST_ORDER = 60
 
 
 # ----------------------------------------------------------------------------- the stage's result
@@ -163,36 +160,11 @@ def _finite(v) -> bool:
 
 
 def settings(job) -> dict | None:
-    """The ``[uncertainty]`` table checked and with defaults; None when it is absent or not enabled."""
-    cfg = job.table("uncertainty")
-    if not cfg or not cfg.get("enabled", True):
-        return None
-    where = f"{job.path}: [uncertainty]"
-    method = cfg.get("method", "linear")
-    if method not in METHODS:
-        raise ConfigError(f"{where} method = {method!r}: expected one of {', '.join(METHODS)}")
-    noise = cfg.get("noise")
-    weighting = bool(cfg.get("coherence_weighting", noise is None))
-    if weighting and noise is not None:
-        raise ConfigError(f"{where}: give coherence_weighting = true (with n_averages) or a noise model, not both")
-    if weighting and not (isinstance(cfg.get("n_averages"), int) and cfg["n_averages"] >= 1):
-        raise ConfigError(f"{where}: coherence weighting needs n_averages = an integer >= 1 (the H1 averages)")
-    if noise is not None and (set(noise) - {"relative", "floor"} or not noise
-                              or not all(_finite(v) and v >= 0 for v in noise.values())):
-        raise ConfigError(f"{where} noise = {noise!r}: expected {{relative = ..., floor = ...}}, numbers >= 0 (floor "
-                          "in SI units of the hull FRFs' kind)")
-    n = cfg.get("n_samples", N_FIRST_ORDER if method == "linear" else 200)
-    if not 2 <= n <= 20_000:
-        raise ConfigError(f"{where} n_samples = {n!r}: expected an integer from 2 to 20000 (the draws of the peak "
-                          "and path-share bands, and of the Monte Carlo)")
-    if not 0 <= cfg.get("seed", 0) < 2**63:
-        raise ConfigError(f"{where} seed = {cfg['seed']!r}: expected an integer >= 0")
-    workers = cfg.get("workers", 0)
-    if not 0 <= workers <= 1024:
-        raise ConfigError(f"{where} workers = {workers!r}: expected 0 (the CPU count) or a number of processes")
-    return {"method": method, "weighting": weighting, "n_averages": cfg.get("n_averages"), "noise": noise,
-            "n_samples": int(n), "seed": int(cfg.get("seed", 0)), "workers": int(workers) or None,
-            "scheduler": cfg.get("scheduler"), "coherence_file": cfg.get("coherence_file"), "where": where}
+    """The ``[uncertainty]`` table checked and with defaults (``job.settings.uncertainty`` as a dict, parsed
+    when the job was read); None when it is absent or not enabled."""
+    parsed = getattr(job, "settings", None)
+    cfg = parsed.uncertainty if parsed is not None else UncertaintySettings.parse(job.table("uncertainty"), job.path)
+    return None if cfg is None else cfg.as_dict()
 
 
 def _coherence_from(job, hull, path) -> np.ndarray:
@@ -244,7 +216,7 @@ def peak_estimator(job, n_inputs: int) -> unc.PickPeaks:
     is too slow to repeat per sample; the half-power estimate of the same
     peaks costs milliseconds.
     """
-    prominence = float(job.table("peaks").get("prominence", 6.0))
+    prominence = job.settings.peaks.prominence
     return unc.PickPeaks("cmif", (("n_curves", min(2, n_inputs)), ("prominence", prominence), ("refine", "halfpower")))
 
 
@@ -319,7 +291,7 @@ def _coverage(band, test) -> dict:
 
 def uncertainty(res) -> UncertaintyResult | None:
     """The ``[uncertainty]`` stage (None when the job has no enabled ``[uncertainty]`` table)."""
-    cfg = settings(res.job)
+    cfg = settings(res.job)  # res.job.settings.uncertainty, as a dict
     if cfg is None:
         return None
     mc = cfg["method"] != "linear"
@@ -444,4 +416,4 @@ def finish(res, future) -> UncertaintyResult | None:
 run = uncertainty
 
 __all__ = ["UncertaintyResult", "plot_band", "uncertainty", "run", "start", "finish", "settings", "measured_variance",
-           "peak_estimator", "explain_modes", "METHODS"]
+           "peak_estimator", "explain_modes", "METHODS", "N_FIRST_ORDER"]
