@@ -109,8 +109,8 @@ def parse_operation(table: dict | None, path) -> OperationSettings | None:
         if hi <= lo:
             raise ConfigError(f"{where}: speed_rpm = {rng!r}: the range must increase (LO < HI)")
         n = table.get("n_speeds", DEFAULT_N_SPEEDS)
-        if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-            raise ConfigError(f"{where}: n_speeds = {n!r}: expected an integer >= 2")
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 100_000:
+            raise ConfigError(f"{where}: n_speeds = {n!r}: expected an integer from 2 to 100000")
         speeds = tuple(float(x) for x in np.linspace(lo, hi, n))
     else:
         if "n_speeds" in table:

@@ -3,7 +3,7 @@ from pathlib import Path
 
 
 class JobStub:
-    """The two members of a Job the stages use: ``path`` and ``table(key, default)``."""
+    """The members of a Job the stages use: ``path``, ``table(key, default)`` and ``settings``."""
 
     def __init__(self, spec: dict):
         self.spec, self.path = spec, Path("stub.toml")
@@ -11,6 +11,13 @@ class JobStub:
     def table(self, key, default=None):
         """The job's table ``key`` (``default``, else an empty dict, when absent)."""
         return self.spec.get(key, {} if default is None else default)
+
+    @property
+    def settings(self):
+        """The typed settings of the spec as it is now (a Job parses them once, when it is read)."""
+        from hybridfbsm.pipeline.settings import parse_settings
+
+        return parse_settings(self.path, self.spec)
 
 
 #: the 2-DOF sweep case: grounded hull oscillator (m1 on k1, loss eta) and a free shaft mass m2

@@ -113,6 +113,12 @@ class _Job:
     def table(self, key, default=None):
         return self.spec.get(key, {} if default is None else default)
 
+    @property
+    def settings(self):
+        from hybridfbsm.pipeline.settings import parse_settings
+
+        return parse_settings(self.path, self.spec)
+
 
 def _result(test_est, pred_est, modal_file=None):
     res = JobResult(_Job({"peaks": {"mac_min": 0.6, "freq_window": 0.1}}))

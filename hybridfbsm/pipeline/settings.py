@@ -467,9 +467,9 @@ class Settings:
     ``uncertainty``, ``tpa``, ``operation``)."""
 
     output: OutputSettings
-    band: BandSettings
-    hull: HullSettings
-    shaft: ShaftSettings
+    band: BandSettings | None
+    hull: HullSettings | None
+    shaft: ShaftSettings | None
     connection: tuple
     test: TestSettings | None
     prediction: PredictionSettings | None
@@ -495,7 +495,11 @@ class Settings:
 
 
 def parse_settings(path: Path, spec: dict) -> Settings:
-    """Every table of a job spec whose keys and types :func:`~hybridfbsm.pipeline.job.check_job` passed."""
+    """Every table of a job spec whose keys and types :func:`~hybridfbsm.pipeline.job.check_job` passed.
+
+    A job always has ``[band]``, ``[hull]`` and ``[shaft]``; a partial spec (a stage test's stand-in
+    job) gets None for those it lacks.
+    """
     def table(name):
         return spec.get(name) or {}
 
@@ -511,9 +515,9 @@ def parse_settings(path: Path, spec: dict) -> Settings:
         operating = parse_operating(view)
     return Settings(
         output=OutputSettings.parse(table("output"), path),
-        band=BandSettings.parse(table("band"), path),
-        hull=HullSettings.parse(table("hull"), path),
-        shaft=ShaftSettings.parse(table("shaft"), path),
+        band=BandSettings.parse(spec["band"], path) if "band" in spec else None,
+        hull=HullSettings.parse(spec["hull"], path) if "hull" in spec else None,
+        shaft=ShaftSettings.parse(spec["shaft"], path) if "shaft" in spec else None,
         connection=tuple(ConnectionSettings.parse(t, path) for t in spec.get("connection", [])),
         test=TestSettings.parse(spec["test"], path) if "test" in spec else None,
         prediction=PredictionSettings.parse(spec["prediction"], path) if "prediction" in spec else None,

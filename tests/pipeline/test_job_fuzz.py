@@ -170,6 +170,38 @@ STAGE_KEYS = {
     ("sweep", "range"): [1e7, 1e9], ("sweep", "n"): 13, ("sweep", "also"): [1e8], ("sweep", "input"): "longitudinal",
     ("sweep", "outputs"): ["shaft/1:+X"],
 }
+#: the input tables' keys, the operating response's and the interference diagram's (the sample job has
+#: [operation] and [[excitation]]), with a valid value of each
+STAGE_KEYS.update({
+    ("shaft", "extra_dofs"): ["shaft/15:+X"], ("shaft", "speed_rpm"): 150.0,
+    ("connection", "bearing"): "stern_bearing", ("connection", "hull_node"): 91,
+    ("connection", "translations_only"): False,
+    ("hull", "units"): "g/N", ("hull", "frame"): {"x": "+Y", "y": "+Z"},
+    ("hull.virtual_points", "name"): "stern seat", ("hull.virtual_points", "node"): 91,
+    ("hull.virtual_points", "centre"): [0.0, -0.25, 0.83], ("hull.virtual_points", "sensors"): [101, 102, 103],
+    ("hull.virtual_points", "impacts"): [111, 112, 113], ("hull.virtual_points", "n_dof"): 6,
+    ("hull.virtual_points", "weights"): "noise",
+    ("test", "hull_nodes"): [1000, 1999], ("test", "position_tolerance"): 0.01,
+    ("test", "input_names"): {"1:+X": "longitudinal", "1:+Y": "lateral"},
+    ("operation", "speed_rpm"): [60.0, 200.0], ("operation", "n_speeds"): 15, ("operation", "margin"): 0.15,
+    ("operation", "service_rpm"): [60.0, 200.0], ("operation", "orders"): [1.0, 5.0],
+    ("operation", "level"): "acceleration", ("operation", "outputs"): ["hull/1005:+Z"],
+    ("operation", "chunk"): 25, ("operation", "diagram"): False, ("operation", "note"): "n",
+    ("excitation", "name"): "blade rate", ("excitation", "kind"): "orders", ("excitation", "at"): "propeller",
+    ("excitation", "orders"): [5, 10], ("excitation", "amplitude_N"): {"X": [40.0, 8.0], "Y": [15.0, 3.0]},
+    ("excitation", "phase_deg"): {"Y": [90.0, 0.0]}, ("excitation", "law"): "speed2",
+    ("excitation", "reference_rpm"): 200.0,
+})
+#: [tpa] keys (the TPA job) and a valid value of each
+TPA_KEYS = {"operational": "operational.uff", "targets": ["1015:+X", "1010:+Z"],
+            "indicators": ["1012:+X", "1018:+X", "1001:+Z"], "channels": ["1012:+Y"], "regularisation": "tsvd",
+            "parameter": "gcv", "max_condition": 1000.0, "min_ratio": 2.0, "coherence_file": "hull_measured.h5",
+            "n_averages": 5, "band_sigma": 3.0, "cross_check": True}
+#: [prediction] keys (the sample job made prediction-only) and a valid value of each
+PREDICTION_KEYS = {"inputs": ["propeller:+X"], "outputs": ["shaft/1:+X", "hull/1005:+Z"],
+                   "input_names": {"propeller:+X": "longitudinal"}}
+#: tables of several tables: the first is fuzzed
+_ARRAYS = ("sweep", "connection", "hull.virtual_points", "excitation", "identify")
 #: [[identify]] keys (the identification job) and a valid value of each
 IDENTIFY_KEYS = {"bearing": "stern_bearing", "directions": ["Y", "Z"], "range": [1e6, 1e8],
                  "allow_outside_nominal": False, "loss_factor": True, "misfit": "frf", "bands": [[10.0, 100.0]],
@@ -178,7 +210,8 @@ IDENTIFY_KEYS = {"bearing": "stern_bearing", "directions": ["Y", "Z"], "range": 
                  "tilt_deg": 3.0, "impact_position_mm": 3.0, "instrument_draws": 100, "instrument_seed": 0}
 #: which stages use a table's settings (run again, on the sample's earlier results, for accepted values)
 USED_BY = {"peaks": ("peaks", "correlation"), "modal": ("modes",), "test": ("modes",), "uncertainty": ("uncertainty",),
-           "reliability": ("reliability",), "sweep": ("sweeps",), "identify": ("identify",)}
+           "reliability": ("reliability",), "sweep": ("sweeps",), "identify": ("identify",),
+           **{t: ("inputs", "setup") for t in ("shaft", "connection", "hull", "hull.virtual_points", "prediction")}}
 
 
 def _bad_values(value):
@@ -205,7 +238,17 @@ def _spec_of(job: Path, files: tuple) -> dict:
         spec["test"][k] = str(SAMPLE / spec["test"][k])
     if "uncertainty" in spec:
         spec["uncertainty"]["coherence_file"] = str(SAMPLE / spec["uncertainty"]["coherence_file"])
+    for key in ("operational", "coherence_file"):
+        if key in spec.get("tpa", {}):
+            spec["tpa"][key] = str(SAMPLE / spec["tpa"][key])
     return spec
+
+
+def _box(spec: dict, table: str) -> dict:
+    """The table fuzzed: the first of an array of tables."""
+    if table == "hull.virtual_points":
+        return spec["hull"]["virtual_points"][0]
+    return spec[table][0] if table in _ARRAYS else spec.setdefault(table, {})
 
 
 def _cases():
@@ -214,9 +257,19 @@ def _cases():
     for (table, key), good in STAGE_KEYS.items():
         for k, value in enumerate(_bad_values(good)):
             spec = copy.deepcopy(base)
-            box = spec[table][0] if table == "sweep" else spec.setdefault(table, {})
-            box[key] = value
+            _box(spec, table)[key] = value
             yield f"{table}.{key}.{k}", spec, table, key
+    tpa = _spec_of(SAMPLE / "shaft_hull_tpa_job.toml", ())
+    prediction = copy.deepcopy(base)
+    del prediction["test"]
+    prediction.pop("sweep")
+    prediction["prediction"] = {"inputs": ["propeller:+X"]}
+    for table, base_spec, keys in (("tpa", tpa, TPA_KEYS), ("prediction", prediction, PREDICTION_KEYS)):
+        for key, good in keys.items():
+            for k, value in enumerate(_bad_values(good)):
+                spec = copy.deepcopy(base_spec)
+                spec[table][key] = value
+                yield f"{table}.{key}.{k}", spec, table, key
     base = _spec_of(SAMPLE / "shaft_hull_identify_job.toml", ("frf", "modal"))
     for key, good in IDENTIFY_KEYS.items():
         for k, value in enumerate(_bad_values(good)):
@@ -226,7 +279,7 @@ def _cases():
 
 
 def _names_table_and_key(msg: str, table: str, key: str) -> bool:
-    where = f"[[{table}]]" if table in ("sweep", "identify") else f"[{table}]"
+    where = f"[[{table}]]" if table in _ARRAYS else f"[{table}]"
     return where in msg and key in msg
 
 
@@ -264,7 +317,7 @@ def stage_cases(cached_reads):
 def test_every_bad_stage_setting_is_refused_at_read_naming_table_and_key(stage_cases):
     """Checked in the fixture, case by case: a refusal names the job, table and key, and reads no input."""
     accepted, refused = stage_cases
-    tables = {t for t, _ in STAGE_KEYS} | {"identify"}
+    tables = {t for t, _ in STAGE_KEYS} | {"identify", "tpa", "prediction"}
     assert set(refused) == tables, refused
     assert sum(refused.values()) > 4 * len(accepted), (refused, len(accepted))
 
@@ -303,7 +356,8 @@ def test_accepted_stage_settings_run_their_stages_or_give_a_one_line_error(stage
     base = _base_result(cached_reads)
     run = {"peaks": find_peaks, "correlation": correlate, "modes": identify_modes_stage,
            "uncertainty": uncertainty, "reliability": reliability, "sweeps": sweeps,
-           "identify": lambda r: parse_identify(r.job, r.setup)}
+           "identify": lambda r: parse_identify(r.job, r.setup),
+           "inputs": lambda r: read_inputs(r.job), "setup": lambda r: setup(r.inputs)}
     rng = random.Random(19)
     by_table = {}
     for case in accepted:
