@@ -93,7 +93,7 @@ STAGES: list[Stage] = [
     Stage("tpa", lambda r: _tpa(r), "transfer path analysis of the operational data", _without("tpa", "[tpa]")),
     Stage("campbell", lambda r: _campbell(r), "interference diagram of the coupled system at speed",
           lambda job: _without("operation", "[operation]")(job) or (
-              "[operation] diagram = false" if job.table("operation").get("diagram", True) is False else None)),
+              "[operation] diagram = false" if not job.settings.campbell.diagram else None)),
     Stage("operate", lambda r: _operate(r), "operating response across the speed range",
           lambda job: None if job.spec.get("operation") is not None and job.spec.get("excitation")
           else "the job has no [operation] with [[excitation]]"),
