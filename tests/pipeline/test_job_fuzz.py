@@ -3,6 +3,11 @@
 Each case is run up to read_inputs and setup (not the whole job). Every
 outcome is either success or a HybridFBSMError (a builtin subclass) whose
 message names the job file: never another exception, never a traceback.
+
+Then every key of every table (the sample job's, the TPA job's [tpa], the
+identification job's [[identify]], a prediction-only [prediction]) is set
+to every odd value: a refusal happens in ``load_job``, before any input is
+read, naming the table and key; an accepted value runs the stages that use it.
 """
 import copy
 import random
