@@ -43,9 +43,11 @@ class FrozenTable(dict):
     """A read-only table (a frozen dataclass's table-valued field); it pickles, for the worker pool."""
 
     def _refuse(self, *args, **kwargs):
+        """Refused: the settings of a job are read-only (make a new Job to change them)."""
         raise TypeError("job settings are read-only")
 
-    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _refuse
+    __setitem__ = __delitem__ = __ior__ = _refuse
+    clear = pop = popitem = setdefault = update = _refuse
 
     def __reduce__(self):
         return FrozenTable, (dict(self),)

@@ -143,10 +143,17 @@ def test_sample_job_stage_bands_coverage_and_explained_modes(sample_res):
     assert abs(s["worst_error_percent"]) == pytest.approx(sample_res.correlation.summary()["max_abs_error_percent"])
 
 
+def _rejob(job, spec):
+    """The job with another spec: a new Job (its settings are parsed when it is read)."""
+    from hybridfbsm.pipeline.job import Job
+
+    return Job(job.path, spec)
+
+
 def test_stage_monte_carlo_prints_progress_and_agrees(sample_res, capsys, monkeypatch):
     spec = dict(sample_res.job.spec)
     spec["uncertainty"] = {**spec["uncertainty"], "method": "both", "n_samples": 40, "workers": 2}
-    monkeypatch.setattr(sample_res.job, "spec", spec)
+    monkeypatch.setattr(sample_res, "job", _rejob(sample_res.job, spec))  # settings are parsed at read
     u = stage_uncertainty.uncertainty(sample_res)
     err = capsys.readouterr().err
     assert "monte carlo: 40/40 samples" in err
@@ -159,7 +166,7 @@ def test_stage_monte_carlo_prints_progress_and_agrees(sample_res, capsys, monkey
 def test_noise_model_variance_from_the_job(sample_res, monkeypatch):
     spec = dict(sample_res.job.spec)
     spec["uncertainty"] = {"enabled": True, "noise": {"relative": 0.02, "floor": 1e-4}}
-    monkeypatch.setattr(sample_res.job, "spec", spec)
+    monkeypatch.setattr(sample_res, "job", _rejob(sample_res.job, spec))  # settings are parsed at read
     cfg = stage_uncertainty.settings(sample_res.job)
     _, var, text = stage_uncertainty.measured_variance(sample_res, cfg)
     assert np.allclose(var, (0.02 * np.abs(sample_res.inputs.hull_frf.data)) ** 2 + 1e-8)
@@ -169,7 +176,7 @@ def test_noise_model_variance_from_the_job(sample_res, monkeypatch):
 def test_missing_or_bad_coherence_names_the_file(sample_res, monkeypatch):
     spec = dict(sample_res.job.spec)
     spec["uncertainty"] = {"enabled": True, "coherence_weighting": True, "n_averages": 5}
-    monkeypatch.setattr(sample_res.job, "spec", spec)
+    monkeypatch.setattr(sample_res, "job", _rejob(sample_res.job, spec))  # settings are parsed at read
     cfg = stage_uncertainty.settings(sample_res.job)
     with pytest.raises(FormatError, match=r"hull_measured\.uff.*no coherence"):
         stage_uncertainty.measured_variance(sample_res, cfg)
@@ -292,10 +299,9 @@ def test_stage_not_started_ahead_runs_in_its_turn(sample_res, monkeypatch):
 
     spec = dict(sample_res.job.spec)
     spec["uncertainty"] = {**spec["uncertainty"], "method": "both"}      # a Monte Carlo: not ahead
-    monkeypatch.setattr(sample_res.job, "spec", spec)
+    monkeypatch.setattr(sample_res, "job", _rejob(sample_res.job, spec))  # settings are parsed at read
     assert stage_uncertainty.start(sample_res, NoPool()) is None
-    spec["uncertainty"] = {**spec["uncertainty"], "method": "exact"}     # an error: reported by the stage
-    assert stage_uncertainty.start(sample_res, NoPool()) is None
+    spec["uncertainty"] = {**spec["uncertainty"], "method": "exact"}     # an error: found when the job is read
     with pytest.raises(ConfigError, match="method = 'exact'"):
-        stage_uncertainty.finish(sample_res, None)
+        _rejob(sample_res.job, spec)
     assert stage_uncertainty.start(sample_res, None) is None
