@@ -147,8 +147,11 @@ def _range(job, k: int, t: dict, name: str, d: str, nominal: float) -> tuple:
     return float(r[0]), float(r[1])
 
 
-def parse_identify(job, setup) -> IdentifySpec | None:
+def parse_identify(job, setup, settings: dict | None = None) -> IdentifySpec | None:
     """The job's ``[[identify]]`` tables checked against the connected bearings; None when there are none.
+
+    ``settings``: the fit settings when already parsed (a job's ``settings.identify.fit``); else they
+    are read from the tables here.
 
     Raises
     ------
@@ -160,7 +163,7 @@ def parse_identify(job, setup) -> IdentifySpec | None:
     tables = job.table("identify", [])
     if not tables:
         return None
-    settings = _settings(job, tables)
+    settings = dict(settings) if settings is not None else _settings(job, tables)
     cons = {c.name: c for c in setup.connectors}
     params, seen = [], set()
     for k, t in enumerate(tables):

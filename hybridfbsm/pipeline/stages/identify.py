@@ -14,7 +14,7 @@ from ...errors import ConfigError
 
 def identify(res) -> IdentifyResult | None:
     """The job stage: estimate the ``[[identify]]`` directions from the test (None when the job has none)."""
-    spec = parse_identify(res.job, res.setup)
+    spec = parse_identify(res.job, res.setup, res.job.settings.identify.fit)
     if spec is None:
         return None
     st = res.setup
