@@ -44,7 +44,7 @@ from .pipeline.stages.setup import (  # noqa: F401
     setup,
     to_global,
 )
-from .pipeline.stages.sweeps import _condition_at, sweep_study, sweeps  # noqa: F401
+from .pipeline.stages.sweeps import sweep_study, sweeps  # noqa: F401
 
 __all__ = ["STAGES", "Stage", "run_stages", "read_inputs", "setup", "predict", "find_peaks", "identify_modes_stage",
            "modal_settings", "reference_dofs", "correlate", "load_paths", "sweeps", "sweep_study", "bearing_forces",

@@ -16,6 +16,7 @@ from .connector import Connector, _solvable
 from .kernels import (
     SingularInterfaceError,
     _chunks,
+    condition_messages,
     interface_condition,
     interface_system,
     solve_interface,
@@ -302,7 +303,7 @@ class Assembly(_Sweeps):
                     shares = weak_connector_rows(A[bad])
                     for b, sh in zip(bad, shares, strict=True):
                         weak[sl.start + b] = sh
-        messages = _condition_messages(plan.freq, cond, weak, plan.row_names, cond_warn) if diagnostics else []
+        messages = condition_messages(plan.freq, cond, weak, plan.row_names, cond_warn) if diagnostics else []
         for msg in messages:
             warnings.warn(msg, IllConditionedWarning, stacklevel=2)
         if singular:
@@ -313,26 +314,6 @@ class Assembly(_Sweeps):
         frf = FRF(plan.freq, data, _table(plan.outputs), _table(plan.inputs), "receptance",
                   source="coupled: " + " + ".join(self.subs)).to_kind(kind)
         return CoupledResult(frf, cond, messages, plan.row_names)
-
-
-def _condition_messages(freq, cond, weak: dict, row_names: list, limit: float, shown: int = 8) -> list[str]:
-    """The warning for lines with ``cond > limit``, naming the connectors in the weakest direction."""
-    bad = np.flatnonzero(cond > limit)
-    if not len(bad):
-        return []
-    worst = int(bad[np.argmax(cond[bad])])
-    names = list(dict.fromkeys(row_names))
-    owner = np.array([names.index(n) for n in row_names])
-    culprits: dict[str, list] = {}
-    for b in bad:
-        share = np.bincount(owner, weights=weak[b], minlength=len(names))
-        for j in np.flatnonzero(share >= max(0.25, share.max() * 0.999)):
-            culprits.setdefault(names[j], []).append(freq[b])
-    lines = ", ".join(f"{freq[b]:g}" for b in bad[:shown]) + (f" ... ({len(bad)} lines)" if len(bad) > shown else "")
-    who = "; ".join(f"{n} ({', '.join(f'{x:g}' for x in fs[:shown])}{' ...' if len(fs) > shown else ''} Hz)"
-                    for n, fs in culprits.items())
-    return [f"interface matrix ill-conditioned (cond > {limit:.3g}) at {lines} Hz; worst {cond[worst]:.3g} at "
-            f"{freq[worst]:g} Hz; connectors involved: {who}. Consider regularise=1e-6 or check these lines."]
 
 
 # ---------------------------------------------------------------- decoupling

@@ -116,6 +116,26 @@ def weak_connector_rows(A: np.ndarray) -> np.ndarray:
     return np.abs(vh[:, -1, :]) ** 2
 
 
+def condition_messages(freq, cond, weak: dict, row_names: list, limit: float, shown: int = 8) -> list[str]:
+    """The warning for lines with ``cond > limit``, naming the connectors in the weakest direction."""
+    bad = np.flatnonzero(cond > limit)
+    if not len(bad):
+        return []
+    worst = int(bad[np.argmax(cond[bad])])
+    names = list(dict.fromkeys(row_names))
+    owner = np.array([names.index(n) for n in row_names])
+    culprits: dict[str, list] = {}
+    for b in bad:
+        share = np.bincount(owner, weights=weak[b], minlength=len(names))
+        for j in np.flatnonzero(share >= max(0.25, share.max() * 0.999)):
+            culprits.setdefault(names[j], []).append(freq[b])
+    lines = ", ".join(f"{freq[b]:g}" for b in bad[:shown]) + (f" ... ({len(bad)} lines)" if len(bad) > shown else "")
+    who = "; ".join(f"{n} ({', '.join(f'{x:g}' for x in fs[:shown])}{' ...' if len(fs) > shown else ''} Hz)"
+                    for n, fs in culprits.items())
+    return [f"interface matrix ill-conditioned (cond > {limit:.3g}) at {lines} Hz; worst {cond[worst]:.3g} at "
+            f"{freq[worst]:g} Hz; connectors involved: {who}. Consider regularise=1e-6 or check these lines."]
+
+
 def solve_interface(A: np.ndarray, rhs: np.ndarray, regularise: float | None = None) -> np.ndarray:
     """Solve the interface system per line, optionally by truncated SVD.
 

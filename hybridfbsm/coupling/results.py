@@ -1,7 +1,7 @@
 """Results of a coupling and of a connector sweep."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -55,12 +55,19 @@ class SweepResult:
         Coupled FRFs per value (kind as asked).
     connector : list of str
     parameter : str
+    condition : dict
+        Index into ``values`` -> (n_f,) interface condition number per line,
+        for the values asked for (``condition_at`` of the sweep).
+    condition_warnings : dict
+        Index into ``values`` -> list of the warning texts at that value.
     """
 
     values: list
     frfs: list
     connector: list
     parameter: str
+    condition: dict = field(default_factory=dict)
+    condition_warnings: dict = field(default_factory=dict)
 
     @property
     def freq(self) -> np.ndarray:

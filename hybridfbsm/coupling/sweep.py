@@ -14,7 +14,14 @@ from ..errors import ConfigError
 from ..frf import FRF, check_kind
 from ._blocks import _full, _part, _table
 from .connector import Connector
-from .kernels import _chunks, sweep_reduced
+from .kernels import (
+    _chunks,
+    condition_messages,
+    interface_condition,
+    interface_system,
+    sweep_reduced,
+    weak_connector_rows,
+)
 from .results import SweepResult
 
 
@@ -23,7 +30,7 @@ class _Sweeps:
 
     def sweep(self, connector: str | Sequence[str], parameter: str, values, outputs, inputs,
               kind: str = "receptance", freq=None, *, directions=None, resample: bool = False,
-              memory_mb: float | None = 256.0) -> SweepResult:
+              memory_mb: float | None = 256.0, condition_at=(), cond_warn: float = 1e8) -> SweepResult:
         """Coupled FRFs for a list of values of one or more connectors' parameter.
 
         The substructure FRFs and the base interface solve are reused; each
@@ -46,6 +53,14 @@ class _Sweeps:
             Rows of each connector that vary: 0-based row numbers, or global
             directions such as ``["Y", "Z"]`` (matched with the rows' axes on
             side a); default all.
+        condition_at : sequence of int, optional
+            Indices into ``values`` at which to form the interface matrix
+            and report its condition number per line and the warning text
+            of :meth:`couple` (not issued): ``SweepResult.condition`` and
+            ``condition_warnings``. The sweep's own blocks serve, so no
+            further coupling is needed.
+        cond_warn : float
+            Condition number above which a line is reported.
 
         Returns
         -------
@@ -71,8 +86,19 @@ class _Sweeps:
         n_v, n_o, n_i = len(vals), len(plan.outputs), len(plan.inputs)
         data = np.empty((len(f), n_v, n_o, n_i), complex)  # line first: chunks contiguous
         per_line = self._per_line_bytes(plan) + 16 * n_v * n_o * n_i * 2
+        at = [int(j) for j in condition_at]
+        cond = {j: np.empty(len(f)) for j in at}
+        weak = {j: {} for j in at}
         for sl in _chunks(len(f), per_line, memory_mb):
             Y_oi, P, G, Q = self._blocks(plan, sl)
+            for j in at:
+                dZ = vals[j] * C[sl] if scalar else C[sl] * vals[j][None, :, None]
+                A = _swept_interface(plan, sl, rows, dZ, G, Q)
+                cond[j][sl] = interface_condition(A)
+                bad = np.flatnonzero(cond[j][sl] > cond_warn)
+                if len(bad):
+                    for b, sh in zip(bad, weak_connector_rows(A[bad]), strict=True):
+                        weak[j][sl.start + b] = sh
             base = dict(z=_part(plan.z, sl), Z=_part(plan.Z, sl), rigid=plan.rigid, out=data[sl])
             if scalar:
                 sweep_reduced(Y_oi, P, G, Q, rows, delta=np.array(vals), C=C[sl], **base)
@@ -81,7 +107,8 @@ class _Sweeps:
         outs, ins = _table(plan.outputs), _table(plan.inputs)
         frfs = [FRF(f, data[:, v], outs, ins, "receptance", source=f"sweep {parameter}={values[v]!r}").to_kind(kind)
                 for v in range(n_v)]
-        return SweepResult(values, frfs, names, parameter)
+        messages = {j: condition_messages(f, cond[j], weak[j], plan.row_names, cond_warn) for j in at}
+        return SweepResult(values, frfs, names, parameter, cond, messages)
 
     def _sweep_rows(self, names, parameter, directions, f, resample):
         """Interface rows a sweep changes, the base impedances without them, and ``C`` with ``dZ = value * C``.
@@ -132,6 +159,27 @@ class _Sweeps:
                               "rows")
         return dirs
 
+
+
+def _swept_interface(plan, sl: slice, rows: list, dZ: np.ndarray, G: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The interface matrix (lines ``sl``) with the swept rows' impedance change ``dZ`` (n, k, k) added.
+
+    A diagonal base and change stay diagonal, so the matrix is formed as
+    :meth:`Assembly.couple` forms it for that connector.
+    """
+    rows = np.asarray(rows, int)
+    rigid = plan.rigid.copy()
+    rigid[rows] = False
+    k = len(rows)
+    diagonal = not np.any(dZ[:, ~np.eye(k, dtype=bool)])
+    if plan.Z is None and diagonal:
+        z = np.array(np.broadcast_to(_part(plan.z, sl), (G.shape[0], plan.m)), complex)
+        z[:, rows] += np.diagonal(dZ, axis1=1, axis2=2)
+        return interface_system(G, Q, z=z, rigid=rigid)[0]
+    Z = _full(_part(plan.z, sl)) if plan.Z is None else np.array(_part(plan.Z, sl), complex)
+    Z = np.array(np.broadcast_to(Z, (G.shape[0], plan.m, plan.m)), complex)
+    Z[:, rows[:, None], rows[None, :]] += dZ
+    return interface_system(G, Q, Z=Z, rigid=rigid)[0]
 
 
 def _swept_per_direction(con: Connector, parameter: str, dirs: np.ndarray, f: np.ndarray, resample: bool):

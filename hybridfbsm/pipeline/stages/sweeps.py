@@ -1,16 +1,14 @@
 """The sweeps stage: every ``[[sweep]]`` of the job (:func:`sweeps` -> a list of :class:`SweepStudy`)."""
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ...coupling import Assembly, Connector
 from ...dofs import Dof
-from ...errors import ConfigError, IllConditionedWarning
+from ...errors import ConfigError
 from ..result import JobResult, Setup, sweeps_summary  # noqa: F401  (sweeps_summary: the sweeps' part of summary.json)
-from .bearings import _row_stiffness, _with_row_stiffness
+from .bearings import _row_stiffness
 
 #: least share of the swept values a peak track must cover to be reported
 TRACK_MIN_SHARE = 0.6
@@ -67,7 +65,7 @@ class SweepStudy:
         The coupled FRFs per value.
     condition : dict
         Swept value (N/m) -> (largest interface condition number, its warnings),
-        at the first and the last value.
+        at the first and the last value (from the sweep's own blocks: ``condition_at``).
     """
 
     name: str
@@ -156,25 +154,14 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     base = _row_stiffness(con)[rows]
     eta = base.imag / np.where(base.real != 0, base.real, 1.0)
     swept = [v * (1 + 1j * eta) if np.any(eta) else v for v in values]
-    res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inp], kind="receptance", directions=rows)
+    ends = (0, len(values) - 1)
+    res = st.assembly.sweep(con.name, "stiffness", swept, outputs, [inp], kind="receptance", directions=rows,
+                            condition_at=ends)
     prominence = float(job.table("peaks").get("prominence", 6.0))
     peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz for f in res.frfs]
-    cond = {float(values[j]): _condition_at(st, con, rows, swept[j], outputs, inp) for j in (0, len(values) - 1)}
+    cond = {float(values[j]): (float(np.nanmax(res.condition[j])), list(res.condition_warnings[j])) for j in ends}
     return SweepStudy(sw.get("name", con.name), con.name, dirs, inp_name, values, peaks,
                       [SweepTrack(t) for t in track_peaks(peaks, values=values)], res, cond)
-
-
-def _condition_at(st: Setup, con: Connector, rows: list, value, outputs, inp: Dof) -> tuple[float, list]:
-    """Largest interface condition number, and its warnings, with ``con``'s rows set to ``value`` (N/m).
-
-    The sweep itself updates the interface solve without forming each matrix,
-    so the extreme values are coupled once more with diagnostics.
-    """
-    cons = [_with_row_stiffness(c, rows, value) if c.name == con.name else c for c in st.connectors]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", IllConditionedWarning)
-        res = Assembly(list(st.assembly.subs.values()), cons).couple(outputs, [inp], kind="receptance")
-    return float(np.nanmax(res.cond)), [str(w.message) for w in caught if issubclass(w.category, IllConditionedWarning)]
 
 
 def sweeps(res: JobResult) -> list[SweepStudy]:
