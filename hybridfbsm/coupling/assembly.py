@@ -249,7 +249,7 @@ class Assembly(_Sweeps):
     # ------------------------------------------------------------- couple
     def couple(self, outputs, inputs, kind: str = "receptance", freq=None, *, resample: bool = False,
                memory_mb: float | None = 256.0, regularise: float | None = None, diagnostics: bool = True,
-               cond_warn: float = 1e8) -> CoupledResult:
+               cond_warn: float = 1e8, input_sets=()) -> CoupledResult:
         """Coupled FRFs at the requested DOFs.
 
         Parameters
@@ -273,15 +273,27 @@ class Assembly(_Sweeps):
             Compute the interface condition number per line and warn.
         cond_warn : float
             Condition number above which a line is reported.
+        input_sets : sequence of sequences of DOF labels, optional
+            Further input sets on the same system and grid, coupled with
+            ``inputs`` in this one call (one plan, one set of blocks, one
+            interface matrix per line); each set is solved as its own
+            right-hand side, so its values equal a coupling of that set alone
+            to the last bit. Their FRFs (``outputs`` x set) are
+            ``CoupledResult.sets``.
 
         Returns
         -------
         CoupledResult
         """
         check_kind(kind)
-        plan = self._plan(outputs, inputs, freq, resample)
+        sets = [_labels(inputs)] + [_labels(x) for x in input_sets]
+        union = list(dict.fromkeys(Dof.parse(d) for x in sets for d in x)) if input_sets else inputs
+        plan = self._plan(outputs, union, freq, resample)
+        pos = {d: k for k, d in enumerate(Dof.parse(d) for d in _labels(union))}
+        cols = [slice(None)] if not input_sets else [np.array([pos[Dof.parse(d)] for d in x], int) for x in sets]
         n_f = len(plan.freq)
         data = np.empty((n_f, len(plan.outputs), len(plan.inputs)), complex)
+        datas = [data] if not input_sets else [np.empty((n_f, len(plan.outputs), len(c)), complex) for c in cols]
         cond = np.empty(n_f) if diagnostics else None
         weak = {}
         singular = []
@@ -289,10 +301,12 @@ class Assembly(_Sweeps):
             Y_oi, P, G, Q = self._blocks(plan, sl)
             A, rhs = interface_system(G, Q, _part(plan.z, sl), _part(plan.Z, sl), plan.rigid)
             try:
-                data[sl] = Y_oi - P @ solve_interface(A, rhs, regularise)
+                for c, out in zip(cols, datas, strict=True):
+                    out[sl] = Y_oi[:, :, c] - P @ solve_interface(A, rhs[:, :, c], regularise)
             except np.linalg.LinAlgError:
                 singular += [sl.start + j for j in range(A.shape[0]) if not _solvable(A[j])]
-                data[sl] = np.nan
+                for out in datas:
+                    out[sl] = np.nan
                 diagnostics = True
                 if cond is None:
                     cond = np.full(n_f, np.nan)
@@ -311,9 +325,10 @@ class Assembly(_Sweeps):
             raise SingularInterfaceError(f"the interface matrix is singular at {len(singular)} line(s): {shown} Hz "
                                          "(see the IllConditionedWarning for the connectors); remove redundant "
                                          "connectors or pass regularise=1e-8")
-        frf = FRF(plan.freq, data, _table(plan.outputs), _table(plan.inputs), "receptance",
-                  source="coupled: " + " + ".join(self.subs)).to_kind(kind)
-        return CoupledResult(frf, cond, messages, plan.row_names)
+        frfs = [FRF(plan.freq, d, _table(plan.outputs), _table(plan.inputs if isinstance(c, slice)
+                                                             else [plan.inputs[k] for k in c]), "receptance",
+                    source="coupled: " + " + ".join(self.subs)).to_kind(kind) for c, d in zip(cols, datas, strict=True)]
+        return CoupledResult(frfs[0], cond, messages, plan.row_names, tuple(frfs[1:]))
 
 
 # ---------------------------------------------------------------- decoupling

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dofs import AXES, Dof
+from ..dofs import Dof
+from .results import CoupledResult, pick
 
 
 @dataclass
@@ -100,8 +101,26 @@ class ConnectorForces:
                                self.rigid)
 
 
+def row_names(connectors) -> list[str]:
+    """``"connector:direction"`` of every row of ``connectors``, in order.
+
+    The one naming of connector rows in the load paths, the export, the
+    power flow and the uncertainty results (:meth:`Connector.row_directions`,
+    unsigned: ``"stern_bearing:Y"``).
+    """
+    return [f"{c.name}:{d}" for c in connectors for d in c.row_directions()]
+
+
+def _select(coupled, outputs, inputs):
+    """The receptance at ``outputs`` x ``inputs`` from ``coupled`` (a CoupledResult or FRF), or None."""
+    if coupled is None:
+        return None
+    frfs = (coupled.frf, *coupled.sets) if isinstance(coupled, CoupledResult) else (coupled,)
+    return pick([f for f in frfs if f.kind == "receptance"], outputs, inputs)
+
+
 def connector_forces(assembly, inputs, outputs=(), freq=None, *, resample: bool = False,
-                     memory_mb: float | None = 256.0) -> ConnectorForces:
+                     memory_mb: float | None = 256.0, coupled=None) -> ConnectorForces:
     """Forces through every connector row per unit force at each input, from one coupling.
 
     Parameters
@@ -114,6 +133,10 @@ def connector_forces(assembly, inputs, outputs=(), freq=None, *, resample: bool 
     freq : (n_f,) Hz, optional
         Lines to couple (default: the assembly's grid); with ``resample`` any lines inside it.
     resample, memory_mb : see :meth:`Assembly.couple`.
+    coupled : CoupledResult or FRF, optional
+        A coupled receptance of this assembly (m/N) on the lines wanted
+        (the job's prediction coupling): selected from instead of coupling
+        when it holds the connector DOFs, the inputs and ``outputs``.
 
     Returns
     -------
@@ -124,8 +147,10 @@ def connector_forces(assembly, inputs, outputs=(), freq=None, *, resample: bool 
     cons = assembly.connectors
     side = list(dict.fromkeys(d for c in cons for s in "ab" for row in c.terms(s) for d, _ in row))
     outs = list(dict.fromkeys(side + ins + extra))
-    res = assembly.couple(outs, ins, kind="receptance", freq=freq, resample=resample, diagnostics=False,
-                          memory_mb=memory_mb)
+    res = _select(coupled, outs, ins)
+    if res is None:
+        res = assembly.couple(outs, ins, kind="receptance", freq=freq, resample=resample, diagnostics=False,
+                              memory_mb=memory_mb)
     pos = {d: i for i, d in enumerate(outs)}
     f, data = res.freq, res.data
     n_f, n_in = len(f), len(ins)
@@ -143,7 +168,7 @@ def connector_forces(assembly, inputs, outputs=(), freq=None, *, resample: bool 
         z = c.impedance(f, resample)
         z = z if z.ndim == 3 else z[:, :, None] * np.eye(c.size)  # per-direction values -> diagonal matrix
         force[:, sl] = z @ (ua[:, sl] - ub[:, sl])
-        names = [AXES[d.axis] for d in c.dofs_a] if c.transform_a is None else [str(k) for k in range(c.size)]
+        names = c.row_directions()
         direction += names
         bearing += [c.name] * c.size
         rows += [f"{c.name}:{n}" for n in names]

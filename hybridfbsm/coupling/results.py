@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dofs import Dof
 from ..frf import FRF
 
 
@@ -22,12 +23,25 @@ class CoupledResult:
         Messages also issued as IllConditionedWarning.
     connectors : list of str
         Connector names in row order of the interface.
+    sets : tuple of FRF
+        The FRFs of the further input sets of the call (``input_sets``).
     """
 
     frf: FRF
     cond: np.ndarray | None
     warnings: list
     connectors: list
+    sets: tuple = ()
+
+    def select(self, outputs, inputs) -> FRF | None:
+        """The coupled FRF at ``outputs`` x ``inputs`` from this result (same kind), or None when it lacks them.
+
+        Taken from the input set whose inputs are exactly ``inputs`` (any
+        order or sign) when there is one, so it equals a coupling of
+        those inputs alone to the last bit; else from the first set
+        holding them.
+        """
+        return pick((self.frf, *self.sets), outputs, inputs)
 
     @property
     def freq(self) -> np.ndarray:
@@ -73,3 +87,17 @@ class SweepResult:
     def freq(self) -> np.ndarray:
         """Frequency lines (Hz)."""
         return self.frfs[0].freq
+
+
+def pick(frfs, outputs, inputs) -> FRF | None:
+    """From ``frfs`` (FRFs of one system and grid), the values at ``outputs`` x ``inputs``; None when none holds them.
+
+    An FRF whose inputs are exactly ``inputs`` (as coordinates) is taken
+    first: its columns were solved together, as a coupling of them alone.
+    """
+    want = {Dof.parse(d).key for d in inputs}
+    holding = [f for f in frfs if all(f.outputs.contains(d) for d in outputs)
+               and all(f.inputs.contains(d) for d in inputs)]
+    exact = [f for f in holding if {d.key for d in f.inputs} == want]
+    best = (exact or holding or [None])[0]
+    return None if best is None else best.sel(list(outputs), list(inputs))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..coupling import Assembly, Connector, Substructure
+from ..coupling import Assembly, Connector, Substructure, forces
 from ..dofs import Dof, DofTable
 from ..errors import ConfigError, DofMismatchError
 from ..frf import FRF, KIND_POWER
@@ -42,6 +42,11 @@ class HybridModel:
         Connectors, labels in the global frame.
     frame : Frame, optional
         Frame of the measured substructure.
+    nominal : CoupledResult, optional
+        The nominal coupling (receptance, m/N) of this model on the measured
+        grid at some global DOFs (a job's prediction coupling, with its
+        input sets): the nominal couplings select from it when it holds the
+        DOFs asked for.
     """
 
     measured: FRF
@@ -50,6 +55,7 @@ class HybridModel:
     others: tuple = ()
     connectors: tuple = ()
     frame: Frame | None = None
+    nominal: object = None
 
     def __post_init__(self):
         if self.measured.units != "SI":
@@ -94,9 +100,23 @@ class HybridModel:
         return Assembly([sub, *self.others], list(self.connectors))
 
     def couple(self, outputs, inputs, kind: str = "receptance", measured: FRF | None = None) -> FRF:
-        """Coupled FRFs (SI, ``kind``) at global DOF labels on the measured grid, without diagnostics."""
+        """Coupled FRFs (SI, ``kind``) at global DOF labels on the measured grid, without diagnostics.
+
+        The nominal (``measured`` None) is selected from :attr:`nominal` when that holds the DOFs.
+        """
+        nominal = self._nominal() if measured is None else None
+        got = nominal.select(list(outputs), list(inputs)) if nominal is not None else None
+        if got is not None:
+            return got.to_kind(kind)
         return self.assembly(measured).couple(outputs, inputs, kind=kind, freq=self.measured.freq,
                                               diagnostics=False).frf
+
+    def _nominal(self):
+        """:attr:`nominal` when it is a receptance coupling on the measured grid (else None)."""
+        nom = self.nominal
+        if nom is None or nom.frf.kind != "receptance" or not np.array_equal(nom.freq, self.measured.freq):
+            return None
+        return nom
 
     def with_data(self, data: np.ndarray) -> FRF:
         """The measured FRF with its values replaced by ``data`` (same shape)."""
@@ -228,16 +248,17 @@ def force_dofs(model: HybridModel) -> tuple[list[str], np.ndarray]:
 
 
 def row_names(model: HybridModel) -> list[str]:
-    """``"connector:row"`` names of all connector rows (:meth:`Connector.row_directions`, signed)."""
-    return [f"{c.name}:{d}" for c in model.connectors for d in c.row_directions(signed=True)]
+    """``"connector:direction"`` names of all connector rows (:func:`hybridfbsm.coupling.forces.row_names`)."""
+    return forces.row_names(model.connectors)
 
 
 def connector_forces(model: HybridModel, inputs, measured: FRF | None = None) -> tuple[list[str], np.ndarray]:
     """Force through each connector row per unit input force (N/N).
 
-    The coupling returns no interface forces, so they are formed here as
-    ``Z (u_a - u_b)`` from the coupled receptances at the connector DOFs
-    (cross terms of a full impedance included).
+    The forces of :func:`hybridfbsm.coupling.forces.connector_forces` (the
+    load paths' function and row names) on the model's assembly with
+    ``measured``; the nominal is selected from :attr:`HybridModel.nominal`
+    when that holds the connector DOFs.
 
     Parameters
     ----------
@@ -252,10 +273,11 @@ def connector_forces(model: HybridModel, inputs, measured: FRF | None = None) ->
         ``"connector:direction"`` per row.
     forces : (n_f, m, n_in) complex array
     """
-    labels, B = force_dofs(model)
-    u = model.couple(labels, list(inputs), measured=measured)
-    Z = connector_impedance(model.connectors, u.freq)
-    return row_names(model), Z @ (B @ u.data)
+    connector_impedance(model.connectors, model.measured.freq[:1])  # rigid rows: the error of the linear maps
+    nominal = model._nominal() if measured is None else None  # connector_forces checks it holds the DOFs
+    cf = forces.connector_forces(model.assembly(measured), [model.owner(d) for d in inputs],
+                                 freq=model.measured.freq, coupled=nominal)
+    return cf.rows, cf.force
 
 
 def path_shares(forces: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ from ...errors import ConfigError
 from ...export import Export
 from ..result import JobResult
 from .load_paths import bearing_forces
+from .predict import coupled_frf
 
 
 def export(res: JobResult):
@@ -52,7 +53,7 @@ def prediction_export(res) -> Export:
     if len(outs) == len(st.test_outputs):
         frf = res.prediction.frf
     else:
-        frf = st.assembly.couple(outs, st.test_inputs, kind=kind, diagnostics=False).frf
+        frf = coupled_frf(res, outs, st.test_inputs, kind)
     frf = replace(frf, outputs=DofTable([_with_coord(d, inp) for d in frf.outputs]),
                   inputs=DofTable([_with_coord(d, inp) for d in frf.inputs]), source="hybridfbsm prediction")
     names = res.input_names

@@ -83,7 +83,8 @@ def load_paths(res: JobResult) -> LoadPaths:
 
     st = res.setup
     names = res.input_names
-    cf = connector_forces(st.assembly, st.test_inputs)
+    coupled = res.prediction.coupled if res.prediction is not None else None
+    cf = connector_forces(st.assembly, st.test_inputs, coupled=coupled)  # selected from the prediction's coupling
     return LoadPaths(res.inputs.freq, cf.by_row(), [names[d.label] for d in st.test_inputs], cf)
 
 

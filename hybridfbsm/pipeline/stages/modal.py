@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...dofs import Dof
 from ...errors import ConfigError
-from ..result import JobResult, Setup
+from ..result import JobResult
+from .predict import coupled_frf, reference_dofs  # noqa: F401  (reference_dofs: the old place)
 
 
 def mode_tags(n: int, prefix: str) -> list[str]:
@@ -133,23 +133,6 @@ def modal_settings(job) -> dict:
     return s
 
 
-def reference_dofs(st: Setup) -> list[Dof]:
-    """The test's inputs plus every other translation of their node(s) that the shaft model has.
-
-    A prediction costs nothing more at another hub direction; an extra
-    reference lets the estimator separate modes that the test's own inputs
-    excite alike (the two bending planes).
-    """
-    shaft = st.assembly.subs["shaft"]
-    have = {(d.node, d.axis) for d in shaft.inputs}
-    refs = list(st.test_inputs)
-    for node in dict.fromkeys(d.node for d in st.test_inputs):
-        for axis in range(3):
-            if (node, axis) in have and not any(d.node == node and d.axis == axis for d in refs):
-                refs.append(Dof(node, axis, 1, "shaft"))
-    return refs
-
-
 def identify_modes_stage(res: JobResult) -> ModalResult:
     """Modes of the test FRFs and of the predicted FRFs in the job's band (:mod:`hybridfbsm.modal_id`).
 
@@ -180,7 +163,7 @@ def identify_modes_stage(res: JobResult) -> ModalResult:
     per_ref = SelectionRules(contribution_per_reference=True)
     pred_est = identify_modes(pred, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
     if len(refs) > len(res.setup.test_inputs):  # more references; keep the modes only the test's own show
-        wide = res.setup.assembly.couple(res.setup.test_outputs, refs, kind=kind, diagnostics=False).frf
+        wide = coupled_frf(res, res.setup.test_outputs, refs, kind)  # from the prediction's coupling
         wide_est = identify_modes(wide, band=band, max_order=s["max_order"], weighting="rms", rules=per_ref)
         pred_est = merge_modes(wide, wide_est, pred_est, band, freq_tol=s["close"])
         pred = wide

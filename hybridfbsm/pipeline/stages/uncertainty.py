@@ -356,7 +356,9 @@ def _first_order_part(res, cfg):
     st, inp = res.setup, res.inputs
     hull, var, source = measured_variance(res, cfg)
     base = unc.HybridModel.from_setup(inp, st)
-    model = unc.HybridModel(hull, base.name, base.points, base.others, base.connectors, base.frame)
+    # the prediction's coupling is the nominal: selected from, not coupled again
+    nominal = getattr(res.prediction, "coupled", None)
+    model = unc.HybridModel(hull, base.name, base.points, base.others, base.connectors, base.frame, nominal)
     kind = res.prediction.frf.kind
     outs = [d.full_label for d in st.test_outputs]
     ins = [d.full_label for d in st.test_inputs]
