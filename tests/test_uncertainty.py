@@ -106,7 +106,7 @@ def test_linear_variance_matches_finite_difference_jacobian(points):
     fl = unc.linear_force_variance(m, v, INS)
     ref = _fd_variance(m, v, lambda meas: unc.connector_forces(m, INS, meas)[1])
     assert np.allclose(fl.variance, ref, rtol=1e-3)
-    assert fl.outputs == ["bearing:+X", "bearing:+Y", "bearing:-Z"]
+    assert fl.outputs == ["bearing:X", "bearing:Y", "bearing:Z"]  # the load paths' row names
 
 
 def test_linear_refuses_rigid_connectors():
@@ -265,4 +265,4 @@ def test_docs_example_runs(capsys):
     out = capsys.readouterr().out.splitlines()
     agr = eval(out[0].replace("np.float64", "float"))
     assert agr["n"] > 20 and agr["max"] < 0.10
-    assert out[2] == "['bearing:+X'] [[1.]]"
+    assert out[2] == "['bearing:X'] [[1.]]"
