@@ -144,3 +144,40 @@ def test_sweep_condition_equals_a_fresh_coupling():
         np.testing.assert_allclose(sw.condition[j], ref.cond, rtol=1e-12)
         assert sw.condition_warnings[j] == [str(w.message) for w in caught]
     assert 1 not in sw.condition
+
+
+def _lines(fig):
+    return [np.asarray(ln.get_ydata(), float) for ax in fig.axes for ln in ax.get_lines()]
+
+
+def test_each_figure_built_in_one_place(counted):
+    """The report's sweep, load-path and band figures are drawn by the function the result's plot() uses."""
+    from hybridfbsm.pipeline.stages.load_paths import plot_bearing_forces
+    from hybridfbsm.pipeline.stages.sweeps import plot_sweep
+    from hybridfbsm.pipeline.stages.uncertainty import plot_band_of
+    from hybridfbsm.report.document import Report
+    from hybridfbsm.report.sections.load_paths import _bearing_section
+    from hybridfbsm.report.sections.sweeps import _sweep_section
+    from hybridfbsm.report.sections.uncertainty import _uncertainty_section
+
+    res, _, _ = counted
+    rep = Report("t")
+    for section in (_sweep_section, _bearing_section, _uncertainty_section):
+        section(rep, res)
+    figs = rep._figures
+    draw, args, kw = figs["sweep_1_thrust_bearing"]
+    assert draw is plot_sweep
+    for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.sweeps[0].plot()), strict=True):
+        np.testing.assert_array_equal(got, ref)
+    name = res.load_paths.inputs[0]
+    draw, args, kw = figs[f"bearing_forces_{name}"]
+    assert draw is plot_bearing_forces
+    for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.load_paths.plot(0)), strict=True):
+        np.testing.assert_array_equal(got, ref)
+    band = [v for k, v in figs.items() if k.startswith("band_")]
+    assert band and all(draw is plot_band_of for draw, _, _ in band)
+    draw, args, kw = band[0]
+    _, o, i, test = args
+    for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.uncertainty.plot(o, i, res.inputs.test_frf)),
+                        strict=True):
+        np.testing.assert_array_equal(got, ref)

@@ -46,17 +46,25 @@ class LoadPaths:
 
     def plot(self, input: int | str = 0, ax=None, title: str = ""):
         """Magnitude of every path's force for one input (index or name); returns the figure."""
-        from ... import plots
-
         j = self.inputs.index(input) if isinstance(input, str) else int(input)
-        curves = [(k, self.freq, v[:, j]) for k, v in self.forces.items()]
-        return plots.plot_frf_magnitudes(curves, title=title or f"Bearing forces per unit {self.inputs[j]} force",
-                                         ylabel="|F_bearing / F_in| (-)", ax=ax)
+        return plot_bearing_forces(self.freq, self.forces, j,
+                                   title=title or f"Bearing forces per unit {self.inputs[j]} force", ax=ax)
 
     def summary(self) -> dict:
         """``dominant_path``."""
         return {"dominant_path": self.dominant()}
 
+
+
+def plot_bearing_forces(freq, forces: dict, input: int, *, title: str = "", ax=None):
+    """Magnitude of every path's force (``"bearing:dir"`` -> (n_f, n_in)) for input column ``input``; the figure.
+
+    The one builder of this figure: :meth:`LoadPaths.plot` and the report's load-paths section.
+    """
+    from ... import plots
+
+    curves = [(k, freq, v[:, input]) for k, v in forces.items()]
+    return plots.plot_frf_magnitudes(curves, title=title, ylabel="|F_bearing / F_in| (-)", ax=ax)
 
 
 def bearing_forces(st: Setup, inputs: list) -> dict:

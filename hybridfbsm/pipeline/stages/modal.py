@@ -95,8 +95,10 @@ class ModalResult:
 
     def plot(self, which: str = "test", ax=None):
         """Stabilisation diagram of the test ("test") or of the prediction ("predicted"); returns the figure."""
-        est = {"test": self.test, "predicted": self.predicted}[which]
-        return est.diagram.plot(ax=ax).figure
+        from ... import plots
+
+        est, who = {"test": (self.test, "test FRFs"), "predicted": (self.predicted, "predicted FRFs")}[which]
+        return plots.plot_stabilisation(est.diagram, title=f"Stabilisation diagram: {who}", ax=ax)
 
     def summary(self) -> dict:
         """``test_modes`` and ``predicted_modes``: tag, frequency_hz, damping, mpc, mpd_deg each."""

@@ -109,11 +109,22 @@ class SweepStudy:
 
     def plot(self, ax=None):
         """Followed peak tracks against the swept stiffness (log x); returns the figure."""
+        return plot_sweep(*self.figure_data(), ax=ax)
 
-        labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in self.followed()]
-        return draw_sweep(self.values, labelled, self.peaks,
-                          xlabel=f"{self.bearing} {'/'.join(self.directions)} stiffness (N/m)",
-                          title=f"{self.name}: peaks of the {self.input} response", ax=ax)
+    def figure_data(self) -> tuple:
+        """The arguments of :func:`plot_sweep` for this study (small: no FRFs)."""
+        return (self.values, [t.freq_hz for t in self.followed()], self.peaks, self.bearing, self.directions,
+                self.name, self.input)
+
+
+def plot_sweep(values, tracks, peaks, bearing, directions, name, input, ax=None):
+    """The figure of one sweep: followed tracks (Hz per value) labelled by their median, and every peak.
+
+    The one builder of this figure: :meth:`SweepStudy.plot` and the report's sweeps section.
+    """
+    labelled = [(f"{np.nanmedian(t):.0f} Hz", t) for t in tracks]
+    return draw_sweep(values, labelled, peaks, xlabel=f"{bearing} {'/'.join(directions)} stiffness (N/m)",
+                      title=f"{name}: peaks of the {input} response", ax=ax)
 
 
 def draw_sweep(values, labelled, peaks, *, xlabel, title="", ax=None):

@@ -1,10 +1,8 @@
 """Report section of the sweeps stage: peak tracks against each swept bearing stiffness."""
 from __future__ import annotations
 
-import numpy as np
-
 from ...pipeline.result import JobResult
-from ...pipeline.stages.sweeps import draw_sweep
+from ...pipeline.stages.sweeps import plot_sweep
 from ..document import Report
 
 
@@ -15,11 +13,8 @@ def _sweep_section(rep: Report, res: JobResult):
     for k, sw in enumerate(res.sweeps):
         vals = sw.values
         name = f"sweep_{k + 1}_{sw.bearing}"  # two sweeps may vary one bearing
-        labelled = [(f"{np.nanmedian(t.freq_hz):.0f} Hz", t.freq_hz) for t in sw.followed()]
-        rep.figure(name, draw_sweep, "Each line follows one peak over the sweep; grey dots are every peak at "
-                   "every value.", vals, labelled, sw.peaks,
-                   xlabel=f"{sw.bearing} {'/'.join(sw.directions)} stiffness (N/m)",
-                   title=f"{sw.name}: peaks of the {sw.input} response")
+        rep.figure(name, plot_sweep, "Each line follows one peak over the sweep; grey dots are every peak at "
+                   "every value.", *sw.figure_data())
         table = sw.to_frame()
         rep.table(name, table, f"Peak tracks against {sw.bearing} stiffness ({vals[0]:.0e}-{vals[-1]:.0e} N/m)")
         rep.table(f"{name}_peaks", sw.peaks_frame(), "Every peak at every swept value", float_format="{:.5g}",
