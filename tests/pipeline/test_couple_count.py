@@ -154,7 +154,7 @@ def test_each_figure_built_in_one_place(counted):
     """The report's sweep, load-path and band figures are drawn by the function the result's plot() uses."""
     from hybridfbsm.pipeline.stages.load_paths import plot_bearing_forces
     from hybridfbsm.pipeline.stages.sweeps import plot_sweep
-    from hybridfbsm.pipeline.stages.uncertainty import plot_band_of
+    from hybridfbsm.pipeline.stages.uncertainty import plot_band
     from hybridfbsm.report.document import Report
     from hybridfbsm.report.sections.load_paths import _bearing_section
     from hybridfbsm.report.sections.sweeps import _sweep_section
@@ -175,9 +175,10 @@ def test_each_figure_built_in_one_place(counted):
     for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.load_paths.plot(0)), strict=True):
         np.testing.assert_array_equal(got, ref)
     band = [v for k, v in figs.items() if k.startswith("band_")]
-    assert band and all(draw is plot_band_of for draw, _, _ in band)
+    assert band and all(draw is plot_band for draw, _, _ in band)
     draw, args, kw = band[0]
-    _, o, i, test = args
+    o, i = next((o, i) for o in range(len(res.uncertainty.frf.outputs)) for i in range(2)
+                if np.array_equal(args[1], res.uncertainty.band.value[:, o, i]))
     for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.uncertainty.plot(o, i, res.inputs.test_frf)),
                         strict=True):
         np.testing.assert_array_equal(got, ref)

@@ -103,9 +103,10 @@ class UncertaintyResult:
 
     def plot(self, output: int, input: int, test=None, ax=None, title: str = ""):
         """Predicted |FRF| with its 95 % band (and the test's |FRF| on top); returns the figure."""
+        b = self.band
         curve = test.data[:, output, input] if test is not None else None
-        return plot_band_of(self.band, output, input, curve,
-                            title=title or f"{self.frf.outputs[output]} per {self.frf.inputs[input]}", ax=ax)
+        return plot_band(b.freq, b.value[:, output, input], b.lower[:, output, input], b.upper[:, output, input],
+                         curve, title=title or f"{self.frf.outputs[output]} per {self.frf.inputs[input]}", ax=ax)
 
     def summary(self) -> dict:
         """``uncertainty``: settings, noise-dominated share, band coverage, per-mode explanation, agreement."""
@@ -130,16 +131,6 @@ class UncertaintyResult:
                                   "band_coverage": {"fraction": self.mc["coverage"]["fraction"],
                                                     "n": self.mc["coverage"]["n"]}}
         return {"uncertainty": out}
-
-
-def plot_band_of(band, output: int, input: int, test=None, *, title: str = "", ylabel: str = "|H| (SI)", ax=None):
-    """The band figure of one output and input of a :class:`~hybridfbsm.uncertainty.Band` (:func:`plot_band`).
-
-    The one builder of this figure: :meth:`UncertaintyResult.plot` and the report's uncertainty section.
-    """
-    b, o, i = band, output, input
-    return plot_band(b.freq, b.value[:, o, i], b.lower[:, o, i], b.upper[:, o, i], test, title=title, ylabel=ylabel,
-                     ax=ax)
 
 
 def plot_band(freq, value, lower, upper, test=None, title: str = "", ylabel: str = "|H| (SI)", ax=None):
@@ -454,5 +445,5 @@ def finish(res, future) -> UncertaintyResult | None:
 
 run = uncertainty
 
-__all__ = ["UncertaintyResult", "plot_band", "plot_band_of", "uncertainty", "run", "start", "finish", "settings",
-           "measured_variance", "peak_estimator", "explain_modes", "METHODS"]
+__all__ = ["UncertaintyResult", "plot_band", "uncertainty", "run", "start", "finish", "settings", "measured_variance",
+           "peak_estimator", "explain_modes", "METHODS"]

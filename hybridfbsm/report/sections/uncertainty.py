@@ -13,7 +13,7 @@ def _uncertainty_section(rep: Report, res: JobResult):
     u = res.uncertainty
     if u is None:
         return
-    from ...pipeline.stages.uncertainty import plot_band_of
+    from ...pipeline.stages.uncertainty import plot_band
 
     test, pred = res.inputs.test_frf, res.prediction.frf
     rep.heading("Measurement uncertainty through the coupling")
@@ -27,8 +27,10 @@ def _uncertainty_section(rep: Report, res: JobResult):
         name = u.input_names[j]
         for o_label in _show_outputs(src, res.setup.test_outputs, d_in):
             io = src.outputs.labels.index(o_label)
-            rep.figure(f"band_{name}_{_file_label(o_label)}", plot_band_of, "Predicted FRF with its 95 % band from "
-                       "the hull measurement noise" + (", test on top." if test is not None else "."), u.band, io, j,
+            b = u.band
+            rep.figure(f"band_{name}_{_file_label(o_label)}", plot_band, "Predicted FRF with its 95 % band from "
+                       "the hull measurement noise" + (", test on top." if test is not None else "."), b.freq,
+                       b.value[:, io, j], b.lower[:, io, j], b.upper[:, io, j],
                        None if test is None else test.data[:, io, j],
                        title=f"{name} excitation ({d_in.label}) -> {o_label}", ylabel=_ylabel(pred))
     nd = u.noise_dominated
