@@ -16,6 +16,7 @@ from .connector import Connector, _solvable
 from .kernels import (
     SingularInterfaceError,
     _chunks,
+    condition_messages,
     interface_condition,
     interface_system,
     solve_interface,
@@ -260,7 +261,7 @@ class Assembly(_Sweeps):
     # ------------------------------------------------------------- couple
     def couple(self, outputs, inputs, kind: str = "receptance", freq=None, *, resample: bool = False,
                memory_mb: float | None = 256.0, regularise: float | None = None, diagnostics: bool = True,
-               cond_warn: float = 1e8) -> CoupledResult:
+               cond_warn: float = 1e8, input_sets=()) -> CoupledResult:
         """Coupled FRFs at the requested DOFs.
 
         Parameters
@@ -284,15 +285,27 @@ class Assembly(_Sweeps):
             Compute the interface condition number per line and warn.
         cond_warn : float
             Condition number above which a line is reported.
+        input_sets : sequence of sequences of DOF labels, optional
+            Further input sets on the same system and grid, coupled with
+            ``inputs`` in this one call (one plan, one set of blocks, one
+            interface matrix per line); each set is solved as its own
+            right-hand side, so its values equal a coupling of that set alone
+            to the last bit. Their FRFs (``outputs`` x set) are
+            ``CoupledResult.sets``.
 
         Returns
         -------
         CoupledResult
         """
         check_kind(kind)
-        plan = self._plan(outputs, inputs, freq, resample)
+        sets = [_labels(inputs)] + [_labels(x) for x in input_sets]
+        union = list(dict.fromkeys(Dof.parse(d) for x in sets for d in x)) if input_sets else inputs
+        plan = self._plan(outputs, union, freq, resample)
+        pos = {d: k for k, d in enumerate(Dof.parse(d) for d in _labels(union))}
+        cols = [slice(None)] if not input_sets else [np.array([pos[Dof.parse(d)] for d in x], int) for x in sets]
         n_f = len(plan.freq)
         data = np.empty((n_f, len(plan.outputs), len(plan.inputs)), complex)
+        datas = [data] if not input_sets else [np.empty((n_f, len(plan.outputs), len(c)), complex) for c in cols]
         cond = np.empty(n_f) if diagnostics else None
         weak = {}
         singular = []
@@ -300,10 +313,12 @@ class Assembly(_Sweeps):
             Y_oi, P, G, Q = self._blocks(plan, sl)
             A, rhs = interface_system(G, Q, _part(plan.z, sl), _part(plan.Z, sl), plan.rigid)
             try:
-                data[sl] = Y_oi - P @ solve_interface(A, rhs, regularise)
+                for c, out in zip(cols, datas, strict=True):
+                    out[sl] = Y_oi[:, :, c] - P @ solve_interface(A, rhs[:, :, c], regularise)
             except np.linalg.LinAlgError:
                 singular += [sl.start + j for j in range(A.shape[0]) if not _solvable(A[j])]
-                data[sl] = np.nan
+                for out in datas:
+                    out[sl] = np.nan
                 diagnostics = True
                 if cond is None:
                     cond = np.full(n_f, np.nan)
@@ -314,7 +329,7 @@ class Assembly(_Sweeps):
                     shares = weak_connector_rows(A[bad])
                     for b, sh in zip(bad, shares, strict=True):
                         weak[sl.start + b] = sh
-        messages = _condition_messages(plan.freq, cond, weak, plan.row_names, cond_warn) if diagnostics else []
+        messages = condition_messages(plan.freq, cond, weak, plan.row_names, cond_warn) if diagnostics else []
         for msg in messages:
             warnings.warn(msg, IllConditionedWarning, stacklevel=2)
         if singular:
@@ -322,29 +337,10 @@ class Assembly(_Sweeps):
             raise SingularInterfaceError(f"the interface matrix is singular at {len(singular)} line(s): {shown} Hz "
                                          "(see the IllConditionedWarning for the connectors); remove redundant "
                                          "connectors or pass regularise=1e-8")
-        frf = FRF(plan.freq, data, _table(plan.outputs), _table(plan.inputs), "receptance",
-                  source="coupled: " + " + ".join(self.subs)).to_kind(kind)
-        return CoupledResult(frf, cond, messages, plan.row_names)
-
-
-def _condition_messages(freq, cond, weak: dict, row_names: list, limit: float, shown: int = 8) -> list[str]:
-    """The warning for lines with ``cond > limit``, naming the connectors in the weakest direction."""
-    bad = np.flatnonzero(cond > limit)
-    if not len(bad):
-        return []
-    worst = int(bad[np.argmax(cond[bad])])
-    names = list(dict.fromkeys(row_names))
-    owner = np.array([names.index(n) for n in row_names])
-    culprits: dict[str, list] = {}
-    for b in bad:
-        share = np.bincount(owner, weights=weak[b], minlength=len(names))
-        for j in np.flatnonzero(share >= max(0.25, share.max() * 0.999)):
-            culprits.setdefault(names[j], []).append(freq[b])
-    lines = ", ".join(f"{freq[b]:g}" for b in bad[:shown]) + (f" ... ({len(bad)} lines)" if len(bad) > shown else "")
-    who = "; ".join(f"{n} ({', '.join(f'{x:g}' for x in fs[:shown])}{' ...' if len(fs) > shown else ''} Hz)"
-                    for n, fs in culprits.items())
-    return [f"interface matrix ill-conditioned (cond > {limit:.3g}) at {lines} Hz; worst {cond[worst]:.3g} at "
-            f"{freq[worst]:g} Hz; connectors involved: {who}. Consider regularise=1e-6 or check these lines."]
+        frfs = [FRF(plan.freq, d, _table(plan.outputs), _table(plan.inputs if isinstance(c, slice)
+                                                             else [plan.inputs[k] for k in c]), "receptance",
+                    source="coupled: " + " + ".join(self.subs)).to_kind(kind) for c, d in zip(cols, datas, strict=True)]
+        return CoupledResult(frfs[0], cond, messages, plan.row_names, tuple(frfs[1:]))
 
 
 # ---------------------------------------------------------------- decoupling
