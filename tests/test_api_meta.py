@@ -57,7 +57,7 @@ OLD_HOMES = {"hybridfbsm.coupling.kernels": ["SingularInterfaceError"], "hybridf
              "hybridfbsm.bearing_id": ["ConvergenceWarning"]}
 #: calls of warnings.warn that still give a bare UserWarning, in files another engineer owns this session
 #: (pipeline/stages/setup.py: the notes of the setup stage); the lead moves them to HybridFBSMWarning
-_BARE_USERWARNING = {"hybridfbsm/pipeline/stages/setup.py"}
+_BARE_USERWARNING: set = set()  # modules allowed a bare UserWarning: none
 
 
 def _package_modules():

@@ -40,6 +40,11 @@ class CoupledResult:
         order or sign) when there is one, so it equals a coupling of
         those inputs alone to the last bit; else from the first set
         holding them.
+
+        Parameters
+        ----------
+        outputs, inputs : iterable of Dof or str
+            Response and excitation DOFs (global labels, e.g. ``"hull/1005:+Y"``).
         """
         return pick((self.frf, *self.sets), outputs, inputs)
 

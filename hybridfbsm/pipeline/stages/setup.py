@@ -10,7 +10,7 @@ import numpy as np
 
 from ...coupling import Assembly, Substructure
 from ...dofs import Dof, DofTable
-from ...errors import ConfigError, DofMismatchError
+from ...errors import ConfigError, DofMismatchError, HybridFBSMWarning
 from ...interface import Frame, apply_virtual_points
 from ..result import Inputs, Setup
 from .bearings import _bearing_connector, _points
@@ -72,7 +72,7 @@ def setup(inp: Inputs) -> Setup:
     if free:
         notes.append(f"{job.path}: bearing(s) {', '.join(free)} of {inp.files['shaft'].name} have no "
                      "[[connection]]: left free (not joined to the hull)")
-        warnings.warn(notes[-1], UserWarning, stacklevel=2)
+        warnings.warn(notes[-1], HybridFBSMWarning, stacklevel=2)
     return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows, notes=notes,
                  input_names=_input_names(job, model, t_in), sweep_outputs=sweep_outputs,
                  points=tuple(points))
