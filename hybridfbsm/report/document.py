@@ -1,11 +1,8 @@
-"""A validation report: one self-contained HTML file plus PNG, CSV and JSON.
+"""The :class:`Report` document: sections of text, tables and figures, written in one go.
 
-:func:`render` draws a job's results (a :class:`~hybridfbsm.pipeline.result.JobResult`)
-and writes them; it computes nothing. The report is assembled in memory from
-sections and written in one go to a temporary folder beside the target,
-which is then renamed into place: a failed run never leaves a half-written
-report. Figures are recorded as drawing functions with their data and drawn
-when the report is written, in a small process pool when there are several.
+Figures are kept as drawing functions with their data and drawn when the
+report is written (in a process pool when there are several); the folder is
+written under a temporary name and renamed into place (:mod:`.files`).
 """
 from __future__ import annotations
 
