@@ -2,9 +2,11 @@
 
 A request is a (substructures, connectors, frequency grid) set; several
 output/input sets on one system and grid are one request (one call with
-``input_sets``, then selections). The operate stage is left out of the count:
-it couples the spinning shaft anew per speed (its own systems), and its
-batching is another branch's work (pipeline/stages/operate.py).
+``input_sets``, then selections). The operate stage's spinning shaft is a
+system of its own per speed; it couples all speeds of a chunk of speeds in one
+stacked call, one more per layer of lines that two speeds share
+(``OperatingModel.couple_stacked``): its count is derived below from the job's
+speeds, orders, band and chunk size.
 """
 import pickle
 import traceback
@@ -182,3 +184,19 @@ def test_each_figure_built_in_one_place(counted):
     for got, ref in zip(_lines(draw(*args, **kw)), _lines(res.uncertainty.plot(o, i, res.inputs.test_frf)),
                         strict=True):
         np.testing.assert_array_equal(got, ref)
+
+
+def test_operate_couples_once_per_chunk_and_layer_of_shared_lines(counted):
+    res, calls, _ = counted
+    s = load_job(JOB).settings
+    speeds = np.asarray(s.operation.speeds_rpm, float)
+    orders = sorted({o for e in s.excitation for o in e.orders if e.kind != "broadband"})
+    lo, hi = s.band.f_min, s.band.f_max
+    expected = 0
+    for a in range(0, len(speeds), s.response.chunk):
+        f = np.array([o * r / 60.0 for r in speeds[a:a + s.response.chunk] for o in orders])
+        f = np.round(f[(f >= lo - 1e-9) & (f <= hi + 1e-9)], 12)
+        expected += int(np.unique(f, return_counts=True)[1].max())   # layers: the most speeds sharing a line
+    got = [stage for stage, _ in calls if stage == "operate"]
+    assert len(got) == expected, (len(got), expected)
+    assert expected < len(speeds)                                    # not one coupling per speed
