@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 from ..errors import ConfigError
 from ..reliability import NSR_MAX
@@ -509,12 +510,7 @@ def parse_settings(path: Path, spec: dict) -> Settings:
     if spec.get("operation") is not None or spec.get("excitation"):
         from .stages.operate import parse_settings as parse_operating
 
-        class _View:
-            pass
-
-        view = _View()
-        view.spec, view.path = spec, path
-        operating = parse_operating(view)
+        operating = parse_operating(SimpleNamespace(spec=spec, path=path))  # it reads a job's spec and path
     return Settings(
         output=OutputSettings.parse(table("output"), path),
         band=BandSettings.parse(spec["band"], path) if "band" in spec else None,
