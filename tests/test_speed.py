@@ -155,7 +155,8 @@ def test_the_direct_solve_by_blocks_equals_one_dense_solve():
     i = [model.dofs.index(model.dof(d)) for d in dofs]
     C = model.modal_damping_matrix() + model.spin * model.G
     one = direct_receptance(f, model.M, model.K, C, None, i, i, blocks=np.zeros(model.n_dof, int))
-    np.testing.assert_allclose(got, one, rtol=0, atol=1e-12 * np.abs(one).max())
+    # 1e-10: near the free torsion mode (2.5 Hz) the two solves round differently (4e-12 seen with 2 BLAS threads)
+    np.testing.assert_allclose(got, one, rtol=0, atol=1e-10 * np.abs(one).max())
     assert got[:, 0, 1].tolist() == [0j] * 3 and got[:, 1, 0].tolist() == [0j] * 3   # axial x lateral
 
 
