@@ -55,9 +55,8 @@ OLD_HOMES = {"hybridfbsm.coupling.kernels": ["SingularInterfaceError"], "hybridf
              "hybridfbsm.coupling": ["SingularInterfaceError"], "hybridfbsm.uncertainty.montecarlo": ["SchedulerError"],
              "hybridfbsm.uncertainty": ["SchedulerError"], "hybridfbsm.bearing_id.estimate": ["ConvergenceWarning"],
              "hybridfbsm.bearing_id": ["ConvergenceWarning"]}
-#: calls of warnings.warn that still give a bare UserWarning, in files another engineer owns this session
-#: (pipeline/stages/setup.py: the notes of the setup stage); the lead moves them to HybridFBSMWarning
-_BARE_USERWARNING: set = set()  # modules allowed a bare UserWarning: none
+#: modules allowed a warnings.warn with a bare UserWarning (none: every warning is a HybridFBSMWarning)
+_BARE_USERWARNING: set = set()
 
 
 def _package_modules():
