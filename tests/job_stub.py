@@ -42,3 +42,26 @@ def two_dof_setup(freq):
     st = Setup(Assembly([Substructure("hull", hull), Substructure("shaft", shaft)], [con]), [con], None, [],
                [d_in], {"b": ["X"]})
     return st, d_in
+
+
+def write_job(path: Path, spec: dict):
+    """A TOML writer for the few types a job holds (tomllib reads only)."""
+    import json
+    import math
+
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+        if isinstance(v, int):
+            return str(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{json.dumps(str(k))} = {val(x)}" for k, x in v.items()) + "}"
+        raise TypeError(type(v))
+
+    path.write_text("\n".join(f"{json.dumps(str(k))} = {val(v)}" for k, v in spec.items()) + "\n")

@@ -16,6 +16,7 @@ import warnings
 from pathlib import Path
 
 import pytest
+from job_stub import write_job
 
 from hybridfbsm.errors import ConfigError, HybridFBSMError
 from hybridfbsm.pipeline.job import load_job
@@ -73,29 +74,6 @@ def _mutate(spec, rng):
     return spec
 
 
-def _write(path: Path, spec: dict):
-    """A TOML writer for the few types a job holds (tomllib reads only)."""
-    import json
-    import math
-
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{json.dumps(str(k))} = {val(x)}" for k, x in v.items()) + "}"
-        raise TypeError(type(v))
-
-    path.write_text("\n".join(f"{json.dumps(str(k))} = {val(v)}" for k, v in spec.items()) + "\n")
-
-
 @pytest.fixture(scope="module")
 def cached_reads(tmp_path_factory):
     """Files are read once (the fuzz is about the job's values, not the importers' speed)."""
@@ -140,7 +118,7 @@ def test_fuzzed_jobs_give_success_or_a_one_line_error_naming_the_job(cached_read
     for case in range(N_CASES):
         spec = _mutate(_spec(), rng)
         path = cached_reads / f"case_{case}.toml"
-        _write(path, spec)
+        write_job(path, spec)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # e.g. a bearing left without [[connection]]: stated, legitimate
@@ -302,7 +280,7 @@ def stage_cases(cached_reads):
     try:
         for name, spec, table, key in _cases():
             path = cached_reads / f"stage_{name}.toml"
-            _write(path, spec)
+            write_job(path, spec)
             try:
                 job = load_job(path)
             except ConfigError as exc:
@@ -333,7 +311,7 @@ def _base_result(cached_reads):
     from hybridfbsm.pipeline.result import JobResult
 
     path = cached_reads / "base.toml"
-    _write(path, _spec())
+    write_job(path, _spec())
     res = JobResult(load_job(path), "fuzz")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

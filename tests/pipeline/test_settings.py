@@ -16,6 +16,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from job_stub import write_job
 
 from hybridfbsm.errors import ConfigError
 from hybridfbsm.pipeline import settings as S
@@ -42,26 +43,6 @@ def _spec(name: str) -> dict:
     for exc in spec.get("excitation", []):
         absolute(exc, "file")
     return spec
-
-
-def _write(path: Path, spec: dict):
-    """A TOML writer for the few types a job holds (tomllib reads only; as test_job_fuzz's)."""
-    import json
-
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{json.dumps(str(k))} = {val(x)}" for k, x in v.items()) + "}"
-        raise TypeError(type(v))
-
-    path.write_text("\n".join(f"{json.dumps(str(k))} = {val(v)}" for k, v in spec.items()) + "\n")
 
 
 def _prediction_only(spec: dict) -> dict:
@@ -142,7 +123,7 @@ def test_the_cases_cover_every_table_of_the_job_format():
 def test_a_bad_value_of_every_table_is_refused_at_load_job_before_any_input_is_read(table, tmp_path, no_input_read):
     make, words = CASES[table]
     path = tmp_path / f"bad_{table}.toml"
-    _write(path, make())
+    write_job(path, make())
     with pytest.raises(ConfigError) as err:
         load_job(path)
     msg = str(err.value)
@@ -152,7 +133,7 @@ def test_a_bad_value_of_every_table_is_refused_at_load_job_before_any_input_is_r
 @pytest.mark.parametrize("job", [BASE, IDENT, TPA, SPEED, "shaft_hull_job_mc.toml", "shaft_hull_tilt_job.toml"])
 def test_every_sample_job_reads_without_opening_an_input_and_its_settings_are_frozen(job, tmp_path, no_input_read):
     path = tmp_path / job
-    _write(path, _spec(job))
+    write_job(path, _spec(job))
     s = load_job(path).settings
     assert isinstance(s, S.Settings)
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -169,7 +150,7 @@ def test_parsed_values_are_what_the_job_gives_and_the_defaults_otherwise(tmp_pat
     spec["modal"] = {"close": 0.02}
     spec["test"]["window_decay"] = 0.5
     path = tmp_path / "job.toml"
-    _write(path, spec)
+    write_job(path, spec)
     s = load_job(path).settings
     assert s.peaks == S.PeaksSettings(prominence=4.5, freq_window=0.1, mac_min=0.6)
     assert s.modal == S.ModalSettings(max_order=None, weighting="rms", close=0.02, window_decay=0.5)
