@@ -21,18 +21,28 @@ Prints: the file size; reading the whole file once (h5py ``read_direct`` of
 ``data`` and ``coherence`` as stored, in this process) against the whole
 job and against the part of it that grows with the file (the job's time
 minus the sample job's, which runs the same stages on its own 49 x 18 x
-1001 hull: the fixed part of interpreter, libraries, shaft model,
-uncertainty, figures), target <= 3x; the peak memory of the job's process
-tree (PSS from /proc, sampled every 0.2 s: the uncertainty stage runs in a
-forked worker) and of the sample job's, and the data the job needs: the hull
-rows and columns it uses (virtual-point channels and the test's hull
-channels) over the band's lines, complex128 values and float64 coherence.
-Memory ratio = (peak - sample job's peak + needed) / needed, target <= 2x.
+1001 hull as HDF5, ``sample_data/hull_measured.h5``, the same measurement
+as its UFF with the coherence: the fixed part of interpreter, libraries,
+shaft model, uncertainty, figures), target <= 3x. Memory: the data the job needs (the
+hull rows and columns it uses, virtual-point channels and the test's hull
+channels, over the band's lines, complex128 values and float64 coherence)
+against the peak resident memory of the processes that hold hull data,
+and the same for the sample job. Each process's peak is the kernel's
+high-water mark of its address space, read as it exits (exact, not
+sampled). The processes that hold hull data are the main process and the
+worker that runs the uncertainty stage's first-order part (it is sent the
+hull FRFs; it is the largest worker). The other worker draws figures only:
+it is forked before any input is read, and its peak depends on which
+figures it happens to draw (about 120 or 210 MB in either job), so it is
+printed and left out. Memory ratio = (sum over those two processes of the
+job's peak - the sample job's peak, + needed) / needed, target <= 2x. Printed beside it: the hull read's own peak,
+measured in this process from the kernel's high-water mark
+(``/proc/self/clear_refs``) against the arrays it returns.
 
     python benchmarks/bench_large_job.py [--small] [--keep DIR [--reuse]] [--repeat N]
 
 Times are the best of ``--repeat`` alternated runs of each job (default 2),
-memory the highest.
+memory the highest; every run's peak is printed.
 
 ``--small``: 120 channels x 60 impacts x 1000 lines (0.25..250 Hz) for a
 quick check.
@@ -182,6 +192,34 @@ def read_once(path: Path) -> tuple[float, int]:
     return time.perf_counter() - t0, n
 
 
+def _status_kb(key: str) -> int:
+    """A ``/proc/self/status`` field in kB (``VmRSS``, ``VmHWM``)."""
+    with open("/proc/self/status") as fh:
+        return next(int(ln.split()[1]) for ln in fh if ln.startswith(key + ":"))
+
+
+def read_peak(job: Path) -> tuple[float, int, float]:
+    """The job's hull read (``pipeline.job_hull.read_hull``) in this process: seconds, bytes of the arrays it
+    returns (values and coherence) and the peak resident memory it added (bytes, the kernel's high-water
+    mark reset just before the read)."""
+    import gc
+
+    from hybridfbsm.pipeline.job import load_job
+    from hybridfbsm.pipeline.job_hull import read_hull
+
+    j = load_job(job)
+    path = j.file("hull", "file")
+    read_hull(j, path)                           # imports and HDF5 library set-up out of the figure
+    gc.collect()
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")                            # VmHWM := VmRSS
+    rss0, t0 = _status_kb("VmRSS"), time.perf_counter()
+    frf = read_hull(j, path)
+    dt = time.perf_counter() - t0
+    held = frf.data.nbytes + (0 if frf.coherence is None else frf.coherence.nbytes)
+    return dt, held, (_status_kb("VmHWM") - rss0) * 1024.0
+
+
 def _job_text(hull_file: Path) -> str:
     """The sample job with its files as absolute paths, the hull (and coherence) file replaced."""
     text = (SAMPLE / "shaft_hull_job.toml").read_text()
@@ -192,11 +230,10 @@ def _job_text(hull_file: Path) -> str:
     return text
 
 
-def _tree_pss(pid: int) -> int:
-    """Proportional set size (bytes) of a process and its descendants, from /proc (0 where unreadable).
+def _tree_hwm(pid: int, peaks: dict) -> None:
+    """Raise ``peaks[p]`` to the peak resident memory (VmHWM, kB) of a process and each of its descendants.
 
-    PSS shares the pages a forked worker has in common with its parent
-    between them, so the sum is the memory the tree holds.
+    The kernel's high-water mark only grows, so a late sample misses only what a process gained after it.
     """
     kids: dict[int, list[int]] = {}
     for d in os.listdir("/proc"):
@@ -207,44 +244,75 @@ def _tree_pss(pid: int) -> int:
             except (OSError, IndexError, ValueError):
                 continue
             kids.setdefault(ppid, []).append(int(d))
-    total, todo = 0, [pid]
+    todo = [pid]
     while todo:
         p = todo.pop()
         todo += kids.get(p, [])
         try:
-            with open(f"/proc/{p}/smaps_rollup") as fh:
-                total += next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("Pss:"))
+            with open(f"/proc/{p}/status") as fh:
+                hwm = next(int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM:"))
         except (OSError, StopIteration):
-            pass
-    return total
+            continue
+        peaks[p] = max(peaks.get(p, 0), hwm)
 
 
-def run_job(job: Path, out: Path) -> tuple[float, float, float, str]:
-    """Wall seconds, peak RSS of its largest process, peak PSS of its process tree (bytes, sampled every
-    0.2 s) and stderr of ``hybridfbsm run JOB --out OUT`` in a child process."""
+#: runs ``hybridfbsm run`` as ``python -m`` does and appends to the file named by argv[1] one line
+#: "pid peak_kB" per process of the tree as it ends: the peak resident memory of its own address space
+#: (VmHWM) read at exit (atexit in the main process; os._exit in forked workers, which is how
+#: multiprocessing ends them). wait4's ru_maxrss would not do: at exec the kernel carries the parent's
+#: high-water mark into it, here the bench's own.
+_LAUNCH = """
+import atexit, os, runpy, sys
+out = sys.argv.pop(1)
+def record():
+    with open('/proc/self/status') as fh:
+        hwm = next(int(ln.split()[1]) for ln in fh if ln.startswith('VmHWM:'))
+    with open(out, 'a') as fh:
+        fh.write(f'{os.getpid()} {hwm}\\n')
+_exit = os._exit
+def recorded_exit(code):
+    record()
+    _exit(code)
+os.register_at_fork(after_in_child=lambda: setattr(os, '_exit', recorded_exit))
+atexit.register(record)
+sys.argv[0] = 'hybridfbsm'
+runpy.run_module('hybridfbsm', run_name='__main__', alter_sys=True)
+"""
+
+
+def run_job(job: Path, out: Path) -> tuple[float, list, str]:
+    """Wall seconds, the peak resident memory of each process of its tree (bytes, main process first; as
+    each recorded it at exit, else sampled every 0.05 s) and stderr of
+    ``hybridfbsm run JOB --out OUT`` in a child process."""
     import threading
 
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    peak_file = out.parent / f".{out.name}.peak"
     t0 = time.perf_counter()
-    p = subprocess.Popen([sys.executable, "-m", "hybridfbsm", "run", str(job), "--out", str(out)], cwd=ROOT,
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    peak = [0]
+    p = subprocess.Popen([sys.executable, "-c", _LAUNCH, str(peak_file), "run", str(job), "--out", str(out)],
+                         cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peaks: dict[int, int] = {}
 
     def sample():
-        while p.returncode is None:
-            peak[0] = max(peak[0], _tree_pss(p.pid))
-            time.sleep(0.2)
+        while p.poll() is None:
+            _tree_hwm(p.pid, peaks)
+            time.sleep(0.05)
 
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     err = p.stderr.read()
-    _, status, ru = os.wait4(p.pid, 0)
-    p.returncode = os.waitstatus_to_exitcode(status)
+    p.wait()
     dt = time.perf_counter() - t0
     if p.returncode:
         raise SystemExit(f"{job}: the job failed (exit {p.returncode}):\n{err[-3000:]}")
     th.join()
-    return dt, ru.ru_maxrss * 1024.0, float(peak[0]), err
+    exact = {int(a): int(b) for a, b in (ln.split() for ln in peak_file.read_text().splitlines())}
+    peak_file.unlink()
+    if p.pid not in exact:
+        raise SystemExit(f"{job}: the job's process recorded no peak memory at exit")
+    peaks.update(exact)
+    main = peaks.pop(p.pid)
+    return dt, [1024.0 * main] + [1024.0 * v for v in sorted(peaks.values(), reverse=True)], err
 
 
 def needed_bytes(hull_file: Path, job: Path) -> tuple[int, str]:
@@ -293,29 +361,36 @@ def main():
         size = h5.stat().st_size
         job = folder / "large_job.toml"
         job.write_text(_job_text(h5))
+        small = folder / "sample_job.toml"      # the same job on the sample's own hull, as HDF5 too
+        small.write_text(_job_text(SAMPLE / "hull_measured.h5"))
         t_read, n_read = read_once(h5)
         t_read = min(t_read, read_once(h5)[0])          # both from the page cache
         runs = {"job": [], "sample": []}
         for _ in range(args.repeat):           # alternated, best of each: the machine is shared
             runs["job"].append(run_job(job, folder / "report"))
-            runs["sample"].append(run_job(SAMPLE / "shaft_hull_job.toml", folder / "report_sample"))
+            runs["sample"].append(run_job(small, folder / "report_sample"))
         t_job, t_small = (min(r[0] for r in runs[k]) for k in ("job", "sample"))
-        rss_job, rss_small = (max(r[1] for r in runs[k]) for k in ("job", "sample"))
-        pss_job, pss_small = (max(r[2] for r in runs[k]) for k in ("job", "sample"))
-        err = min(runs["job"])[3]
+        # main process and largest worker: the two that hold hull data (highest over the runs)
+        held_job, held_small = (sum(max(r[1][i] for r in runs[k]) for i in (0, 1)) for k in ("job", "sample"))
+        err = min(runs["job"])[2]
         need, what = needed_bytes(h5, job)
         mb = 1 / 2 ** 20
         print(f"file: {h5.name}, {size * mb:.0f} MB ({n_out} x {n_in} x {n_lines}, complex64 + float32 coherence)")
         print(f"read once (h5py, whole file, {n_read * mb:.0f} MB): {t_read:.2f} s")
         print(f"whole job: {t_job:.1f} s = {t_job / t_read:.1f}x the read; the sample job (same stages, 49 x 18 x "
-              f"1001 hull): {t_small:.1f} s; the part that grows with the file: {t_job - t_small:.1f} s = "
+              f"1001 HDF5 hull): {t_small:.1f} s; the part that grows with the file: {t_job - t_small:.1f} s = "
               f"{(t_job - t_small) / t_read:.1f}x the read (target <= {TIME_TARGET:g}x)")
-        print(f"peak memory (PSS of the process tree): job {pss_job * mb:.0f} MB, sample job {pss_small * mb:.0f} MB; "
-              f"largest process (ru_maxrss): job {rss_job * mb:.0f} MB, sample job {rss_small * mb:.0f} MB")
+        for k in ("job", "sample"):
+            print(f"peak resident memory of the {k}, each run: main process + largest worker (+ figure worker): "
+                  + "; ".join(" + ".join(f"{v * mb:.1f}" for v in r[1][:2]) + " (+ " + " + ".join(
+                      f"{v * mb:.1f}" for v in r[1][2:]) + ") MB" for r in runs[k]))
         print(f"data the job needs: {what} = {need * mb:.1f} MB (complex128 + float64 coherence)")
-        ratio = (pss_job - pss_small + need) / need
-        print(f"memory ratio (job's peak - sample job's peak + needed) / needed: {ratio:.1f}x "
+        ratio = (held_job - held_small + need) / need
+        print(f"memory ratio (main + largest worker: job's peaks - sample job's peaks + needed) / needed: {ratio:.2f}x "
               f"(target <= {MEM_TARGET:g}x)")
+        t_r, held, added = read_peak(job)
+        print(f"the hull read alone (this process, {t_r:.2f} s): returns {held * mb:.1f} MB, peak added "
+              f"{added * mb:.1f} MB = {added / held:.2f}x what it returns")
         stages = [ln for ln in err.splitlines() if " s" in ln][-20:]
         if stages:
             print("job progress lines:\n  " + "\n  ".join(stages))

@@ -6,6 +6,8 @@ Every value read from the job is wrapped so that an error from deep inside
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 import threading
 from collections.abc import Mapping
 from pathlib import Path
@@ -113,6 +115,19 @@ def read_inputs(job) -> Inputs:
                   Digests(files), job_sha256=sha256(job.path))
 
 
+def _lower_priority():
+    """Lower this thread's CPU priority (nice 19) on Linux, where it is a per-thread setting.
+
+    The stages then keep the cores while the hash takes what they leave idle.
+    Elsewhere (where the call would renice the whole process) nothing is done.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+        except OSError:  # not permitted: the hash runs at the process's priority
+            pass
+
+
 class Digests(Mapping):
     """SHA-256 (hex) of each input file by role, computed in a background thread.
 
@@ -135,6 +150,7 @@ class Digests(Mapping):
         self._thread.start()
 
     def _hash(self):
+        _lower_priority()
         try:
             done = {p: sha256(p) for p in dict.fromkeys(self._files.values())}
             self._done = {k: done[p] for k, p in self._files.items()}

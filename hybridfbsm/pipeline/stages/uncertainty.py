@@ -381,6 +381,7 @@ def start(res, pool):
     these run in the stage itself). The inputs, setup and prediction are
     pickled here, so later stages cannot change what the worker sees.
     """
+    import dataclasses
     import pickle
 
     try:
@@ -389,7 +390,10 @@ def start(res, pool):
         return None  # reported by the stage, in its turn
     if pool is None or cfg is None or cfg["method"] != "linear":
         return None
-    parts = (res.job, res.version, res.inputs, res.setup, res.prediction)
+    # without the input hashes: the worker needs none, and pickling them would wait for the background
+    # hash of every input file (about 1 s for a 1.3 GB hull) before the worker could start
+    inputs = dataclasses.replace(res.inputs, hashes={})
+    parts = (res.job, res.version, inputs, res.setup, res.prediction)
     return pool.submit(_worker, pickle.dumps(parts, protocol=pickle.HIGHEST_PROTOCOL))
 
 
