@@ -63,6 +63,11 @@ class Setup:
     index of a ``[[sweep]]`` to its output DOFs (layout names resolved);
     ``points`` the virtual points as applied (with the job's weights): every
     later stage that reduces the hull again takes them from here.
+    ``hybrid`` is the job's :class:`~hybridfbsm.uncertainty.HybridModel`
+    (the measured hull, those points, the shaft substructure and the
+    connectors): the stages that perturb the hull or the connectors (the
+    uncertainty stage, the identification's instrument bootstrap) start
+    from it, with the prediction's coupling as the nominal where they need one.
     """
 
     assembly: object
@@ -75,6 +80,7 @@ class Setup:
     input_names: dict = field(default_factory=dict)
     sweep_outputs: dict = field(default_factory=dict)
     points: tuple = ()
+    hybrid: object = None
 
     def connector_frame(self, f_hz: float):
         """Connectors as a table: one row per bearing direction, stiffness (N/m) at ``f_hz``."""

@@ -66,7 +66,7 @@ class HybridModel:
 
     @classmethod
     def from_setup(cls, inputs, setup, name: str = "hull") -> HybridModel:
-        """From a job's ``jobs.read_inputs`` and ``jobs.setup`` results (read only).
+        """From a job's ``read_inputs`` and ``setup`` results (read only): ``setup.hybrid`` when it has one.
 
         Parameters
         ----------
@@ -75,6 +75,8 @@ class HybridModel:
         name : str
             Name of the measured substructure in the job's assembly.
         """
+        if getattr(setup, "hybrid", None) is not None and setup.hybrid.name == name:
+            return setup.hybrid
         others = [s for n, s in setup.assembly.subs.items() if n != name]
         points = getattr(setup, "points", ()) or inputs.points  # the weighted points the prediction used
         return cls(inputs.hull_frf, name, points, others, setup.connectors, inputs.hull_frame)

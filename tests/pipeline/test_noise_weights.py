@@ -77,3 +77,16 @@ def test_uncertainty_nominal_equals_the_prediction_with_noise_weights(weighted):
     nominal = model.couple([d.full_label for d in pred.outputs], [d.full_label for d in pred.inputs],
                            kind=pred.kind)
     assert np.max(np.abs(nominal.data - pred.data)) <= 1e-10 * np.max(np.abs(pred.data))
+
+
+def test_setup_holds_the_hybrid_model_the_later_stages_start_from(weighted):
+    """One source: ``Setup.hybrid`` has the weighted points, and reduces the hull as the assembly's hull is."""
+    inp, st = weighted
+    assert unc.HybridModel.from_setup(inp, st) is st.hybrid
+    assert st.hybrid.points == st.points and st.hybrid.connectors == tuple(st.connectors)
+    red = st.hybrid.reduced()  # the transforms probed once, against apply_virtual_points' own reduction
+    hull = st.vp_result.frf
+    ro, so = red.outputs.locate([d.label for d in hull.outputs])
+    ri, si = red.inputs.locate([d.label for d in hull.inputs])
+    got = red.data[:, ro][:, :, ri] * so[None, :, None] * si[None, None, :]
+    assert np.max(np.abs(got - hull.data)) <= 1e-12 * np.max(np.abs(hull.data))

@@ -12,6 +12,7 @@ from ...coupling import Assembly, Substructure
 from ...dofs import Dof, DofTable
 from ...errors import ConfigError, DofMismatchError, HybridFBSMWarning
 from ...interface import Frame, apply_virtual_points
+from ...uncertainty.model import HybridModel
 from ..result import Inputs, Setup
 from .bearings import _bearing_connector, _points
 from .inputs import _group_of, _Key, unconnected_bearings
@@ -66,7 +67,8 @@ def setup(inp: Inputs) -> Setup:
     labels = [d.label for d in shaft_dofs]
     with _Key(job, "[shaft] config"):
         shaft_frf = inp.shaft_model.frf(inp.freq, labels, labels, kind="receptance")
-    subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), Substructure("shaft", shaft_frf)]
+    shaft = Substructure("shaft", shaft_frf)
+    subs = [Substructure("hull", vp.frf, frame=inp.hull_frame), shaft]
     notes = []
     free = unconnected_bearings(job, inp.bearings)
     if free:
@@ -75,7 +77,7 @@ def setup(inp: Inputs) -> Setup:
         warnings.warn(notes[-1], HybridFBSMWarning, stacklevel=2)
     return Setup(Assembly(subs, cons), cons, vp, t_out, t_in, rows, notes=notes,
                  input_names=_input_names(job, model, t_in), sweep_outputs=sweep_outputs,
-                 points=tuple(points))
+                 points=tuple(points), hybrid=HybridModel(inp.hull_frf, "hull", points, [shaft], cons, inp.hull_frame))
 
 
 def _input_names(job, model, t_in: list) -> dict:

@@ -11,7 +11,7 @@ order (agreement figures on values with SNR > 10).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -342,10 +342,9 @@ def _first_order_part(res, cfg):
     """
     st, inp = res.setup, res.inputs
     hull, var, source = measured_variance(res, cfg)
-    base = unc.HybridModel.from_setup(inp, st)
     # the prediction's coupling is the nominal: selected from, not coupled again
-    nominal = getattr(res.prediction, "coupled", None)
-    model = unc.HybridModel(hull, base.name, base.points, base.others, base.connectors, base.frame, nominal)
+    model = replace(unc.HybridModel.from_setup(inp, st), measured=hull,
+                    nominal=getattr(res.prediction, "coupled", None))
     kind = res.prediction.frf.kind
     outs = [d.full_label for d in st.test_outputs]
     ins = [d.full_label for d in st.test_inputs]
@@ -381,7 +380,6 @@ def start(res, pool):
     these run in the stage itself). The inputs, setup and prediction are
     pickled here, so later stages cannot change what the worker sees.
     """
-    import dataclasses
     import pickle
 
     try:
@@ -392,7 +390,7 @@ def start(res, pool):
         return None
     # without the input hashes: the worker needs none, and pickling them would wait for the background
     # hash of every input file (about 1 s for a 1.3 GB hull) before the worker could start
-    inputs = dataclasses.replace(res.inputs, hashes={})
+    inputs = replace(res.inputs, hashes={})
     parts = (res.job, res.version, inputs, res.setup, res.prediction)
     return pool.submit(_worker, pickle.dumps(parts, protocol=pickle.HIGHEST_PROTOCOL))
 
