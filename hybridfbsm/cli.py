@@ -756,17 +756,41 @@ def main(argv: list[str] | None = None) -> int:
         warnings.showwarning = shown
 
 
+def _ignore_sigint_at_exit() -> None:
+    """Ignore SIGINT from the start of the interpreter's exit on (registered once per process).
+
+    threading's exit hooks run first in that exit, latest registered first: before the threads,
+    then the worker pools (concurrent.futures registers its join there) are waited for, and before
+    atexit's handlers. Only then: a Python session that catches the SystemExit of :func:`entry`
+    (``%run -m hybridfbsm`` in Jupyter) keeps its Ctrl-C.
+    """
+    import signal
+    import threading
+
+    if _EXIT_HOOK:
+        return
+
+    def ignore():
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    threading._register_atexit(ignore)  # private, since Python 3.9; the public atexit runs too late
+    _EXIT_HOOK.append(ignore)
+
+
+_EXIT_HOOK: list = []
+
+
 def entry() -> None:
     """The program (``hybridfbsm``, ``python -m hybridfbsm``): :func:`main`, then exit with its code.
 
     Once the command has finished, a Ctrl-C can only hit the interpreter's own exit (worker pools
     joined by atexit handlers), which would end the process by the signal with nothing said: from
-    then on it is ignored, so the exit code is the command's.
+    the start of that exit on it is ignored, so the exit code is the command's. The calling
+    process's SIGINT handler is left as it was until then.
     """
-    import signal
-
     code = main()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _ignore_sigint_at_exit()
     sys.exit(code)
 
 
