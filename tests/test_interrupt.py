@@ -131,17 +131,6 @@ def _try(tmp_path: Path, k: int, which: str, marker: str, delay: float):
     _check(folder, code, elapsed, other, reached, pgid, f"{which} job, {delay} s after '{marker}'")
 
 
-@pytest.fixture
-def sigint_default():
-    """The commands start as from a terminal, with SIGINT handled. A child inherits an ignored SIGINT
-    (and Python then keeps it ignored): in the full suite something before these tests (not found yet,
-    not in one half of the suite alone) leaves this process's SIGINT ignored, and the commands then
-    finished with exit 0 instead of being interrupted."""
-    old = signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, old)
-
-
 def test_ctrl_c_in_the_figure_stage_exits_130_with_one_line_and_leaves_nothing(tmp_path, sigint_default):
     from concurrent.futures import ThreadPoolExecutor
 

@@ -2,6 +2,8 @@
 its Ctrl-C): the program's entry called in-process, pools started, failing or started from a thread.
 
 The truth is ``signal.getsignal(signal.SIGINT)`` (and the thread's signal mask) before and after.
+The entry's tests start from Python's own handler (``sigint_default``, tests/conftest.py): from an
+ignored SIGINT, which the suite may inherit, they could not see it changed.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ def _mask() -> set:
     return set(signal.pthread_sigmask(signal.SIG_BLOCK, []))
 
 
-def test_the_entry_called_in_process_leaves_sigint_as_it_was(tmp_path, monkeypatch):
+def test_the_entry_called_in_process_leaves_sigint_as_it_was(tmp_path, monkeypatch, sigint_default):
     """``%run -m hybridfbsm ...`` in Jupyter, or a caller catching SystemExit: Ctrl-C still works after."""
     before = signal.getsignal(signal.SIGINT)
     monkeypatch.setattr(sys, "argv", ["hybridfbsm", "inspect", str(tmp_path / "missing.csv")])
@@ -35,7 +37,7 @@ def test_the_entry_called_in_process_leaves_sigint_as_it_was(tmp_path, monkeypat
     assert signal.getsignal(signal.SIGINT) is before
 
 
-def test_the_program_ignores_sigint_during_the_interpreters_exit(tmp_path):
+def test_the_program_ignores_sigint_during_the_interpreters_exit(tmp_path, sigint_default):
     """The program's exit (pools joined) ignores Ctrl-C: an atexit probe, which runs after the pools are
     joined, sees SIG_IGN; before the exit the handler was Python's."""
     code = ("import atexit, signal, sys; from hybridfbsm import cli; "
