@@ -774,7 +774,13 @@ def _ignore_sigint_at_exit() -> None:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    threading._register_atexit(ignore)  # private, since Python 3.9; the public atexit runs too late
+    register = getattr(threading, "_register_atexit", None)  # private, since Python 3.9; atexit runs too late
+    try:
+        register(ignore)
+    except (TypeError, RuntimeError):  # gone in some future Python, or the exit has begun: atexit then
+        import atexit
+
+        atexit.register(ignore)
     _EXIT_HOOK.append(ignore)
 
 
