@@ -54,6 +54,30 @@ def test_no_tracked_file_points_outside_the_repository():
     assert not hits, "files refer to the shared folder beside the repository:\n" + "\n".join(hits)
 
 
+#: a quoted absolute POSIX path of two or more parts, as a generated file would hold one ("/home/u/x.toml")
+_ABSOLUTE = re.compile(r'"/(?:[\w.-]+/)+[\w.-]+"')
+
+
+def absolute_paths(files: list[Path]) -> list[str]:
+    """``path:line`` of every quoted absolute path in the JSON, TOML and CSV data files among ``files``."""
+    hits = []
+    for path in files:
+        if path.suffix not in (".json", ".toml", ".csv") or not path.is_file():
+            continue
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if _ABSOLUTE.search(line):
+                hits.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()[:100]}")
+    return hits
+
+
+def test_no_data_file_holds_an_absolute_path():
+    """A stored summary or job written on a developer's machine must not carry that machine's paths."""
+    hits = absolute_paths(tracked_files())
+    assert not hits, "data files hold absolute paths of the machine they were made on:\n" + "\n".join(hits)
+    assert _ABSOLUTE.search('  "job": "/home/lab/jobs/shaft_hull_job.toml",')  # the check can fail
+    assert not _ABSOLUTE.search('  "job": "sample_data/shaft_hull_job.toml",')
+
+
 def test_the_check_finds_a_planted_reference(tmp_path):
     """The scan must be able to fail: a file of a throwaway repository that refers to the folder is found."""
     repo = tmp_path / "r"
