@@ -185,6 +185,38 @@ def test_a_file_added_to_the_old_report_while_the_new_one_is_written_is_kept(tmp
     assert (tmp_path / "report.kept-2" / "figures" / "mine.png").read_text() == "x"
 
 
+def test_a_file_saved_into_the_old_report_while_the_job_computes_is_kept_not_fatal(tmp_path):
+    """Refused by the check made before computing; once the job has computed, kept aside (it failed the run)."""
+    from hybridfbsm.errors import ConfigError, KeptFilesWarning
+    from hybridfbsm.report import check_target
+
+    out = _report(tmp_path).write(tmp_path / "report", workers=1).parent
+    check_target(out)                                      # the job's first check passes; it computes
+    (out / "notes.txt").write_text("saved meanwhile")
+    with pytest.raises(ConfigError, match="'notes.txt' was not written by the report"):
+        check_target(out)                                  # a new run would be told before computing
+    with pytest.warns(KeptFilesWarning, match=r"'notes.txt' \(not written by the report\); kept in .*report.kept"):
+        _report(tmp_path).write(out, workers=1)
+    assert (tmp_path / "report.kept" / "notes.txt").read_text() == "saved meanwhile"
+    assert _siblings(tmp_path) == ["report", "report.kept"]
+
+
+def test_a_read_only_empty_folder_is_not_replaced(tmp_path, monkeypatch):
+    """It was replaced by a new writable folder; the mode is made to bind through os.access (tests may run as
+    root, for whom a 0o555 folder is writable)."""
+    from hybridfbsm.errors import ConfigError
+    from hybridfbsm.report import check_target
+
+    ro = tmp_path / "ro_out"
+    ro.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **k: not (Path(p) == ro and mode & os.W_OK)
+                        and real_access(p, mode, **k))
+    with pytest.raises(ConfigError, match="ro_out: the folder is not writable"):
+        check_target(ro)
+    assert check_target(tmp_path / "other") == tmp_path / "other"   # an empty writable one is fine
+
+
 def test_an_undeletable_old_report_file_is_kept_visibly_and_the_next_run_succeeds(tmp_path, monkeypatch):
     """The old code left it in a hidden .report.old, and the next run failed after computing ("Directory not
     empty", naming the report folder); deletion is made to fail for one file (the tests may run as root)."""

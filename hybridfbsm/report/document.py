@@ -148,7 +148,7 @@ class Report:
         an existing folder of the same name is replaced only then. ``workers``
         as in :meth:`render_figures`.
         """
-        out = check_target(out_dir)
+        out = check_target(out_dir, keep_extra=True)  # what appeared since the first check is kept by the swap
         self.render_figures(workers)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

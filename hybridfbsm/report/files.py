@@ -18,7 +18,7 @@ from ..pools import sigint_blocked
 MANIFEST = ".hybridfbsm-manifest.json"
 
 
-def check_target(out_dir, protect=(), writable: bool = False) -> Path:
+def check_target(out_dir, protect=(), writable: bool = False, keep_extra: bool = False) -> Path:
     """The report folder, checked before any work is done.
 
     A report may replace only what an earlier report wrote: the files listed,
@@ -27,7 +27,10 @@ def check_target(out_dir, protect=(), writable: bool = False) -> Path:
     the manifest (also inside ``figures/`` and ``tables/``), a listed file
     changed since, and a folder that holds one of the ``protect`` paths (the
     job's inputs) are refused. With ``writable``, the folder's parent must
-    accept a new folder (tried, then removed).
+    accept a new folder (tried, then removed). With ``keep_extra`` (the check
+    made just before writing, after the one made before computing), an
+    earlier report that holds files it did not write, or changed files, is
+    accepted: the replacement keeps those in ``NAME.kept`` (:func:`_swap`).
 
     Raises
     ------
@@ -45,18 +48,24 @@ def check_target(out_dir, protect=(), writable: bool = False) -> Path:
         if out == p or out in p.parents:
             raise ConfigError(f"{out}: the report folder would hold the input {p}; choose another (--out)")
     if out.is_dir():
-        _check_manifest(out)
+        _check_manifest(out, keep_extra)
     if writable:
         _check_writable(out)
     return out
 
 
-def _check_manifest(out: Path):
-    """Refuse a folder holding anything its report's manifest does not list (or a listed file changed)."""
+def _check_manifest(out: Path, keep_extra: bool = False):
+    """Refuse a folder holding anything its report's manifest does not list (or a listed file changed).
+
+    With ``keep_extra`` only a folder that is not a report is refused (and undeletable folders).
+    """
     from ..errors import ConfigError
 
     found = sorted(p for p in out.rglob("*") if p.name != MANIFEST or p.parent != out)
     if not found and not (out / MANIFEST).exists():
+        if not os.access(out, os.W_OK | os.X_OK):  # made read-only on purpose: not ours to replace
+            raise ConfigError(f"{out}: the folder is not writable; make it writable or choose another report "
+                              "folder (--out)")
         return  # an empty folder
     listed = _read_manifest(out)
     if listed is None:
@@ -64,7 +73,7 @@ def _check_manifest(out: Path):
                           f"{found[0].relative_to(out).as_posix()!r} and no {MANIFEST}); choose another report "
                           "folder (--out)")
     folders = {Path(r).parent.as_posix() for r in listed} | {"figures", "tables"}
-    for p in found:
+    for p in [] if keep_extra else found:
         rel = p.relative_to(out).as_posix()
         if p.is_dir() and rel in folders:
             continue

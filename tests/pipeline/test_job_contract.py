@@ -11,6 +11,7 @@ from job_stub import JobStub, two_dof_setup
 
 from hybridfbsm import ConfigError, DofMismatchError
 from hybridfbsm.dofs import Dof
+from hybridfbsm.errors import KeptFilesWarning
 from hybridfbsm.pipeline import runner
 from hybridfbsm.pipeline.job import load_job
 from hybridfbsm.pipeline.runner import run, run_job
@@ -52,10 +53,11 @@ def test_a_rerun_replaces_only_what_the_report_wrote(tmp_path):
         mine.write_text("keep me")
         with pytest.raises(ConfigError, match=f"'{sub}/mine.png' was not written by the report"):
             check_target(out)
-        with pytest.raises(ConfigError, match="mine.png"):
-            Report("t").write(out, workers=1)               # the write checks again
-        assert mine.read_text() == "keep me"
-        mine.unlink()
+        # at the write (after computing) the report is written and the file kept beside it, not lost
+        with pytest.warns(KeptFilesWarning, match=f"'{sub}/mine.png' .not written by the report.; kept in"):
+            Report("t").write(out, workers=1)
+        assert not mine.exists()
+        assert [p.read_text() for p in out.parent.glob(f"{out.name}.kept*/{sub}/mine.png")] == ["keep me"]
     (out / "summary.json").write_text('{"edited": 1}')              # a report file changed by hand
     with pytest.raises(ConfigError, match="'summary.json' was changed"):
         check_target(out)
