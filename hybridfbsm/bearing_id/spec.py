@@ -147,11 +147,12 @@ def _range(job, k: int, t: dict, name: str, d: str, nominal: float) -> tuple:
     return float(r[0]), float(r[1])
 
 
-def parse_identify(job, setup, settings: dict | None = None) -> IdentifySpec | None:
+def parse_identify(job, setup, settings: dict | None = None, tables=None) -> IdentifySpec | None:
     """The job's ``[[identify]]`` tables checked against the connected bearings; None when there are none.
 
     ``settings``: the fit settings when already parsed (a job's ``settings.identify.fit``); else they
-    are read from the tables here.
+    are read from the tables here. ``tables``: the tables when already parsed (a job's
+    ``settings.identify.tables``); else ``job.table("identify")``.
 
     Raises
     ------
@@ -160,7 +161,7 @@ def parse_identify(job, setup, settings: dict | None = None) -> IdentifySpec | N
         range, or a range that excludes the nominal stiffness without
         ``allow_outside_nominal = true``.
     """
-    tables = job.table("identify", [])
+    tables = job.table("identify", []) if tables is None else tables
     if not tables:
         return None
     settings = dict(settings) if settings is not None else _settings(job, tables)

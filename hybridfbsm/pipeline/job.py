@@ -288,7 +288,7 @@ class Job:
         (relative to the job file, like every path of the job; default ``report``)."""
         if out_dir is not None:
             return Path(out_dir).resolve()
-        return (self.base / self.table("output").get("folder", "report")).resolve()
+        return (self.base / self.settings.output.folder).resolve()
 
     def input_paths(self) -> list[Path]:
         """The job file and every input file it names (checked to exist; none is read)."""

@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-#: job tables whose stages use hull channels not named elsewhere in the job (every channel is read then)
-_ALL_CHANNELS = ("tpa", "identify")
-
 
 def _node(label) -> int | None:
     """Node number of a DOF label such as ``"hull/1005:+Z"`` or ``"101:+X"``; None when it has none."""
@@ -33,16 +30,17 @@ def used_nodes(job) -> set[int] | None:
     from hybridfbsm import importers
     from hybridfbsm.errors import HybridFBSMError
 
+    cfg = job.settings
     try:
         nodes = set()
-        for vp in job.table("hull").get("virtual_points", []):
-            nodes.update(int(n) for n in (*vp.get("sensors", []), *vp.get("impacts", [])))
-            nodes.add(int(vp["node"]))
-        nodes.update(int(c["hull_node"]) for c in job.table("connection", []) if "hull_node" in c)
-        labels = [*job.table("output").get("export", []), *job.table("prediction").get("outputs", [])]
-        labels += [x for sw in job.table("sweep", []) for x in sw.get("outputs", [])]
-        if job.spec.get("test") is not None and job.table("test").get("frf") is not None:
-            lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+        for vp in cfg.hull.virtual_points:
+            nodes.update(int(n) for n in (*vp.sensors, *vp.impacts))
+            nodes.add(vp.node)
+        nodes.update(c.hull_node for c in cfg.connection)
+        labels = [*cfg.output.export, *(cfg.prediction.outputs if cfg.prediction is not None else ())]
+        labels += [x for sw in cfg.sweep for x in sw.outputs]
+        if cfg.test is not None:
+            lo, hi = cfg.test.hull_nodes
             s = importers.summary(job.file("test", "frf"))
             labels += [x for x in (*s["outputs"], *s["inputs"]) if lo <= (_node(x) or -1) <= hi]
     except (HybridFBSMError, ValueError, TypeError, KeyError, OSError):
@@ -79,15 +77,14 @@ def read_hull(job, path):
 
     if importers.detect_format(path) != "hdf5":
         return importers.read(path)
-    band = job.table("band")
-    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
+    f_min, f_max = job.settings.band.f_min, job.settings.band.f_max
     freq, outputs, inputs = hdf5.tables(path)
     if freq[0] > f_min + 1e-9 or freq[-1] < f_max - 1e-9:  # read_inputs refuses it, naming the file's lines
         return importers.read(path)
     i0 = max(int(np.searchsorted(freq, f_min, side="right")) - 1, 0)
     i1 = min(int(np.searchsorted(freq, f_max, side="left")), len(freq) - 1)
     lines = (freq[i0], freq[max(i0, i1)])
-    if any(job.spec.get(k) is not None for k in _ALL_CHANNELS):
+    if job.settings.tpa is not None or job.settings.identify.tables:  # their stages use channels named nowhere
         return importers.read(path, band=lines)
     nodes = used_nodes(job)
     if nodes is None:

@@ -155,7 +155,8 @@ class JobResult:
         """Test input label -> its name from ``[test] input_names`` (else the label)."""
         if self.setup.input_names:
             return dict(self.setup.input_names)
-        names = self.job.table("test").get("input_names", {})
+        test = self.job.settings.test
+        names = test.input_names if test is not None else {}
         return {d.label: names.get(d.label, d.label) for d in self.setup.test_inputs}
 
     def summary(self) -> dict:
@@ -163,7 +164,8 @@ class JobResult:
         inp = self.inputs
         out = {"job": str(self.job.path), "version": self.version, "hashes": dict(inp.hashes),
                "band_hz": [float(inp.freq[0]), float(inp.freq[-1])]}
-        out.update({"job_sha256": inp.job_sha256, "shaft_speed_rpm": self.job.table("shaft").get("speed_rpm")})
+        shaft = self.job.settings.shaft
+        out.update({"job_sha256": inp.job_sha256, "shaft_speed_rpm": shaft.speed_rpm if shaft else None})
         for part in (self.peaks, self.modes, self.correlation, self.load_paths, self.power, self.reliability,
                      self.uncertainty):
             if part is not None:

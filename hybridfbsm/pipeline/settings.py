@@ -34,6 +34,10 @@ TPA_KEYS = {"operational", "targets", "indicators", "channels", "regularisation"
             "min_ratio", "coherence_file", "n_averages", "band_sigma", "cross_check"}
 #: pole-fit weightings of ``[modal] weighting``
 MODAL_WEIGHTINGS = ("rms", "coherence", "auto", "none")
+#: weightings of a virtual point's channels (``[[hull.virtual_points]] weights``)
+VP_WEIGHTS = ("none", "noise")
+#: ``[hull] frame`` when the job gives none: the hull's axes are the global ones
+HULL_FRAME = {"x": "+X", "y": "+Y"}
 
 
 def _finite(v) -> bool:
@@ -103,27 +107,30 @@ class VirtualPointSettings:
     weights: str = "none"
 
     @classmethod
-    def parse(cls, table: dict, path) -> VirtualPointSettings:
-        """One ``[[hull.virtual_points]]`` table."""
+    def parse(cls, table: dict, path, k: int = 0) -> VirtualPointSettings:
+        """The ``k``-th ``[[hull.virtual_points]]`` table (from 0); ``weights`` must be "none" or "noise"."""
+        weights = table.get("weights", cls.weights)
+        if weights not in VP_WEIGHTS:
+            raise ConfigError(f"{path}: [[hull.virtual_points]] #{k + 1} ({table['name']!r}): weights = {weights!r}: "
+                              "expected 'none' or 'noise' (weights from the channels' noise, docs/job.md)")
         return cls(table["name"], int(table["node"]), tuple(float(x) for x in table["centre"]),
-                   tuple(table["sensors"]), tuple(table["impacts"]), int(table.get("n_dof", cls.n_dof)),
-                   table.get("weights", cls.weights))
+                   tuple(table["sensors"]), tuple(table["impacts"]), int(table.get("n_dof", cls.n_dof)), weights)
 
 
 @dataclass(frozen=True)
 class HullSettings:
-    """``[hull]``: the measured hull FRF file, its units, frame and virtual points."""
+    """``[hull]``: the measured hull FRF file, its units, frame (default :data:`HULL_FRAME`) and virtual points."""
 
     file: str
     units: str | None = None
-    frame: object = None
+    frame: object = field(default_factory=lambda: FrozenTable(HULL_FRAME))
     virtual_points: tuple = ()
 
     @classmethod
     def parse(cls, table: dict, path) -> HullSettings:
         """``[hull]`` with its virtual points."""
-        return cls(table["file"], table.get("units"), _frozen(table.get("frame")),
-                   tuple(VirtualPointSettings.parse(t, path) for t in table.get("virtual_points", [])))
+        return cls(table["file"], table.get("units"), _frozen(table.get("frame", HULL_FRAME)),
+                   tuple(VirtualPointSettings.parse(t, path, k) for k, t in enumerate(table.get("virtual_points", []))))
 
 
 @dataclass(frozen=True)
@@ -151,7 +158,8 @@ class ConnectionSettings:
     @classmethod
     def parse(cls, table: dict, path) -> ConnectionSettings:
         """One ``[[connection]]`` table."""
-        return cls(table["bearing"], int(table["hull_node"]), bool(table.get("translations_only", False)))
+        return cls(table["bearing"], int(table["hull_node"]),
+                   bool(table.get("translations_only", cls.translations_only)))
 
 
 @dataclass(frozen=True)
@@ -174,8 +182,9 @@ class TestSettings:
         if not (_finite(decay) and decay >= 0):
             raise ConfigError(f"{path}: [test] window_decay = {decay!r}: expected the exponential "
                               "window's decay rate >= 0 in 1/s (ln(1 / end value) / record length)")
+        tol = float(table.get("position_tolerance", cls.position_tolerance))
         return cls(table["frf"], table.get("modal"), tuple(table.get("hull_nodes", cls.hull_nodes)),
-                   _frozen(table.get("input_names", {})), float(table.get("position_tolerance", 0.01)), decay)
+                   _frozen(table.get("input_names", {})), tol, decay)
 
 
 @dataclass(frozen=True)
@@ -225,7 +234,10 @@ class ReliabilitySettings:
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """One ``[[sweep]]``: a bearing's directions varied together over log-spaced stiffnesses (N/m)."""
+    """One ``[[sweep]]``: a bearing's directions varied together over log-spaced stiffnesses (N/m).
+
+    ``name`` None: the bearing's name; ``input``: a name of ``[test] input_names``.
+    """
 
     bearing: str
     directions: tuple
@@ -233,14 +245,14 @@ class SweepSettings:
     name: str | None = None
     n: int = 13
     also: tuple = ()
-    input: str | None = None
+    input: str = "longitudinal"
     outputs: tuple = ()
 
     @classmethod
     def parse(cls, table: dict, path) -> SweepSettings:
         """One ``[[sweep]]`` table (values checked by :func:`~hybridfbsm.pipeline.job.check_job`)."""
         return cls(table["bearing"], tuple(table["directions"]), tuple(table["range"]), table.get("name"),
-                   int(table.get("n", cls.n)), tuple(table.get("also", ())), table.get("input"),
+                   int(table.get("n", cls.n)), tuple(table.get("also", ())), table.get("input", cls.input),
                    tuple(table.get("outputs", ())))
 
 
@@ -459,7 +471,7 @@ class CampbellSettings:
     @classmethod
     def parse(cls, table: dict, path, modal: dict | None = None) -> CampbellSettings:
         """``[operation] diagram`` (``modal``: the job's ``[modal]`` table)."""
-        return cls(table.get("diagram", True) is not False, (modal or {}).get("max_order"))
+        return cls(table.get("diagram", cls.diagram) is not False, (modal or {}).get("max_order"))
 
 
 # ----------------------------------------------------------------------------- all of them
@@ -487,6 +499,17 @@ class Settings:
     operation: object = None       # hybridfbsm.operation.OperationSettings (the speeds) or None
     excitation: tuple = ()          # hybridfbsm.excitation.Excitation, one per [[excitation]]
     response: object = None         # stages.operate.ResponseSettings: [operation] outputs, level, ...
+    title: str = "hybridfbsm validation report"  # the job's title (the report's heading)
+
+    @property
+    def hull_nodes(self) -> tuple:
+        """``[test] hull_nodes``, the node range of the test's hull channels (the default without ``[test]``)."""
+        return (self.test or TestSettings).hull_nodes
+
+    @property
+    def position_tolerance(self) -> float:
+        """``[test] position_tolerance`` in m (the default without ``[test]``)."""
+        return (self.test or TestSettings).position_tolerance
 
     @property
     def operating(self):
@@ -529,7 +552,8 @@ def parse_settings(path: Path, spec: dict) -> Settings:
         campbell=CampbellSettings.parse(table("operation"), path, table("modal")),
         operation=operating.operation if operating else None,
         excitation=operating.excitations if operating else (),
-        response=operating.response if operating else None)
+        response=operating.response if operating else None,
+        title=spec.get("title", Settings.title))
 
 
 __all__ = ["Settings", "parse_settings", "OutputSettings", "BandSettings", "VirtualPointSettings", "HullSettings",

@@ -32,7 +32,7 @@ from .sections.uncertainty import _uncertainty_section
 
 def build_report(res: JobResult) -> Report:
     """The report of a job run from its stage results (see :func:`hybridfbsm.report.render`)."""
-    rep = Report(res.job.spec.get("title", "hybridfbsm validation report"))
+    rep = Report(res.job.settings.title)
     _inputs_section(rep, res)
     _vp_section(rep, res)
     _substructure_section(rep, res)

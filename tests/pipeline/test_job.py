@@ -109,7 +109,7 @@ def test_sweep_keeps_the_bearing_loss_factor():
     tb = inp.bearings["thrust_bearing"]
     inp.bearings["thrust_bearing"] = replace(tb, stiffness=tb.stiffness.real * (1 + 0.02j))
     st = setup(inp)
-    job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
+    job.settings = replace(job.settings, sweep=(replace(job.settings.sweep[0], range=(1.2e8, 1.2e8), n=1, also=()),))
     sw = sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
     swept = sw.result.frfs[0]
     direct = st.assembly.couple(swept.outputs, [st.test_inputs[0]], diagnostics=False).frf
@@ -259,7 +259,7 @@ def test_sweep_condition_at_the_nominal_value_equals_the_plain_coupling():
 
     job = load_job(JOB)
     st = setup(read_inputs(job))
-    job.spec["sweep"] = [dict(job.spec["sweep"][0], range=[1.2e8, 1.2e8], n=1, also=[])]
+    job.settings = replace(job.settings, sweep=(replace(job.settings.sweep[0], range=(1.2e8, 1.2e8), n=1, also=()),))
     sw = sweep_study(st, job, 0, {"longitudinal": st.test_inputs[0]})
     cond, msgs = sw.condition[1.2e8]
     plain = st.assembly.couple([st.test_inputs[0]], [st.test_inputs[0]]).cond

@@ -3,6 +3,7 @@ the report folder keeps what the report did not write; prediction-only jobs; lay
 sweep tracking independent of the sampling."""
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -232,13 +233,14 @@ def sample_setup():
 def test_the_thrust_sweep_gives_the_same_tracks_at_9_13_and_25_values(sample_setup):
     job, st = sample_setup
     by = {"longitudinal": st.test_inputs[0]}
-    got = {}
+    got, parsed = {}, job.settings
     for n in (9, 13, 25):
-        job.spec["sweep"][0]["n"] = n
+        job.settings = replace(parsed, sweep=(replace(parsed.sweep[0], n=n), *parsed.sweep[1:]))
         sw = sweep_study(st, job, 0, by)
         got[n] = _ends(sw)
         assert len(sw.peaks) == len(sw.values) and all(len(p) for p in sw.peaks)   # per-value peaks kept
-    job.spec["sweep"][0]["n"] = 13
+        assert n <= len(sw.values) <= n + len(parsed.sweep[0].also)               # the settings' n was used
+    job.settings = parsed
     assert len(got[9]) == len(got[13]) == len(got[25]) == 4
     for n in (13, 25):
         np.testing.assert_allclose(got[n], got[9], rtol=0.05)

@@ -6,9 +6,15 @@ shaft configuration, operational spectra) is replaced by one that fails the
 test: the settings error must come first, naming the job file, the table
 and the key. The defaults written in docs/job.md are compared with the
 dataclasses' (the one place they are defined).
+
+The stages read those dataclasses only: no stage module reads the raw
+tables (``job.table``, ``job.spec``; an ``ast`` scan), and a job whose
+``Job.settings`` is replaced after ``load_job`` (its TOML unchanged) runs
+with the replaced values.
 """
 from __future__ import annotations
 
+import ast
 import copy
 import dataclasses
 import re
@@ -93,6 +99,7 @@ CASES = {
     "excitation": (_set(BASE, _put("excitation", "orders", [-1.0], 0)), "[[excitation]]"),
     "response": (_set(SPEED, _put("operation", "level", "loud")), "[operation]: level"),
     "campbell": (_set(SPEED, _put("operation", "diagram", "yes")), "[operation]: 'diagram'"),
+    "title": (_set(BASE, lambda s: s.update(title=5)), "title = 5"),
 }
 
 
@@ -243,3 +250,125 @@ def test_the_defaults_in_docs_job_md_are_the_dataclasses_defaults():
             ("sweep", "n"), ("uncertainty", "coherence_weighting"), ("uncertainty", "seed"),
             ("uncertainty", "workers"), ("uncertainty", "n_samples"), ("reliability", "nsr_max")} <= set(checked), \
         sorted(checked)
+
+
+# ----------------------------------------------------------------------------- the stages read Job.settings
+PKG = ROOT / "hybridfbsm"
+#: modules that use a job's values: they read ``job.settings`` (the defaults of settings.py), not the raw TOML
+READERS = [*sorted((PKG / "pipeline" / "stages").glob("*.py")), PKG / "pipeline" / "job_hull.py",
+           PKG / "pipeline" / "result.py", *sorted((PKG / "report").rglob("*.py"))]
+#: (module, function) that may read a job's raw tables (``job.spec``, ``job.table``), and why
+RAW_ALLOWED = {
+    ("pipeline/stages/operate.py", "parse_settings"):
+        "the parser of [operation] and [[excitation]]: pipeline.settings.parse_settings calls it at read",
+    ("pipeline/stages/modal.py", "modal_settings"):
+        "documented to take an object with only table() and path (a job without settings): parses [modal] then",
+}
+
+
+def _raw_reads(path: Path) -> list:
+    """(function, line, text) of every ``<...>job.spec`` / ``<...>job.table`` in a module (``ast``)."""
+    out = []
+
+    def visit(node, func):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.Attribute) and child.attr in ("spec", "table") and \
+                    ast.unparse(child.value).rpartition(".")[2] == "job":
+                out.append((func, child.lineno, ast.unparse(child)))
+            visit(child, child.name if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)) else func)
+
+    visit(ast.parse(path.read_text()), "<module>")
+    return out
+
+
+def test_no_stage_reads_the_raw_job_tables():
+    """Every value a stage takes from the job comes from ``Job.settings`` (its default written once, in
+    settings.py); a ``job.table(...)`` or ``job.spec`` read would use the TOML and its own default."""
+    bad, allowed_seen = [], set()
+    for path in READERS:
+        rel = path.relative_to(PKG).as_posix()
+        for func, line, text in _raw_reads(path):
+            if (rel, func) in RAW_ALLOWED:
+                allowed_seen.add((rel, func))
+            else:
+                bad.append(f"{rel}:{line} in {func}(): {text}")
+    assert not bad, "read job.settings instead:\n" + "\n".join(bad)
+    assert allowed_seen == set(RAW_ALLOWED), sorted(set(RAW_ALLOWED) - allowed_seen)  # no stale entry
+
+
+def test_the_raw_read_finder_finds_the_forms_it_looks_for(tmp_path):
+    """The finder above against a module holding each form (and forms it must leave alone)."""
+    path = tmp_path / "m.py"
+    path.write_text("def f(job, res, rep, model):\n"
+                    "    a = job.table('band')\n    b = res.job.spec.get('x')\n    c = res.inputs.job.table\n"
+                    "    rep.table('t', None)\n    model.table(['1:+X'])\n    job.settings.band\n")
+    assert [(f, n) for f, n, _ in _raw_reads(path)] == [("f", 2), ("f", 3), ("f", 4)]
+
+
+@pytest.fixture(scope="module")
+def sample_inputs():
+    """The sample job and its inputs (read once)."""
+    from hybridfbsm.pipeline.stages.inputs import read_inputs
+
+    job = load_job(SAMPLE / BASE)
+    return job, read_inputs(job)
+
+
+def _replaced(job, **tables):
+    """``job`` with ``Job.settings`` replaced by one whose ``tables`` are changed (its TOML spec unchanged)."""
+    new = copy.copy(job)
+    new.settings = dataclasses.replace(job.settings, **tables)
+    assert new.spec == job.spec
+    return new
+
+
+def _setup_of(inp, job):
+    from hybridfbsm.pipeline.stages.setup import setup
+
+    return setup(dataclasses.replace(inp, job=job))
+
+
+def test_setup_takes_the_virtual_point_weights_from_job_settings(sample_inputs):
+    from hybridfbsm.reliability import noise_weights
+
+    job, inp = sample_inputs
+    hull = job.settings.hull
+    noisy = _replaced(job, hull=dataclasses.replace(hull, virtual_points=tuple(
+        dataclasses.replace(vp, weights="noise") for vp in hull.virtual_points)))
+    got = _setup_of(inp, noisy).points
+    want = [noise_weights(inp.hull_frf, p) for p in inp.points]
+    assert all(p.sensor_weights is None for p in _setup_of(inp, job).points)  # the sample's: weights = "none"
+    assert any(w.sensor_weights is not None for w in want)
+    for g, w in zip(got, want, strict=True):
+        assert g.sensor_weights == w.sensor_weights and g.impact_weights == w.impact_weights
+
+
+def test_setup_takes_connections_and_input_names_from_job_settings(sample_inputs):
+    from hybridfbsm.errors import DofMismatchError
+
+    job, inp = sample_inputs
+    c0, *others = job.settings.connection
+    names = S.FrozenTable({"1:+X": "axial", "1:+Y": "transverse"})
+    renamed = _replaced(job, test=dataclasses.replace(job.settings.test, input_names=names))
+    assert _setup_of(inp, job).input_names == {"1:+X": "longitudinal", "1:+Y": "lateral"}
+    assert _setup_of(inp, renamed).input_names == dict(names)
+    moved = _replaced(job, connection=(dataclasses.replace(c0, hull_node=92), *others))
+    assert [d.node for d in _setup_of(inp, job).connectors[0].dofs_a] == [c0.hull_node] * 2
+    assert [d.node for d in _setup_of(inp, moved).connectors[0].dofs_a] == [92, 92]
+    with pytest.raises(DofMismatchError, match=r"\[\[connection\]\] #1 \('stern_bearing'\): hull_node = 4242 "):
+        _setup_of(inp, _replaced(job, connection=(dataclasses.replace(c0, hull_node=4242), *others)))
+
+
+def test_the_hull_read_and_the_test_channels_follow_job_settings(sample_inputs):
+    from hybridfbsm.dofs import Dof
+    from hybridfbsm.pipeline.job_hull import used_nodes
+    from hybridfbsm.pipeline.stages.inputs import _group_of
+
+    job, _ = sample_inputs
+    c0 = job.settings.connection[0]
+    moved = _replaced(job, connection=(dataclasses.replace(c0, hull_node=4242), *job.settings.connection[1:]),
+                      test=dataclasses.replace(job.settings.test, hull_nodes=(5000, 6000)))
+    assert 4242 not in used_nodes(job) and 4242 in used_nodes(moved)
+    assert _group_of(job, Dof.parse("1005:+Z")) == "hull" and _group_of(moved, Dof.parse("1005:+Z")) == "shaft"
+    other = _replaced(job, output=dataclasses.replace(job.settings.output, folder="elsewhere"))
+    assert job.report_folder().name == "report" and other.report_folder() == job.base.resolve() / "elsewhere"

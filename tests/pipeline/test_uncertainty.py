@@ -192,16 +192,9 @@ def test_missing_or_bad_coherence_names_the_file(sample_res, monkeypatch):
                                          ("n_averages = 0", "n_averages"),
                                          ("noise = { relative = 0.01 }\ncoherence_weighting = true\nn_averages = 5",
                                           "not both")])
-def test_bad_uncertainty_tables_are_refused(table, text):
-    job = SimpleNamespace(path=Path("j.toml"), table=lambda k: _parse(table) if k == "uncertainty" else {})
-    with pytest.raises(ConfigError, match=text):
-        stage_uncertainty.settings(job)
-
-
-def _parse(text):
-    import tomllib
-
-    return tomllib.loads(text)
+def test_bad_uncertainty_tables_are_refused(table, text, tmp_path):
+    with pytest.raises(ConfigError, match=text):  # when the job is read (Job.settings), before any stage
+        load_job(_job_with(tmp_path, "[uncertainty]\n" + table))
 
 
 def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):

@@ -76,15 +76,8 @@ def _points(inp: Inputs) -> list:
     """The job's virtual points, with noise weights where ``weights = "noise"``."""
     from ...reliability import noise_weights
 
-    how = {vp["name"]: vp.get("weights", "none") for vp in inp.job.table("hull").get("virtual_points", [])}
-    out = []
-    for vp in inp.points:
-        w = how.get(vp.name, "none")
-        if w not in ("none", "noise"):
-            raise ConfigError(f"{inp.job.path}: virtual point {vp.name!r}: weights = {w!r}; expected 'none' or "
-                              "'noise'")
-        out.append(noise_weights(inp.hull_frf, vp) if w == "noise" else vp)
-    return out
+    how = {vp.name: vp.weights for vp in inp.job.settings.hull.virtual_points}  # checked when the job was read
+    return [noise_weights(inp.hull_frf, vp) if how.get(vp.name) == "noise" else vp for vp in inp.points]
 
 
 def _row_stiffness(con: Connector) -> np.ndarray:

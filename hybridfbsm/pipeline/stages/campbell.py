@@ -157,8 +157,8 @@ def _connectors(res, speed_rpm: float):
         return st.connectors
     specs = {b.name: b for b in shaftline.connectors(inp.shaft_cfg, speed_rpm=speed_rpm)}
     n_dof = {p.node: p.n_dof for p in inp.points}
-    return [_bearing_connector(specs[c["bearing"]], int(c["hull_node"]), inp.freq, bool(c.get("translations_only")),
-                               n_dof.get(int(c["hull_node"])))[0] for c in res.job.table("connection")]
+    return [_bearing_connector(specs[c.bearing], c.hull_node, inp.freq, c.translations_only, n_dof.get(c.hull_node))[0]
+            for c in res.job.settings.connection]
 
 
 def hub_receptance(res, family: ShaftAtSpeed, speed_rpm: float):

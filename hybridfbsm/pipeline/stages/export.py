@@ -43,7 +43,7 @@ def prediction_export(res) -> Export:
     st, inp = res.setup, res.inputs
     kind = res.job.settings.output.kind
     extra = []
-    for x in res.job.table("output").get("export", []):
+    for x in res.job.settings.output.export:
         try:
             extra.append(Dof.parse(x))
         except Exception as exc:

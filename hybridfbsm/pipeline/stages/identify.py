@@ -14,7 +14,8 @@ from ...errors import ConfigError
 
 def identify(res) -> IdentifyResult | None:
     """The job stage: estimate the ``[[identify]]`` directions from the test (None when the job has none)."""
-    spec = parse_identify(res.job, res.setup, res.job.settings.identify.fit)
+    ident = res.job.settings.identify
+    spec = parse_identify(res.job, res.setup, ident.fit, ident.tables)
     if spec is None:
         return None
     st = res.setup
@@ -66,7 +67,7 @@ def identify_job(path) -> IdentifyResult:
     from .setup import setup
 
     job = load_job(path)
-    if not job.table("identify", []):
+    if not job.settings.identify.tables:
         raise ConfigError(f"{job.path}: the job has no [[identify]] table (see docs/bearing_id.md)")
     res = JobResult(job)
     res.inputs = read_inputs(job)

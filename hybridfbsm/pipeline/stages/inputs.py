@@ -60,12 +60,12 @@ def read_inputs(job) -> Inputs:
     from ..job_hull import read_hull
 
     files = {}
-    hull_t = job.table("hull")
+    hull_t = job.settings.hull
     with _Key(job, "[hull] file"):
         hull_path = job.file("hull", "file")
         files["hull"] = hull_path
         hull = read_hull(job, hull_path)  # HDF5: only the band's lines and the channels the job uses
-    units = hull_t.get("units")
+    units = hull_t.units
     if hull.units == "unknown":
         if units is None:
             raise ConfigError(f"{job.path}: [hull] file {hull_path}: the file gives no units; declare them in "
@@ -75,20 +75,19 @@ def read_inputs(job) -> Inputs:
     elif units is not None:
         raise ConfigError(f"{job.path}: [hull] units = {units!r}, but {hull_path.name} gives its own units "
                           "(converted on import); remove the key")
-    band = job.table("band")
-    f_min, f_max = float(band.get("f_min", 0.0)), float(band.get("f_max", np.inf))
+    f_min, f_max = job.settings.band.f_min, job.settings.band.f_max
     if f_min <= 0:
         raise ConfigError(f"{job.path}: [band] f_min must be > 0 Hz (the coupling works in receptance)")
     with _Key(job, "[hull] file"):
         hull = _in_band(hull, hull_path, f_min, f_max)
     with _Key(job, "[hull] frame"):
-        frame = Frame.from_dict(hull_t.get("frame", {"x": "+X", "y": "+Y"}))
+        frame = Frame.from_dict(hull_t.frame)
     points = []
-    for k, vp in enumerate(hull_t.get("virtual_points", [])):  # keys and values checked by check_job
-        with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp['name']!r})"):
-            _check_centre(vp["centre"], hull, [*vp["sensors"], *vp["impacts"]])
-            points.append(VirtualPoint.from_nodes(vp["name"], int(vp["node"]), vp["centre"], hull, vp["sensors"],
-                                                  vp["impacts"], n_dof=int(vp.get("n_dof", 6))))
+    for k, vp in enumerate(hull_t.virtual_points):  # keys and values checked when the job was read
+        with _Key(job, f"[[hull.virtual_points]] #{k + 1} ({vp.name!r})"):
+            _check_centre(vp.centre, hull, [*vp.sensors, *vp.impacts])
+            points.append(VirtualPoint.from_nodes(vp.name, vp.node, vp.centre, hull, vp.sensors, vp.impacts,
+                                                  n_dof=vp.n_dof))
     with _Key(job, "[shaft] config"):
         shaft_path = job.file("shaft", "config")
         files["shaft"] = shaft_path
@@ -104,7 +103,7 @@ def read_inputs(job) -> Inputs:
                 shaftline.connectors(cfg, speed_rpm=s)
     _check_connections(job, bearings, shaft_path)
     test_frf = test_modal = None
-    if job.spec.get("test") is not None:
+    if job.settings.test is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
     unc = job.settings.uncertainty
     if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
@@ -200,8 +199,8 @@ def _check_centre(centre, hull: FRF, nodes: list):
 def _check_connections(job, bearings: dict, shaft_path: Path):
     """Every [[connection]] names a bearing of the shaft, once."""
     seen = set()
-    for k, con in enumerate(job.table("connection", [])):
-        name = con.get("bearing")
+    for k, con in enumerate(job.settings.connection):
+        name = con.bearing
         if name not in bearings:
             raise ConfigError(f"{job.path}: [[connection]] #{k + 1}: bearing {name!r} is not in "
                               f"{shaft_path.name}; it has {sorted(bearings)}")
@@ -212,7 +211,7 @@ def _check_connections(job, bearings: dict, shaft_path: Path):
 
 def unconnected_bearings(job, bearings) -> list[str]:
     """Bearings of the shaft configuration that no [[connection]] joins to the hull (left free)."""
-    joined = {c.get("bearing") for c in job.table("connection", [])}
+    joined = {c.bearing for c in job.settings.connection}
     return [b for b in bearings if b not in joined]
 
 
@@ -252,7 +251,7 @@ def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = 
     DofMismatchError
         Names the channel, both positions and the model node at the file's position.
     """
-    tol = float(job.table("test").get("position_tolerance", 0.01)) if tol is None else tol
+    tol = job.settings.position_tolerance if tol is None else tol
     for dofs in (frf.outputs, frf.inputs):
         xyz = np.asarray(dofs.coords, float)
         if xyz.size == 0 or not np.isfinite(xyz).any() or not np.any(xyz):
@@ -273,7 +272,7 @@ def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = 
 
 def _group_of(job, dof: Dof) -> str:
     """"hull" for a node in the job's ``[test] hull_nodes`` range, else "shaft"."""
-    lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+    lo, hi = job.settings.hull_nodes
     return "hull" if lo <= dof.node <= hi else "shaft"
 
 

@@ -136,7 +136,7 @@ class JobShaft:
 
         self._connector = _bearing_connector
         self.inputs = inputs
-        self.specs = [dict(c) for c in inputs.job.table("connection")]
+        self.specs = list(inputs.job.settings.connection)
         self.n_dof = {p.node: p.n_dof for p in inputs.points}
         self.static = list(setup.connectors)
         self.dependent = speed_dependent(inputs)
@@ -161,9 +161,8 @@ class JobShaft:
         model, bearings = shaft_at_speed(self.inputs, rpm, self.family)
         cons = []
         for spec in self.specs:
-            hull_node = int(spec["hull_node"])
-            con, _, _ = self._connector(bearings[spec["bearing"]], hull_node, freq,
-                                        bool(spec.get("translations_only")), self.n_dof.get(hull_node))
+            con, _, _ = self._connector(bearings[spec.bearing], spec.hull_node, freq, spec.translations_only,
+                                        self.n_dof.get(spec.hull_node))
             cons.append(con)
         if self.fixed_connectors and all(c.freq is None for c in cons):
             self._cons = cons

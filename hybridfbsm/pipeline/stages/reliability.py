@@ -47,9 +47,9 @@ def reliability(res: JobResult):
                               f"{seat!r}: noise-to-signal {v:.3g} (median over {band}) > {threshold:g}; weight the "
                               "virtual point (weights = 'noise'), add sensors, or couple translations only",
                               UnreliableDofWarning, stacklevel=2)
-    for spec in res.job.table("connection"):
-        if spec.get("translations_only"):
-            out.notes.append(neglected_by_translations_only(inp.bearings[spec["bearing"]], inp.freq))
+    for spec in res.job.settings.connection:
+        if spec.translations_only:
+            out.notes.append(neglected_by_translations_only(inp.bearings[spec.bearing], inp.freq))
     return out
 
 

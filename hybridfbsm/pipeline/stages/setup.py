@@ -38,19 +38,20 @@ def setup(inp: Inputs) -> Setup:
     ``[test]``), those of ``[prediction]``.
     """
     job = inp.job
+    cfg = job.settings
     with _Key(job, "[[hull.virtual_points]]"):
         points = _points(inp)
         vp = apply_virtual_points(inp.hull_frf, points, keep_others=True)
     n_dof = {p.node: p.n_dof for p in points}
     cons, iface_shaft, rows = [], [], {}
-    for k, spec in enumerate(job.table("connection")):
-        b = inp.bearings[spec["bearing"]]
-        hull_node = int(spec["hull_node"])
+    for k, spec in enumerate(cfg.connection):
+        b = inp.bearings[spec.bearing]
+        hull_node = spec.hull_node
         if not any(d.node == hull_node for d in vp.frf.outputs):
-            raise DofMismatchError(f"{job.path}: [[connection]] #{k + 1} ({spec['bearing']!r}): hull_node = "
+            raise DofMismatchError(f"{job.path}: [[connection]] #{k + 1} ({spec.bearing!r}): hull_node = "
                                    f"{hull_node} is neither a virtual point nor a measured node of the hull")
-        with _Key(job, f"[[connection]] #{k + 1} ({spec['bearing']!r})"):
-            con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq, bool(spec.get("translations_only")),
+        with _Key(job, f"[[connection]] #{k + 1} ({spec.bearing!r})"):
+            con, dirs, shaft_dofs = _bearing_connector(b, hull_node, inp.freq, spec.translations_only,
                                                        n_dof.get(hull_node))
         cons.append(con)
         rows[con.name] = dirs
@@ -58,10 +59,10 @@ def setup(inp: Inputs) -> Setup:
     t_out, t_in = _test_dofs(inp) if inp.test_frf is not None else _prediction_dofs(inp, iface_shaft)
     model = inp.shaft_model
     wanted = [Dof.parse(x) if isinstance(x, str) else x for x in iface_shaft] + t_out + t_in
-    wanted += [_shaft_dof(job, model, x, "[shaft] extra_dofs") for x in job.table("shaft").get("extra_dofs", [])]
-    wanted += [_shaft_dof(job, model, x, "[output] export", "shaft") for x in job.table("output").get("export", [])]
-    sweep_outputs = {k: [_shaft_dof(job, model, x, f"[[sweep]] #{k + 1} outputs") for x in sw.get("outputs", [])]
-                     for k, sw in enumerate(job.table("sweep", []))}
+    wanted += [_shaft_dof(job, model, x, "[shaft] extra_dofs") for x in cfg.shaft.extra_dofs]
+    wanted += [_shaft_dof(job, model, x, "[output] export", "shaft") for x in cfg.output.export]
+    sweep_outputs = {k: [_shaft_dof(job, model, x, f"[[sweep]] #{k + 1} outputs") for x in sw.outputs]
+                     for k, sw in enumerate(cfg.sweep)}
     wanted += [d for dofs in sweep_outputs.values() for d in dofs]
     shaft_dofs = DofTable(list(dict.fromkeys(d for d in wanted if d.group == "shaft")))
     labels = [d.label for d in shaft_dofs]
@@ -82,9 +83,9 @@ def setup(inp: Inputs) -> Setup:
 
 def _input_names(job, model, t_in: list) -> dict:
     """Input label -> name, from ``[test] input_names`` (or ``[prediction]``; keys may be layout names)."""
-    table = "test" if job.spec.get("test") is not None else "prediction"
+    table = "test" if job.settings.test is not None else "prediction"
     given = {_shaft_dof(job, model, k, f"[{table}] input_names", "shaft").label: v
-             for k, v in job.table(table).get("input_names", {}).items()}
+             for k, v in getattr(job.settings, table).input_names.items()}
     return {d.label: given.get(d.label, d.label) for d in t_in}
 
 
@@ -107,7 +108,7 @@ def _test_dofs(inp: Inputs) -> tuple[list[Dof], list[Dof]]:
     if any(d.group != "shaft" for d in t_in):
         raise ConfigError(f"{inp.files['test']}: test inputs must be on the shaft (got {[str(d) for d in t_in]})")
     labels = [d.label for d in t_in]
-    for key in job.table("test").get("input_names", {}):
+    for key in job.settings.test.input_names:
         label = _shaft_dof(job, inp.shaft_model, key, "[test] input_names", "shaft").label
         if label not in labels:
             raise ConfigError(f"{job.path}: [test] input_names: {key!r} is not an input of the test file "
@@ -121,11 +122,11 @@ def _prediction_dofs(inp: Inputs, iface_shaft: list) -> tuple[list[Dof], list[Do
     Outputs default to the inputs and the shaft side of every bearing.
     """
     job, model = inp.job, inp.shaft_model
-    pt = job.table("prediction")
-    t_in = [_shaft_dof(job, model, x, "[prediction] inputs", "shaft") for x in pt.get("inputs", [])]
+    pt = job.settings.prediction
+    t_in = [_shaft_dof(job, model, x, "[prediction] inputs", "shaft") for x in (pt.inputs if pt else ())]
     if not t_in:
         raise ConfigError(f"{job.path}: a job without [test] needs [prediction] inputs = [shaft DOF labels]")
-    given = pt.get("outputs")
+    given = pt.outputs
     if given:
         t_out = [_shaft_dof(job, model, x, "[prediction] outputs") for x in given]
     else:

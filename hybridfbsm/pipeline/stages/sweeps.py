@@ -145,22 +145,22 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     """The ``k``-th [[sweep]] of the job: coupled FRFs per value, peaks and peak tracks."""
     from ...peaks import pick_peaks, track_peaks
 
-    sw = job.table("sweep", [])[k]
+    sw = job.settings.sweep[k]
     where = f"{job.path}: [[sweep]] #{k + 1}"
-    con = next((c for c in st.connectors if c.name == sw.get("bearing")), None)
+    con = next((c for c in st.connectors if c.name == sw.bearing), None)
     if con is None:
-        raise ConfigError(f"{where}: bearing {sw.get('bearing')!r} is not connected")
-    dirs = [d.upper() for d in sw.get("directions", [])]
+        raise ConfigError(f"{where}: bearing {sw.bearing!r} is not connected")
+    dirs = [d.upper() for d in sw.directions]
     rows = [st.interface_rows[con.name].index(d) for d in dirs if d in st.interface_rows[con.name]]
     if len(rows) != len(dirs) or not rows:
         raise ConfigError(f"{where}: directions {dirs} not all among the bearing's {st.interface_rows[con.name]}")
-    lo, hi = sw["range"]
-    values = np.unique(np.concatenate([np.geomspace(lo, hi, int(sw.get("n", 13))), sw.get("also", [])]))
-    inp_name = sw.get("input", "longitudinal")
+    lo, hi = sw.range
+    values = np.unique(np.concatenate([np.geomspace(lo, hi, sw.n), sw.also]))
+    inp_name = sw.input
     if inp_name not in inputs_by_name:
         raise ConfigError(f"{where}: input {inp_name!r} is not one of {sorted(inputs_by_name)}")
     inp = inputs_by_name[inp_name]
-    outputs = getattr(st, "sweep_outputs", {}).get(k) or [Dof.parse(x) for x in sw.get("outputs", [])] or [inp]
+    outputs = getattr(st, "sweep_outputs", {}).get(k) or [Dof.parse(x) for x in sw.outputs] or [inp]
     # a swept stiffness replaces the row's complex stiffness: keep each row's loss factor
     base = _row_stiffness(con)[rows]
     eta = base.imag / np.where(base.real != 0, base.real, 1.0)
@@ -171,14 +171,14 @@ def sweep_study(st: Setup, job, k: int, inputs_by_name: dict) -> SweepStudy:
     prominence = job.settings.peaks.prominence
     peaks = [pick_peaks(f, method="sum", refine="halfpower", prominence=prominence).frequency_hz for f in res.frfs]
     cond = {float(values[j]): (float(np.nanmax(res.condition[j])), list(res.condition_warnings[j])) for j in ends}
-    return SweepStudy(sw.get("name", con.name), con.name, dirs, inp_name, values, peaks,
+    return SweepStudy(con.name if sw.name is None else sw.name, con.name, dirs, inp_name, values, peaks,
                       [SweepTrack(t) for t in track_peaks(peaks, values=values)], res, cond)
 
 
 def sweeps(res: JobResult) -> list[SweepStudy]:
     """Every [[sweep]] of the job."""
     by_name = {res.input_names[d.label]: d for d in res.setup.test_inputs}
-    return [sweep_study(res.setup, res.job, k, by_name) for k in range(len(res.job.table("sweep", [])))]
+    return [sweep_study(res.setup, res.job, k, by_name) for k in range(len(res.job.settings.sweep))]
 
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import ConfigError, DofMismatchError, PoorlyPosedWarning
 from hybridfbsm.importers import operational as opio
-from hybridfbsm.pipeline.settings import TPA_KEYS, TpaSettings
+from hybridfbsm.pipeline.settings import TPA_KEYS
 from hybridfbsm.tpa import Contributions, Inversion, band_rms, contributions, fit_sources, invert
 
 KEYS = TPA_KEYS
@@ -214,11 +214,10 @@ def plot_contributions(panel: dict, ax=None):
 # ----------------------------------------------------------------------------- settings
 def settings(job) -> dict:
     """The ``[tpa]`` table checked (``job.settings.tpa`` as a dict, parsed when the job was read); a
-    ConfigError names the key."""
-    parsed = getattr(job, "settings", None)
-    if parsed is not None and parsed.tpa is not None:
-        return parsed.tpa.as_dict()
-    return TpaSettings.parse(job.table("tpa"), job.path, job.table("uncertainty")).as_dict()
+    ConfigError when the job has none."""
+    if job.settings.tpa is None:
+        raise ConfigError(f"{job.path}: the job has no [tpa] table (see docs/tpa.md)")
+    return job.settings.tpa.as_dict()
 
 
 # ----------------------------------------------------------------------------- the stage
@@ -381,7 +380,7 @@ def tpa_job(path) -> TPAResult:
     from hybridfbsm.pipeline.stages.setup import setup
 
     job = load_job(path)
-    if not job.spec.get("tpa"):
+    if job.settings.tpa is None:
         raise ConfigError(f"{job.path}: the job has no [tpa] table (see docs/tpa.md)")
     res = JobResult(job)                               # its values were checked when the job was read
     res.inputs = read_inputs(job)

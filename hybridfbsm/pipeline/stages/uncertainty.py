@@ -17,7 +17,7 @@ import numpy as np
 
 from ... import uncertainty as unc
 from ...errors import ConfigError, DofMismatchError, FormatError, GridError
-from ..settings import N_FIRST_ORDER, UNCERTAINTY_METHODS, UncertaintySettings
+from ..settings import N_FIRST_ORDER, UNCERTAINTY_METHODS
 
 METHODS = UNCERTAINTY_METHODS
 LEVEL = 0.95
@@ -167,8 +167,7 @@ def _finite(v) -> bool:
 def settings(job) -> dict | None:
     """The ``[uncertainty]`` table checked and with defaults (``job.settings.uncertainty`` as a dict, parsed
     when the job was read); None when it is absent or not enabled."""
-    parsed = getattr(job, "settings", None)
-    cfg = parsed.uncertainty if parsed is not None else UncertaintySettings.parse(job.table("uncertainty"), job.path)
+    cfg = job.settings.uncertainty
     return None if cfg is None else cfg.as_dict()
 
 

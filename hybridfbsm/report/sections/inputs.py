@@ -17,7 +17,7 @@ def _inputs_section(rep: Report, res: JobResult):
     rep.heading("What went in")
     rows = [{"role": "job", "file": str(res.job.path), "sha256": inp.job_sha256[:16] + "..."}]
     rows += [{"role": k, "file": str(p), "sha256": inp.hashes[k][:16] + "..."} for k, p in inp.files.items()]
-    speed = res.job.table("shaft").get("speed_rpm")
+    speed = res.job.settings.shaft.speed_rpm
     rows.append({"role": "shaft speed", "file": "not given ([shaft] speed_rpm)" if speed is None else
                  f"{speed:g} rpm ([shaft] speed_rpm)", "sha256": ""})
     rep.table("inputs", pd.DataFrame(rows), "Input files and their SHA-256 hashes (in full in summary.json); the "
