@@ -247,8 +247,9 @@ def test_the_defaults_in_docs_job_md_are_the_dataclasses_defaults():
     assert {("output", "folder"), ("output", "kind"), ("hull.virtual_points", "n_dof"), ("test", "hull_nodes"),
             ("test", "position_tolerance"), ("test", "window_decay"), ("peaks", "prominence"),
             ("peaks", "freq_window"), ("peaks", "mac_min"), ("modal", "weighting"), ("modal", "close"),
-            ("sweep", "n"), ("uncertainty", "coherence_weighting"), ("uncertainty", "seed"),
-            ("uncertainty", "workers"), ("uncertainty", "n_samples"), ("reliability", "nsr_max")} <= set(checked), \
+            ("sweep", "n"), ("sweep", "input"), ("hull.virtual_points", "weights"),
+            ("uncertainty", "coherence_weighting"), ("uncertainty", "seed"), ("uncertainty", "workers"),
+            ("uncertainty", "n_samples"), ("reliability", "nsr_max")} <= set(checked), \
         sorted(checked)
 
 
