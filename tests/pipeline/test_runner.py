@@ -147,7 +147,7 @@ def test_load_paths_of_two_masses_against_the_closed_form():
     subs, con = _two_masses(freq, m_h, m_s, K)
     st = Setup(Assembly(subs, [con]), [con], None, [], [Dof.parse("shaft/2:+X"), Dof.parse("shaft/2:+Y")],
                {"b": ["X", "Y"]})
-    res = JobResult(_Job({"test": {"input_names": {"2:+X": "axial", "2:+Y": "lateral"}}}))
+    res = JobResult(_Job({"test": {"frf": "test.uff", "input_names": {"2:+X": "axial", "2:+Y": "lateral"}}}))
     res.setup, res.inputs = st, SimpleNamespace(freq=freq)
     lp = load_paths(res)
     w2 = (2 * np.pi * freq) ** 2
