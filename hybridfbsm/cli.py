@@ -547,7 +547,8 @@ def _add_run(sub):
     r = _sub(sub, "run", "run a job file end to end and write the report",
              ["hybridfbsm run sample_data/shaft_hull_job.toml --out report"])
     r.add_argument("job", help="job file (TOML); its format is in docs/job.md")
-    r.add_argument("--out", default=None, help="report folder (default: from the job, else ./report)")
+    r.add_argument("--out", default=None,
+                   help="report folder (default: [output] folder of the job, else report beside the job file)")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_run)
 

@@ -305,3 +305,16 @@ def test_dofs_of_an_frf_file_lists_outputs_inputs_and_coordinates(capsys):
     assert [r["label"] for r in info["inputs"]] == frf.inputs.full_labels
     xyz = np.array([[r["x"], r["y"], r["z"]] for r in info["outputs"]], float)
     np.testing.assert_allclose(xyz, frf.outputs.coords)
+
+
+def test_every_command_is_in_the_command_table_of_the_cli_doc():
+    """docs/cli.md's table lists every subcommand the parser has (operate and campbell were missing)."""
+    import argparse
+    from pathlib import Path
+
+    from hybridfbsm.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    table = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text()
+    listed = {line.split("`")[1].split()[0] for line in table.splitlines() if line.startswith("| `")}
+    assert set(sub.choices) <= listed, f"not in docs/cli.md: {sorted(set(sub.choices) - listed)}"
