@@ -4,11 +4,12 @@
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import DofMismatchError
+from ...errors import DofMismatchError, HybridFBSMWarning
 from ...frf import FRF
 from ..result import Inputs, JobResult
 from .modal import ModalResult, mode_tags, nearest_tags
@@ -50,6 +51,12 @@ class CorrelationResult:
         Every identified mode left unpaired: ``side`` ("test" or
         "prediction"), ``tag``, ``freq_hz`` and ``reason`` (no partner in
         window, MAC below threshold, claimed by a closer partner).
+    level_offset_db : float or None
+        Level of the test's FRFs over the prediction's (dB): per output and
+        input pair the median over the lines of ``20 log10 |test| / |prediction|``,
+        then the median over the pairs (:func:`level_offset_db`).
+    level_note : str
+        The warning given when that offset exceeds :data:`LEVEL_WARN_DB`.
     """
 
     test_freq: np.ndarray
@@ -70,6 +77,8 @@ class CorrelationResult:
     file_score: np.ndarray | None = None
     note: str = ""
     unpaired: list = field(default_factory=list)
+    level_offset_db: float | None = None
+    level_note: str = ""
 
     def frf_frame(self):
         """Test FRF peaks paired with predicted peaks (error % = 100 (model - test) / test), mode tags."""
@@ -127,8 +136,10 @@ class CorrelationResult:
         return np.abs(table["error_percent"].to_numpy(float)) if table is not None and len(table) else np.array([])
 
     def summary(self) -> dict:
-        """``frf_peak_pairs`` and, with identified modes, the paired modes, their counts and worst figures."""
-        out = {"frf_peak_pairs": self.frf_frame().to_dict(orient="records")}
+        """``frf_peak_pairs``, ``test_level_offset_db`` and, with identified modes, the paired modes, their
+        counts and worst figures."""
+        out = {"frf_peak_pairs": self.frf_frame().to_dict(orient="records"),
+               "test_level_offset_db": self.level_offset_db}
         if self.mode_pairs is None:
             return out
         table, err = self.to_frame(), self.errors()
@@ -183,6 +194,42 @@ def _file_shapes(modal, inp: Inputs) -> np.ndarray:
     return modal.shapes[idx] * sign[:, None]
 
 
+#: |test level - prediction level| (dB, median over pairs) above which the job warns: a factor 2, far above
+#: a coupling's typical level error (0.3 dB on the sample) and far below a unit slip (g for m/s^2: 19.8 dB)
+LEVEL_WARN_DB = 6.0
+
+
+def level_offset_db(test: FRF, pred: FRF) -> float | None:
+    """Level of ``test`` over ``pred`` (dB): the median over output and input pairs of the median over the
+    lines of ``20 log10 |test| / |pred|`` (lines where either is zero or not finite left out).
+
+    Medians, so that resonances, anti-resonances and cross-axis pairs near the noise floor do not
+    decide it. None when the shapes differ or no line is usable.
+    """
+    a, b = np.abs(test.data), np.abs(pred.data)
+    if a.shape != b.shape:
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where((a > 0) & (b > 0) & np.isfinite(a) & np.isfinite(b), 20 * np.log10(a / b), np.nan)
+    ok = ~np.all(np.isnan(r), axis=0)
+    if not ok.any():
+        return None
+    return float(np.median(np.nanmedian(r[:, ok], axis=0)))
+
+
+def _level_check(out: CorrelationResult, res: JobResult):
+    """Set the test's level offset and warn, naming the test file, when it is larger than a coupling gives."""
+    test = res.inputs.test_frf
+    out.level_offset_db = level_offset_db(test, res.prediction.frf)
+    if out.level_offset_db is None or abs(out.level_offset_db) <= LEVEL_WARN_DB:
+        return
+    out.level_note = (f"{res.inputs.files.get('test', test.source)}: the test's FRFs are {out.level_offset_db:+.1f} "
+                      f"dB from the prediction's (median over {test.data.shape[1] * test.data.shape[2]} pairs): "
+                      "check the test file's units (g/N read as (m/s^2)/N is +19.8 dB, mm/N as m/N +60 dB); "
+                      "the frequencies and MAC do not show a level error")
+    warnings.warn(out.level_note, HybridFBSMWarning, stacklevel=2)
+
+
 def correlate(res: JobResult) -> CorrelationResult:
     """Pair FRF peaks by frequency; pair identified test modes with identified predicted modes.
 
@@ -201,6 +248,8 @@ def correlate(res: JobResult) -> CorrelationResult:
     p_test, p_pred = res.peaks.test, res.peaks.predicted
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz, freq_window=window)
     out = CorrelationResult(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf)
+    if res.inputs.test_frf is not None:
+        _level_check(out, res)
     modes = res.modes
     if modes is None:
         return out

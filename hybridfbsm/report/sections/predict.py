@@ -27,6 +27,9 @@ def _coupled_section(rep: Report, res: JobResult):
                        title=f"{name} excitation ({d_in.label}) -> {o_label}", ylabel=_ylabel(pred), peaks=marks)
         _bearing_responses(rep, res, j, d_in, name)
     cor = res.correlation
+    if cor.level_offset_db is not None:
+        rep.text(cor.level_note or f"Level of the test's FRFs over the prediction's: {cor.level_offset_db:+.1f} dB "
+                 "(median over the lines and the output-input pairs).", "warn" if cor.level_note else "note")
     rep.table("peak_pairs", cor.frf_frame(), "FRF peaks of the test paired with predicted peaks by frequency "
               "(error % = 100 (model - test) / test); tag / model_tag: the identified test (T<k>) / predicted "
               "(P<k>) mode within 1 % of the peak")
