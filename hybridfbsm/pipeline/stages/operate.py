@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,9 +22,10 @@ import numpy as np
 from ...coupling import Assembly, Substructure
 from ...coupling.forces import connector_forces
 from ...dofs import AXES, Dof
-from ...errors import ConfigError
+from ...errors import ConfigError, HybridFBSMWarning
 from ...excitation import Excitation, parse_excitations
 from ...operation import OperationSettings, parse_operation
+from ...passivity import RTOL, hull_passivity, mobility, negative_power, span
 
 #: level references (ISO 1683): acceleration 1e-6 m/s^2, velocity 1e-9 m/s
 LEVEL_REFERENCE = {"acceleration": 1e-6, "velocity": 1e-9}
@@ -294,7 +296,7 @@ class OperatingModel:
         m = len(rows)
         out.update(rows=[f"{b}:{d}" for b, d in rows], bearing=[b for b, _ in rows], direction=[d for _, d in rows],
                    force=np.full((n_s, n_o, m), np.nan + 0j), power=np.full((n_s, n_o, m), np.nan),
-                   injected=np.full((n_s, n_o), np.nan))
+                   injected=np.full((n_s, n_o), np.nan), apparent=np.full((n_s, n_o), np.nan))
         members_of = list(groups.values())
         grids = [np.unique(np.round(lines[m][np.isfinite(lines[m])], 12)) for m in members_of]
         have = [j for j, g in enumerate(grids) if len(g)]
@@ -314,6 +316,7 @@ class OperatingModel:
                     out["force"][k, ok] = -lc.force[:, :, 0]          # on the hull seat
                     out["power"][k, ok] = lc.power_into_a()[:, :, 0]
                     out["injected"][k, ok] = lc.power_injected()[:, 0]
+                    out["apparent"][k, ok] = np.pi * lc.freq * np.abs(lc.at_inputs[:, 0, 0])  # |S| = w |F^H u| / 2
             if bb:
                 cfb = self.couple(speeds[members[0]], bb[0].freq)
                 S = out.setdefault("broadband", np.zeros((n_s, len(bb[0].freq), n_out)))
@@ -340,7 +343,7 @@ def _chunk(model: OperatingModel, speeds) -> dict:
 
 def _merge(parts: list[dict]) -> dict:
     out = dict(parts[0])
-    for key in ("freq", "response", "force", "power", "injected", "broadband"):
+    for key in ("freq", "response", "force", "power", "injected", "apparent", "broadband"):
         if key in out:
             out[key] = np.concatenate([p[key] for p in parts], axis=0)
     return out
@@ -455,6 +458,40 @@ def hull_on_lines(hull: Substructure, setup, outputs, lines) -> Substructure:
     return Substructure(hull.name, frf.resample(lines), frame=hull.frame)
 
 
+def seat_passivity(setup, freq) -> np.ndarray | None:
+    """:func:`hybridfbsm.passivity.hull_passivity` of the hull's measured driving-point mobility at the bearing
+    seats (the setup's virtual-point FRFs, interpolated as the coupling does) on ``freq`` (any shape, Hz; NaN
+    kept); None for a hull without measured FRFs."""
+    hull = setup.assembly.subs["hull"]
+    vp = getattr(setup, "vp_result", None)
+    if hull.freq is None or vp is None:
+        return None
+    f = np.asarray(freq, float)
+    out = np.full(f.shape, np.nan)
+    ok = np.isfinite(f)
+    if not ok.any():
+        return out
+    lines, at = np.unique(np.round(f[ok], 12), return_inverse=True)
+    seats = [d for c in setup.assembly.connectors for s in "ab" for row in c.terms(s) for d, _ in row
+             if d.group == hull.name]
+    local = [d for d in dict.fromkeys(Dof(x.node, x.axis, 1) for x in hull.local_dofs(seats))
+             if vp.frf.inputs.contains(d)]
+    frf = vp.frf.sel(outputs=local, inputs=local).resample(lines)
+    out[ok] = hull_passivity(mobility(frf.data, frf.freq, frf.kind))[at]
+    return out
+
+
+def passivity_check(op: OperatingResponse, setup, stage: str = "operate") -> OperatingResponse:
+    """``op`` with the hull's seat passivity on its lines; warns once (HybridFBSMWarning) and adds a note when
+    lines are non-passive (:attr:`OperatingResponse.nonpassive`: left out of the path shares)."""
+    op.hull_passivity = seat_passivity(setup, op.freq)
+    msg = op.passivity_message(stage)
+    if msg:
+        op.notes.append(msg)
+        warnings.warn(msg, HybridFBSMWarning, stacklevel=2)
+    return op
+
+
 # ----------------------------------------------------------------------------- the result
 @dataclass
 class OperatingResponse:
@@ -490,6 +527,11 @@ class OperatingResponse:
         True when ``broadband`` is a PSD (m²/Hz), False for squared amplitudes (m²).
     notes : list of str
         Remarks on the run (e.g. orders that some speeds put outside the band).
+    apparent : (n_s, n_o) float or None
+        Magnitude of the complex power at the excitation, ``w |F^H u| / 2`` (W): the scale of the passivity check.
+    hull_passivity : (n_s, n_o) float or None
+        Smallest over largest eigenvalue of the Hermitian part of the hull's seat mobility on each line
+        (:func:`seat_passivity`; < 0: the measured hull is non-passive there).
     """
 
     speeds_rpm: np.ndarray
@@ -508,6 +550,48 @@ class OperatingResponse:
     broadband_freq: np.ndarray | None = None
     broadband_psd: bool = False
     notes: list = field(default_factory=list)
+    apparent: np.ndarray | None = None
+    hull_passivity: np.ndarray | None = None
+
+    @property
+    def nonpassive(self) -> np.ndarray:
+        """(n_s, n_o) bool: lines where the injected power or the power into the hull is negative beyond
+        :data:`hybridfbsm.passivity.RTOL` of the complex power (impossible with a passive hull: their path
+        shares are not meaningful and are left out)."""
+        if self.apparent is None:
+            return np.zeros(self.freq.shape, bool)
+        return negative_power(self.injected, self.apparent) | negative_power(self.power.sum(axis=2), self.apparent)
+
+    def passivity_summary(self) -> dict:
+        """``passivity``: lines evaluated and left out of the path shares, per order (count, rpm and Hz ranges),
+        and the lines where the hull's seat mobility is non-passive (None: not checked)."""
+        bad, fin = self.nonpassive, np.isfinite(self.freq)
+        by = {}
+        for o, order in enumerate(self.orders):
+            k = np.flatnonzero(bad[:, o])
+            if len(k):
+                by[f"{order:g}"] = {"excluded": int(len(k)), "of": int(fin[:, o].sum()),
+                                    "rpm": span(self.speeds_rpm[k]), "hz": span(np.round(self.freq[k, o], 3))}
+        hp = self.hull_passivity
+        hull_bad = None if hp is None else (fin & (hp < -RTOL))
+        return {"rtol": RTOL, "lines": int(fin.sum()), "excluded_lines": int(bad.sum()), "by_order": by,
+                "hull_nonpassive_lines": None if hull_bad is None else int(hull_bad.sum()),
+                "hull_nonpassive_at_excluded": None if hull_bad is None else int((hull_bad & bad).sum())}
+
+    def passivity_message(self, stage: str = "operate") -> str | None:
+        """The one-line warning (and report note) on non-passive lines; None when every line is passive."""
+        p = self.passivity_summary()
+        if not p["excluded_lines"]:
+            return None
+        where = "; ".join(f"order {o}: {d['excluded']} of {d['of']} speeds ({d['rpm']} rpm, {d['hz']} Hz)"
+                          for o, d in p["by_order"].items())
+        hull = ("" if p["hull_nonpassive_lines"] is None else
+                f"; the hull's measured seat mobility (virtual points) is itself non-passive at "
+                f"{p['hull_nonpassive_at_excluded']} of them (at {p['hull_nonpassive_lines']} of all {p['lines']} "
+                "lines; the power signs decide which lines are left out)")
+        return (f"non-passive power flow ({stage}): at {p['excluded_lines']} of {p['lines']} lines the injected "
+                f"power or the power into the hull is negative ({where}); likely cause: the measured hull FRFs at "
+                f"those lines{hull}; these lines are left out of the path shares (no dominant path named there)")
 
     @property
     def reference(self) -> float:
@@ -569,7 +653,7 @@ class OperatingResponse:
         """``tables/path_ranking.csv``: per speed and order, the bearings ranked by power into the hull."""
         import pandas as pd
 
-        pb = self.bearing_power()
+        pb, bad = self.bearing_power(), self.nonpassive
         rows = []
         for k, s in enumerate(self.speeds_rpm):
             for o, order in enumerate(self.orders):
@@ -579,33 +663,39 @@ class OperatingResponse:
                 for rank, i in enumerate(np.argsort(-pb[k, o]), 1):
                     rows.append({"speed_rpm": s, "order": order, "frequency_hz": self.freq[k, o], "rank": rank,
                                  "bearing": self.bearings[i], "power_W": pb[k, o, i],
-                                 "share": pb[k, o, i] / tot if tot else np.nan})
+                                 "share": pb[k, o, i] / tot if tot and not bad[k, o] else np.nan,
+                                 "passive": not bad[k, o]})
         return pd.DataFrame(rows)
 
     def path_summary_frame(self):
         """Per order and bearing: share of the power into the hull summed over the speeds, and the speeds
-        (rpm range, count) at which the bearing carries the most power."""
+        (rpm range, count) at which the bearing carries the most power; non-passive lines
+        (:attr:`nonpassive`) left out (``excluded_lines``; NaN shares when every line of the order is)."""
         import pandas as pd
 
-        pb = self.bearing_power()
+        pb, bad = self.bearing_power(), self.nonpassive
         rows = []
         for o, order in enumerate(self.orders):
-            ok = np.flatnonzero(np.isfinite(self.freq[:, o]))
-            if not len(ok):
+            fin = np.isfinite(self.freq[:, o])
+            if not fin.any():
                 continue
+            ok = np.flatnonzero(fin & ~bad[:, o])
             tot = pb[ok, o].sum(axis=0)
             top = np.argmax(pb[ok, o], axis=1)
             for i, b in enumerate(self.bearings):
                 s = self.speeds_rpm[ok][top == i]
-                rows.append({"order": float(order), "bearing": b, "power_W_summed": tot[i],
-                             "share_of_power": tot[i] / tot.sum(),
+                rows.append({"order": float(order), "bearing": b, "power_W_summed": tot[i] if len(ok) else np.nan,
+                             "share_of_power": tot[i] / tot.sum() if len(ok) else np.nan,
                              "dominant_at_n_speeds": int(len(s)),
-                             "dominant_rpm": f"{s.min():g}-{s.max():g}" if len(s) else ""})
+                             "dominant_rpm": span(s) if len(s) else "",
+                             "excluded_lines": int(bad[:, o].sum())})
         return pd.DataFrame(rows)
 
     def peaks(self) -> list[dict]:
-        """Per output and order: the peak level, the speed where it occurs and the dominant path there."""
-        lev, pb = self.levels(), self.bearing_power()
+        """Per output and order: the peak level, the speed where it occurs and the bearing carrying the most power
+        into the hull at that speed and order (``dominant_power_path``: the same for every output of the order,
+        not a path to that output; None on a non-passive line, :attr:`nonpassive`)."""
+        lev, pb, bad = self.levels(), self.bearing_power(), self.nonpassive
         out = []
         for o, order in enumerate(self.orders):
             if not np.isfinite(self.freq[:, o]).any():
@@ -615,22 +705,25 @@ class OperatingResponse:
                 k = int(np.argmax(col))
                 out.append({"output": name, "order": float(order), "peak_level_dB": float(lev[k, o, j]),
                             "speed_rpm": float(self.speeds_rpm[k]), "frequency_hz": float(self.freq[k, o]),
-                            "dominant_path": self.bearings[int(np.argmax(pb[k, o]))]})
+                            "dominant_power_path": None if bad[k, o] else self.bearings[int(np.argmax(pb[k, o]))]})
         return out
 
     def summary(self) -> dict:
-        """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order."""
-        pb = self.bearing_power()
+        """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order
+        (by power, over the passive lines; None when no line of the order is), the passivity check."""
+        pb, bad = self.bearing_power(), self.nonpassive
         dom = {}
         for o, order in enumerate(self.orders):
             ok = np.isfinite(self.freq[:, o])
             if ok.any():
+                ok &= ~bad[:, o]
                 tot = np.nansum(pb[ok, o], axis=0)
-                dom[f"{order:g}"] = self.bearings[int(np.argmax(tot))]
+                dom[f"{order:g}"] = self.bearings[int(np.argmax(tot))] if ok.any() else None
         return {"operating": {"speeds_rpm": [float(self.speeds_rpm[0]), float(self.speeds_rpm[-1])],
                               "n_speeds": len(self.speeds_rpm), "orders": [float(o) for o in self.orders],
                               "level": f"{self.level} dB re {self.reference:g} {self.unit} (RMS)",
-                              "peaks": self.peaks(), "dominant_path_by_order": dom, "notes": list(self.notes)}}
+                              "peaks": self.peaks(), "dominant_path_by_order": dom, "notes": list(self.notes),
+                              "passivity": self.passivity_summary()}}
 
     def write_h5(self, path):
         """``operating.h5``: responses and bearing forces and powers per speed x order (written then renamed)."""
@@ -645,6 +738,7 @@ class OperatingResponse:
             h["response_m"] = self.response
             h["rows"] = np.array(self.rows, dtype="S")
             h["bearing_force_N"], h["bearing_power_W"], h["injected_power_W"] = self.force, self.power, self.injected
+            h["nonpassive_line"] = self.nonpassive  # left out of the path shares (docs/operating.md)
             h.attrs["convention"] = "complex amplitudes of x(t) = Re(X exp(j w t)); force on the hull seat; " \
                                     "power positive into the hull"
             if self.broadband is not None:
@@ -660,7 +754,8 @@ def result_from(model: OperatingModel, speeds, arrays: dict, level: str, notes=(
     return OperatingResponse(np.asarray(speeds, float), model.orders, arrays["freq"], [d.full_label for d in
                              model.outputs], arrays["response"], arrays["rows"], arrays["bearing"],
                              arrays["direction"], arrays["force"], arrays["power"], arrays["injected"], level,
-                             arrays.get("broadband"), bb[0].freq if bb else None, bool(bb and bb[0].psd), list(notes))
+                             arrays.get("broadband"), bb[0].freq if bb else None, bool(bb and bb[0].psd), list(notes),
+                             arrays.get("apparent"))
 
 
 def run(res, progress=None) -> OperatingResponse | None:
@@ -682,7 +777,7 @@ def run(res, progress=None) -> OperatingResponse | None:
     if missing:
         notes.append(f"orders {', '.join(missing)}: some speeds put them outside the band "
                      f"{om.band[0]:g}-{om.band[1]:g} Hz; not evaluated there")
-    return result_from(om, op.speeds_rpm, arrays, rs.level, notes)
+    return passivity_check(result_from(om, op.speeds_rpm, arrays, rs.level, notes), res.setup)
 
 
 # ----------------------------------------------------------------------------- figures and report
@@ -771,10 +866,14 @@ def report_section(rep, res):
                f"shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every output, hull and "
                "shaft, in tables/order_tracks.csv).", op.speeds_rpm, op.orders, lev, op.outputs, ylabel=ylabel,
                groups=[(side, idx)])
+    n_bad = int(op.nonpassive.sum())
+    left_out = (f"; {n_bad} non-passive line(s) (negative injected power or power into the hull: see the note "
+                "below) are left out (excluded_lines), an order with every line left out has no shares"
+                if n_bad else "")
     rep.table("operating_paths", op.path_summary_frame(), "Transfer paths per order: the power into the hull "
               "through each bearing summed over the speeds (W; negative: power flowing out of the hull into the "
               "shaft there), its share of the total, and the speeds at which the bearing carries the most power "
-              "(every speed and order ranked in tables/path_ranking.csv)", float_format="{:.3g}")
+              f"(every speed and order ranked in tables/path_ranking.csv){left_out}", float_format="{:.3g}")
     bbl = op.broadband_levels()
     if bbl is not None:
         j = hull[0] if hull else 0
@@ -786,7 +885,9 @@ def report_section(rep, res):
     import pandas as pd
 
     rep.table("operating_peaks", pd.DataFrame(peaks), f"Peak {op.level} level per output and order, the speed "
-              "where it occurs and the bearing carrying the most power there", float_format="{:.4g}")
+              "where it occurs and, for the order at that speed, the bearing carrying the most power into the hull "
+              "(dominant_power_path: the same for every output of the order; empty on a non-passive line)",
+              float_format="{:.4g}")
     rep.attach("operating", lambda folder: (op.write_h5(folder / "operating.h5"),
                                             op.track_frame().to_csv(folder / "tables" / "order_tracks.csv",
                                                                     index=False),

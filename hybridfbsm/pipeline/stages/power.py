@@ -12,11 +12,14 @@ computation; docs/operating.md.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...coupling.forces import ConnectorForces, connector_forces
+from ...errors import HybridFBSMWarning
+from ...passivity import RTOL, negative_power, span
 
 
 @dataclass
@@ -36,6 +39,11 @@ class PowerFlow:
         W per N^2 of input force amplitude, positive into the hull.
     injected : (n_f, n_in) float
         Power put in by the unit force at each input, W/N^2.
+    apparent : (n_f, n_in) float or None
+        Magnitude of the complex power at each input, ``w |Y_ii| / 2`` (W/N^2): the passivity check's scale.
+    hull_passivity : (n_f,) float or None
+        :func:`hybridfbsm.pipeline.stages.operate.seat_passivity` on :attr:`freq` (< 0: the measured hull's
+        seat mobility is non-passive there); None: not checked.
     """
 
     freq: np.ndarray
@@ -46,6 +54,8 @@ class PowerFlow:
     direction: list
     into_hull: np.ndarray
     injected: np.ndarray
+    apparent: np.ndarray | None = None
+    hull_passivity: np.ndarray | None = None
 
     @classmethod
     def from_forces(cls, cf: ConnectorForces, names: list | None = None) -> PowerFlow:
@@ -54,7 +64,40 @@ class PowerFlow:
         labels = [d.label for d in cf.inputs]
         return cls(cf.freq, labels, list(names or labels), [cf.rows[k] for k in keep],
                    [cf.bearing[k] for k in keep], [cf.direction[k] for k in keep],
-                   cf.power_into_a()[:, keep, :], cf.power_injected())
+                   cf.power_into_a()[:, keep, :], cf.power_injected(),
+                   np.pi * cf.freq[:, None] * np.abs(np.diagonal(cf.at_inputs, axis1=1, axis2=2)))
+
+    @property
+    def nonpassive(self) -> np.ndarray:
+        """(n_f, n_in) bool: lines where an input's injected power or its power into the hull is negative beyond
+        :data:`hybridfbsm.passivity.RTOL` of the complex power; left out of the band-integrated shares."""
+        if self.apparent is None:
+            return np.zeros(self.injected.shape, bool)
+        return (negative_power(self.injected, self.apparent)
+                | negative_power(self.into_hull.sum(axis=1), self.apparent))
+
+    def passivity_summary(self) -> dict:
+        """``power_passivity``: per input name, the lines left out (count, Hz range); the hull check's count."""
+        bad = self.nonpassive
+        hp = self.hull_passivity
+        return {"rtol": RTOL, "lines": len(self.freq),
+                "excluded": {n: {"lines": int(bad[:, j].sum()), "hz": span(self.freq[bad[:, j]])}
+                             for j, n in enumerate(self.names)},
+                "hull_nonpassive_lines": None if hp is None else int((hp < -RTOL).sum())}
+
+    def passivity_message(self) -> str | None:
+        """The one-line warning (and report note) on non-passive lines; None when every line is passive."""
+        p = self.passivity_summary()
+        ex = {n: d for n, d in p["excluded"].items() if d["lines"]}
+        if not ex:
+            return None
+        where = "; ".join(f"{n} excitation: {d['lines']} of {p['lines']} lines ({d['hz']} Hz)" for n, d in ex.items())
+        hull = ("" if p["hull_nonpassive_lines"] is None else
+                f"; the hull's measured seat mobility (virtual points) is non-passive at {p['hull_nonpassive_lines']}"
+                f" of all {p['lines']} lines")
+        return (f"non-passive power flow (power): the injected power or the power into the hull is negative "
+                f"({where}); likely cause: the measured hull FRFs at those lines{hull}; these lines are left out of "
+                "the band-integrated shares (no dominant path named from them)")
 
     @property
     def dissipated(self) -> np.ndarray:
@@ -71,19 +114,28 @@ class PowerFlow:
         return np.stack([self.into_hull[:, [k for k, b in enumerate(self.bearing) if b == name], :].sum(axis=1)
                          for name in self.bearings], axis=1)
 
-    def _integral(self, x: np.ndarray) -> np.ndarray:
+    def _integral(self, x: np.ndarray, passive: bool = False) -> np.ndarray:
+        """Trapezoid over the band; ``passive``: the non-passive lines of each input count as 0 (``x`` has the
+        inputs last)."""
+        if passive:
+            keep = ~self.nonpassive
+            x = x * keep.reshape(keep.shape[:1] + (1,) * (x.ndim - 2) + keep.shape[1:])
         return np.trapezoid(x, self.freq, axis=0) if len(self.freq) > 1 else x[0]
 
     def shares(self) -> dict:
-        """Band-integrated share of the power into the hull per bearing: {input name: {bearing: share}}."""
-        pb = self._integral(self.per_bearing())  # (n_b, n_in)
+        """Band-integrated share of the power into the hull per bearing: {input name: {bearing: share}}, over the
+        passive lines (:attr:`nonpassive` left out); NaN for an input whose every line is non-passive."""
+        pb = self._integral(self.per_bearing(), passive=True)  # (n_b, n_in)
         tot = pb.sum(axis=0)
-        return {n: {b: float(pb[i, j] / tot[j]) for i, b in enumerate(self.bearings)}
+        some = (~self.nonpassive).any(axis=0)
+        return {n: {b: float(pb[i, j] / tot[j]) if some[j] else float("nan") for i, b in enumerate(self.bearings)}
                 for j, n in enumerate(self.names)}
 
     def dominant(self) -> dict:
-        """Bearing with the largest band-integrated power into the hull, per input name."""
-        return {n: max(s, key=s.get) for n, s in self.shares().items()}
+        """Bearing with the largest band-integrated power into the hull (passive lines), per input name; None
+        when no line of the input is passive."""
+        return {n: (max(s, key=s.get) if np.isfinite(list(s.values())).all() else None)
+                for n, s in self.shares().items()}
 
     def to_frame(self):
         """``frequency_hz, input, bearing, direction, power_W`` (W per N^2, positive into the hull)."""
@@ -101,13 +153,14 @@ class PowerFlow:
         """Band-integrated power per input and bearing (W Hz per N^2) and its share of the power into the hull."""
         import pandas as pd
 
-        pb = self._integral(self.per_bearing())
+        pb = self._integral(self.per_bearing(), passive=True)
         inj, diss = self._integral(self.injected), self._integral(self.dissipated)
         rows = []
         for j, n in enumerate(self.names):
             tot = pb[:, j].sum()
             rows += [{"input": n, "label": self.inputs[j], "bearing": b, "power_W_Hz": pb[i, j],
-                      "share_of_hull_power": pb[i, j] / tot} for i, b in enumerate(self.bearings)]
+                      "share_of_hull_power": pb[i, j] / tot if (~self.nonpassive[:, j]).any() else np.nan,
+                      "excluded_lines": int(self.nonpassive[:, j].sum())} for i, b in enumerate(self.bearings)]
             rows.append({"input": n, "label": self.inputs[j], "bearing": "(injected)", "power_W_Hz": inj[j],
                          "share_of_hull_power": np.nan})
             rows.append({"input": n, "label": self.inputs[j], "bearing": "(dissipated in shaft and bearings)",
@@ -119,11 +172,12 @@ class PowerFlow:
         dissipated power (W Hz per N^2) and each bearing's share of the power into the hull."""
         pb = self._integral(self.per_bearing())
         inj, diss = self._integral(self.injected), self._integral(self.dissipated)
-        shares = self.shares()
+        shares, dom = self.shares(), self.dominant()
         return {"power_shares": {n: {"input": self.inputs[j], "injected_W_Hz": float(inj[j]),
                                      "into_hull_W_Hz": float(pb[:, j].sum()), "dissipated_W_Hz": float(diss[j]),
-                                     "bearings": shares[n], "dominant": max(shares[n], key=shares[n].get)}
-                                 for j, n in enumerate(self.names)}}
+                                     "bearings": shares[n], "dominant": dom[n]}
+                                 for j, n in enumerate(self.names)},
+                "power_passivity": self.passivity_summary()}
 
     def plot(self, input: int | str = 0, ax=None):
         """Power into the hull per bearing against frequency for one input (index or name); returns the figure."""
@@ -215,7 +269,14 @@ def run(res) -> PowerFlow:
     cf = lp.connector_forces if lp is not None and lp.connector_forces is not None else None
     if cf is None or cf.inputs != list(st.test_inputs):
         cf = connector_forces(st.assembly, st.test_inputs)  # the load paths' coupling, when they did not keep it
-    return PowerFlow.from_forces(cf, names)
+    from .operate import seat_passivity
+
+    pf = PowerFlow.from_forces(cf, names)
+    pf.hull_passivity = seat_passivity(st, pf.freq)
+    msg = pf.passivity_message()
+    if msg:
+        warnings.warn(msg, HybridFBSMWarning, stacklevel=2)
+    return pf
 
 
 def report_section(rep, res):
@@ -230,9 +291,15 @@ def report_section(rep, res):
                "hull).", pf.freq, pf.bearings, pf.per_bearing(), pf.injected, pf.names, pf.inputs)
     rep.figure("power_shares", plot_power_shares, "Share of the band-integrated power into the hull, per bearing.",
                pf.names, pf.bearings, pf.shares())
+    n_bad = int(pf.nonpassive.sum())
     rep.table("power_shares", pf.share_frame(), "Band-integrated power per bearing (W Hz per N² of force "
-              "amplitude), the injected and the dissipated power")
+              "amplitude), the injected and the dissipated power" + (
+                  f"; the shares leave out {n_bad} non-passive line(s) (excluded_lines; see the note below)"
+                  if n_bad else ""))
     rep.attach("bearing_power", lambda folder: pf.to_frame().to_csv(folder / "tables" / "bearing_power.csv",
                                                                     index=False))
-    rep.text("Dominant path by power: " + "; ".join(f"{k} excitation -> {v}" for k, v in pf.dominant().items())
-             + ".")
+    rep.text("Dominant path by power: " + "; ".join(f"{k} excitation -> {v or 'not meaningful (no passive line)'}"
+                                                    for k, v in pf.dominant().items()) + ".")
+    msg = pf.passivity_message()
+    if msg:
+        rep.text(msg, "note")
