@@ -41,7 +41,7 @@ class OperationSettings:
     Attributes
     ----------
     speeds_rpm : tuple of float
-        Shaft speeds (rpm), increasing, each >= 0.
+        Shaft speeds (rpm), increasing, each >= 0; one speed (a service speed) is allowed.
     margin : float
         Separation margin (fraction): a critical speed must lie at least
         ``margin`` below the service range's lower end or above its upper end.
@@ -106,9 +106,14 @@ def parse_operation(table: dict | None, path) -> OperationSettings | None:
         lo, hi = float(rng[0]), float(rng[1])
         if lo < 0:
             raise ConfigError(f"{where}: speed_rpm = {rng!r}: speed {lo:g} rpm is negative; speeds are >= 0 rpm")
-        if hi <= lo:
+        if hi == lo:
+            raise ConfigError(f"{where}: speed_rpm = {rng!r}: LO = HI; for one speed give speeds_rpm = [{lo:g}]")
+        if hi < lo:
             raise ConfigError(f"{where}: speed_rpm = {rng!r}: the range must increase (LO < HI)")
         n = table.get("n_speeds", DEFAULT_N_SPEEDS)
+        if n == 1 and not isinstance(n, bool):
+            raise ConfigError(f"{where}: n_speeds = 1: a range [LO, HI] needs at least 2 speeds; for one speed give "
+                              f"speeds_rpm = [{lo:g}]")
         if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 100_000:
             raise ConfigError(f"{where}: n_speeds = {n!r}: expected an integer from 2 to 100000")
         speeds = tuple(float(x) for x in np.linspace(lo, hi, n))
@@ -116,10 +121,14 @@ def parse_operation(table: dict | None, path) -> OperationSettings | None:
         if "n_speeds" in table:
             raise ConfigError(f"{where}: n_speeds goes with speed_rpm = [LO, HI], not with speeds_rpm")
         lst = table["speeds_rpm"]
-        if not (isinstance(lst, list) and len(lst) >= 2 and all(_num(v) for v in lst)):
-            raise ConfigError(f"{where}: speeds_rpm = {lst!r}: expected a list of at least two speeds in rpm")
+        if not (isinstance(lst, list) and len(lst) >= 1 and all(_num(v) for v in lst)):
+            raise ConfigError(f"{where}: speeds_rpm = {lst!r}: expected a list of one or more speeds in rpm")
         if min(lst) < 0:
             raise ConfigError(f"{where}: speeds_rpm: speed {min(lst):g} rpm is negative; speeds are >= 0 rpm")
+        twice = sorted({v for a, v in zip(lst[:-1], lst[1:], strict=True) if v == a})
+        if twice:
+            raise ConfigError(f"{where}: speeds_rpm = {lst!r}: speed {twice[0]:g} rpm is given twice; each speed "
+                              "once, increasing")
         if any(b <= a for a, b in zip(lst[:-1], lst[1:], strict=True)):
             raise ConfigError(f"{where}: speeds_rpm = {lst!r}: the speeds must increase")
         speeds = tuple(float(x) for x in lst)

@@ -267,7 +267,11 @@ def test_broadband_spectrum_csv_units_and_band(tmp_path):
     ({"speeds_rpm": [60, 50]}, r"the speeds must increase"),
     ({"speed_rpm": [60, 200], "speeds_rpm": [60]}, r"not both"),
     ({}, r"one of them"),
-    ({"speed_rpm": [60, 200], "n_speeds": 1}, r"n_speeds = 1"),
+    ({"speed_rpm": [60, 200], "n_speeds": 1}, r"n_speeds = 1: a range \[LO, HI\] needs at least 2 speeds; for one "
+                                               r"speed give speeds_rpm = \[60\]"),
+    ({"speed_rpm": [100, 100]}, r"LO = HI; for one speed give speeds_rpm = \[100\]"),
+    ({"speeds_rpm": [100, 100]}, r"speed 100 rpm is given twice"),
+    ({"speeds_rpm": []}, r"expected a list of one or more speeds"),
     ({"speed_rpm": [60, 200], "loud": 1}, r"unknown keys \['loud'\]"),
 ])
 def test_operation_errors(table, match):
@@ -288,6 +292,35 @@ def test_response_key_errors(table, match):
 def test_operation_speeds():
     assert parse_operation({"speed_rpm": [60, 200], "n_speeds": 8}, "j").speeds_rpm == tuple(np.linspace(60, 200, 8))
     assert parse_operation({"speeds_rpm": [10, 20.5]}, "j").speeds_rpm == (10.0, 20.5)
+    one = parse_operation({"speeds_rpm": [120.0]}, "j")
+    assert one.speeds_rpm == (120.0,) and one.service_rpm == (120.0, 120.0)
+
+
+def test_one_service_speed_equals_the_sweep_at_that_speed(sample, sample_operating, tmp_path):
+    """``speeds_rpm = [120.0]``: the stage runs, its numbers are the 71-speed sweep's at 120 rpm, figures draw."""
+    import dataclasses
+
+    from hybridfbsm.pipeline.stages.operate import OperatingSettings
+
+    st = sample.job.operating
+    one = OperatingSettings(dataclasses.replace(st.operation, speeds_rpm=(120.0,), service_rpm=(120.0, 120.0)),
+                            st.excitations, st.response)
+    om = operate.build_model(sample.inputs, sample.setup, one)
+    op = operate.passivity_check(operate.result_from(om, [120.0], operate.evaluate_speeds(om, [120.0]),
+                                                     "acceleration"), sample.setup)
+    k = list(sample_operating.speeds_rpm).index(120.0)
+    ref = sample_operating
+    np.testing.assert_allclose(op.response[0], ref.response[k], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(op.power[0], ref.power[k], rtol=1e-10, atol=1e-14 * np.nanmax(np.abs(ref.power[k])))
+    np.testing.assert_array_equal(op.nonpassive[0], ref.nonpassive[k])
+    s = op.summary()["operating"]
+    assert s["n_speeds"] == 1 and s["speeds_rpm"] == [120.0, 120.0]
+    fig = operate.plot_order_tracks(op.speeds_rpm, op.orders, op.levels(), op.outputs, ylabel="dB")
+    assert all(len(line.get_xdata()) == 1 and line.get_marker() == "o" for ax in fig.axes for line in ax.lines)
+    fig = operate.plot_path_power(op.speeds_rpm, op.orders, op.bearing_power(), op.bearings)
+    assert len(fig.axes[1].patches) == len(op.bearings)
+    op.write_h5(tmp_path / "operating.h5")
+    assert len(op.track_frame()) == len(op.orders) * len(op.outputs)
 
 
 # ----------------------------------------------------------------------------- entrained water
@@ -368,7 +401,9 @@ def test_cli_operate_prints_the_peaks(capsys):
     assert out["level"].startswith("acceleration dB re 1e-06")
     peak = max((p for p in out["peaks"] if p["order"] == 10.0 and p["output"].startswith("hull/")),
                key=lambda p: p["peak_level_dB"])
-    assert 140 <= peak["speed_rpm"] <= 185 and peak["dominant_path"] in SEATS
+    assert 140 <= peak["speed_rpm"] <= 185 and peak["dominant_power_path"] in SEATS
+    once = [p for p in out["peaks"] if p["order"] == 1.0]       # every order-1 line non-passive: no path named
+    assert once and all(p["dominant_power_path"] is None for p in once)
     assert cli.main(["operate", str(ROOT / "sample_data" / "shaft_hull_job_mc.toml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "needs [operation]" in err[0]

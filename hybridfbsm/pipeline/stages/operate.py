@@ -799,7 +799,7 @@ def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title="", grou
         for o in range(n):
             ax = axes[r, o]
             for j in idx:
-                ax.plot(speeds, levels[:, o, j], lw=1.2, label=outputs[j])
+                ax.plot(speeds, levels[:, o, j], lw=1.2, label=outputs[j], marker="o" if len(speeds) == 1 else None)
             ax.set_title(f"{name} outputs, order {orders[o]:g}" if name else f"order {orders[o]:g}", fontsize=9,
                          y=1.0)
             ax.grid(alpha=0.3)
@@ -823,7 +823,13 @@ def plot_path_power(speeds, orders, bearing_power, bearings, *, title=""):
         p = np.clip(np.nan_to_num(bearing_power[:, o]), 0, None)
         tot = p.sum(axis=1)
         share = np.divide(p, tot[:, None], out=np.zeros_like(p), where=tot[:, None] > 0)
-        ax.stackplot(speeds, share.T, labels=bearings, alpha=0.85)
+        if len(speeds) == 1:  # one speed: a stacked bar (a stack plot of one point has no area)
+            bottom = 0.0
+            for i, b in enumerate(bearings):
+                ax.bar(speeds, share[:, i], bottom=bottom, width=1.0, label=b, alpha=0.85)
+                bottom = bottom + share[:, i]
+        else:
+            ax.stackplot(speeds, share.T, labels=bearings, alpha=0.85)
         ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
         ax.set_xlabel("shaft speed (rpm)")
         ax.set_ylim(0, 1)
