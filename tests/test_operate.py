@@ -391,6 +391,34 @@ def test_a_bad_excitation_is_found_when_the_job_is_read(tmp_path):
         load_job(job)
 
 
+def test_excitation_errors_name_the_table_as_number_and_name(sample, tmp_path):
+    """One form, ``[[excitation]] #k (name)``, from the job check at read and from the stage."""
+    text = JOB.read_text()
+    assert "mass_kg = 0.02" in text
+    job = tmp_path / "job.toml"
+    job.write_text(text.replace("mass_kg = 0.02", "mass = 0.02"))
+    with pytest.raises(ConfigError, match=r"job.toml: \[\[excitation\]\] #2 \('unbalance'\): unknown keys "
+                                          r"\['mass'\]"):
+        load_job(job)
+    exc = parse_excitations([EXCITATION[1], dict(EXCITATION[0], at="nowhere")], "job.toml")
+    with pytest.raises(ConfigError, match=r"job.toml: \[\[excitation\]\] #2 \('blade rate'\): at = 'nowhere': "
+                                          r"no shaft DOF nowhere:\+X"):
+        operate.excitation_dofs(sample.inputs.shaft_model, exc, "job.toml")
+
+
+def test_an_unknown_hull_output_names_the_key_the_label_as_written_and_some_that_exist(sample):
+    import dataclasses
+
+    st = sample.job.operating
+    bad = dataclasses.replace(st, response=dataclasses.replace(st.response, outputs=("hull/9999:+Z",)))
+    with pytest.raises(ConfigError, match=r"shaft_hull_job.toml: \[operation\] outputs: 'hull/9999:\+Z' is not a DOF "
+                                          r"of the hull's FRFs .*available: hull/91:\+Y, .*\(40 in all") as err:
+        operate.build_model(sample.inputs, sample.setup, bad)
+    assert "9999:+Y" not in str(err.value)        # the hull frame's label is not shown
+    good = dataclasses.replace(st, response=dataclasses.replace(st.response, outputs=("hull/1005:+Z",)))
+    assert "hull/1005:+Z" in [d.full_label for d in operate.build_model(sample.inputs, sample.setup, good).outputs]
+
+
 def test_cli_operate_prints_the_peaks(capsys):
     import json
 

@@ -133,6 +133,8 @@ def check_job(path: Path, spec: dict):
             raise ConfigError(f"{path}: {name} must be an array of tables, written [[{name}]]")
         for k, table in enumerate(items):
             where = f"[[{name}]] #{k + 1}" if name in _ARRAYS else f"[{name}]"
+            if name in _ARRAYS and isinstance(table, dict) and isinstance(table.get("name"), str):
+                where += f" ({table['name']!r})"  # one form for every [[...]] message: #k (name)
             _check_table(path, name, table, where)
             for j, sub in enumerate(table.get("virtual_points", []) if name == "hull" else []):
                 _check_table(path, "hull.virtual_points", sub, f"[[hull.virtual_points]] #{j + 1}")

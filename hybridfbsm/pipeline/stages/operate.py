@@ -96,11 +96,11 @@ def parse_settings(job) -> OperatingSettings:
     lohi = (band.get("f_min"), band.get("f_max")) if "f_min" in band and "f_max" in band else None
     exc = tuple(parse_excitations(spec.get("excitation", []), path, lohi))
     if op is not None:
-        for e in exc:
+        for k, e in enumerate(exc):
             if e.law == "table":
                 out = [s for s in op.speeds_rpm if not e.table_rpm[0] - 1e-9 <= s <= e.table_rpm[-1] + 1e-9]
                 if out:
-                    raise ConfigError(f"{path}: [[excitation]] {e.name!r}: table_rpm {e.table_rpm[0]:g}-"
+                    raise ConfigError(f"{path}: [[excitation]] #{k + 1} ({e.name!r}): table_rpm {e.table_rpm[0]:g}-"
                                       f"{e.table_rpm[-1]:g} rpm does not cover the [operation] speed {out[0]:g} rpm")
     return OperatingSettings(op, exc, response)
 
@@ -396,13 +396,13 @@ def _stderr(done, total, elapsed):
 def excitation_dofs(model, excitations, path="") -> tuple[list, dict]:
     """The shaft DOFs the excitations load and ``(excitation name, component) -> column``."""
     dofs, index = [], {}
-    for e in excitations:
+    for k, e in enumerate(excitations):
         for c in e.components:
             try:
                 d = model.dof(f"{e.at}:+{c}").with_group("shaft")
             except Exception:  # noqa: BLE001  (re-raised in the job's words)
-                raise ConfigError(f"{path}: [[excitation]] {e.name!r}: at = {e.at!r}: no shaft DOF {e.at}:+{c} "
-                                  "(a node name such as \"propeller\" or a node number)") from None
+                raise ConfigError(f"{path}: [[excitation]] #{k + 1} ({e.name!r}): at = {e.at!r}: no shaft DOF "
+                                  f"{e.at}:+{c} (a node name such as \"propeller\" or a node number)") from None
             if d not in dofs:
                 dofs.append(d)
             index[(e.name, c)] = dofs.index(d)
@@ -425,12 +425,35 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
     named = list(settings.response.outputs) + list(extra_outputs)
     outs = list(dict.fromkeys(list(setup.test_outputs) + [_shaft_dof(job, model0, x, "[operation] outputs")
                                                           for x in named]))
+    check_hull_outputs(setup, named, job.path)
     band = (float(inputs.freq[0]), float(inputs.freq[-1]))
     shaft = JobShaft(inputs, setup)
     labels = shaft_labels(setup.assembly.connectors, exc_dofs, outs)
     om = OperatingModel(setup.assembly.subs["hull"], shaft, labels, exc_dofs, outs, settings.excitations, band,
                         exc_index)
     return on_lines(om, settings.operation.speeds_rpm, setup, inputs)
+
+
+def check_hull_outputs(setup, labels, path):
+    """A ConfigError naming ``[operation] outputs`` and the label as written when a hull output is not a DOF of
+    the hull's FRFs (listing a few that are, in the global frame)."""
+    from .setup import to_global
+
+    hull = setup.assembly.subs["hull"]
+    vp = getattr(setup, "vp_result", None)
+    if hull.freq is None or vp is None:
+        return
+    have = vp.frf.outputs
+    for label in labels:
+        d = Dof.parse(label) if "/" in label else None
+        if d is None or d.group != hull.name:
+            continue
+        loc = hull.local_dofs([d])[0]
+        if not have.contains(Dof(loc.node, loc.axis, 1)):
+            some = [to_global(hull.frame, x, hull.name).full_label for x in list(have)[:4]]
+            raise ConfigError(f"{path}: [operation] outputs: {label!r} is not a DOF of the hull's FRFs (the "
+                              f"virtual points and measured outputs); available: {', '.join(some)}, ... "
+                              f"({len(have)} in all; `hybridfbsm dofs` lists them)")
 
 
 def on_lines(om: OperatingModel, speeds, setup, inputs=None) -> OperatingModel:
