@@ -375,8 +375,8 @@ def _cmd_operate(args) -> int:
         return 0
     print(f"operating response: {len(op.speeds_rpm)} speeds {op.speeds_rpm[0]:g}-{op.speeds_rpm[-1]:g} rpm, "
           f"orders {', '.join(f'{o:g}' for o in op.orders)}; {op.summary()['operating']['level']}")
-    print(_table(rows, ["output", "order", "peak_level_dB", "speed_rpm", "frequency_hz", "dominant_power_path"],
-                 digits=4))
+    print(_table(rows, ["output", "order", "peak_level_dB", "speed_rpm", "frequency_hz", "dominant_power_path",
+                        "dominant_path_to_output"], digits=4))
     for note in op.notes:
         print(f"note: {note}")
     return 0

@@ -210,6 +210,16 @@ def test_sample_summary_and_tables(sample_operating):
     assert first["share"].sum() == pytest.approx(1.0)
 
 
+def test_sample_per_output_contributions_sum_to_the_response(sample_operating):
+    op = sample_operating
+    hj = [j for j, o in enumerate(op.outputs) if o.startswith("hull/")]
+    ref = op.response[:, :, hj]
+    ok = np.isfinite(ref)
+    assert ok.sum() > 1000
+    np.testing.assert_allclose(op.contribution[:, :, hj].sum(axis=3)[ok], ref[ok], rtol=0,
+                               atol=1e-10 * np.abs(ref[ok]).max())
+
+
 def test_dask_engine_equals_the_local_one(sample):
     distributed = pytest.importorskip("dask.distributed")
     om = operate.build_model(sample.inputs, sample.setup, sample.job.operating)

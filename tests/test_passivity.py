@@ -146,3 +146,23 @@ def test_a_hull_non_passive_at_two_known_lines_warns_naming_them_and_leaves_out_
         assert r["excluded_lines"] == expect[:, list(op.orders).index(r["order"])].sum()
     rk = op.ranking_frame()
     assert rk[~rk["passive"]]["share"].isna().all() and (~rk["passive"]).sum() == 2 * len(op.bearings)
+
+
+def test_per_output_path_contributions_sum_to_the_coupled_response(model):
+    """y_o = sum_b H_hull(o, seat_b) f_b at every hull output, speed and order (the stand-in hull's FRFs)."""
+    hull_sub = Substructure("hull", model.frf, frame=model.inp.hull_frame)
+    om = operate.OperatingModel(hull_sub, _Fixed(model.inp.shaft_model, model.cons),
+                                operate.shaft_labels(model.cons, model.exc_dofs, model.outs), model.exc_dofs,
+                                model.outs, tuple(model.exc), (0.5, 250.0), model.index)
+    op = operate.result_from(om, model.speeds, operate.evaluate_speeds(om, model.speeds), "acceleration")
+    op.contribution = operate.output_contributions(om, op)
+    hj = [j for j, o in enumerate(op.outputs) if o.startswith("hull/")]
+    assert hj == [1, 2] and np.isnan(op.contribution[:, :, 0]).all()        # shaft/1:+X: no hull path split
+    total = op.contribution[:, :, hj].sum(axis=3)
+    np.testing.assert_allclose(total, op.response[:, :, hj], rtol=0, atol=1e-10 * np.abs(op.response[:, :, hj]).max())
+    # every bearing carries a part, none alone the response (the split is not trivial)
+    part = np.abs(op.contribution[:, :, hj])
+    assert (part.max(axis=3) < 0.999 * part.sum(axis=3)).all()
+    peaks = op.peaks()
+    assert {p["dominant_path_to_output"] for p in peaks if p["output"].startswith("hull/")} <= set(SEATS)
+    assert all(p["dominant_path_to_output"] is None for p in peaks if p["output"].startswith("shaft/"))

@@ -504,6 +504,45 @@ def seat_passivity(setup, freq) -> np.ndarray | None:
     return out
 
 
+def output_contributions(model: OperatingModel, op: OperatingResponse) -> np.ndarray:
+    """Each bearing's part of the response at each hull output: ``y_o = sum_b H_hull(o, seat_b) f_b``.
+
+    ``H_hull`` the hull's receptance (the measured FRFs the coupling used, global frame) from the bearing seats
+    to the output, ``f_b`` the coupled forces on the hull seats of bearing ``b`` (:attr:`OperatingResponse.force`).
+    Their sum is the coupled response at the output (the hull is loaded only through the bearings).
+
+    Returns
+    -------
+    (n_s, n_o, n_out, n_b) complex
+        Displacement (m, rad); NaN at shaft outputs and lines not evaluated.
+    """
+    bearings = list(dict.fromkeys(op.bearing))
+    out = np.full(op.response.shape + (len(bearings),), np.nan + 0j)
+    hull = model.hull
+    hj = [j for j, d in enumerate(model.outputs) if d.group == hull.name]
+    fin = np.isfinite(op.freq)
+    if not hj or not fin.any():
+        return out
+    cons = model.shaft(op.speeds_rpm[0], np.array([model.band[0]]))[1]
+    terms = [row for c in cons
+             for row in c.terms("a" if any(d.group == hull.name for d in c.dofs_a) else "b")]
+    seats = list(dict.fromkeys(d for row in terms for d, _ in row))
+    T = np.zeros((len(terms), len(seats)))  # row force -> hull seat DOF forces (the rows' motion weights)
+    for r, row in enumerate(terms):
+        for d, w in row:
+            T[r, seats.index(d)] += w
+    lines, at = np.unique(np.round(op.freq[fin], 12), return_inverse=True)
+    H = hull.receptance(lines, None, [model.outputs[j] for j in hj], seats)[at]  # (n_line, n_hj, n_seat)
+    F = op.force[fin][:, :, None] * T[None]                                       # (n_line, m, n_seat)
+    per_row = np.einsum("ljs,lrs->ljr", H, F)
+    part = np.stack([per_row[:, :, [r for r, b in enumerate(op.bearing) if b == name]].sum(axis=2)
+                     for name in bearings], axis=2)
+    sub = out[fin]
+    sub[:, hj] = part
+    out[fin] = sub
+    return out
+
+
 def passivity_check(op: OperatingResponse, setup, stage: str = "operate") -> OperatingResponse:
     """``op`` with the hull's seat passivity on its lines; warns once (HybridFBSMWarning) and adds a note when
     lines are non-passive (:attr:`OperatingResponse.nonpassive`: left out of the path shares)."""
@@ -555,6 +594,9 @@ class OperatingResponse:
     hull_passivity : (n_s, n_o) float or None
         Smallest over largest eigenvalue of the Hermitian part of the hull's seat mobility on each line
         (:func:`seat_passivity`; < 0: the measured hull is non-passive there).
+    contribution : (n_s, n_o, n_out, n_b) complex or None
+        Each bearing's part of the response at each hull output (m; NaN at shaft outputs), summing to
+        :attr:`response` (:func:`output_contributions`).
     """
 
     speeds_rpm: np.ndarray
@@ -575,6 +617,7 @@ class OperatingResponse:
     notes: list = field(default_factory=list)
     apparent: np.ndarray | None = None
     hull_passivity: np.ndarray | None = None
+    contribution: np.ndarray | None = None
 
     @property
     def nonpassive(self) -> np.ndarray:
@@ -717,7 +760,9 @@ class OperatingResponse:
     def peaks(self) -> list[dict]:
         """Per output and order: the peak level, the speed where it occurs and the bearing carrying the most power
         into the hull at that speed and order (``dominant_power_path``: the same for every output of the order,
-        not a path to that output; None on a non-passive line, :attr:`nonpassive`)."""
+        not a path to that output; None on a non-passive line, :attr:`nonpassive`), and at a hull output the
+        bearing whose forces make the largest part of the response there (``dominant_path_to_output``, by
+        magnitude of its term in :attr:`contribution`; None at a shaft output)."""
         lev, pb, bad = self.levels(), self.bearing_power(), self.nonpassive
         out = []
         for o, order in enumerate(self.orders):
@@ -728,8 +773,13 @@ class OperatingResponse:
                 k = int(np.argmax(col))
                 out.append({"output": name, "order": float(order), "peak_level_dB": float(lev[k, o, j]),
                             "speed_rpm": float(self.speeds_rpm[k]), "frequency_hz": float(self.freq[k, o]),
-                            "dominant_power_path": None if bad[k, o] else self.bearings[int(np.argmax(pb[k, o]))]})
+                            "dominant_power_path": None if bad[k, o] else self.bearings[int(np.argmax(pb[k, o]))],
+                            "dominant_path_to_output": self._to_output(k, o, j)})
         return out
+
+    def _to_output(self, k, o, j):
+        c = None if self.contribution is None else np.abs(self.contribution[k, o, j])
+        return None if c is None or not np.isfinite(c).all() else self.bearings[int(np.argmax(c))]
 
     def summary(self) -> dict:
         """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order
@@ -762,6 +812,9 @@ class OperatingResponse:
             h["rows"] = np.array(self.rows, dtype="S")
             h["bearing_force_N"], h["bearing_power_W"], h["injected_power_W"] = self.force, self.power, self.injected
             h["nonpassive_line"] = self.nonpassive  # left out of the path shares (docs/operating.md)
+            if self.contribution is not None:
+                h["output_contribution_m"] = self.contribution  # speed x order x output x bearing
+                h["bearings"] = np.array(self.bearings, dtype="S")
             h.attrs["convention"] = "complex amplitudes of x(t) = Re(X exp(j w t)); force on the hull seat; " \
                                     "power positive into the hull"
             if self.broadband is not None:
@@ -800,7 +853,9 @@ def run(res, progress=None) -> OperatingResponse | None:
     if missing:
         notes.append(f"orders {', '.join(missing)}: some speeds put them outside the band "
                      f"{om.band[0]:g}-{om.band[1]:g} Hz; not evaluated there")
-    return passivity_check(result_from(om, op.speeds_rpm, arrays, rs.level, notes), res.setup)
+    out = result_from(om, op.speeds_rpm, arrays, rs.level, notes)
+    out.contribution = output_contributions(om, out)
+    return passivity_check(out, res.setup)
 
 
 # ----------------------------------------------------------------------------- figures and report
@@ -915,7 +970,10 @@ def report_section(rep, res):
 
     rep.table("operating_peaks", pd.DataFrame(peaks), f"Peak {op.level} level per output and order, the speed "
               "where it occurs and, for the order at that speed, the bearing carrying the most power into the hull "
-              "(dominant_power_path: the same for every output of the order; empty on a non-passive line)",
+              "(dominant_power_path: the same for every output of the order; empty on a non-passive line), and at a "
+              "hull output the bearing whose seat forces make the largest part of its response (dominant_path_to_"
+              "output: H_hull(output, seat) f_seat, the terms summing to the response; operating.h5 "
+              "output_contribution_m)",
               float_format="{:.4g}")
     rep.attach("operating", lambda folder: (op.write_h5(folder / "operating.h5"),
                                             op.track_frame().to_csv(folder / "tables" / "order_tracks.csv",
