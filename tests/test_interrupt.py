@@ -32,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
 PROGRESS = re.compile(r"^\[\d+/\d+\]\s+[\d.]+ s  ")
+#: the sample's stages warn of its non-passive measured hull on every run (docs/operating.md): not an interrupt's
+WARNED = re.compile(r"^hybridfbsm: warning: non-passive power flow ")
 FIGURES = "figures and tables"
 UNCERTAINTY = "measurement uncertainty"
 
@@ -98,7 +100,7 @@ def _interrupt(job: Path, folder: Path, marker: str, delay: float):
         lines.append(buf.decode(errors="replace"))
     proc.stderr.close()
     sel.close()
-    return code, elapsed, [x for x in lines if not PROGRESS.match(x)], reached, proc.pid
+    return code, elapsed, [x for x in lines if not (PROGRESS.match(x) or WARNED.match(x))], reached, proc.pid
 
 
 def _group_alive(pgid: int) -> bool:
