@@ -378,7 +378,8 @@ def _cmd_operate(args) -> int:
     print(_table(rows, ["output", "order", "peak_level_dB", "speed_rpm", "frequency_hz", "dominant_power_path",
                         "dominant_path_to_output"], digits=4))
     for note in op.notes:
-        print(f"note: {note}")
+        if not note.startswith("non-passive power flow"):  # already printed as the stage's warning
+            print(f"note: {note}")
     return 0
 
 
