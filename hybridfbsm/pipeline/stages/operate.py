@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,9 +22,10 @@ import numpy as np
 from ...coupling import Assembly, Substructure
 from ...coupling.forces import connector_forces
 from ...dofs import AXES, Dof
-from ...errors import ConfigError
+from ...errors import ConfigError, HybridFBSMWarning
 from ...excitation import Excitation, parse_excitations
 from ...operation import OperationSettings, parse_operation
+from ...passivity import RTOL, hull_passivity, mobility, negative_power, span
 
 #: level references (ISO 1683): acceleration 1e-6 m/s^2, velocity 1e-9 m/s
 LEVEL_REFERENCE = {"acceleration": 1e-6, "velocity": 1e-9}
@@ -94,11 +96,11 @@ def parse_settings(job) -> OperatingSettings:
     lohi = (band.get("f_min"), band.get("f_max")) if "f_min" in band and "f_max" in band else None
     exc = tuple(parse_excitations(spec.get("excitation", []), path, lohi))
     if op is not None:
-        for e in exc:
+        for k, e in enumerate(exc):
             if e.law == "table":
                 out = [s for s in op.speeds_rpm if not e.table_rpm[0] - 1e-9 <= s <= e.table_rpm[-1] + 1e-9]
                 if out:
-                    raise ConfigError(f"{path}: [[excitation]] {e.name!r}: table_rpm {e.table_rpm[0]:g}-"
+                    raise ConfigError(f"{path}: [[excitation]] #{k + 1} ({e.name!r}): table_rpm {e.table_rpm[0]:g}-"
                                       f"{e.table_rpm[-1]:g} rpm does not cover the [operation] speed {out[0]:g} rpm")
     return OperatingSettings(op, exc, response)
 
@@ -293,7 +295,7 @@ class OperatingModel:
         m = len(rows)
         out.update(rows=[f"{b}:{d}" for b, d in rows], bearing=[b for b, _ in rows], direction=[d for _, d in rows],
                    force=np.full((n_s, n_o, m), np.nan + 0j), power=np.full((n_s, n_o, m), np.nan),
-                   injected=np.full((n_s, n_o), np.nan))
+                   injected=np.full((n_s, n_o), np.nan), apparent=np.full((n_s, n_o), np.nan))
         members_of = list(groups.values())
         grids = [np.unique(np.round(lines[m][np.isfinite(lines[m])], 12)) for m in members_of]
         have = [j for j, g in enumerate(grids) if len(g)]
@@ -313,6 +315,7 @@ class OperatingModel:
                     out["force"][k, ok] = -lc.force[:, :, 0]          # on the hull seat
                     out["power"][k, ok] = lc.power_into_a()[:, :, 0]
                     out["injected"][k, ok] = lc.power_injected()[:, 0]
+                    out["apparent"][k, ok] = np.pi * lc.freq * np.abs(lc.at_inputs[:, 0, 0])  # |S| = w |F^H u| / 2
             if bb:
                 cfb = self.couple(speeds[members[0]], bb[0].freq)
                 S = out.setdefault("broadband", np.zeros((n_s, len(bb[0].freq), n_out)))
@@ -339,7 +342,7 @@ def _chunk(model: OperatingModel, speeds) -> dict:
 
 def _merge(parts: list[dict]) -> dict:
     out = dict(parts[0])
-    for key in ("freq", "response", "force", "power", "injected", "broadband"):
+    for key in ("freq", "response", "force", "power", "injected", "apparent", "broadband"):
         if key in out:
             out[key] = np.concatenate([p[key] for p in parts], axis=0)
     return out
@@ -392,13 +395,13 @@ def _stderr(done, total, elapsed):
 def excitation_dofs(model, excitations, path="") -> tuple[list, dict]:
     """The shaft DOFs the excitations load and ``(excitation name, component) -> column``."""
     dofs, index = [], {}
-    for e in excitations:
+    for k, e in enumerate(excitations):
         for c in e.components:
             try:
                 d = model.dof(f"{e.at}:+{c}").with_group("shaft")
             except Exception:  # noqa: BLE001  (re-raised in the job's words)
-                raise ConfigError(f"{path}: [[excitation]] {e.name!r}: at = {e.at!r}: no shaft DOF {e.at}:+{c} "
-                                  "(a node name such as \"propeller\" or a node number)") from None
+                raise ConfigError(f"{path}: [[excitation]] #{k + 1} ({e.name!r}): at = {e.at!r}: no shaft DOF "
+                                  f"{e.at}:+{c} (a node name such as \"propeller\" or a node number)") from None
             if d not in dofs:
                 dofs.append(d)
             index[(e.name, c)] = dofs.index(d)
@@ -421,12 +424,35 @@ def build_model(inputs, setup, settings: OperatingSettings, extra_outputs=()) ->
     named = list(settings.response.outputs) + list(extra_outputs)
     outs = list(dict.fromkeys(list(setup.test_outputs) + [_shaft_dof(job, model0, x, "[operation] outputs")
                                                           for x in named]))
+    check_hull_outputs(setup, named, job.path)
     band = (float(inputs.freq[0]), float(inputs.freq[-1]))
     shaft = JobShaft(inputs, setup)
     labels = shaft_labels(setup.assembly.connectors, exc_dofs, outs)
     om = OperatingModel(setup.assembly.subs["hull"], shaft, labels, exc_dofs, outs, settings.excitations, band,
                         exc_index)
     return on_lines(om, settings.operation.speeds_rpm, setup, inputs)
+
+
+def check_hull_outputs(setup, labels, path):
+    """A ConfigError naming ``[operation] outputs`` and the label as written when a hull output is not a DOF of
+    the hull's FRFs (listing a few that are, in the global frame)."""
+    from .setup import to_global
+
+    hull = setup.assembly.subs["hull"]
+    vp = getattr(setup, "vp_result", None)
+    if hull.freq is None or vp is None:
+        return
+    have = vp.frf.outputs
+    for label in labels:
+        d = Dof.parse(label) if "/" in label else None
+        if d is None or d.group != hull.name:
+            continue
+        loc = hull.local_dofs([d])[0]
+        if not have.contains(Dof(loc.node, loc.axis, 1)):
+            some = [to_global(hull.frame, x, hull.name).full_label for x in list(have)[:4]]
+            raise ConfigError(f"{path}: [operation] outputs: {label!r} is not a DOF of the hull's FRFs (the "
+                              f"virtual points and measured outputs); available: {', '.join(some)}, ... "
+                              f"({len(have)} in all; `hybridfbsm dofs` lists them)")
 
 
 def on_lines(om: OperatingModel, speeds, setup, inputs=None) -> OperatingModel:
@@ -452,6 +478,79 @@ def hull_on_lines(hull: Substructure, setup, outputs, lines) -> Substructure:
     vp = setup.vp_result.frf
     frf = vp.sel(outputs=local, inputs=[d for d in local if vp.inputs.contains(d)])
     return Substructure(hull.name, frf.resample(lines), frame=hull.frame)
+
+
+def seat_passivity(setup, freq) -> np.ndarray | None:
+    """:func:`hybridfbsm.passivity.hull_passivity` of the hull's measured driving-point mobility at the bearing
+    seats (the setup's virtual-point FRFs, interpolated as the coupling does) on ``freq`` (any shape, Hz; NaN
+    kept); None for a hull without measured FRFs."""
+    hull = setup.assembly.subs["hull"]
+    vp = getattr(setup, "vp_result", None)
+    if hull.freq is None or vp is None:
+        return None
+    f = np.asarray(freq, float)
+    out = np.full(f.shape, np.nan)
+    ok = np.isfinite(f)
+    if not ok.any():
+        return out
+    lines, at = np.unique(np.round(f[ok], 12), return_inverse=True)
+    seats = [d for c in setup.assembly.connectors for s in "ab" for row in c.terms(s) for d, _ in row
+             if d.group == hull.name]
+    local = [d for d in dict.fromkeys(Dof(x.node, x.axis, 1) for x in hull.local_dofs(seats))
+             if vp.frf.inputs.contains(d)]
+    frf = vp.frf.sel(outputs=local, inputs=local).resample(lines)
+    out[ok] = hull_passivity(mobility(frf.data, frf.freq, frf.kind))[at]
+    return out
+
+
+def output_contributions(model: OperatingModel, op: OperatingResponse) -> np.ndarray:
+    """Each bearing's part of the response at each hull output: ``y_o = sum_b H_hull(o, seat_b) f_b``.
+
+    ``H_hull`` the hull's receptance (the measured FRFs the coupling used, global frame) from the bearing seats
+    to the output, ``f_b`` the coupled forces on the hull seats of bearing ``b`` (:attr:`OperatingResponse.force`).
+    Their sum is the coupled response at the output (the hull is loaded only through the bearings).
+
+    Returns
+    -------
+    (n_s, n_o, n_out, n_b) complex
+        Displacement (m, rad); NaN at shaft outputs and lines not evaluated.
+    """
+    bearings = list(dict.fromkeys(op.bearing))
+    out = np.full(op.response.shape + (len(bearings),), np.nan + 0j)
+    hull = model.hull
+    hj = [j for j, d in enumerate(model.outputs) if d.group == hull.name]
+    fin = np.isfinite(op.freq)
+    if not hj or not fin.any():
+        return out
+    cons = model.shaft(op.speeds_rpm[0], np.array([model.band[0]]))[1]
+    terms = [row for c in cons
+             for row in c.terms("a" if any(d.group == hull.name for d in c.dofs_a) else "b")]
+    seats = list(dict.fromkeys(d for row in terms for d, _ in row))
+    T = np.zeros((len(terms), len(seats)))  # row force -> hull seat DOF forces (the rows' motion weights)
+    for r, row in enumerate(terms):
+        for d, w in row:
+            T[r, seats.index(d)] += w
+    lines, at = np.unique(np.round(op.freq[fin], 12), return_inverse=True)
+    H = hull.receptance(lines, None, [model.outputs[j] for j in hj], seats)[at]  # (n_line, n_hj, n_seat)
+    F = op.force[fin][:, :, None] * T[None]                                       # (n_line, m, n_seat)
+    per_row = np.einsum("ljs,lrs->ljr", H, F)
+    part = np.stack([per_row[:, :, [r for r, b in enumerate(op.bearing) if b == name]].sum(axis=2)
+                     for name in bearings], axis=2)
+    sub = out[fin]
+    sub[:, hj] = part
+    out[fin] = sub
+    return out
+
+
+def passivity_check(op: OperatingResponse, setup, stage: str = "operate") -> OperatingResponse:
+    """``op`` with the hull's seat passivity on its lines; warns once (HybridFBSMWarning) and adds a note when
+    lines are non-passive (:attr:`OperatingResponse.nonpassive`: left out of the path shares)."""
+    op.hull_passivity = seat_passivity(setup, op.freq)
+    msg = op.passivity_message(stage)
+    if msg:
+        op.notes.append(msg)
+        warnings.warn(msg, HybridFBSMWarning, stacklevel=2)
+    return op
 
 
 # ----------------------------------------------------------------------------- the result
@@ -489,6 +588,14 @@ class OperatingResponse:
         True when ``broadband`` is a PSD (m²/Hz), False for squared amplitudes (m²).
     notes : list of str
         Remarks on the run (e.g. orders that some speeds put outside the band).
+    apparent : (n_s, n_o) float or None
+        Magnitude of the complex power at the excitation, ``w |F^H u| / 2`` (W): the scale of the passivity check.
+    hull_passivity : (n_s, n_o) float or None
+        Smallest over largest eigenvalue of the Hermitian part of the hull's seat mobility on each line
+        (:func:`seat_passivity`; < 0: the measured hull is non-passive there).
+    contribution : (n_s, n_o, n_out, n_b) complex or None
+        Each bearing's part of the response at each hull output (m; NaN at shaft outputs), summing to
+        :attr:`response` (:func:`output_contributions`).
     """
 
     speeds_rpm: np.ndarray
@@ -507,6 +614,49 @@ class OperatingResponse:
     broadband_freq: np.ndarray | None = None
     broadband_psd: bool = False
     notes: list = field(default_factory=list)
+    apparent: np.ndarray | None = None
+    hull_passivity: np.ndarray | None = None
+    contribution: np.ndarray | None = None
+
+    @property
+    def nonpassive(self) -> np.ndarray:
+        """(n_s, n_o) bool: lines where the injected power or the power into the hull is negative beyond
+        :data:`hybridfbsm.passivity.RTOL` of the complex power (impossible with a passive hull: their path
+        shares are not meaningful and are left out)."""
+        if self.apparent is None:
+            return np.zeros(self.freq.shape, bool)
+        return negative_power(self.injected, self.apparent) | negative_power(self.power.sum(axis=2), self.apparent)
+
+    def passivity_summary(self) -> dict:
+        """``passivity``: lines evaluated and left out of the path shares, per order (count, rpm and Hz ranges),
+        and the lines where the hull's seat mobility is non-passive (None: not checked)."""
+        bad, fin = self.nonpassive, np.isfinite(self.freq)
+        by = {}
+        for o, order in enumerate(self.orders):
+            k = np.flatnonzero(bad[:, o])
+            if len(k):
+                by[f"{order:g}"] = {"excluded": int(len(k)), "of": int(fin[:, o].sum()),
+                                    "rpm": span(self.speeds_rpm[k]), "hz": span(np.round(self.freq[k, o], 3))}
+        hp = self.hull_passivity
+        hull_bad = None if hp is None else (fin & (hp < -RTOL))
+        return {"rtol": RTOL, "lines": int(fin.sum()), "excluded_lines": int(bad.sum()), "by_order": by,
+                "hull_nonpassive_lines": None if hull_bad is None else int(hull_bad.sum()),
+                "hull_nonpassive_at_excluded": None if hull_bad is None else int((hull_bad & bad).sum())}
+
+    def passivity_message(self, stage: str = "operate") -> str | None:
+        """The one-line warning (and report note) on non-passive lines; None when every line is passive."""
+        p = self.passivity_summary()
+        if not p["excluded_lines"]:
+            return None
+        where = "; ".join(f"order {o}: {d['excluded']} of {d['of']} speeds ({d['rpm']} rpm, {d['hz']} Hz)"
+                          for o, d in p["by_order"].items())
+        hull = ("" if p["hull_nonpassive_lines"] is None else
+                f"; the hull's measured seat mobility (virtual points) is itself non-passive at "
+                f"{p['hull_nonpassive_at_excluded']} of them (at {p['hull_nonpassive_lines']} of all {p['lines']} "
+                "lines; the power signs decide which lines are left out)")
+        return (f"non-passive power flow ({stage}): at {p['excluded_lines']} of {p['lines']} lines the injected "
+                f"power or the power into the hull is negative ({where}); likely cause: the measured hull FRFs at "
+                f"those lines{hull}; these lines are left out of the path shares (no dominant path named there)")
 
     @property
     def reference(self) -> float:
@@ -568,7 +718,7 @@ class OperatingResponse:
         """``tables/path_ranking.csv``: per speed and order, the bearings ranked by power into the hull."""
         import pandas as pd
 
-        pb = self.bearing_power()
+        pb, bad = self.bearing_power(), self.nonpassive
         rows = []
         for k, s in enumerate(self.speeds_rpm):
             for o, order in enumerate(self.orders):
@@ -578,33 +728,41 @@ class OperatingResponse:
                 for rank, i in enumerate(np.argsort(-pb[k, o]), 1):
                     rows.append({"speed_rpm": s, "order": order, "frequency_hz": self.freq[k, o], "rank": rank,
                                  "bearing": self.bearings[i], "power_W": pb[k, o, i],
-                                 "share": pb[k, o, i] / tot if tot else np.nan})
+                                 "share": pb[k, o, i] / tot if tot and not bad[k, o] else np.nan,
+                                 "passive": not bad[k, o]})
         return pd.DataFrame(rows)
 
     def path_summary_frame(self):
         """Per order and bearing: share of the power into the hull summed over the speeds, and the speeds
-        (rpm range, count) at which the bearing carries the most power."""
+        (rpm range, count) at which the bearing carries the most power; non-passive lines
+        (:attr:`nonpassive`) left out (``excluded_lines``; NaN shares when every line of the order is)."""
         import pandas as pd
 
-        pb = self.bearing_power()
+        pb, bad = self.bearing_power(), self.nonpassive
         rows = []
         for o, order in enumerate(self.orders):
-            ok = np.flatnonzero(np.isfinite(self.freq[:, o]))
-            if not len(ok):
+            fin = np.isfinite(self.freq[:, o])
+            if not fin.any():
                 continue
+            ok = np.flatnonzero(fin & ~bad[:, o])
             tot = pb[ok, o].sum(axis=0)
             top = np.argmax(pb[ok, o], axis=1)
             for i, b in enumerate(self.bearings):
                 s = self.speeds_rpm[ok][top == i]
-                rows.append({"order": float(order), "bearing": b, "power_W_summed": tot[i],
-                             "share_of_power": tot[i] / tot.sum(),
+                rows.append({"order": float(order), "bearing": b, "power_W_summed": tot[i] if len(ok) else np.nan,
+                             "share_of_power": tot[i] / tot.sum() if len(ok) else np.nan,
                              "dominant_at_n_speeds": int(len(s)),
-                             "dominant_rpm": f"{s.min():g}-{s.max():g}" if len(s) else ""})
+                             "dominant_rpm": span(s) if len(s) else "",
+                             "excluded_lines": int(bad[:, o].sum())})
         return pd.DataFrame(rows)
 
     def peaks(self) -> list[dict]:
-        """Per output and order: the peak level, the speed where it occurs and the dominant path there."""
-        lev, pb = self.levels(), self.bearing_power()
+        """Per output and order: the peak level, the speed where it occurs and the bearing carrying the most power
+        into the hull at that speed and order (``dominant_power_path``: the same for every output of the order,
+        not a path to that output; None on a non-passive line, :attr:`nonpassive`), and at a hull output the
+        bearing whose forces make the largest part of the response there (``dominant_path_to_output``, by
+        magnitude of its term in :attr:`contribution`; None at a shaft output)."""
+        lev, pb, bad = self.levels(), self.bearing_power(), self.nonpassive
         out = []
         for o, order in enumerate(self.orders):
             if not np.isfinite(self.freq[:, o]).any():
@@ -614,22 +772,30 @@ class OperatingResponse:
                 k = int(np.argmax(col))
                 out.append({"output": name, "order": float(order), "peak_level_dB": float(lev[k, o, j]),
                             "speed_rpm": float(self.speeds_rpm[k]), "frequency_hz": float(self.freq[k, o]),
-                            "dominant_path": self.bearings[int(np.argmax(pb[k, o]))]})
+                            "dominant_power_path": None if bad[k, o] else self.bearings[int(np.argmax(pb[k, o]))],
+                            "dominant_path_to_output": self._to_output(k, o, j)})
         return out
 
+    def _to_output(self, k, o, j):
+        c = None if self.contribution is None else np.abs(self.contribution[k, o, j])
+        return None if c is None or not np.isfinite(c).all() else self.bearings[int(np.argmax(c))]
+
     def summary(self) -> dict:
-        """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order."""
-        pb = self.bearing_power()
+        """``operating``: speeds, orders, level reference, peaks per output and order, dominant path per order
+        (by power, over the passive lines; None when no line of the order is), the passivity check."""
+        pb, bad = self.bearing_power(), self.nonpassive
         dom = {}
         for o, order in enumerate(self.orders):
             ok = np.isfinite(self.freq[:, o])
             if ok.any():
+                ok &= ~bad[:, o]
                 tot = np.nansum(pb[ok, o], axis=0)
-                dom[f"{order:g}"] = self.bearings[int(np.argmax(tot))]
+                dom[f"{order:g}"] = self.bearings[int(np.argmax(tot))] if ok.any() else None
         return {"operating": {"speeds_rpm": [float(self.speeds_rpm[0]), float(self.speeds_rpm[-1])],
                               "n_speeds": len(self.speeds_rpm), "orders": [float(o) for o in self.orders],
                               "level": f"{self.level} dB re {self.reference:g} {self.unit} (RMS)",
-                              "peaks": self.peaks(), "dominant_path_by_order": dom, "notes": list(self.notes)}}
+                              "peaks": self.peaks(), "dominant_path_by_order": dom, "notes": list(self.notes),
+                              "passivity": self.passivity_summary()}}
 
     def write_h5(self, path):
         """``operating.h5``: responses and bearing forces and powers per speed x order (written then renamed)."""
@@ -644,6 +810,10 @@ class OperatingResponse:
             h["response_m"] = self.response
             h["rows"] = np.array(self.rows, dtype="S")
             h["bearing_force_N"], h["bearing_power_W"], h["injected_power_W"] = self.force, self.power, self.injected
+            h["nonpassive_line"] = self.nonpassive  # left out of the path shares (docs/operating.md)
+            if self.contribution is not None:
+                h["output_contribution_m"] = self.contribution  # speed x order x output x bearing
+                h["bearings"] = np.array(self.bearings, dtype="S")
             h.attrs["convention"] = "complex amplitudes of x(t) = Re(X exp(j w t)); force on the hull seat; " \
                                     "power positive into the hull"
             if self.broadband is not None:
@@ -659,7 +829,8 @@ def result_from(model: OperatingModel, speeds, arrays: dict, level: str, notes=(
     return OperatingResponse(np.asarray(speeds, float), model.orders, arrays["freq"], [d.full_label for d in
                              model.outputs], arrays["response"], arrays["rows"], arrays["bearing"],
                              arrays["direction"], arrays["force"], arrays["power"], arrays["injected"], level,
-                             arrays.get("broadband"), bb[0].freq if bb else None, bool(bb and bb[0].psd), list(notes))
+                             arrays.get("broadband"), bb[0].freq if bb else None, bool(bb and bb[0].psd), list(notes),
+                             arrays.get("apparent"))
 
 
 def run(res, progress=None) -> OperatingResponse | None:
@@ -681,7 +852,9 @@ def run(res, progress=None) -> OperatingResponse | None:
     if missing:
         notes.append(f"orders {', '.join(missing)}: some speeds put them outside the band "
                      f"{om.band[0]:g}-{om.band[1]:g} Hz; not evaluated there")
-    return result_from(om, op.speeds_rpm, arrays, rs.level, notes)
+    out = result_from(om, op.speeds_rpm, arrays, rs.level, notes)
+    out.contribution = output_contributions(om, out)
+    return passivity_check(out, res.setup)
 
 
 # ----------------------------------------------------------------------------- figures and report
@@ -703,7 +876,7 @@ def plot_order_tracks(speeds, orders, levels, outputs, *, ylabel, title="", grou
         for o in range(n):
             ax = axes[r, o]
             for j in idx:
-                ax.plot(speeds, levels[:, o, j], lw=1.2, label=outputs[j])
+                ax.plot(speeds, levels[:, o, j], lw=1.2, label=outputs[j], marker="o" if len(speeds) == 1 else None)
             ax.set_title(f"{name} outputs, order {orders[o]:g}" if name else f"order {orders[o]:g}", fontsize=9,
                          y=1.0)
             ax.grid(alpha=0.3)
@@ -727,7 +900,13 @@ def plot_path_power(speeds, orders, bearing_power, bearings, *, title=""):
         p = np.clip(np.nan_to_num(bearing_power[:, o]), 0, None)
         tot = p.sum(axis=1)
         share = np.divide(p, tot[:, None], out=np.zeros_like(p), where=tot[:, None] > 0)
-        ax.stackplot(speeds, share.T, labels=bearings, alpha=0.85)
+        if len(speeds) == 1:  # one speed: a stacked bar (a stack plot of one point has no area)
+            bottom = 0.0
+            for i, b in enumerate(bearings):
+                ax.bar(speeds, share[:, i], bottom=bottom, width=1.0, label=b, alpha=0.85)
+                bottom = bottom + share[:, i]
+        else:
+            ax.stackplot(speeds, share.T, labels=bearings, alpha=0.85)
         ax.set_title(f"order {orders[o]:g}", fontsize=10, y=1.0)
         ax.set_xlabel("shaft speed (rpm)")
         ax.set_ylim(0, 1)
@@ -770,10 +949,14 @@ def report_section(rep, res):
                f"shaft order against speed (ISO 1683 reference {op.reference:g} {op.unit}; every output, hull and "
                "shaft, in tables/order_tracks.csv).", op.speeds_rpm, op.orders, lev, op.outputs, ylabel=ylabel,
                groups=[(side, idx)])
+    n_bad = int(op.nonpassive.sum())
+    left_out = (f"; {n_bad} non-passive line(s) (negative injected power or power into the hull: see the note "
+                "below) are left out (excluded_lines), an order with every line left out has no shares"
+                if n_bad else "")
     rep.table("operating_paths", op.path_summary_frame(), "Transfer paths per order: the power into the hull "
               "through each bearing summed over the speeds (W; negative: power flowing out of the hull into the "
               "shaft there), its share of the total, and the speeds at which the bearing carries the most power "
-              "(every speed and order ranked in tables/path_ranking.csv)", float_format="{:.3g}")
+              f"(every speed and order ranked in tables/path_ranking.csv){left_out}", float_format="{:.3g}")
     bbl = op.broadband_levels()
     if bbl is not None:
         j = hull[0] if hull else 0
@@ -785,7 +968,12 @@ def report_section(rep, res):
     import pandas as pd
 
     rep.table("operating_peaks", pd.DataFrame(peaks), f"Peak {op.level} level per output and order, the speed "
-              "where it occurs and the bearing carrying the most power there", float_format="{:.4g}")
+              "where it occurs and, for the order at that speed, the bearing carrying the most power into the hull "
+              "(dominant_power_path: the same for every output of the order; empty on a non-passive line), and at a "
+              "hull output the bearing whose seat forces make the largest part of its response (dominant_path_to_"
+              "output: H_hull(output, seat) f_seat, the terms summing to the response; operating.h5 "
+              "output_contribution_m)",
+              float_format="{:.4g}")
     rep.attach("operating", lambda folder: (op.write_h5(folder / "operating.h5"),
                                             op.track_frame().to_csv(folder / "tables" / "order_tracks.csv",
                                                                     index=False),
