@@ -246,6 +246,31 @@ class DofTable(Sequence):
         sign = np.array([d.sign * self._dofs[i].sign for d, i in zip(req, idx, strict=True)], dtype=float)
         return idx, sign
 
+    def pick(self, dofs: Iterable[DofLike]) -> tuple[np.ndarray, np.ndarray, DofTable]:
+        """Like :meth:`locate`, plus the table of the picked DOFs as stored.
+
+        The picked DOFs keep the stored group and coordinates (a bare label
+        such as ``"101:+X"`` carries neither) and take the requested sign.
+
+        Parameters
+        ----------
+        dofs : iterable of Dof or labels
+            The DOFs asked for; a missing one raises :class:`~hybridfbsm.errors.DofMismatchError`.
+
+        Returns
+        -------
+        index, sign : ndarray
+            As :meth:`locate`.
+        table : DofTable
+            The stored DOFs at ``index`` with the requested signs (and the
+            requested coordinates where a requested Dof has its own).
+        """
+        req = [Dof.parse(d) for d in dofs]
+        idx, sign = self.locate(req)
+        picked = [replace(self._dofs[i], sign=d.sign, coord=self._dofs[i].coord if d.coord is None else d.coord)
+                  for d, i in zip(req, idx, strict=True)]
+        return idx, sign, DofTable(picked)
+
     def contains(self, dof: DofLike) -> bool:
         """True when the table holds the physical coordinate of ``dof`` (any sign).
 

@@ -176,7 +176,8 @@ class FRF:
         """Select outputs and inputs by DOF (labels or Dof); returns an FRF.
 
         A requested DOF whose sign is opposite to the stored one gets its
-        data negated.
+        data negated. The selected DOFs keep the stored group and
+        coordinates, whether asked for by label or by Dof.
 
         Parameters
         ----------
@@ -186,13 +187,11 @@ class FRF:
         data, coh = self.data, self.coherence
         outs, ins = self.outputs, self.inputs
         if outputs is not None:
-            outs = _as_table(list(outputs) if not isinstance(outputs, str) else [outputs])
-            io, so = self.outputs.locate(outs)
+            io, so, outs = self.outputs.pick(list(outputs) if not isinstance(outputs, str) else [outputs])
             data = data[:, io, :] * so[None, :, None]
             coh = None if coh is None else coh[:, io, :]
         if inputs is not None:
-            ins = _as_table(list(inputs) if not isinstance(inputs, str) else [inputs])
-            ii, si = self.inputs.locate(ins)
+            ii, si, ins = self.inputs.pick(list(inputs) if not isinstance(inputs, str) else [inputs])
             data = data[:, :, ii] * si[None, None, :]
             coh = None if coh is None else coh[:, :, ii]
         return replace(self, data=data, outputs=outs, inputs=ins, coherence=coh)

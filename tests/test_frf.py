@@ -84,3 +84,14 @@ def test_join_and_reciprocity():
     assert full.reciprocity() < 1e-12
     skew = full.replace(data=full.data * np.array([[1, 1.1], [1, 1]]))
     assert skew.reciprocity() > 0.05
+
+
+def test_sel_by_label_keeps_stored_coordinates_and_group():
+    from hybridfbsm import Dof
+    outs = [Dof(1, 0, 1, "hull", (0.1, 0.2, 0.3)), Dof(2, 1, 1, "hull", (0.4, 0.5, 0.6))]
+    f = FRF(np.arange(1.0, 4.0), np.ones((3, 2, 1)), outs, [Dof(1, 0, 1, "hull", (0.1, 0.2, 0.3))])
+    by_label = f.sel(outputs=["2:-Y", "1:+X"], inputs=["1:+X"])
+    by_dof = f.sel(outputs=[Dof(2, 1, -1, "hull"), outs[0]], inputs=f.inputs)
+    for s in (by_label, by_dof):
+        assert [d.coord for d in s.outputs] == [(0.4, 0.5, 0.6), (0.1, 0.2, 0.3)]
+        assert s.outputs.full_labels == ["hull/2:-Y", "hull/1:+X"] and s.inputs[0].coord == (0.1, 0.2, 0.3)

@@ -645,3 +645,23 @@ def test_local_system_rotated_on_both_sides_of_a_driving_point(tmp_path):
     g = uff.read(_local_cs_file(tmp_path, h_local, rot, ref_node=1), local_cs="global")
     assert g.outputs.labels == g.inputs.labels == ["1:+X", "1:+Y", "1:+Z"]
     np.testing.assert_allclose(g.data[0], h_global, atol=1e-4)
+
+
+def test_sel_by_labels_then_write_keeps_every_coordinate(tmp_path):
+    """Issue: a selection by label strings lost the DOF coordinates, so the UFF written from it had no geometry."""
+    h = importers.read("sample_data/hull_measured.uff")
+    want = {d.node: d.coord for d in list(h.outputs) + list(h.inputs)}
+    assert all(c is not None for c in want.values())
+    part = h.sel(outputs=[d.label for d in h.outputs][1:], inputs=[d.label for d in h.inputs])
+    p = tmp_path / "part.uff"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        importers.write(part, p)
+    back = importers.read(p)
+    assert back.outputs.labels == [d.label for d in h.outputs][1:]
+    for d in list(back.outputs) + list(back.inputs):
+        assert d.coord == pytest.approx(want[d.node], abs=1e-12), d.label
+    # reading a subset by label keeps them too, as the HDF5 reader does
+    sub = importers.read("sample_data/hull_measured.uff", outputs=["1015:+X"], inputs=[h.inputs[0].label])
+    assert sub.outputs[0].coord == want[1015]
+

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -185,6 +186,65 @@ def check_values(data: np.ndarray, where: str, allow_nan: bool = False) -> None:
         what = data[k]
         raise FormatError(f"{where}: value {what} at index {tuple(int(i) for i in k)} is not finite"
                           + ("" if allow_nan else " (NaN or infinite values are refused)"))
+
+
+#: A value this many times above its reference magnitude (the larger of its output/input pair's median magnitude and
+#: the median of all pairs' medians) is refused as a corrupt cell. Real FRFs stay far below it: a lightly damped
+#: resonance (damping ratio down to 1e-5) rises 1e4-1e5 above its pair's median, and a receptance's 1/omega^2 rise
+#: towards a low first line adds at most about 1e6 over three decades of frequency, 1e11 together; a corrupt cell
+#: (1e30, a float fill value such as 9.99e37, a mangled exponent) is 1e20 or more above.
+OUTLIER_FACTOR = 1e12
+
+
+def check_plausible(data: np.ndarray, freq: np.ndarray, outputs: DofTable, inputs: DofTable, where: str) -> None:
+    """Refuse a value absurdly larger than the rest of its pair (a corrupt cell).
+
+    Parameters
+    ----------
+    data : (n_f, n_out, n_in) complex ndarray
+        The FRF values as read (any unit; NaN marks missing values).
+    freq : (n_f,) ndarray
+        Frequencies in Hz, for the message.
+    outputs, inputs : DofTable
+        The DOFs, for the message.
+    where : str
+        Text naming the file, used in the message.
+
+    Raises
+    ------
+    FormatError
+        Naming the pair, the frequency and the value, when one exceeds
+        :data:`OUTLIER_FACTOR` times its reference magnitude.
+    """
+    n_f, n_out, n_in = data.shape
+    if n_f < 3 or data.size == 0:
+        return
+    med = np.empty((n_out, n_in))
+    peak = np.empty((n_out, n_in))
+    line = np.empty((n_out, n_in), int)
+    for i in range(n_out):  # one output at a time: no copy of the whole matrix
+        a = np.abs(data[:, i, :])
+        gap = np.isnan(a)
+        if gap.any():
+            with warnings.catch_warnings():  # a pair missing on every line has no median (NaN): never refused
+                warnings.simplefilter("ignore", RuntimeWarning)
+                med[i] = np.nanmedian(a, axis=0)
+            a[gap] = 0.0
+        else:
+            med[i] = np.median(a, axis=0)
+        line[i] = a.argmax(axis=0)
+        peak[i] = a[line[i], np.arange(n_in)]
+    typical = med[np.isfinite(med) & (med > 0)]
+    if not typical.size:
+        return
+    ref = np.fmax(med, np.median(typical))
+    ratio = peak / ref
+    i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    if ratio[i, j] > OUTLIER_FACTOR:
+        raise FormatError(
+            f"{where}: {pair_label(outputs[i], inputs[j])} at {freq[line[i, j]]:g} Hz: |value| {peak[i, j]:.3g} is "
+            f"{ratio[i, j]:.2g} times the pair's typical magnitude {ref[i, j]:.3g} (more than {OUTLIER_FACTOR:g} "
+            "times is refused as a corrupt value); correct that value in the file")
 
 
 class DofCollector:

@@ -456,6 +456,7 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
         raise _io.missing_pairs_error(str(t.path), t.outputs, t.inputs, t.have)
     kind, factor, units_ = _kind_units(t, kind, units)
     _io.check_scaled(t.data, factor, str(t.path), t.freq)
+    _io.check_plausible(t.data, t.freq, t.outputs, t.inputs, str(t.path))
     coh = _io.check_coherence(t.coherence, t.freq, t.outputs, t.inputs, f"{t.path}: column 'coherence'")
     frf = FRF(t.freq, t.data * factor if factor != 1.0 else t.data, t.outputs, t.inputs, kind, units_,
               coh, str(t.path))

@@ -470,6 +470,7 @@ def _assemble(f, recs, frfs, cohs, geo, o) -> FRF:
         if not o["allow_missing"]:
             raise _io.missing_pairs_error(str(f.path), outs, ins, owner >= 0)
         data[:, owner < 0] = np.nan
+    _io.check_plausible(data, freq[lines], outs, ins, str(f.path))
     coh = _io.check_coherence(_coherence(f, cohs, outs, ins, freq, lines, o), freq[lines], outs, ins,
                               f"{f.path}: coherence records")
     frf = FRF(freq[lines], data, _with_coords(outs, geo), _with_coords(ins, geo), kind, units, coh, str(f.path))

@@ -6,6 +6,28 @@ from ...pipeline.result import JobResult
 from ..document import Report
 
 
+def pairing_text(n_test: int, errors, subspace_macs, unpaired: list[str]) -> str:
+    """The sentence on the mode pairing; without any pair it says so (no NaN error is printed).
+
+    Parameters
+    ----------
+    n_test : int
+        Number of identified test modes.
+    errors : array of float
+        |frequency error| (%) of each pair.
+    subspace_macs : array of float
+        Subspace MAC of each pair.
+    unpaired : list of str
+        Tags of the test modes left unpaired.
+    """
+    rest = f"; unpaired: {', '.join(unpaired)}." if unpaired else "."
+    if not len(errors):
+        return (f"No mode was paired: none of the {n_test} identified test modes pairs with an identified predicted "
+                f"mode, so there is no frequency error to report (check the test file and the prediction){rest}")
+    return (f"{len(errors)} of {n_test} identified test modes pair with an identified predicted mode; largest "
+            f"|frequency error| {max(errors):.2f} %, smallest subspace MAC {min(subspace_macs):.3f}{rest}")
+
+
 def _modal_section(rep: Report, res: JobResult):
     cor, modes = res.correlation, res.modes
     if modes is None:
@@ -43,10 +65,8 @@ def _modal_section(rep: Report, res: JobResult):
                title="AutoMAC: predicted modes")
     err = cor.errors()
     unpaired = [t for t in modes.test_tags if t not in set(pairs["tag"])]
-    rep.text(f"{len(cor.mode_pairs)} of {modes.test.n_modes} identified test modes pair with an identified predicted "
-             f"mode; largest |frequency error| {err.max() if len(err) else float('nan'):.2f} %, smallest subspace "
-             f"MAC {pairs['subspace_mac'].min() if len(pairs) else float('nan'):.3f}"
-             + (f"; unpaired: {', '.join(unpaired)}." if unpaired else "."), "warn" if unpaired else "")
+    rep.text(pairing_text(modes.test.n_modes, err, pairs["subspace_mac"].to_numpy(float), unpaired),
+             "warn" if unpaired else "")
     if cor.unpaired:
         import pandas as pd
 
