@@ -45,8 +45,11 @@ def _cmd_inspect(args) -> int:
     print(f"  {len(info.get('outputs') or [])} outputs: {_short(info.get('outputs') or [])}")
     print(f"  {len(info.get('inputs') or [])} inputs: {_short(info.get('inputs') or [])}")
     for key, value in info.items():
-        if key not in ("format", "kind", "units", "n_freq", "f_min_hz", "f_max_hz", "outputs", "inputs", "problem"):
+        if key not in ("format", "kind", "units", "n_freq", "f_min_hz", "f_max_hz", "outputs", "inputs", "problem",
+                       "uneven_lines"):
             print(f"  {key}: {value}")
+    if info.get("uneven_lines"):
+        print(f"  warning: {info['uneven_lines']}")
     return 0
 
 

@@ -325,6 +325,61 @@ def check_grid(freq: np.ndarray, where: str = "") -> np.ndarray:
     return freq
 
 
+def _hz_list(freq: np.ndarray, most: int = 6) -> str:
+    more = f" ... ({len(freq)} in all)" if len(freq) > most else ""
+    return ", ".join(f"{f:g}" for f in freq[:most]) + more + " Hz"
+
+
+def uneven_spacing(freq: np.ndarray) -> str | None:
+    """Say how a frequency axis is unevenly spaced (naming lines that look missing), or None when it is even.
+
+    A step differing by more than 1 % from the median step counts (values
+    rounded in a text file stay well within that).
+
+    Parameters
+    ----------
+    freq : (n_f,) array
+        Strictly increasing frequencies in Hz.
+    """
+    freq = np.asarray(freq, float)
+    if len(freq) < 3:
+        return None
+    steps = np.diff(freq)
+    d = float(np.median(steps))
+    off = np.flatnonzero(np.abs(steps - d) > 0.01 * d)
+    if not off.size:
+        return None
+    k = int(off[0])
+    text = (f"uneven line spacing: the step is {d:g} Hz, but {len(off)} step(s) differ, the first "
+            f"{steps[k]:g} Hz from {freq[k]:g} to {freq[k + 1]:g} Hz")
+    gaps = [freq[i] + d * np.arange(1, round(steps[i] / d)) for i in off
+            if steps[i] > 1.5 * d and abs(steps[i] / d - round(steps[i] / d)) < 0.01 * round(steps[i] / d)]
+    if gaps and len(gaps) == len(off):  # every odd step is whole missing lines
+        text += f"; line(s) missing at {_hz_list(np.concatenate(gaps))}"
+    return text
+
+
+def grid_difference(freq: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lines of ``ref`` that ``freq`` lacks, and lines of ``freq`` that ``ref`` lacks (Hz).
+
+    Lines closer than 1e-6 of the median step of ``ref`` are the same line.
+
+    Parameters
+    ----------
+    freq, ref : (n,) arrays
+        Strictly increasing frequencies in Hz.
+    """
+    freq, ref = np.asarray(freq, float), np.asarray(ref, float)
+    tol = 1e-6 * (float(np.median(np.diff(ref))) if len(ref) > 1 else max(1.0, abs(ref[0])))
+
+    def lacking(a, b):  # lines of b with no line of a near them
+        k = np.clip(np.searchsorted(a, b), 1, max(len(a) - 1, 1))
+        near = np.minimum(np.abs(a[k - 1] - b), np.abs(a[np.minimum(k, len(a) - 1)] - b))
+        return b[near > tol]
+
+    return lacking(freq, ref), lacking(ref, freq)
+
+
 def join(frfs: list[FRF], along: Literal["outputs", "inputs"]) -> FRF:
     """Stack FRFs with the same grid and kind along outputs or inputs.
 

@@ -282,14 +282,27 @@ def pair_label(out: Dof, inp: Dof) -> str:
     return f"{out.full_label} / {inp.full_label}"
 
 
-def missing_pairs_error(source: str, outputs: DofTable, inputs: DofTable, have: np.ndarray) -> DofMismatchError:
-    """Error naming the output/input pairs that a matrix lacks."""
+def missing_pairs_error(source: str, outputs: DofTable, inputs: DofTable, have: np.ndarray,
+                        fix: str = "add their values to the file") -> DofMismatchError:
+    """Error naming the output/input pairs that a matrix lacks and what to fix in the file.
+
+    Parameters
+    ----------
+    source : str
+        The file, for the message.
+    outputs, inputs : DofTable
+        The matrix's DOFs.
+    have : (n_out, n_in) bool ndarray
+        True where the file gives the pair.
+    fix : str
+        What to do about it in the file (format-specific).
+    """
     miss = np.argwhere(~have)
     names = ", ".join(pair_label(outputs[i], inputs[j]) for i, j in miss[:6])
     more = f" and {len(miss) - 6} more" if len(miss) > 6 else ""
     return DofMismatchError(
         f"{source}: the FRF matrix {len(outputs)} outputs x {len(inputs)} inputs lacks {len(miss)} "
-        f"output/input pair(s): {names}{more}; pass allow_missing=True to fill them with NaN")
+        f"output/input pair(s): {names}{more}; {fix}")
 
 
 def band_slice(freq: np.ndarray, band, source: str = "") -> slice:

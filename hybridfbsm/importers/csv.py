@@ -32,7 +32,7 @@ import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import DofMismatchError, DroppedDataNote, FormatError, GridError, KindError
-from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, unit_factor
+from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, uneven_spacing, unit_factor
 
 from . import _io
 
@@ -182,8 +182,8 @@ def _numbers(frame, name: str, path: Path, skip: int, allow_missing: bool) -> np
     miss = np.flatnonzero(np.isnan(v))
     if len(miss) and not allow_missing:
         k = int(miss[0])
-        raise FormatError(f"{path}: line {skip + k + 1}, column {name!r}: the cell is empty or NaN; pass "
-                          "allow_missing=True to accept missing values")
+        raise FormatError(f"{path}: line {skip + k + 1}, column {name!r}: the cell is empty or NaN; give it "
+                          "a number (every value cell must be filled)")
     inf = np.flatnonzero(np.isinf(v))
     if len(inf):
         k = int(inf[0])
@@ -453,7 +453,8 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
     """
     t = _load_table(path, layout, allow_missing)
     if not t.have.all() and not allow_missing:
-        raise _io.missing_pairs_error(str(t.path), t.outputs, t.inputs, t.have)
+        raise _io.missing_pairs_error(str(t.path), t.outputs, t.inputs, t.have, "add their columns (wide "
+                                      "layout) or rows (long layout) to the file")
     kind, factor, units_ = _kind_units(t, kind, units)
     _io.check_scaled(t.data, factor, str(t.path), t.freq)
     _io.check_plausible(t.data, t.freq, t.outputs, t.inputs, str(t.path))
@@ -480,7 +481,7 @@ def summary(path) -> dict:
             "units": None if units is None or problem else ("unknown" if units.lower() == "unknown" else "SI"),
             "unit_label": units, "outputs": t.outputs.labels, "inputs": t.inputs.labels,
             "n_functions": int(t.have.sum()), "missing_pairs": int((~t.have).sum()),
-            "coherence": t.coherence is not None, "problem": problem}
+            "coherence": t.coherence is not None, "uneven_lines": uneven_spacing(t.freq), "problem": problem}
 
 
 def _header_problem(t: _Table) -> str | None:

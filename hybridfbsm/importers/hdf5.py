@@ -22,7 +22,7 @@ import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import FormatError, GridError, KindError
-from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, unit_factor
+from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, uneven_spacing, unit_factor
 
 from . import _io
 
@@ -413,4 +413,4 @@ def summary(path) -> dict:
                 "outputs": outs.labels, "inputs": ins.labels, "n_functions": len(outs) * len(ins),
                 "dtype": str(d.dtype), "chunks": list(d.chunks) if d.chunks else None,
                 "coherence": "coherence" in f, "source": _attr(f, "source", ""),
-                "unit_label": _attr(f, "unit_label", None), "problem": problem}
+                "unit_label": _attr(f, "unit_label", None), "uneven_lines": uneven_spacing(freq), "problem": problem}

@@ -36,7 +36,7 @@ import numpy as np
 
 from hybridfbsm.dofs import AXES, Dof, DofTable
 from hybridfbsm.errors import DofMismatchError, FormatError, GridError, HybridFBSMWarning, KindError
-from hybridfbsm.frf import FRF, KINDS, check_grid, check_kind, unit_factor
+from hybridfbsm.frf import FRF, KINDS, check_grid, check_kind, uneven_spacing, unit_factor
 
 from . import _io
 from ._uff_geometry import CoordSystem, Geometry, Units, _geometry, _parse_164, read_geometry, read_units
@@ -468,7 +468,11 @@ def _assemble(f, recs, frfs, cohs, geo, o) -> FRF:
     data, owner, outs, ins = _fill(f, plans, lines, factors, o["allow_missing"])
     if (owner < 0).any():
         if not o["allow_missing"]:
-            raise _io.missing_pairs_error(str(f.path), outs, ins, owner >= 0)
+            last = max(plans, key=lambda p: p.head.record)
+            raise _io.missing_pairs_error(
+                str(f.path), outs, ins, owner >= 0, "the file has no FRF record (dataset 58) for them (its last FRF "
+                f"record is number {last.head.record}, {_io.pair_label(last.out, last.inp)}: a file cut short or an "
+                "incomplete export?); export the missing functions into the file")
         data[:, owner < 0] = np.nan
     _io.check_plausible(data, freq[lines], outs, ins, str(f.path))
     coh = _io.check_coherence(_coherence(f, cohs, outs, ins, freq, lines, o), freq[lines], outs, ins,
@@ -580,7 +584,8 @@ def _summary_base(recs, heads, frfs) -> dict:
             "units": None, "outputs": [], "inputs": [],
             "precision": sorted({"double" if h.is_double else "single" for h in heads}),
             "binary": any(h.binary for h in heads),
-            "coherence": any(h.func_type == COHERENCE_TYPE for h in heads), "n_nodes": 0, "problem": None}
+            "coherence": any(h.func_type == COHERENCE_TYPE for h in heads), "n_nodes": 0, "uneven_lines": None,
+            "problem": None}
 
 
 def _raw_label(node: int, code: int) -> str:
@@ -600,7 +605,7 @@ def _summary_frf(f: _File, recs, frfs, out: dict) -> None:
         out.update(n_freq=h.n_pts, f_min_hz=h.x_min * scale, f_max_hz=(h.x_min + h.dx * (h.n_pts - 1)) * scale)
     else:
         x = _axis_of(f, h)
-        out.update(n_freq=len(x), f_min_hz=float(x[0]), f_max_hz=float(x[-1]))
+        out.update(n_freq=len(x), f_min_hz=float(x[0]), f_max_hz=float(x[-1]), uneven_lines=uneven_spacing(x))
     pairs = {(g.rsp_node, abs(g.rsp_dir), g.ref_node, abs(g.ref_dir)) for g in frfs}
     out["duplicate_pairs"] = len(frfs) - len(pairs)
     out["missing_pairs"] = len(out["outputs"]) * len(out["inputs"]) - len(pairs)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DofMismatchError, FormatError, GridError
-from ..frf import FRF
+from ..frf import FRF, grid_difference
 from .linear import FirstOrder, LinearResult
 from .model import HybridModel, path_shares
 from .montecarlo import ConnectorForces, CoupledFRFs, monte_carlo
@@ -138,10 +138,15 @@ def band_coverage(band: Band, test: FRF, min_coherence: float | None = 0.9) -> d
         ``fraction`` inside, ``n`` values counted, ``inside`` (bool array, False where not counted).
     """
     where = test.source or "test FRF"
+    if len(test.freq) != len(band.freq) or not np.allclose(test.freq, band.freq):
+        lack, extra = grid_difference(test.freq, band.freq)
+        named = (f": it lacks the prediction's line(s) {', '.join(f'{f:g}' for f in lack[:6])} Hz" if lack.size else
+                 f": the prediction lacks its line(s) {', '.join(f'{f:g}' for f in extra[:6])} Hz" if extra.size
+                 else "")
+        raise GridError(f"{where}: its {len(test.freq)} lines differ from the prediction's {len(band.freq)}{named}; "
+                        "select or resample them first")
     if test.shape != band.value.shape:
         raise DofMismatchError(f"{where}: shape {test.shape} differs from the prediction's {band.value.shape}")
-    if len(test.freq) != len(band.freq) or not np.allclose(test.freq, band.freq):
-        raise GridError(f"{where}: its lines differ from the prediction's; select or resample them first")
     keep = np.ones(test.shape, bool)
     if min_coherence is not None:
         if test.coherence is None:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ...dofs import Dof
 from ...errors import ConfigError, DofMismatchError, GridError, HybridFBSMError
-from ...frf import FRF, unit_factor
+from ...frf import FRF, grid_difference, unit_factor
 from ...interface import Frame, VirtualPoint
 from ..result import Inputs
 
@@ -106,6 +106,7 @@ def read_inputs(job) -> Inputs:
     test_frf = test_modal = None
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
+        check_test_lines(job, test_frf, hull, files)
     unc = job.settings.uncertainty
     if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
         coherence = (job.base / unc.coherence_file).resolve()
@@ -269,6 +270,29 @@ def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = 
                     f"{path}: channel {d.label} lies at {np.round(p, 4).tolist()} m but model node {d.node} is at "
                     f"{np.round(np.asarray(at), 4).tolist()} m (node {near} is there): a stale node number? "
                     "Renumber the channel or name the point by its layout name")
+
+
+def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
+    """Refuse a test file whose band lines are the hull's with some missing (or extra): name those lines.
+
+    A test on another grid altogether is left alone here; one that is the
+    hull's grid with a line deleted (a cut row) would only fail much later.
+    """
+    lack, extra = grid_difference(test.freq, hull.freq)
+    if not (lack.size or extra.size) or len(lack) + len(extra) > len(hull.freq) // 2:
+        return
+    if lack.size:
+        raise GridError(f"{job.path}: [test] frf: {files['test']}: line(s) {_hz(lack)} of the band are missing from "
+                        f"the file ({len(test.freq)} lines in {hull.freq[0]:g}-{hull.freq[-1]:g} Hz, the hull file "
+                        f"{files['hull'].name} has {len(hull.freq)}); every line of the hull FRFs must be in it")
+    raise GridError(f"{job.path}: [hull] file: {files['hull']}: line(s) {_hz(extra)} of the test file "
+                    f"{files['test'].name} are missing from the hull file ({len(hull.freq)} lines in the band, the "
+                    f"test has {len(test.freq)}); every line of the band must be in both")
+
+
+def _hz(freq) -> str:
+    shown = ", ".join(f"{f:g}" for f in freq[:6])
+    return shown + (f" ... ({len(freq)} in all)" if len(freq) > 6 else "") + " Hz"
 
 
 def _group_of(job, dof: Dof) -> str:

@@ -1,0 +1,139 @@
+"""A new user's trial (findings_newuser): input files that were read wrongly or reported badly.
+
+Each case corrupts a copy of a bundled sample file in a known place (a record cut, a cell
+emptied, a frequency row deleted, a node dropped) and checks that the message names that
+place, in the file's own terms, and no Python argument.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from hybridfbsm import importers
+from hybridfbsm.dofs import Dof
+from hybridfbsm.errors import DofMismatchError, FormatError, GridError
+from hybridfbsm.importers import uff
+from hybridfbsm.pipeline.job import load_job
+from hybridfbsm.pipeline.stages.inputs import read_inputs
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data"
+JOB = SAMPLE / "shaft_hull_job.toml"
+FILES = ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff", "assembly_test.csv",
+         "assembly_modal.uff", "assembly_modal.csv")
+
+
+def _job(tmp_path, replace: dict, name="job.toml") -> Path:
+    """The sample job with each key of ``replace`` replaced by its value (once), files by absolute paths."""
+    text = JOB.read_text()
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    for f in FILES:
+        text = text.replace(f'"{f}"', f'"{(SAMPLE / f).as_posix()}"')
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _csv_lines(src: Path):
+    lines = src.read_text().splitlines(keepends=True)
+    head = next(k for k, t in enumerate(lines) if t.startswith("freq_hz"))
+    return lines, head
+
+
+# ------------------------------------------------------------------ item 11: missing values, no Python argument
+def test_uff_cut_at_a_record_boundary_names_the_pair_and_the_last_record(tmp_path):
+    test = importers.read(SAMPLE / "assembly_test.uff")
+    full = tmp_path / "full.uff"
+    importers.write(test, full, coherence=False)
+    text = full.read_bytes()
+    cut = tmp_path / "cut.uff"
+    cut.write_bytes(text[:text.rindex(b"    -1\n    58 ")])  # the last record gone, the file still well formed
+    gone, last = uff.read_headers(full)[-1], uff.read_headers(cut)[-1]
+    pair = f"{Dof.from_uff(gone.rsp_node, gone.rsp_dir).label} / {Dof.from_uff(gone.ref_node, gone.ref_dir).label}"
+    with pytest.raises(DofMismatchError) as exc:
+        importers.read(cut)
+    msg = str(exc.value)
+    assert f"lacks 1 output/input pair(s): {pair};" in msg and f"last FRF record is number {last.record}," in msg
+    assert "allow_missing" not in msg and "export the missing functions" in msg and "\n" not in msg
+
+
+def test_csv_empty_cell_says_which_line_and_column_to_fill(tmp_path):
+    lines, head = _csv_lines(SAMPLE / "assembly_test.csv")
+    col = lines[head].rstrip("\n").split(",").index("im(shaft/1:+X;shaft/1:+Y)")
+    cells = lines[head + 10].rstrip("\n").split(",")
+    cells[col] = ""
+    lines[head + 10] = ",".join(cells) + "\n"
+    bad = tmp_path / "empty.csv"
+    bad.write_text("".join(lines))
+    with pytest.raises(FormatError) as exc:
+        importers.read(bad)
+    msg = str(exc.value)
+    assert msg.startswith(f"{bad}: line {head + 11}, column 'im(shaft/1:+X;shaft/1:+Y)': the cell is empty")
+    assert "allow_missing" not in msg and "give it a number" in msg
+
+
+def test_missing_pairs_in_a_job_say_what_to_fix_in_the_file(tmp_path):
+    test = importers.read(SAMPLE / "assembly_test.uff")
+    full = tmp_path / "full.uff"
+    importers.write(test, full, coherence=False)
+    text = full.read_bytes()
+    (tmp_path / "cut.uff").write_bytes(text[:text.rindex(b"    -1\n    58 ")])
+    job = load_job(_job(tmp_path, {'frf = "assembly_test.uff"': f'frf = "{(tmp_path / "cut.uff").as_posix()}"'}))
+    with pytest.raises(DofMismatchError, match=re.escape(f"{job.path}: [test] frf: {tmp_path / 'cut.uff'}: ")) as e:
+        read_inputs(job)
+    assert "allow_missing" not in str(e.value)
+
+
+# ------------------------------------------------------------------ item 12: a deleted frequency row
+def _without_row(tmp_path, freq: str) -> Path:
+    lines, head = _csv_lines(SAMPLE / "assembly_test.csv")
+    row = next(k for k in range(head + 1, len(lines)) if lines[k].split(",", 1)[0] == freq)
+    out = tmp_path / "missrow.csv"
+    out.write_text("".join(lines[:row] + lines[row + 1:]))
+    return out
+
+
+def test_deleted_csv_row_named_when_the_job_reads_its_inputs(tmp_path):
+    bad = _without_row(tmp_path, "49.75")
+    job = load_job(_job(tmp_path, {'frf = "assembly_test.uff"': f'frf = "{bad.as_posix()}"',
+                                   'modal = "assembly_modal.uff"': 'modal = "assembly_modal.csv"'}))
+    with pytest.raises(GridError) as exc:
+        read_inputs(job)
+    assert str(exc.value).startswith(f"{job.path}: [test] frf: {bad}: line(s) 49.75 Hz of the band are missing")
+
+
+def test_inspect_warns_of_uneven_lines(tmp_path):
+    from hybridfbsm.cli import main
+
+    bad = _without_row(tmp_path, "49.75")
+    assert importers.summary(SAMPLE / "assembly_test.csv")["uneven_lines"] is None
+    assert "line(s) missing at 49.75 Hz" in importers.summary(bad)["uneven_lines"]
+    h5 = tmp_path / "missrow.h5"
+    importers.write(importers.read(bad), h5)
+    assert "line(s) missing at 49.75 Hz" in importers.summary(h5)["uneven_lines"]
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["inspect", str(bad)]) == 0
+    assert "  warning: uneven line spacing: the step is 0.25 Hz" in out.getvalue()
+
+
+def test_band_coverage_names_the_line_the_test_lacks():
+    import numpy as np
+
+    from hybridfbsm import FRF
+    from hybridfbsm.uncertainty.bands import Band, band_coverage
+
+    freq = np.arange(1.0, 3.01, 0.25)
+    ones = np.ones((len(freq), 1, 1))
+    band = Band(freq, ones, 0.5 * ones, 2 * ones)
+    test = FRF(np.delete(freq, 3), np.ones((len(freq) - 1, 1, 1)), ["1:+X"], ["1:+X"], source="t.csv")
+    with pytest.raises(GridError, match=r"t.csv: its 8 lines differ from the prediction's 9: it lacks the "
+                                        r"prediction's line\(s\) 1.75 Hz"):
+        band_coverage(band, test, min_coherence=None)
