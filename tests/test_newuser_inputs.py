@@ -137,3 +137,64 @@ def test_band_coverage_names_the_line_the_test_lacks():
     with pytest.raises(GridError, match=r"t.csv: its 8 lines differ from the prediction's 9: it lacks the "
                                         r"prediction's line\(s\) 1.75 Hz"):
         band_coverage(band, test, min_coherence=None)
+
+
+# ------------------------------------------------------------------ item 6: the bundled CSV test file in the job
+def _summary_of(path) -> dict:
+    import json
+
+    from hybridfbsm.pipeline.runner import run
+    from hybridfbsm.report import _strict
+
+    return json.loads(json.dumps(_strict(run(path).summary()), default=lambda o: o.item()))
+
+
+def _close(got, ref, where=""):
+    """Same keys, lengths, strings and integers; floats to 1e-4 (the CSV keeps 6 significant digits)."""
+    import math
+
+    if isinstance(ref, dict):
+        assert sorted(got) == sorted(ref), where
+        for k in ref:
+            _close(got[k], ref[k], f"{where}/{k}")
+    elif isinstance(ref, list):
+        assert len(got) == len(ref), where
+        for i, (g, r) in enumerate(zip(got, ref, strict=True)):
+            _close(g, r, f"{where}[{i}]")
+    elif isinstance(ref, float):
+        assert math.isclose(got, ref, rel_tol=1e-4, abs_tol=1e-5), f"{where}: {got} != {ref}"
+    else:
+        assert got == ref, f"{where}: {got!r} != {ref!r}"
+
+
+def test_csv_test_file_gives_the_uff_jobs_summary(tmp_path):
+    import json
+
+    ref = json.loads((ROOT / "tests" / "data" / "sample_summary_reference.json").read_text())  # the UFF test file
+    got = _summary_of(_job(tmp_path, {'frf = "assembly_test.uff"': 'frf = "assembly_test.csv"'}))
+    for key in ("job", "job_sha256"):
+        got.pop(key, None), ref.pop(key, None)
+    got["hashes"].pop("test"), ref["hashes"].pop("test")
+    assert got["n_paired"] == ref["n_paired"] == 13 and got["n_modal_file_paired"] == ref["n_modal_file_paired"]
+    _close(got, ref)
+
+
+def test_csv_groups_are_matched_like_the_uff_labels(tmp_path):
+    for modal in ("assembly_modal.uff", "assembly_modal.csv"):
+        inp = read_inputs(load_job(_job(tmp_path, {'frf = "assembly_test.uff"': 'frf = "assembly_test.csv"',
+                                                   'modal = "assembly_modal.uff"': f'modal = "{modal}"'})))
+        uff_inp = read_inputs(load_job(_job(tmp_path, {'modal = "assembly_modal.uff"': f'modal = "{modal}"'},
+                                            name="uff.toml")))
+        assert inp.test_frf.outputs == uff_inp.test_frf.outputs and inp.test_frf.inputs == uff_inp.test_frf.inputs
+        inp.test_modal.dofs.locate(inp.test_frf.outputs)  # the modal fit holds every test output
+
+
+def test_csv_group_against_hull_nodes_is_refused(tmp_path):
+    text = (SAMPLE / "assembly_test.csv").read_text()
+    bad = tmp_path / "grouped.csv"
+    bad.write_text(text.replace("(shaft/11:+X;", "(hull/11:+X;"))
+    job = load_job(_job(tmp_path, {'frf = "assembly_test.uff"': f'frf = "{bad.as_posix()}"'}))
+    with pytest.raises(Exception, match=re.escape(f"{bad}: channel hull/11:+X: the file puts it in group 'hull', "
+                                                  "but [test] hull_nodes = [1000, 1999] makes node 11 a "
+                                                  "shaft node")):
+        read_inputs(job)

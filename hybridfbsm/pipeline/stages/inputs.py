@@ -10,6 +10,7 @@ import os
 import sys
 import threading
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -228,6 +229,8 @@ def _read_test(job, files: dict, f_min: float, f_max: float, model):
             raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
                               "(unit fields of the UFF, CSV or HDF5 file)")
         test_frf = test_frf.to_kind(job.settings.output.kind)
+        test_frf = test_frf.replace(outputs=bare_groups(job, test_frf.outputs, files["test"]),
+                                    inputs=bare_groups(job, test_frf.inputs, files["test"]))
     with _Key(job, "[test] frf"):
         check_shaft_positions(job, test_frf, model, files["test"])
     test_modal = None
@@ -236,6 +239,7 @@ def _read_test(job, files: dict, f_min: float, f_max: float, model):
         if mp is not None:
             files["test_modal"] = mp
             test_modal = importers.read_modal(mp)
+            test_modal = replace(test_modal, dofs=bare_groups(job, test_modal.dofs, mp))
     return test_frf, test_modal
 
 
@@ -293,6 +297,28 @@ def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
 def _hz(freq) -> str:
     shown = ", ".join(f"{f:g}" for f in freq[:6])
     return shown + (f" ... ({len(freq)} in all)" if len(freq) > 6 else "") + " Hz"
+
+
+def bare_groups(job, dofs, path: Path):
+    """The test file's DOFs without their groups ("shaft/1:+X" -> "1:+X"), as a UFF test file gives them.
+
+    The job tells shaft from hull channels by ``[test] hull_nodes``; a group
+    written in the file (a CSV label ``hull/1001:+Y``) must agree with it.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the DOF and ``[test] hull_nodes`` when they disagree.
+    """
+    from ...dofs import DofTable
+
+    for d in dofs:
+        if d.group and d.group != _group_of(job, d):
+            lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+            raise ConfigError(f"{path}: channel {d.full_label}: the file puts it in group {d.group!r}, but "
+                              f"[test] hull_nodes = [{lo}, {hi}] makes node {d.node} a {_group_of(job, d)} node; "
+                              "correct the label or hull_nodes")
+    return DofTable([d.with_group("") for d in dofs])
 
 
 def _group_of(job, dof: Dof) -> str:
