@@ -198,3 +198,24 @@ def test_csv_group_against_hull_nodes_is_refused(tmp_path):
                                                   "but [test] hull_nodes = [1000, 1999] makes node 11 a "
                                                   "shaft node")):
         read_inputs(job)
+
+
+# ------------------------------------------------------------------ item 10: a hull file without a test channel
+def test_hull_file_without_a_test_channel_is_named_when_inputs_are_read(tmp_path):
+    hull = importers.read(SAMPLE / "hull_measured.uff")
+    short = tmp_path / "hull_no1015.uff"
+    importers.write(hull.sel(outputs=[d for d in hull.outputs if d.node != 1015]), short, binary=True)
+    job = load_job(_job(tmp_path, {'file = "hull_measured.uff"': f'file = "{short.as_posix()}"'}))
+    with pytest.raises(DofMismatchError) as exc:
+        read_inputs(job)
+    assert str(exc.value).startswith(
+        f"{job.path}: [test] frf: {SAMPLE / 'assembly_test.uff'}: hull channel 1015:+X (node 1015 is in [test] "
+        f"hull_nodes = [1000, 1999]) is not an output of the [hull] file {short} (no channel at that node)")
+
+
+def test_sweep_output_at_a_node_the_hull_lacks_names_the_key(tmp_path):
+    job = load_job(_job(tmp_path, {'"hull/1015:+Y"]': '"hull/1999:+Y"]'}))
+    with pytest.raises(DofMismatchError, match=re.escape(
+            f"{job.path}: [[sweep]] #2 outputs: 'hull/1999:+Y': the [hull] file {SAMPLE / 'hull_measured.uff'} has "
+            "no channel at node 1999")):
+        read_inputs(job)

@@ -108,6 +108,7 @@ def read_inputs(job) -> Inputs:
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
         check_test_lines(job, test_frf, hull, files)
+    check_hull_channels(job, hull, frame, points, test_frf, files)
     unc = job.settings.uncertainty
     if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
         coherence = (job.base / unc.coherence_file).resolve()
@@ -294,6 +295,51 @@ def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
                     f"test has {len(test.freq)}); every line of the band must be in both")
 
 
+def check_hull_channels(job, hull: FRF, frame: Frame, points: list, test_frf: FRF | None, files: dict) -> None:
+    """Every hull channel the job names is an output of the hull file (or a virtual point's DOF).
+
+    The test's hull channels (``[test] hull_nodes``, hull frame) must be
+    there in their direction; a ``hull/...`` label of ``[[sweep]] outputs``,
+    ``[output] export`` or ``[prediction] outputs`` (global frame) at a node.
+    Otherwise the coupling would fail later, naming neither file nor key.
+
+    Raises
+    ------
+    DofMismatchError
+        Naming the job key (or the test file and ``[test] hull_nodes``), the
+        channel and the hull file.
+    """
+    have = {(d.node, d.axis) for d in hull.outputs}
+    vp_nodes = {p.node for p in points}
+    nodes = {n for n, _ in have} | vp_nodes
+    hull_file = files["hull"]
+    if test_frf is not None:
+        lo, hi = job.settings.test.hull_nodes
+        for d in test_frf.outputs:
+            if _group_of(job, d) == "hull" and d.node not in vp_nodes and (d.node, d.axis) not in have:
+                at = "no channel at that node" if d.node not in nodes else "other directions at that node only"
+                raise DofMismatchError(
+                    f"{job.path}: [test] frf: {files['test']}: hull channel {d.label} (node {d.node} is in [test] "
+                    f"hull_nodes = [{lo}, {hi}]) is not an output of the [hull] file {hull_file} ({at}); add it to "
+                    "the hull file, or correct the test file or hull_nodes")
+    keys = [("[output] export", job.settings.output.export)]
+    keys += [(f"[[sweep]] #{k + 1} outputs", sw.outputs) for k, sw in enumerate(job.settings.sweep)]
+    if job.settings.prediction is not None:
+        keys.append(("[prediction] outputs", job.settings.prediction.outputs))
+    for key, labels in keys:
+        for label in labels:
+            grp, _, rest = str(label).rpartition("/")
+            if grp != "hull":
+                continue
+            try:
+                d = Dof.parse(rest)
+            except DofMismatchError:
+                continue  # named by the stage that reads it
+            if d.node not in nodes:
+                raise DofMismatchError(f"{job.path}: {key}: {label!r}: the [hull] file {hull_file} has no channel "
+                                       f"at node {d.node} (nor is it a virtual point's node)")
+
+
 def _hz(freq) -> str:
     shown = ", ".join(f"{f:g}" for f in freq[:6])
     return shown + (f" ... ({len(freq)} in all)" if len(freq) > 6 else "") + " Hz"
@@ -314,7 +360,7 @@ def bare_groups(job, dofs, path: Path):
 
     for d in dofs:
         if d.group and d.group != _group_of(job, d):
-            lo, hi = job.table("test").get("hull_nodes", [1000, 10**9])
+            lo, hi = job.settings.test.hull_nodes
             raise ConfigError(f"{path}: channel {d.full_label}: the file puts it in group {d.group!r}, but "
                               f"[test] hull_nodes = [{lo}, {hi}] makes node {d.node} a {_group_of(job, d)} node; "
                               "correct the label or hull_nodes")
