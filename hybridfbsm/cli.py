@@ -541,6 +541,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 _SHOWN: set = set()
 
 
+def _path_arg(text: str) -> str:
+    """An output path given on the command line; an empty one is refused (it is not the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a folder or file name ('.' for the current folder)")
+    return text
+
+
 def _sub(sub, name, help_, examples):
     return sub.add_parser(name, help=help_, description=help_[:1].upper() + help_[1:] + ".",
                           epilog="examples:\n" + "\n".join(f"  {e}" for e in examples), formatter_class=_FMT)
@@ -550,7 +557,8 @@ def _add_run(sub):
     r = _sub(sub, "run", "run a job file end to end and write the report",
              ["hybridfbsm run sample_data/shaft_hull_job.toml --out report"])
     r.add_argument("job", help="job file (TOML); its format is in docs/job.md")
-    r.add_argument("--out", default=None, help="report folder (default: from the job, else ./report)")
+    r.add_argument("--out", default=None, type=_path_arg,
+                   help="report folder (default: the job's [output] folder, else 'report' beside the job file)")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_run)
 
@@ -606,7 +614,7 @@ def _add_files(sub):
     pl.add_argument("file", help="FRF file (UFF, CSV or HDF5)")
     pl.add_argument("--outputs", default=None, help="comma-separated output DOF labels (default all)")
     pl.add_argument("--inputs", default=None, help="comma-separated input DOF labels (default all)")
-    pl.add_argument("--out", default=None,
+    pl.add_argument("--out", default=None, type=_path_arg,
                     help="image file, .png/.pdf/.svg (default: <file stem>.png here; refused if it exists)")
     pl.add_argument("--fmin", type=float, default=None, help="lowest frequency drawn, Hz")
     pl.add_argument("--fmax", type=float, default=None, help="highest frequency drawn, Hz")
@@ -674,7 +682,7 @@ def _add_model(sub):
               "hybridfbsm frf sample_data/propeller_shaft.toml --out hub.uff --outputs propeller:+Y,"
               "stern_bearing:+Y --inputs propeller:+Y --fmin 1 --fmax 200 --df 0.25 --kind accelerance"])
     f.add_argument("config", help="shaft configuration (TOML)")
-    f.add_argument("--out", required=True,
+    f.add_argument("--out", required=True, type=_path_arg,
                    help="output file (.uff, .csv, .h5; refused if it exists); HDF5 is written chunk by chunk")
     f.add_argument("--outputs", default=None,
                    help="comma-separated DOF labels, node ids or layout names, e.g. 1:+X,stern_bearing:+Y "

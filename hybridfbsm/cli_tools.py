@@ -57,6 +57,30 @@ def load_shaft_config(path) -> dict:
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: is not UTF-8 text (byte {exc.start}): not a shaft configuration "
                           "(TOML)") from None
+    except ConfigError:
+        why = _other_toml(path)
+        if why:
+            raise ConfigError(f"{path}: {why}; give a shaft configuration such as "
+                              "sample_data/propeller_shaft.toml") from None
+        raise
+
+
+def _other_toml(path: Path) -> str | None:
+    """Why a TOML file the shaft reader refused is not a shaft configuration at all (a job file, a hull
+    stand-in, no [shaft] table), or None when it is one with a fault of its own."""
+    import tomllib
+
+    try:
+        spec = tomllib.loads(path.read_text("utf-8-sig"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    if "hull" in spec or "test" in spec or "prediction" in spec:
+        return "is a job file (hybridfbsm run), not a shaft configuration"
+    if "shaft" in spec:
+        return None
+    if "segment" in spec or "material" in spec:
+        return "is a hull stand-in FE model (hybridfbsm.hull.build), not a shaft configuration (no [shaft] table)"
+    return "is not a shaft configuration: it has no [shaft] table"
 
 
 # ------------------------------------------------------------------ frequency grids

@@ -219,3 +219,43 @@ def test_sweep_output_at_a_node_the_hull_lacks_names_the_key(tmp_path):
             f"{job.path}: [[sweep]] #2 outputs: 'hull/1999:+Y': the [hull] file {SAMPLE / 'hull_measured.uff'} has "
             "no channel at node 1999")):
         read_inputs(job)
+
+
+# ------------------------------------------------------------------ item 14 and D10: the wrong file given
+@pytest.mark.parametrize("name,kind", [("hull_measured.uff", "a UFF"), ("hull_measured.h5", "an HDF5"),
+                                       ("assembly_test.csv", "a CSV")])
+def test_data_file_given_as_the_job(name, kind):
+    from hybridfbsm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(f"{SAMPLE / name}: not a job file (TOML): it looks like {kind} "
+                                                    "data file")):
+        load_job(SAMPLE / name)
+
+
+def test_folder_given_as_the_job(tmp_path):
+    from hybridfbsm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(f"{tmp_path}: is a folder; give a job file (.toml)")):
+        load_job(tmp_path)
+    with pytest.raises(ConfigError, match=re.escape(f"{SAMPLE}: is a folder; give a job file (.toml) such as "
+                                                    f"{SAMPLE / 'shaft_hull_identify_job.toml'}")):
+        load_job(SAMPLE)
+
+
+def test_empty_out_is_refused_before_anything(tmp_path, capsys):
+    from hybridfbsm.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(JOB), "--out", ""])
+    assert exc.value.code == 2 and "argument --out: an empty path" in capsys.readouterr().err
+    assert not (SAMPLE / "report").exists()
+
+
+@pytest.mark.parametrize("name,words", [("hull_standin.toml", "is a hull stand-in FE model (hybridfbsm.hull.build)"),
+                                        ("shaft_hull_job.toml", "is a job file (hybridfbsm run)")])
+def test_other_toml_given_as_a_shaft_configuration(name, words, capsys):
+    from hybridfbsm.cli import main
+
+    assert main(["modes", str(SAMPLE / name)]) == 2
+    err = capsys.readouterr().err
+    assert f"{SAMPLE / name}: {words}, not a shaft configuration" in err and "unknown key" not in err

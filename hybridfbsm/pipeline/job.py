@@ -297,13 +297,44 @@ class Job:
         return [self.path] + [p for t, k in named if (p := self.file(t, k, required=False)) is not None]
 
 
+#: a line opening a table that only a job file has
+_JOB_TABLE = re.compile(r"^\[(hull|test|prediction)\]", re.MULTILINE)
+
+
+def _data_file_kind(path: Path, raw: bytes) -> str | None:
+    """"a UFF", "an HDF5" or "a CSV" when the bytes (or, for invalid TOML, the suffix) say a data file; else None."""
+    if raw.startswith(b"\x89HDF\r\n\x1a\n"):
+        return "an HDF5"
+    first = next((ln.strip() for ln in raw[:4096].splitlines() if ln.strip()), b"")
+    if first == b"-1":  # every UFF record starts so; no TOML line can be a bare -1
+        return "a UFF"
+    if first.startswith(b"# hybridfbsm-csv"):
+        return "a CSV"
+    suffix = {".uff": "a UFF", ".unv": "a UFF", ".h5": "an HDF5", ".hdf5": "an HDF5",
+              ".csv": "a CSV"}.get(path.suffix.lower())
+    if suffix:
+        try:
+            tomllib.loads(raw.decode("utf-8-sig"))
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return suffix
+    return None
+
+
 def load_job(path: str | Path) -> Job:
     """Read a job file; a ConfigError names the file and the fault."""
     path = Path(path)
+    if path.is_dir():
+        jobs = sorted(p.name for p in path.glob("*.toml") if _JOB_TABLE.search(p.read_text("utf-8", "replace")))
+        raise ConfigError(f"{path}: is a folder; give a job file (.toml)"
+                          + (f" such as {path / jobs[0]}" if jobs else ""))
     if not path.is_file():
         raise ConfigError(f"{path}: job file not found")
     path = path.resolve()
     raw = path.read_bytes()
+    data = _data_file_kind(path, raw)
+    if data:
+        raise ConfigError(f"{path}: not a job file (TOML): it looks like {data} data file; give the job file "
+                          "(.toml, docs/job.md) that names it")
     try:
         text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors write one) is not content
     except UnicodeDecodeError as exc:
