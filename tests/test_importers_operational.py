@@ -66,6 +66,10 @@ def test_sel_orders_channels():
     b = a.sel(["101:+X", "1011:+X"])                 # a channel asked with the other sign comes negated
     np.testing.assert_array_equal(b.data[..., 0], a.data[..., 2])
     np.testing.assert_array_equal(b.data[..., 1], -a.data[..., 3])
+    assert b.channels.labels == ["101:+X", "1011:+X"]  # the negated data carry the asked direction
+    back = b.sel(["1011:-X"])  # and selecting the stored direction again gives the stored data
+    np.testing.assert_array_equal(back.data[..., 0], a.data[..., 3])
+    assert back.channels.labels == ["1011:-X"]
 
 
 def test_bad_inputs_name_the_fault(tmp_path):

@@ -150,11 +150,14 @@ class OperationalData:
                               "spectra against a reference channel)")
 
     def sel(self, channels) -> OperationalData:
-        """The same data for the given channels (labels or Dofs), in that order."""
-        idx, sign = self.channels.locate([Dof.parse(c) if isinstance(c, str) else c for c in channels])
+        """The same data for the given channels (labels or Dofs), in that order.
+
+        A channel asked for in the opposite direction to the stored one gets
+        its data negated and keeps the requested sign in :attr:`channels`.
+        """
+        idx, sign, picked = self.channels.pick([Dof.parse(c) if isinstance(c, str) else c for c in channels])
         var = None if self.variance is None else self.variance[..., idx]
-        return replace(self, channels=DofTable([self.channels[int(i)] for i in idx]),
-                       data=self.data[..., idx] * sign, variance=var)
+        return replace(self, channels=picked, data=self.data[..., idx] * sign, variance=var)
 
     def __repr__(self):
         return (f"OperationalData({len(self.speeds_rpm)} speeds, {len(self.x)} {self.axis}s, "
