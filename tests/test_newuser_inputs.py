@@ -259,3 +259,15 @@ def test_other_toml_given_as_a_shaft_configuration(name, words, capsys):
     assert main(["modes", str(SAMPLE / name)]) == 2
     err = capsys.readouterr().err
     assert f"{SAMPLE / name}: {words}, not a shaft configuration" in err and "unknown key" not in err
+
+
+def test_hdf5_nan_names_the_pair_and_frequency(tmp_path):
+    h = importers.read(SAMPLE / "hull_measured.h5")
+    data = h.data.copy()
+    data[240, 5, 2] = complex("nan")
+    p = tmp_path / "nan.h5"
+    importers.write(h.replace(data=data), p)
+    pair = f"{h.outputs[5].full_label} / {h.inputs[2].full_label}"
+    with pytest.raises(FormatError, match=re.escape(f"{p}: /data: {pair} at {h.freq[240]:g} Hz: value (nan")) as e:
+        importers.read(p)
+    assert "allow_missing" not in str(e.value) and "give every value in the file" in str(e.value)

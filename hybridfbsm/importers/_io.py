@@ -166,17 +166,22 @@ def check_file(path: str | os.PathLike) -> Path:
     return path
 
 
-def check_values(data: np.ndarray, where: str, allow_nan: bool = False) -> None:
+def check_values(data: np.ndarray, where: str, allow_nan: bool = False, freq: np.ndarray | None = None,
+                 outputs: DofTable | None = None, inputs: DofTable | None = None) -> None:
     """Refuse NaN (unless ``allow_nan``) and infinite values.
 
     Parameters
     ----------
     data : ndarray
-        Values to check.
+        Values to check: one function (n_f,) or a matrix (n_f, n_out, n_in).
     where : str
         Text naming the file and record, used in the message.
     allow_nan : bool
         Accept NaN (missing values); infinities are always refused.
+    freq : (n_f,) ndarray, optional
+        Frequencies (Hz) of the lines, to name the line in the message.
+    outputs, inputs : DofTable, optional
+        DOFs of a matrix, to name the pair in the message.
     """
     bad = ~np.isfinite(data)
     if allow_nan:
@@ -184,8 +189,13 @@ def check_values(data: np.ndarray, where: str, allow_nan: bool = False) -> None:
     if bad.any():
         k = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), data.shape)
         what = data[k]
-        raise FormatError(f"{where}: value {what} at index {tuple(int(i) for i in k)} is not finite"
-                          + ("" if allow_nan else " (NaN or infinite values are refused)"))
+        fix = "" if allow_nan else " (NaN or infinite values are refused; give every value in the file)"
+        if freq is not None and outputs is not None and inputs is not None and data.ndim == 3:
+            raise FormatError(f"{where}: {pair_label(outputs[k[1]], inputs[k[2]])} at {freq[k[0]]:g} Hz: value "
+                              f"{what} is not finite{fix}")
+        if freq is not None and data.ndim == 1:
+            raise FormatError(f"{where}: value {what} at {freq[k[0]]:g} Hz is not finite{fix}")
+        raise FormatError(f"{where}: value {what} at index {tuple(int(i) for i in k)} is not finite{fix}")
 
 
 #: A value this many times above its reference magnitude (the larger of its output/input pair's median magnitude and

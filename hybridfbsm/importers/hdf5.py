@@ -359,7 +359,7 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
         if "coherence" in f:
             coh = _read_block(f["coherence"], lines, so, si, np.float64)
     outs, ins = so[3] if so else outs, si[3] if si else ins
-    _io.check_values(data, f"{path}: /data", allow_nan=allow_missing)
+    _io.check_values(data, f"{path}: /data", allow_nan=allow_missing, freq=freq[lines], outputs=outs, inputs=ins)
     _io.check_scaled(data, factor, f"{path}: /data", freq[lines])
     _io.check_plausible(data, freq[lines], outs, ins, f"{path}: /data")
     coh = _io.check_coherence(coh, freq[lines], outs, ins, f"{path}: /coherence")

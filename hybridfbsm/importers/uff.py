@@ -317,7 +317,7 @@ def _fill(f: _File, plans: list[_Plan], lines: slice, factors, allow_missing) ->
     for k, (p, ((i, si), (j, sj))) in enumerate(zip(plans, pos, strict=True)):
         where = p.head.where(f.path)
         x, y = _load(f, p.head, where, lines)
-        _io.check_values(y, where, allow_nan=allow_missing)
+        _io.check_values(y, where, allow_nan=allow_missing, freq=x)
         _io.check_scaled(y, factors[k], where, x)
         y = y * (factors[k] * si * sj)
         if owner[i, j] >= 0:
