@@ -271,3 +271,13 @@ def test_hdf5_nan_names_the_pair_and_frequency(tmp_path):
     with pytest.raises(FormatError, match=re.escape(f"{p}: /data: {pair} at {h.freq[240]:g} Hz: value (nan")) as e:
         importers.read(p)
     assert "allow_missing" not in str(e.value) and "give every value in the file" in str(e.value)
+
+
+@pytest.mark.parametrize("name,words", [("propeller_shaft.toml", "is a shaft configuration"),
+                                        ("hull_standin.toml", "is a hull stand-in FE model")])
+def test_other_toml_given_as_the_job(name, words):
+    from hybridfbsm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(f"{SAMPLE / name}: {words}")) as exc:
+        load_job(SAMPLE / name)
+    assert "not a job file" in str(exc.value) and "unknown top-level keys" not in str(exc.value)

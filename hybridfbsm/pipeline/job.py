@@ -112,9 +112,21 @@ def _toml(value) -> str:
     return repr(value) if not isinstance(value, str) else '"' + value.replace('"', '\\"') + '"'
 
 
+def _other_toml(spec: dict) -> str | None:
+    """What the package's other TOML files are, told by their tables (a shaft configuration, a hull stand-in)."""
+    if "segment" in spec and "material" in spec:
+        return "is a hull stand-in FE model (hybridfbsm.hull.build)"
+    if "layout" in spec or "bearing" in spec:
+        return "is a shaft configuration (for hybridfbsm modes, frf; a job names it in [shaft] config)"
+    return None
+
+
 def check_job(path: Path, spec: dict):
     """Every table, key and value type of a job file; a ConfigError names the table and key."""
     unknown = set(spec) - set(_SCHEMA)
+    other = _other_toml(spec) if unknown else None
+    if other:
+        raise ConfigError(f"{path}: {other}, not a job file; give a job file such as sample_data/shaft_hull_job.toml")
     if unknown:
         raise ConfigError(f"{path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_SCHEMA)}")
     for key in _REQUIRED:
