@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hybridfbsm import importers
@@ -281,3 +282,16 @@ def test_other_toml_given_as_the_job(name, words):
     with pytest.raises(ConfigError, match=re.escape(f"{SAMPLE / name}: {words}")) as exc:
         load_job(SAMPLE / name)
     assert "not a job file" in str(exc.value) and "unknown top-level keys" not in str(exc.value)
+
+
+def test_test_file_on_another_grid_is_not_taken_for_deleted_lines(tmp_path):
+    from hybridfbsm.pipeline.stages.inputs import check_test_lines
+
+    hull = importers.read(SAMPLE / "hull_measured.h5").band(2.0, 250.0).replace(coherence=None)
+    files = {"test": tmp_path / "t.csv", "hull": SAMPLE / "hull_measured.h5"}
+    job = load_job(JOB)
+    coarse = hull.replace(freq=hull.freq[::2], data=hull.data[::2])  # every other line: a grid of its own
+    check_test_lines(job, coarse, hull, files)
+    cut = hull.replace(freq=hull.freq[np.r_[0:100, 103:len(hull.freq)]], data=hull.data[np.r_[0:100, 103:993]])
+    with pytest.raises(GridError, match=re.escape("line(s) 27, 27.25, 27.5 Hz of the band are missing")):
+        check_test_lines(job, cut, hull, files)

@@ -108,7 +108,7 @@ def read_inputs(job) -> Inputs:
     if job.spec.get("test") is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
         check_test_lines(job, test_frf, hull, files)
-    check_hull_channels(job, hull, frame, points, test_frf, files)
+    check_hull_channels(job, hull, points, test_frf, files)
     unc = job.settings.uncertainty
     if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
         coherence = (job.base / unc.coherence_file).resolve()
@@ -280,11 +280,12 @@ def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = 
 def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
     """Refuse a test file whose band lines are the hull's with some missing (or extra): name those lines.
 
-    A test on another grid altogether is left alone here; one that is the
-    hull's grid with a line deleted (a cut row) would only fail much later.
+    A test on another grid altogether (more than 5 % of the lines, or 10,
+    differ) is left alone here; one that is the hull's grid with a few lines
+    deleted (a cut row) would only fail much later.
     """
     lack, extra = grid_difference(test.freq, hull.freq)
-    if not (lack.size or extra.size) or len(lack) + len(extra) > len(hull.freq) // 2:
+    if not (lack.size or extra.size) or len(lack) + len(extra) > max(10, len(hull.freq) // 20):
         return
     if lack.size:
         raise GridError(f"{job.path}: [test] frf: {files['test']}: line(s) {_hz(lack)} of the band are missing from "
@@ -295,7 +296,7 @@ def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
                     f"test has {len(test.freq)}); every line of the band must be in both")
 
 
-def check_hull_channels(job, hull: FRF, frame: Frame, points: list, test_frf: FRF | None, files: dict) -> None:
+def check_hull_channels(job, hull: FRF, points: list, test_frf: FRF | None, files: dict) -> None:
     """Every hull channel the job names is an output of the hull file (or a virtual point's DOF).
 
     The test's hull channels (``[test] hull_nodes``, hull frame) must be
