@@ -176,7 +176,8 @@ class FRF:
         """Select outputs and inputs by DOF (labels or Dof); returns an FRF.
 
         A requested DOF whose sign is opposite to the stored one gets its
-        data negated.
+        data negated. The selected DOFs keep the stored group and
+        coordinates, whether asked for by label or by Dof.
 
         Parameters
         ----------
@@ -186,13 +187,11 @@ class FRF:
         data, coh = self.data, self.coherence
         outs, ins = self.outputs, self.inputs
         if outputs is not None:
-            outs = _as_table(list(outputs) if not isinstance(outputs, str) else [outputs])
-            io, so = self.outputs.locate(outs)
+            io, so, outs = self.outputs.pick(list(outputs) if not isinstance(outputs, str) else [outputs])
             data = data[:, io, :] * so[None, :, None]
             coh = None if coh is None else coh[:, io, :]
         if inputs is not None:
-            ins = _as_table(list(inputs) if not isinstance(inputs, str) else [inputs])
-            ii, si = self.inputs.locate(ins)
+            ii, si, ins = self.inputs.pick(list(inputs) if not isinstance(inputs, str) else [inputs])
             data = data[:, :, ii] * si[None, None, :]
             coh = None if coh is None else coh[:, :, ii]
         return replace(self, data=data, outputs=outs, inputs=ins, coherence=coh)
@@ -324,6 +323,61 @@ def check_grid(freq: np.ndarray, where: str = "") -> np.ndarray:
         raise GridError(f"frequency axis{at} is not strictly increasing at line {k + 1} "
                         f"({freq[k]:g} Hz then {freq[k + 1]:g} Hz)")
     return freq
+
+
+def _hz_list(freq: np.ndarray, most: int = 6) -> str:
+    more = f" ... ({len(freq)} in all)" if len(freq) > most else ""
+    return ", ".join(f"{f:g}" for f in freq[:most]) + more + " Hz"
+
+
+def uneven_spacing(freq: np.ndarray) -> str | None:
+    """Say how a frequency axis is unevenly spaced (naming lines that look missing), or None when it is even.
+
+    A step differing by more than 1 % from the median step counts (values
+    rounded in a text file stay well within that).
+
+    Parameters
+    ----------
+    freq : (n_f,) array
+        Strictly increasing frequencies in Hz.
+    """
+    freq = np.asarray(freq, float)
+    if len(freq) < 3:
+        return None
+    steps = np.diff(freq)
+    d = float(np.median(steps))
+    off = np.flatnonzero(np.abs(steps - d) > 0.01 * d)
+    if not off.size:
+        return None
+    k = int(off[0])
+    text = (f"uneven line spacing: the step is {d:g} Hz, but {len(off)} step(s) differ, the first "
+            f"{steps[k]:g} Hz from {freq[k]:g} to {freq[k + 1]:g} Hz")
+    gaps = [freq[i] + d * np.arange(1, round(steps[i] / d)) for i in off
+            if steps[i] > 1.5 * d and abs(steps[i] / d - round(steps[i] / d)) < 0.01 * round(steps[i] / d)]
+    if gaps and len(gaps) == len(off):  # every odd step is whole missing lines
+        text += f"; line(s) missing at {_hz_list(np.concatenate(gaps))}"
+    return text
+
+
+def grid_difference(freq: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lines of ``ref`` that ``freq`` lacks, and lines of ``freq`` that ``ref`` lacks (Hz).
+
+    Lines closer than 1e-6 of the median step of ``ref`` are the same line.
+
+    Parameters
+    ----------
+    freq, ref : (n,) arrays
+        Strictly increasing frequencies in Hz.
+    """
+    freq, ref = np.asarray(freq, float), np.asarray(ref, float)
+    tol = 1e-6 * (float(np.median(np.diff(ref))) if len(ref) > 1 else max(1.0, abs(ref[0])))
+
+    def lacking(a, b):  # lines of b with no line of a near them
+        k = np.clip(np.searchsorted(a, b), 1, max(len(a) - 1, 1))
+        near = np.minimum(np.abs(a[k - 1] - b), np.abs(a[np.minimum(k, len(a) - 1)] - b))
+        return b[near > tol]
+
+    return lacking(freq, ref), lacking(ref, freq)
 
 
 def join(frfs: list[FRF], along: Literal["outputs", "inputs"]) -> FRF:

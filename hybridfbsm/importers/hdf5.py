@@ -22,7 +22,7 @@ import numpy as np
 
 from hybridfbsm.dofs import Dof, DofTable
 from hybridfbsm.errors import FormatError, GridError, KindError
-from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, unit_factor
+from hybridfbsm.frf import FRF, SI_UNITS, check_grid, check_kind, uneven_spacing, unit_factor
 
 from . import _io
 
@@ -359,8 +359,9 @@ def read(path, *, kind=None, units=None, band=None, outputs=None, inputs=None, a
         if "coherence" in f:
             coh = _read_block(f["coherence"], lines, so, si, np.float64)
     outs, ins = so[3] if so else outs, si[3] if si else ins
-    _io.check_values(data, f"{path}: /data", allow_nan=allow_missing)
+    _io.check_values(data, f"{path}: /data", allow_nan=allow_missing, freq=freq[lines], outputs=outs, inputs=ins)
     _io.check_scaled(data, factor, f"{path}: /data", freq[lines])
+    _io.check_plausible(data, freq[lines], outs, ins, f"{path}: /data")
     coh = _io.check_coherence(coh, freq[lines], outs, ins, f"{path}: /coherence")
     if factor != 1.0:
         data *= factor
@@ -412,4 +413,4 @@ def summary(path) -> dict:
                 "outputs": outs.labels, "inputs": ins.labels, "n_functions": len(outs) * len(ins),
                 "dtype": str(d.dtype), "chunks": list(d.chunks) if d.chunks else None,
                 "coherence": "coherence" in f, "source": _attr(f, "source", ""),
-                "unit_label": _attr(f, "unit_label", None), "problem": problem}
+                "unit_label": _attr(f, "unit_label", None), "uneven_lines": uneven_spacing(freq), "problem": problem}

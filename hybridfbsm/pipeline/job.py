@@ -112,9 +112,21 @@ def _toml(value) -> str:
     return repr(value) if not isinstance(value, str) else '"' + value.replace('"', '\\"') + '"'
 
 
+def _other_toml(spec: dict) -> str | None:
+    """What the package's other TOML files are, told by their tables (a shaft configuration, a hull stand-in)."""
+    if "segment" in spec and "material" in spec:
+        return "is a hull stand-in FE model (hybridfbsm.hull.build)"
+    if "layout" in spec or "bearing" in spec:
+        return "is a shaft configuration (for hybridfbsm modes, frf; a job names it in [shaft] config)"
+    return None
+
+
 def check_job(path: Path, spec: dict):
     """Every table, key and value type of a job file; a ConfigError names the table and key."""
     unknown = set(spec) - set(_SCHEMA)
+    other = _other_toml(spec) if unknown else None
+    if other:
+        raise ConfigError(f"{path}: {other}, not a job file; give a job file such as sample_data/shaft_hull_job.toml")
     if unknown:
         raise ConfigError(f"{path}: unknown top-level keys {sorted(unknown)}; expected {sorted(_SCHEMA)}")
     for key in _REQUIRED:
@@ -299,13 +311,44 @@ class Job:
         return [self.path] + [p for t, k in named if (p := self.file(t, k, required=False)) is not None]
 
 
+#: a line opening a table that only a job file has
+_JOB_TABLE = re.compile(r"^\[(hull|test|prediction)\]", re.MULTILINE)
+
+
+def _data_file_kind(path: Path, raw: bytes) -> str | None:
+    """"a UFF", "an HDF5" or "a CSV" when the bytes (or, for invalid TOML, the suffix) say a data file; else None."""
+    if raw.startswith(b"\x89HDF\r\n\x1a\n"):
+        return "an HDF5"
+    first = next((ln.strip() for ln in raw[:4096].splitlines() if ln.strip()), b"")
+    if first == b"-1":  # every UFF record starts so; no TOML line can be a bare -1
+        return "a UFF"
+    if first.startswith(b"# hybridfbsm-csv"):
+        return "a CSV"
+    suffix = {".uff": "a UFF", ".unv": "a UFF", ".h5": "an HDF5", ".hdf5": "an HDF5",
+              ".csv": "a CSV"}.get(path.suffix.lower())
+    if suffix:
+        try:
+            tomllib.loads(raw.decode("utf-8-sig"))
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return suffix
+    return None
+
+
 def load_job(path: str | Path) -> Job:
     """Read a job file; a ConfigError names the file and the fault."""
     path = Path(path)
+    if path.is_dir():
+        jobs = sorted(p.name for p in path.glob("*.toml") if _JOB_TABLE.search(p.read_text("utf-8", "replace")))
+        raise ConfigError(f"{path}: is a folder; give a job file (.toml)"
+                          + (f" such as {path / jobs[0]}" if jobs else ""))
     if not path.is_file():
         raise ConfigError(f"{path}: job file not found")
     path = path.resolve()
     raw = path.read_bytes()
+    data = _data_file_kind(path, raw)
+    if data:
+        raise ConfigError(f"{path}: not a job file (TOML): it looks like {data} data file; give the job file "
+                          "(.toml, docs/job.md) that names it")
     try:
         text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors write one) is not content
     except UnicodeDecodeError as exc:

@@ -10,13 +10,14 @@ import os
 import sys
 import threading
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ...dofs import Dof
 from ...errors import ConfigError, DofMismatchError, GridError, HybridFBSMError
-from ...frf import FRF, unit_factor
+from ...frf import FRF, grid_difference, unit_factor
 from ...interface import Frame, VirtualPoint
 from ..result import Inputs
 
@@ -105,6 +106,8 @@ def read_inputs(job) -> Inputs:
     test_frf = test_modal = None
     if job.settings.test is not None:
         test_frf, test_modal = _read_test(job, files, f_min, f_max, model)
+        check_test_lines(job, test_frf, hull, files)
+    check_hull_channels(job, hull, points, test_frf, files)
     unc = job.settings.uncertainty
     if unc is not None and unc.weighting and isinstance(unc.coherence_file, str):  # read and checked in its stage
         coherence = (job.base / unc.coherence_file).resolve()
@@ -226,6 +229,8 @@ def _read_test(job, files: dict, f_min: float, f_max: float, model):
             raise ConfigError(f"{files['test']}: the file gives no units: the test FRFs must carry them "
                               "(unit fields of the UFF, CSV or HDF5 file)")
         test_frf = test_frf.to_kind(job.settings.output.kind)
+        test_frf = test_frf.replace(outputs=bare_groups(job, test_frf.outputs, files["test"]),
+                                    inputs=bare_groups(job, test_frf.inputs, files["test"]))
     with _Key(job, "[test] frf"):
         check_shaft_positions(job, test_frf, model, files["test"])
     test_modal = None
@@ -234,6 +239,7 @@ def _read_test(job, files: dict, f_min: float, f_max: float, model):
         if mp is not None:
             files["test_modal"] = mp
             test_modal = importers.read_modal(mp)
+            test_modal = replace(test_modal, dofs=bare_groups(job, test_modal.dofs, mp))
     return test_frf, test_modal
 
 
@@ -268,6 +274,97 @@ def check_shaft_positions(job, frf: FRF, model, path: Path, tol: float | None = 
                     f"{path}: channel {d.label} lies at {np.round(p, 4).tolist()} m but model node {d.node} is at "
                     f"{np.round(np.asarray(at), 4).tolist()} m (node {near} is there): a stale node number? "
                     "Renumber the channel or name the point by its layout name")
+
+
+def check_test_lines(job, test: FRF, hull: FRF, files: dict) -> None:
+    """Refuse a test file whose band lines are the hull's with some missing (or extra): name those lines.
+
+    A test on another grid altogether (more than 5 % of the lines, or 10,
+    differ) is left alone here; one that is the hull's grid with a few lines
+    deleted (a cut row) would only fail much later.
+    """
+    lack, extra = grid_difference(test.freq, hull.freq)
+    if not (lack.size or extra.size) or len(lack) + len(extra) > max(10, len(hull.freq) // 20):
+        return
+    if lack.size:
+        raise GridError(f"{job.path}: [test] frf: {files['test']}: line(s) {_hz(lack)} of the band are missing from "
+                        f"the file ({len(test.freq)} lines in {hull.freq[0]:g}-{hull.freq[-1]:g} Hz, the hull file "
+                        f"{files['hull'].name} has {len(hull.freq)}); every line of the hull FRFs must be in it")
+    raise GridError(f"{job.path}: [hull] file: {files['hull']}: line(s) {_hz(extra)} of the test file "
+                    f"{files['test'].name} are missing from the hull file ({len(hull.freq)} lines in the band, the "
+                    f"test has {len(test.freq)}); every line of the band must be in both")
+
+
+def check_hull_channels(job, hull: FRF, points: list, test_frf: FRF | None, files: dict) -> None:
+    """Every hull channel the job names is an output of the hull file (or a virtual point's DOF).
+
+    The test's hull channels (``[test] hull_nodes``, hull frame) must be
+    there in their direction; a ``hull/...`` label of ``[[sweep]] outputs``,
+    ``[output] export`` or ``[prediction] outputs`` (global frame) at a node.
+    Otherwise the coupling would fail later, naming neither file nor key.
+
+    Raises
+    ------
+    DofMismatchError
+        Naming the job key (or the test file and ``[test] hull_nodes``), the
+        channel and the hull file.
+    """
+    have = {(d.node, d.axis) for d in hull.outputs}
+    vp_nodes = {p.node for p in points}
+    nodes = {n for n, _ in have} | vp_nodes
+    hull_file = files["hull"]
+    if test_frf is not None:
+        lo, hi = job.settings.test.hull_nodes
+        for d in test_frf.outputs:
+            if _group_of(job, d) == "hull" and d.node not in vp_nodes and (d.node, d.axis) not in have:
+                at = "no channel at that node" if d.node not in nodes else "other directions at that node only"
+                raise DofMismatchError(
+                    f"{job.path}: [test] frf: {files['test']}: hull channel {d.label} (node {d.node} is in [test] "
+                    f"hull_nodes = [{lo}, {hi}]) is not an output of the [hull] file {hull_file} ({at}); add it to "
+                    "the hull file, or correct the test file or hull_nodes")
+    keys = [("[output] export", job.settings.output.export)]
+    keys += [(f"[[sweep]] #{k + 1} outputs", sw.outputs) for k, sw in enumerate(job.settings.sweep)]
+    if job.settings.prediction is not None:
+        keys.append(("[prediction] outputs", job.settings.prediction.outputs))
+    for key, labels in keys:
+        for label in labels:
+            grp, _, rest = str(label).rpartition("/")
+            if grp != "hull":
+                continue
+            try:
+                d = Dof.parse(rest)
+            except DofMismatchError:
+                continue  # named by the stage that reads it
+            if d.node not in nodes:
+                raise DofMismatchError(f"{job.path}: {key}: {label!r}: the [hull] file {hull_file} has no channel "
+                                       f"at node {d.node} (nor is it a virtual point's node)")
+
+
+def _hz(freq) -> str:
+    shown = ", ".join(f"{f:g}" for f in freq[:6])
+    return shown + (f" ... ({len(freq)} in all)" if len(freq) > 6 else "") + " Hz"
+
+
+def bare_groups(job, dofs, path: Path):
+    """The test file's DOFs without their groups ("shaft/1:+X" -> "1:+X"), as a UFF test file gives them.
+
+    The job tells shaft from hull channels by ``[test] hull_nodes``; a group
+    written in the file (a CSV label ``hull/1001:+Y``) must agree with it.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the DOF and ``[test] hull_nodes`` when they disagree.
+    """
+    from ...dofs import DofTable
+
+    for d in dofs:
+        if d.group and d.group != _group_of(job, d):
+            lo, hi = job.settings.test.hull_nodes
+            raise ConfigError(f"{path}: channel {d.full_label}: the file puts it in group {d.group!r}, but "
+                              f"[test] hull_nodes = [{lo}, {hi}] makes node {d.node} a {_group_of(job, d)} node; "
+                              "correct the label or hull_nodes")
+    return DofTable([d.with_group("") for d in dofs])
 
 
 def _group_of(job, dof: Dof) -> str:
