@@ -138,8 +138,9 @@ class CorrelationResult:
     def summary(self) -> dict:
         """``frf_peak_pairs``, ``test_level_offset_db`` and, with identified modes, the paired modes, their
         counts and worst figures."""
-        out = {"frf_peak_pairs": self.frf_frame().to_dict(orient="records"),
-               "test_level_offset_db": self.level_offset_db}
+        out = {"frf_peak_pairs": self.frf_frame().to_dict(orient="records")}
+        if self.level_offset_db is not None:
+            out["test_level_offset_db"] = self.level_offset_db
         if self.mode_pairs is None:
             return out
         table, err = self.to_frame(), self.errors()
@@ -248,7 +249,7 @@ def correlate(res: JobResult) -> CorrelationResult:
     p_test, p_pred = res.peaks.test, res.peaks.predicted
     pf = pair_frequencies(p_test.frequency_hz, p_pred.frequency_hz, freq_window=window)
     out = CorrelationResult(p_test.frequency_hz, p_test.damping, p_pred.frequency_hz, pf)
-    if res.inputs.test_frf is not None:
+    if getattr(res.inputs, "test_frf", None) is not None and res.prediction is not None:  # not for peaks alone
         _level_check(out, res)
     modes = res.modes
     if modes is None:
