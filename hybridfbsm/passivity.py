@@ -49,16 +49,6 @@ def negative_power(power, scale, rtol: float = RTOL) -> np.ndarray:
         return np.isfinite(power) & (power < -rtol * scale)
 
 
-def mobility(data, freq, kind: str) -> np.ndarray:
-    """FRF data (n_f, n, n) of ``kind`` ("receptance", "mobility", "accelerance") as mobility (m/s per N)."""
-    jw = 2j * np.pi * np.asarray(freq, float)[:, None, None]
-    if kind == "receptance":
-        return data * jw
-    if kind == "accelerance":
-        return data / jw
-    return np.asarray(data)
-
-
 def hull_passivity(Y) -> np.ndarray:
     """Smallest eigenvalue of the Hermitian part of each line's mobility matrix over its largest |eigenvalue|.
 
@@ -91,4 +81,4 @@ def span(values) -> str:
     return f"{v[0]:g}" if len(v) == 1 else f"{v[0]:g}-{v[-1]:g}"
 
 
-__all__ = ["RTOL", "negative_power", "mobility", "hull_passivity", "span"]
+__all__ = ["RTOL", "negative_power", "hull_passivity", "span"]

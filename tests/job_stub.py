@@ -65,3 +65,31 @@ def write_job(path: Path, spec: dict):
         raise TypeError(type(v))
 
     path.write_text("\n".join(f"{json.dumps(str(k))} = {val(v)}" for k, v in spec.items()) + "\n")
+
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+#: the sample job's input files, which a variant written elsewhere names by absolute paths
+SAMPLE_FILES = ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
+                "assembly_modal.uff")
+
+
+def sample_variant(tmp_path, old="", new="", job=SAMPLE / "shaft_hull_job.toml", name="job.toml") -> Path:
+    """The sample job with ``old`` replaced by ``new`` (once), its files named by absolute paths, in ``tmp_path``."""
+    text = Path(job).read_text()
+    assert old in text
+    text = text.replace(old, new, 1)
+    for f in SAMPLE_FILES:
+        text = text.replace(f'"{f}"', f'"{(SAMPLE / f).as_posix()}"')
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def sample_generator():
+    """A fresh import of ``sample_data/make_sample_data.py`` (it puts sample_data/ on sys.path for samplegen)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from job_stub import sample_generator
 
 from hybridfbsm import hull
 from hybridfbsm.errors import ConfigError
@@ -116,11 +117,7 @@ def test_mesh_too_fine_for_seat_ids_is_refused():
 
 # ----------------------------------------------------------------------------- the sample-data generator
 def _generator():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("make_sample_data", ROOT / "sample_data" / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return sample_generator()
 
 
 def test_monolithic_test_model_equals_elastic_coupling_of_the_substructures(model):

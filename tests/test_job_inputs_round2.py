@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from job_stub import sample_variant as _variant
 
 from hybridfbsm.errors import ConfigError
 from hybridfbsm.pipeline.job import load_job
@@ -23,19 +24,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
 ID_JOB = SAMPLE / "shaft_hull_identify_job.toml"
-
-
-def _variant(tmp_path, old="", new="", job=JOB, name="job.toml"):
-    """The sample job with ``old`` replaced by ``new`` (once), its files named by absolute paths."""
-    text = job.read_text()
-    assert old in text
-    text = text.replace(old, new, 1)
-    for f in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
-              "assembly_modal.uff"):
-        text = text.replace(f'"{f}"', f'"{(SAMPLE / f).as_posix()}"')
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 def _refused_at_read(path, words, monkeypatch):

@@ -5,12 +5,12 @@ Independent truths: the monolithic FE model of hull + shaft + bearings
 closed-form unbalance force m e Omega^2; the same evaluation speed by speed
 against one coupling for all speeds; a Dask run against the local one.
 """
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from job_stub import sample_generator
 
 from hybridfbsm import hull
 from hybridfbsm.coupling import Connector, Substructure
@@ -38,10 +38,7 @@ EXCITATION = [
 
 @pytest.fixture(scope="module")
 def gen():
-    spec = importlib.util.spec_from_file_location("make_sample_data", ROOT / "sample_data" / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return sample_generator()
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from job_stub import sample_generator
 
 from hybridfbsm import hull, passivity
 from hybridfbsm.coupling import Connector, Substructure
@@ -42,7 +43,8 @@ def test_lumped_mass_spring_damper_is_passive_and_its_time_reversal_is_not():
     Y[bad] = -np.conj(Y[bad])  # the receptance's conjugate: the mobility's Hermitian part negated
     r = passivity.hull_passivity(Y)
     assert list(np.flatnonzero(r < -passivity.RTOL)) == bad
-    np.testing.assert_allclose(passivity.mobility(Y / (1j * w[:, None, None]), f, "receptance"), Y)
+    dofs = [Dof(1, 0, 1), Dof(2, 0, 1)]  # the stage turns the hull FRFs into this mobility with FRF.to_kind
+    np.testing.assert_allclose(FRF(f, Y / jw, dofs, dofs, "receptance").to_kind("mobility").data, Y)
     assert list(passivity.negative_power([1.0, -1e-9, -1e-3, np.nan], [1.0, 1.0, 1.0, 1.0])) == [False, False,
                                                                                                  True, False]
 
@@ -50,11 +52,7 @@ def test_lumped_mass_spring_damper_is_passive_and_its_time_reversal_is_not():
 @pytest.fixture(scope="module")
 def model():
     """The sample's shaft and bearings on the stand-in hull's FRFs (passive) at the seats and two outputs."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("make_sample_data", ROOT / "sample_data" / "make_sample_data.py")
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+    gen = sample_generator()
     inp = read_inputs(load_job(ROOT / "sample_data" / "shaft_hull_job.toml"))
     H = hull.build(ROOT / "sample_data" / "hull_standin.toml")
     mats = Substructure.from_matrices("hull", H.M.toarray(), H.K.toarray(), H.dofs, C=gen.modal_C(H),

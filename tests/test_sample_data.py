@@ -5,12 +5,12 @@ them), Maxwell-Betti reciprocity, the FE layer's own direct solve
 (``FEModel.frf``), a rigidified seat (consistency back to 1) and the
 documented error table.
 """
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from job_stub import sample_generator
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
@@ -19,10 +19,7 @@ DOC = (ROOT / "docs" / "sample_data.md").read_text()
 
 @pytest.fixture(scope="module")
 def gen():
-    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)               # puts sample_data/ on sys.path for samplegen
-    return mod
+    return sample_generator()
 
 
 @pytest.fixture(scope="module")

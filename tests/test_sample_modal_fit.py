@@ -5,13 +5,13 @@ Independent truths: a fresh run of the generator's fit on the stored test file
 sums in the last digits), and the assembly truth's modes (assembly_truth.json),
 which the estimator never sees.
 """
-import importlib.util
 import json
 import re
 import shutil
 from pathlib import Path
 
 import numpy as np
+from job_stub import sample_generator
 
 from hybridfbsm import importers
 
@@ -19,10 +19,7 @@ SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return sample_generator()
 
 
 def _same_text_and_numbers(got: Path, ref: Path, rtol: float = 1e-7):

@@ -2,12 +2,12 @@
 monolithic model (the sample generator's hull FE + the shaft at speed with its gyroscopic matrix), issue 22."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from job_stub import sample_generator
 
 from hybridfbsm import hull, importers, shaftline
 from hybridfbsm.dofs import Dof
@@ -28,10 +28,7 @@ HULL_OUT = [46, 10]
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return sample_generator()
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,13 @@ Independent truths: forces put into a random linear system; Monte Carlo draws of
 operational run, whose bearing forces come from a direct solve of the monolithic truth model
 (sample_data/samplegen/operation.py, kept in sample_data/operational_truth.json).
 """
-import importlib.util
 import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from job_stub import sample_generator
 
 from hybridfbsm.errors import ConfigError, PoorlyPosedWarning
 from hybridfbsm.importers import operational as opio
@@ -115,9 +115,7 @@ def test_contributions_and_source_fit():
 # ----------------------------------------------------------------------------- the sample's operational run
 @pytest.fixture(scope="module")
 def run():
-    spec = importlib.util.spec_from_file_location("make_sample_data", SAMPLE / "make_sample_data.py")
-    msd = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(msd)                                   # puts sample_data/ on sys.path for samplegen
+    msd = sample_generator()
     from samplegen import operation
 
     ctx = msd.setup()

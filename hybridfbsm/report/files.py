@@ -54,6 +54,23 @@ def check_target(out_dir, protect=(), writable: bool = False, keep_extra: bool =
     return out
 
 
+def _refuse_extra(out: Path, found: list, listed: dict):
+    """Refuse a report folder holding a file its manifest does not list, or a listed file changed since."""
+    from ..errors import ConfigError
+
+    folders = {Path(r).parent.as_posix() for r in listed} | {"figures", "tables"}
+    for p in found:
+        rel = p.relative_to(out).as_posix()
+        if p.is_dir() and rel in folders:
+            continue
+        if rel not in listed or not p.is_file():
+            raise ConfigError(f"{out}: {rel!r} was not written by the report; move it away or choose another "
+                              "report folder (--out)")
+        if _sha256(p) != listed[rel]:
+            raise ConfigError(f"{out}: {rel!r} was changed since the report wrote it; move it away or choose "
+                              "another report folder (--out)")
+
+
 def _check_manifest(out: Path, keep_extra: bool = False):
     """Refuse a folder holding anything its report's manifest does not list (or a listed file changed).
 
@@ -72,17 +89,8 @@ def _check_manifest(out: Path, keep_extra: bool = False):
         raise ConfigError(f"{out}: the folder exists and is not a hybridfbsm report (it holds "
                           f"{found[0].relative_to(out).as_posix()!r} and no {MANIFEST}); choose another report "
                           "folder (--out)")
-    folders = {Path(r).parent.as_posix() for r in listed} | {"figures", "tables"}
-    for p in [] if keep_extra else found:
-        rel = p.relative_to(out).as_posix()
-        if p.is_dir() and rel in folders:
-            continue
-        if rel not in listed or not p.is_file():
-            raise ConfigError(f"{out}: {rel!r} was not written by the report; move it away or choose another "
-                              "report folder (--out)")
-        if _sha256(p) != listed[rel]:
-            raise ConfigError(f"{out}: {rel!r} was changed since the report wrote it; move it away or choose "
-                              "another report folder (--out)")
+    if not keep_extra:
+        _refuse_extra(out, found, listed)
     for d in [out] + [p for p in found if p.is_dir()]:  # the earlier report's files must be deletable
         if not os.access(d, os.W_OK | os.X_OK):
             rel = d.relative_to(out).as_posix()

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from job_stub import JobStub, two_dof_setup
+from job_stub import sample_variant as _variant
 
 from hybridfbsm import ConfigError, DofMismatchError
 from hybridfbsm.dofs import Dof
@@ -23,18 +24,6 @@ from hybridfbsm.report import MANIFEST, Report, check_target
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data"
 JOB = SAMPLE / "shaft_hull_job.toml"
-
-
-def _variant(tmp_path, old="", new="", name="job.toml"):
-    text = JOB.read_text()
-    assert old in text
-    text = text.replace(old, new, 1)
-    for f in ("hull_measured.uff", "hull_measured.h5", "propeller_shaft.toml", "assembly_test.uff",
-              "assembly_modal.uff"):
-        text = text.replace(f'"{f}"', f'"{(SAMPLE / f).as_posix()}"')
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 # ----------------------------------------------------------------------------- item 1: manifest

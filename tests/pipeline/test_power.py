@@ -6,13 +6,13 @@ undamped shaft (all injected power reaches the hull), and the monolithic FE
 model of hull + shaft + bearings (``sample_data/make_sample_data.py``), solved
 here from its matrices.
 """
-import importlib.util
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from job_stub import sample_generator
 
 from hybridfbsm import shaftline
 from hybridfbsm.coupling import Assembly, Connector, Substructure
@@ -123,10 +123,7 @@ def test_an_undamped_shaft_passes_all_injected_power_to_the_hull(sample):
 # ----------------------------------------------------------------------------- monolithic
 @pytest.fixture(scope="module")
 def gen():
-    spec = importlib.util.spec_from_file_location("make_sample_data", ROOT / "sample_data" / "make_sample_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return sample_generator()
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from ...dofs import AXES, Dof
 from ...errors import ConfigError, HybridFBSMWarning
 from ...excitation import Excitation, parse_excitations
 from ...operation import OperationSettings, parse_operation
-from ...passivity import RTOL, hull_passivity, mobility, negative_power, span
+from ...passivity import RTOL, hull_passivity, negative_power, span
 
 #: level references (ISO 1683): acceleration 1e-6 m/s^2, velocity 1e-9 m/s
 LEVEL_REFERENCE = {"acceleration": 1e-6, "velocity": 1e-9}
@@ -499,7 +499,7 @@ def seat_passivity(setup, freq) -> np.ndarray | None:
     local = [d for d in dict.fromkeys(Dof(x.node, x.axis, 1) for x in hull.local_dofs(seats))
              if vp.frf.inputs.contains(d)]
     frf = vp.frf.sel(outputs=local, inputs=local).resample(lines)
-    out[ok] = hull_passivity(mobility(frf.data, frf.freq, frf.kind))[at]
+    out[ok] = hull_passivity(frf.to_kind("mobility").data)[at]
     return out
 
 
